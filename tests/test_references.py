@@ -1,0 +1,139 @@
+"""Flatness, continuity, reverse driving, stops and user references."""
+
+import numpy as np
+import pytest
+
+from wmr_gym import FAMILIES, check_feasibility, make_reference
+from wmr_gym.kinematics import unicycle_step
+from wmr_gym.reference import flatness
+from wmr_gym.robots import PIONEER_3DX, TURTLEBOT3_BURGER
+from wmr_gym.splines import SplineReference
+from wmr_gym.trajectories import (
+    CircleReference,
+    LineReference,
+    RandomSmoothFamily,
+    SinusoidReference,
+    SquareReference,
+    StopAndGoReference,
+)
+
+
+def integrate_feedforward(tab, dt):
+    pose = tab[0, :3].copy()
+    out = [pose]
+    for k in range(tab.shape[0] - 1):
+        # midpoint inputs over the period: second-order accurate in dt
+        v = 0.5 * (tab[k, 3] + tab[k + 1, 3])
+        w = 0.5 * (tab[k, 4] + tab[k + 1, 4])
+        pose = unicycle_step(pose, v, w, dt)
+        out.append(pose)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("family", sorted(set(FAMILIES) - {"random", "square"}))
+def test_flatness_reproduces_the_path(family):
+    ref = make_reference(family, PIONEER_3DX)
+    dt = 0.002
+    tab = ref.sample(ref.time_grid(dt))
+    path = integrate_feedforward(tab, dt)
+    err = np.linalg.norm(path[:, :2] - tab[:, :2], axis=1).max()
+    assert err < 2e-3, f"{family}: open-loop integration drifts {err:.2e} m"
+    assert np.abs(np.diff(tab[:, 2])).max() < 0.1  # theta_d continuous
+
+
+def test_flatness_random_family_and_reverse():
+    fam = RandomSmoothFamily(reverse_prob=0.5)
+    ref = fam.draw([np.random.default_rng(s) for s in range(6)])
+    dt = 0.002
+    tab = ref.sample(ref.time_grid(dt))
+    assert tab.shape[0] == 6
+    assert np.any(tab[:, :, 3] < 0) and np.any(tab[:, :, 3] > 0)
+    for row in tab:
+        path = integrate_feedforward(row, dt)
+        assert np.linalg.norm(path[:, :2] - row[:, :2], axis=1).max() < 2e-3
+
+
+def test_square_corners_are_heading_steps():
+    ref = SquareReference(side=2.0, speed=0.5)
+    tab = ref.sample(ref.time_grid(0.05))
+    steps = np.diff(tab[:, 2])
+    assert np.isclose(steps.max(), np.pi / 2)
+    assert np.count_nonzero(np.isclose(steps, np.pi / 2)) == 5  # 10 m of path: 5 sides of 2 m
+    np.testing.assert_allclose(tab[:, 4], 0.0)
+
+
+def test_closed_forms_of_circle_and_line():
+    tab = CircleReference(radius=2.0, speed=0.5, direction=-1).sample([0.0, 1.0])
+    np.testing.assert_allclose(tab[:, 3:], [[0.5, -0.25], [0.5, -0.25]])
+    tab = LineReference(speed=0.7, start=(1, 2, np.pi / 2)).sample([2.0])
+    np.testing.assert_allclose(tab[0], [1.0, 3.4, np.pi / 2, 0.7, 0.0], atol=1e-12)
+
+
+def test_reverse_turns_heading_by_pi():
+    fwd = SinusoidReference().sample(np.linspace(0, 5, 51))
+    rev = SinusoidReference(reverse=True).sample(np.linspace(0, 5, 51))
+    np.testing.assert_allclose(rev[:, 3], -fwd[:, 3])
+    np.testing.assert_allclose(np.cos(rev[:, 2]), -np.cos(fwd[:, 2]), atol=1e-12)
+    np.testing.assert_allclose(rev[:, 4], fwd[:, 4])
+
+
+def test_theta_d_continuous_over_many_turns():
+    tab = CircleReference(radius=0.5, speed=1.0, duration=30).sample(np.arange(0, 30, 0.05))
+    np.testing.assert_allclose(np.diff(tab[:, 2]), 0.1, atol=1e-9)
+    assert tab[-1, 2] > 50  # unwrapped, not in (-pi, pi]
+
+
+def test_stop_and_go_stops_with_held_heading():
+    ref = StopAndGoReference(period=5.0)
+    tab = ref.sample(ref.time_grid(0.05))
+    stops = np.isclose(tab[:, 3], 0.0, atol=1e-12)
+    assert stops[0] and stops[100] and stops[200]
+    assert np.all(np.isfinite(tab))
+    assert np.abs(np.diff(tab[:, 2])).max() < 0.1
+    assert not ref.persistent
+
+
+def test_flatness_function_on_a_known_turn():
+    theta, v, w = flatness([[1.0, 0.0], [0.0, 2.0]], [[0.0, 1.0], [-4.0, 0.0]])
+    np.testing.assert_allclose(v, [1.0, 2.0])
+    np.testing.assert_allclose(w, [1.0, 2.0])
+    np.testing.assert_allclose(theta, [0.0, np.pi / 2])
+
+
+def test_spline_through_waypoints_and_csv(tmp_path):
+    wp = [(0, 0), (1, 1), (2, 0), (3, 1)]
+    ref = SplineReference.from_waypoints(wp, speed=0.5)
+    tab = ref.sample(ref.knots)
+    np.testing.assert_allclose(tab[:, :2], wp, atol=1e-12)
+    t = np.linspace(0, 8, 41)
+    csv = tmp_path / "ref.csv"
+    np.savetxt(csv, np.c_[t, np.cos(t / 2), np.sin(t / 2)], delimiter=",", header="t,x,y",
+               comments="")
+    ref = SplineReference.from_csv(csv)
+    tab = ref.sample([4.0])
+    np.testing.assert_allclose(tab[0, :2], [np.cos(2), np.sin(2)], atol=1e-4)
+    np.testing.assert_allclose(tab[0, 3:], [0.5, 0.5], atol=1e-3)  # radius 1 at 0.5 rad/s
+
+
+def test_bad_user_references(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x\n0,1\n")
+    with pytest.raises(ValueError, match="need columns"):
+        SplineReference.from_csv(bad)
+    bad.write_text("t,x,y\n0,0,0\n1,1,1\n1,2,2\n")
+    with pytest.raises(ValueError, match="increase strictly"):
+        SplineReference.from_csv(bad)
+    with pytest.raises(ValueError, match="coincide"):
+        SplineReference.from_waypoints([(0, 0), (0, 0), (1, 1)])
+    with pytest.raises(ValueError, match="radius"):
+        CircleReference(radius=-1)
+
+
+def test_feasibility_names_where_and_how_much():
+    report = check_feasibility(CircleReference(radius=0.5, speed=0.3), TURTLEBOT3_BURGER)
+    text = str(report)
+    assert not report.ok and report.exceeds_limits
+    assert "|v_d| reaches 0.3 m/s" in text and "36% above the limit 0.22 m/s" in text
+    report = check_feasibility(StopAndGoReference(), PIONEER_3DX)
+    assert report.stops and not report.exceeds_limits and "stops" in str(report)
+    assert check_feasibility(CircleReference(), PIONEER_3DX).ok

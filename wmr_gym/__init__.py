@@ -1,0 +1,62 @@
+"""wmr-gym: a Gymnasium benchmark for wheeled-mobile-robot trajectory tracking.
+
+``import wmr_gym`` registers ``wmr_gym/UnicycleTracking-v0`` (with a native
+vector entry point for ``gym.make_vec``).
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+from wmr_gym.actions import ActionMap
+from wmr_gym.conditions import CONDITIONS, INITIAL_ERRORS, Conditions, InitialError
+from wmr_gym.config import FAMILIES, TrackingConfig, make_config, make_reference
+from wmr_gym.env import UnicycleTrackingEnv
+from wmr_gym.feasibility import FeasibilityReport, check_feasibility
+from wmr_gym.kinematics import tracking_error, unicycle_step, wrap_angle
+from wmr_gym.observation import ObservationConfig, ObservationLayout
+from wmr_gym.reference import Reference, ReferenceDistribution
+from wmr_gym.reward import RewardConfig
+from wmr_gym.robots import ROBOTS, RobotProfile
+from wmr_gym.splines import SplineReference
+from wmr_gym.vector_env import UnicycleTrackingVectorEnv
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ENV_ID",
+    "ActionMap",
+    "CONDITIONS",
+    "Conditions",
+    "FAMILIES",
+    "FeasibilityReport",
+    "INITIAL_ERRORS",
+    "InitialError",
+    "ObservationConfig",
+    "ObservationLayout",
+    "ROBOTS",
+    "Reference",
+    "ReferenceDistribution",
+    "RewardConfig",
+    "RobotProfile",
+    "SplineReference",
+    "TrackingConfig",
+    "UnicycleTrackingEnv",
+    "UnicycleTrackingVectorEnv",
+    "check_feasibility",
+    "make_config",
+    "make_reference",
+    "tracking_error",
+    "unicycle_step",
+    "wrap_angle",
+]
+
+#: The registered id.
+ENV_ID = "wmr_gym/UnicycleTracking-v0"
+
+if ENV_ID not in registry:
+    register(
+        id=ENV_ID,
+        entry_point="wmr_gym.env:UnicycleTrackingEnv",
+        vector_entry_point="wmr_gym.vector_env:UnicycleTrackingVectorEnv",
+    )

@@ -1,0 +1,179 @@
+"""The fused, batched simulation step shared by the single and the vector env.
+
+It composes the scalar functions of :mod:`wmr_gym.kinematics`,
+:mod:`wmr_gym.actions`, :mod:`wmr_gym.reward` and :mod:`wmr_gym.noise` into
+one compiled loop over the environments, so both envs run the same physics.
+
+Per control period and environment:
+
+1. clip the action and map it to ``(v, omega)`` (absolute or residual);
+2. saturate it, curvature kept, into the box and (optionally) the wheel
+   diamond: the *applied command*;
+3. push it through the input delay (a FIFO of ``delay_steps`` periods);
+4. on each substep: the first-order lag and acceleration limits of the
+   low-level loop, then slip factors and process noise give the executed
+   velocity, and the exact ZOH step advances the true pose;
+5. the true error gives reward and termination; the measured pose (true pose
+   plus localization noise) gives the observation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from numba import prange
+
+from wmr_gym._jit import batched, jit
+from wmr_gym.actions import action_to_command_scalar
+from wmr_gym.kinematics import saturation_factor_scalar, tracking_error_scalar, unicycle_step_scalar
+from wmr_gym.noise import normal_scalar
+from wmr_gym.reward import reward_scalar
+
+__all__ = ["PARAMS", "N_PARAMS", "step_rows", "observe_rows"]
+
+#: Index of each scalar in the kernel's parameter vector.
+PARAMS = {
+    name: i
+    for i, name in enumerate(
+        (
+            "dt", "substeps", "lag_alpha", "dv_max", "dw_max", "rim_speed_max", "track_width",
+            "v_max", "omega_max", "residual", "residual_scale", "noise_v", "noise_omega",
+            "noise_xy", "noise_theta", "max_position_error", "reward_scale", "reward_heading",
+            "reward_effort", "reward_smooth", "preview_steps", "preview_stride",
+            "previous_action", "error_bound",
+        )
+    )
+}
+N_PARAMS = len(PARAMS)
+
+_DT, _SUB, _ALPHA, _DV, _DW, _RIM, _TRACK, _VMAX, _WMAX, _RES, _RSCALE = range(11)
+_NV, _NW, _NXY, _NTH, _MAXERR, _RWS, _RWH, _RWE, _RWS2, _PREV, _STRIDE = range(11, 22)
+_PACT, _EBOUND = 22, 23
+
+
+@jit
+def _observe(i, k, pose, keys, ref, r, par, meas, obs, error, ref_now):
+    """Measured pose, true error and observation of row ``i`` at step ``k``."""
+    last = ref.shape[1] - 1
+    kk = min(k, last)
+    xd, yd, thd = ref[r, kk, 0], ref[r, kk, 1], ref[r, kk, 2]
+    for c in range(5):
+        ref_now[i, c] = ref[r, kk, c]
+    e1, e2, e3 = tracking_error_scalar(pose[i, 0], pose[i, 1], pose[i, 2], xd, yd, thd)
+    error[i, 0], error[i, 1], error[i, 2] = e1, e2, e3
+    mx, my, mth = pose[i, 0], pose[i, 1], pose[i, 2]
+    if par[_NXY] > 0.0:
+        mx += par[_NXY] * normal_scalar(keys[i], k, 2)
+        my += par[_NXY] * normal_scalar(keys[i], k, 3)
+    if par[_NTH] > 0.0:
+        mth += par[_NTH] * normal_scalar(keys[i], k, 4)
+    meas[i, 0], meas[i, 1], meas[i, 2] = mx, my, mth
+    if par[_NXY] > 0.0 or par[_NTH] > 0.0:
+        m1, m2, m3 = tracking_error_scalar(mx, my, mth, xd, yd, thd)
+    else:
+        m1, m2, m3 = e1, e2, e3
+    bound = par[_EBOUND]
+    obs[i, 0] = min(bound, max(-bound, m1))
+    obs[i, 1] = min(bound, max(-bound, m2))
+    obs[i, 2] = m3
+    obs[i, 3] = ref[r, kk, 3]
+    obs[i, 4] = ref[r, kk, 4]
+    col = 5
+    stride = int(par[_STRIDE])
+    for j in range(1, int(par[_PREV]) + 1):
+        idx = min(k + j * stride, last)
+        p1, p2, p3 = tracking_error_scalar(mx, my, mth, ref[r, idx, 0], ref[r, idx, 1],
+                                           ref[r, idx, 2])
+        obs[i, col], obs[i, col + 1], obs[i, col + 2] = p1, p2, p3
+        col += 3
+    return col
+
+
+@jit
+def observe_rows(rows, k, pose, keys, prev_act, ref, par, meas, obs, error, ref_now):
+    """Fill observation, measured pose and true error for the given rows."""
+    shared = ref.shape[0] == 1
+    for n in range(rows.size):
+        i = rows[n]
+        col = _observe(i, k[i], pose, keys, ref, 0 if shared else i, par, meas, obs, error,
+                       ref_now)
+        if par[_PACT] > 0.0:
+            obs[i, col], obs[i, col + 1] = prev_act[i, 0], prev_act[i, 1]
+
+
+@batched
+def _step_rows(rows, actions, pose, vel, delay, k, slip, keys, prev_cmd, prev_act, ref,
+               n_steps, par, meas, obs, reward, terminated, truncated, command, executed,
+               error, terms, ref_now):
+    """Advance the given rows by one control period (see the module docstring)."""
+    shared = ref.shape[0] == 1
+    depth = delay.shape[1]
+    n_sub = int(par[_SUB])
+    h = par[_DT] / n_sub
+    vmax, wmax = par[_VMAX], par[_WMAX]
+    for n in prange(rows.size):
+        i = rows[n]
+        r = 0 if shared else i
+        kk = min(k[i], ref.shape[1] - 1)
+        vd, wd = ref[r, kk, 3], ref[r, kk, 4]
+        a_v = float(actions[i, 0])
+        a_w = float(actions[i, 1])
+        v, w = action_to_command_scalar(a_v, a_w, vd, wd, vmax, wmax, par[_RES] > 0.0,
+                                        par[_RSCALE])
+        f = saturation_factor_scalar(v, w, vmax, wmax, par[_RIM], par[_TRACK])
+        v *= f
+        w *= f
+        command[i, 0], command[i, 1] = v, w
+        if depth > 0:
+            slot = k[i] % depth
+            uv, uw = delay[i, slot, 0], delay[i, slot, 1]
+            delay[i, slot, 0], delay[i, slot, 1] = v, w
+        else:
+            uv, uw = v, w
+        nv = 0.0
+        nw = 0.0
+        if par[_NV] > 0.0 or par[_NW] > 0.0:
+            nv = par[_NV] * normal_scalar(keys[i], k[i], 0)
+            nw = par[_NW] * normal_scalar(keys[i], k[i], 1)
+        ev = 0.0
+        ew = 0.0
+        x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+        lv, lw = vel[i, 0], vel[i, 1]
+        for _ in range(n_sub):
+            lv += min(par[_DV], max(-par[_DV], par[_ALPHA] * (uv - lv)))
+            lw += min(par[_DW], max(-par[_DW], par[_ALPHA] * (uw - lw)))
+            ev = lv * slip[i, 0] + nv
+            ew = lw * slip[i, 1] + nw
+            x, y, th = unicycle_step_scalar(x, y, th, ev, ew, h)
+        vel[i, 0], vel[i, 1] = lv, lw
+        executed[i, 0], executed[i, 1] = ev, ew
+        pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
+        k[i] += 1
+        col = _observe(i, k[i], pose, keys, ref, r, par, meas, obs, error, ref_now)
+        a_v = min(1.0, max(-1.0, a_v))
+        a_w = min(1.0, max(-1.0, a_w))
+        if par[_PACT] > 0.0:
+            obs[i, col], obs[i, col + 1] = a_v, a_w
+        e1, e2, e3 = error[i, 0], error[i, 1], error[i, 2]
+        rw, t1, t2, t3, t4 = reward_scalar(
+            e1, e2, e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
+            (w - prev_cmd[i, 1]) / wmax, par[_RWS], par[_RWH], par[_RWE], par[_RWS2])
+        reward[i] = rw
+        terms[i, 0], terms[i, 1], terms[i, 2], terms[i, 3] = t1, t2, t3, t4
+        prev_cmd[i, 0], prev_cmd[i, 1] = v, w
+        prev_act[i, 0], prev_act[i, 1] = a_v, a_w
+        lost = math.sqrt(e1 * e1 + e2 * e2) > par[_MAXERR]
+        terminated[i] = lost
+        truncated[i] = (not lost) and k[i] >= n_steps
+
+
+def step_rows(rows, *args):
+    """Run the kernel on ``rows``, multi-threaded when there are many."""
+    return _step_rows(rows.size, rows, *args)
+
+
+def new_params() -> np.ndarray:
+    """A zeroed parameter vector of the kernel."""
+    return np.zeros(N_PARAMS)

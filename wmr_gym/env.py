@@ -1,0 +1,251 @@
+"""The unicycle trajectory-tracking environment."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import ArrayLike, NDArray
+
+from wmr_gym.actions import ActionMap
+from wmr_gym.config import TrackingConfig, make_config
+from wmr_gym.observation import ObservationLayout
+from wmr_gym.simulator import TrackingSimulator
+
+__all__ = ["UnicycleTrackingEnv", "observation_space", "action_space", "check_action"]
+
+ENV_OPTIONS = ("trajectory", "conditions", "robot", "dt", "v_max", "omega_max", "action_mode",
+               "initial_error", "reward", "observation", "trajectory_kwargs", "residual_scale",
+               "max_position_error", "warn_infeasible")
+
+
+def observation_space(config: TrackingConfig, error_bound: float) -> spaces.Box:
+    """The flat ``float32`` observation Box of a configuration (see the env docstring)."""
+    layout = config.layout
+    high = np.full(layout.size, np.inf, dtype=np.float32)
+    high[0:2] = error_bound
+    high[2] = np.pi
+    high[layout.previous_action] = 1.0
+    return spaces.Box(-high, high, dtype=np.float32)
+
+
+def action_space() -> spaces.Box:
+    """The normalized action Box ``[-1, 1]^2`` (float32)."""
+    return spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+
+
+def check_action(action: ArrayLike, batch: tuple[int, ...] = ()) -> NDArray[np.float64]:
+    """Validate actions of shape ``(*batch, 2)``: ``ValueError`` if malformed or not finite."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != (*batch, 2):
+        raise ValueError(f"action: expected shape {(*batch, 2)}, got {a.shape}")
+    if not np.isfinite(a).all():
+        raise ValueError(f"action: must be finite, got {action!r}; the env state is unchanged")
+    return a
+
+
+class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    r"""Track a reference trajectory with a kinematic unicycle.
+
+    ## Description
+
+    A differential-drive robot, modelled as the unicycle
+    ``xdot = v cos(theta), ydot = v sin(theta), thetadot = omega`` and
+    stepped with the exact zero-order-hold update, must follow a reference
+    ``p_d(t)``; ``theta_d, v_d, omega_d`` come from differential flatness.
+    Between the policy and the pose sit what real robots have: wheel-speed
+    and acceleration limits, the low-level velocity loop (a first-order
+    lag), an input delay, slip and process noise; the policy sees the pose
+    through localization noise. Math: ``shared/docs/tracking-control.md``.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``; out-of-range values are clipped.
+
+    | Num | ``action_mode="absolute"`` | ``action_mode="residual"``                         |
+    |-----|----------------------------|----------------------------------------------------|
+    | 0   | ``v = a0 * v_max`` [m/s]   | ``v = v_d + residual_scale * a0 * v_max``          |
+    | 1   | ``omega = a1 * omega_max`` | ``omega = omega_d + residual_scale * a1 * omega_max`` |
+
+    The command is then scaled, curvature kept, into the box and (with
+    ``wheel_limits``) the wheel-speed diamond. :meth:`action_to_command` and
+    :meth:`command_to_action` convert both ways.
+
+    ## Observation Space
+
+    ``Box(float32)``, laid out by :attr:`layout` (an
+    :class:`~wmr_gym.observation.ObservationLayout`):
+
+    | Index         | Observation                                 | Min       | Max      |
+    |---------------|---------------------------------------------|-----------|----------|
+    | 0             | ``e1``: error along the heading [m]         | ``-B``    | ``B``    |
+    | 1             | ``e2``: error to the left [m]               | ``-B``    | ``B``    |
+    | 2             | ``e3 = theta_d - theta`` wrapped [rad]      | ``-pi``   | ``pi``   |
+    | 3             | ``v_d`` [m/s]                               | ``-inf``  | ``inf``  |
+    | 4             | ``omega_d`` [rad/s]                         | ``-inf``  | ``inf``  |
+    | 5 .. 5+3H-1   | preview: ``H`` future reference poses ``(dx, dy, dtheta)`` in the robot frame | ``-inf`` | ``inf`` |
+    | last 2        | previous normalized action (optional)       | ``-1``    | ``1``    |
+
+    ``e`` is computed from the *measured* pose; ``B = 2 max_position_error + 1``.
+    ``info["error"]`` holds the true error.
+
+    ## Rewards
+
+    ``r = exp(-||e_p|| / sigma_p) * (1 - w_h + w_h (1 + cos e3) / 2) * (1 - w_e effort - w_s smoothness)``
+    in ``[0, 1]`` from the true error (:mod:`wmr_gym.reward`); the terms are in
+    ``info["reward_terms"]``. Every step earns ``>= 0``, so getting lost early
+    never pays, and turning in place away from the reference earns nothing.
+
+    ## Starting State
+
+    The reference's start pose plus a random offset: position at a uniform
+    direction and distance in ``[position_min, position_max]``, heading within
+    ``+-heading_max`` (``initial_error``: ``"none"``, ``"small"`` 0.2 m / 0.2 rad,
+    ``"large"`` 0.5–2 m / 3 rad). ``reset(options={"initial_pose": (x, y, theta)})``
+    sets it. The low-level loop starts at the (saturated) nominal velocity.
+
+    ## Episode End
+
+    * Termination: the true position error ``||(e1, e2)||`` exceeds
+      ``max_position_error`` (lost track).
+    * Truncation: the reference ends (``duration / dt`` steps).
+
+    ## Arguments
+
+    | Argument            | Default         | Meaning                                                   |
+    |---------------------|-----------------|-----------------------------------------------------------|
+    | ``trajectory``      | ``"random"``    | family name, a Reference/ReferenceDistribution, or a CSV path (``t, x, y``) |
+    | ``conditions``      | ``"realistic"`` | ``"ideal"``, ``"realistic"``, ``"harsh"``, a dict or ``Conditions`` |
+    | ``robot``           | ``"pioneer3dx"``| ``"pioneer3dx"``, ``"turtlebot3_burger"``, a dict or ``RobotProfile`` |
+    | ``dt``              | ``0.05``        | control period [s]                                        |
+    | ``v_max``           | profile         | override of the driving-velocity limit [m/s]              |
+    | ``omega_max``       | profile         | override of the steering-velocity limit [rad/s]           |
+    | ``action_mode``     | ``"absolute"``  | ``"absolute"`` or ``"residual"``                          |
+    | ``render_mode``     | ``None``        | ``"rgb_array"`` or ``"human"``                            |
+    | ``initial_error``   | ``"small"``     | ``"none"``, ``"small"``, ``"large"``, a dict or ``InitialError`` |
+    | ``observation``     | ``None``        | dict/``ObservationConfig``: ``preview_steps``, ``preview_stride``, ``previous_action`` |
+    | ``reward``          | ``None``        | dict/``RewardConfig``                                     |
+    | ``trajectory_kwargs``| ``None``       | constructor arguments of the family (``speed``, ``radius``, ``start``, ``reverse``, ``duration`` ...) |
+    | ``residual_scale``  | ``0.5``         | share of the limits a residual action of 1 adds           |
+    | ``max_position_error``| ``5.0``       | termination bound [m]                                     |
+    | ``warn_infeasible`` | ``True``        | warn when a fixed reference exceeds the robot's limits    |
+
+    Unknown arguments and invalid values raise ``ValueError`` naming the field.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
+
+    def __init__(self, render_mode: str | None = None, **options: Any) -> None:
+        unknown = sorted(set(options) - set(ENV_OPTIONS))
+        if unknown:
+            raise ValueError(f"UnicycleTrackingEnv: unknown option(s) {unknown}; "
+                             f"valid options are {sorted(ENV_OPTIONS + ('render_mode',))}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: must be one of {self.metadata['render_modes']} or "
+                             f"None, got {render_mode!r}")
+        self.config: TrackingConfig = make_config(**options)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.dt)}
+        self.sim = TrackingSimulator(self.config, 1)
+        self.observation_space = observation_space(self.config, self.sim.error_bound)
+        self.action_space = action_space()
+        self._action = np.zeros((1, 2))
+        self._row = np.zeros(1, dtype=np.int64)
+        self._trail: list[NDArray[np.float64]] = []
+        self._renderer: Any = None
+        #: Offset [m] of point B to draw, or ``None`` (set it to show point B).
+        self.render_point_b: float | None = None
+
+    @property
+    def layout(self) -> ObservationLayout:
+        """Named slices of the observation vector."""
+        return self.sim.layout
+
+    @property
+    def action_map(self) -> ActionMap:
+        """The action-to-command conversion (limits and mode)."""
+        return self.config.action_map
+
+    @property
+    def dt(self) -> float:
+        """Control period [s]."""
+        return self.config.dt
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        pose = options.pop("initial_pose", None)
+        if options:
+            raise ValueError(f"reset options: unknown key(s) {sorted(options)}; valid: "
+                             f"['initial_pose']")
+        if pose is not None:
+            pose = np.asarray(pose, dtype=np.float64)
+            if pose.shape != (3,):
+                raise ValueError(f"initial_pose: expected (x, y, theta), got shape {pose.shape}")
+        self.sim.reset(self._row, [self.np_random], None if pose is None else pose[None])
+        self._trail = [self.sim.pose[0].copy()] if self.render_mode else []
+        if self.render_mode == "human":
+            self.render()
+        return self.sim.obs[0].copy(), self.sim.info(0)
+
+    def step(self, action: ArrayLike) -> tuple[NDArray[np.float32], float, bool, bool,
+                                                dict[str, Any]]:
+        """Advance one control period; see the class docstring for the pipeline.
+
+        Raises
+        ------
+        ValueError
+            If the action is not two finite numbers (the state is left untouched).
+        """
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.size != 2 or not (math.isfinite(a[0]) and math.isfinite(a[1])):
+            check_action(action)  # raises with a precise message
+        self._action[0] = a
+        sim = self.sim
+        sim.step(self._action, self._row)
+        if self.render_mode:
+            self._trail.append(sim.pose[0].copy())
+            if self.render_mode == "human":
+                self.render()
+        return (sim.obs[0].copy(), float(sim.reward[0]), bool(sim.terminated[0]),
+                bool(sim.truncated[0]), sim.info(0))
+
+    def action_to_command(self, action: ArrayLike) -> NDArray[np.float64]:
+        """SI command ``(v, omega)`` that ``action`` maps to now (before saturation)."""
+        ff = self.sim.reference_rows(slice(0, 1))[0, 3:5]
+        return self.action_map.to_command(action, ff)
+
+    def command_to_action(self, command: ArrayLike) -> NDArray[np.float32]:
+        """Normalized action for the SI command ``(v, omega)`` now."""
+        ff = self.sim.reference_rows(slice(0, 1))[0, 3:5]
+        return self.action_map.to_action(command, ff)
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
+            return None
+        from wmr_gym.rendering import TrackingRenderer
+
+        if self._renderer is None:
+            self._renderer = TrackingRenderer()
+        sim = self.sim
+        table = sim.ref_table[0, : sim.n_steps + 1]
+        frame = self._renderer.draw(table[:, :2], self._trail, sim.pose[0],
+                                    sim.reference_rows(slice(0, 1))[0], self.render_point_b)
+        if self.render_mode == "human":
+            self._renderer.show(frame, self.metadata["render_fps"])
+            return None
+        return frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

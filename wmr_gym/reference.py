@@ -1,0 +1,237 @@
+"""Reference trajectories and differential flatness (tracking-control.md §2).
+
+A :class:`Reference` gives the flat outputs ``p_d(t)`` and their first two
+time derivatives analytically. :meth:`Reference.sample` turns them into the
+reference state: ``theta_d`` (continuous in time), ``v_d`` and ``omega_d``.
+Parameters may carry leading batch axes (one reference per environment).
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numba import prange
+from numpy.typing import ArrayLike, NDArray
+
+from wmr_gym._jit import batched
+
+__all__ = ["Reference", "ReferenceDistribution", "flatness", "STOP_SPEED", "TABLE_COLUMNS"]
+
+#: Speeds below this [m/s] count as a stop: heading is held from the last motion.
+STOP_SPEED = 1e-9
+
+#: Columns of the table returned by :meth:`Reference.sample`.
+TABLE_COLUMNS = ("x_d", "y_d", "theta_d", "v_d", "omega_d")
+
+
+@batched
+def _table_kernel(p, dp, ddp, start, reverse, out):  # pragma: no cover - compiled
+    """Place local flat outputs ``(B, L, 2)`` by ``start`` and apply flatness.
+
+    Writes ``out[b, l] = (x_d, y_d, theta_d, v_d, omega_d)``; ``theta_d`` is
+    unwrapped along ``l`` and held through stops (back-filled before the
+    first motion).
+    """
+    for b in prange(p.shape[0]):
+        c, s = math.cos(start[b, 2]), math.sin(start[b, 2])
+        flip = math.pi if reverse[b] else 0.0
+        first = math.nan
+        for n in range(p.shape[1]):
+            dx = c * dp[b, n, 0] - s * dp[b, n, 1]
+            dy = s * dp[b, n, 0] + c * dp[b, n, 1]
+            ddx = c * ddp[b, n, 0] - s * ddp[b, n, 1]
+            ddy = s * ddp[b, n, 0] + c * ddp[b, n, 1]
+            out[b, n, 0] = start[b, 0] + c * p[b, n, 0] - s * p[b, n, 1]
+            out[b, n, 1] = start[b, 1] + s * p[b, n, 0] + c * p[b, n, 1]
+            speed2 = dx * dx + dy * dy
+            speed = math.sqrt(speed2)
+            if speed > STOP_SPEED:
+                out[b, n, 2] = math.atan2(dy, dx) + flip
+                out[b, n, 4] = (ddy * dx - ddx * dy) / speed2
+                if math.isnan(first):
+                    first = out[b, n, 2]
+            else:
+                out[b, n, 2] = math.nan
+                out[b, n, 4] = 0.0
+            out[b, n, 3] = -speed if reverse[b] else speed
+        theta = start[b, 2] + flip if math.isnan(first) else first
+        for n in range(p.shape[1]):
+            raw = out[b, n, 2]
+            if not math.isnan(raw):
+                theta += math.pi - (math.pi - (raw - theta)) % (2.0 * math.pi)
+            out[b, n, 2] = theta
+
+
+def _table(p: NDArray[np.float64], dp: NDArray[np.float64], ddp: NDArray[np.float64],
+           start: ArrayLike, reverse: ArrayLike) -> NDArray[np.float64]:
+    """Batched :func:`_table_kernel`: inputs ``(*batch, L, 2)``, output ``(*batch, L, 5)``."""
+    start = np.asarray(start, np.float64)
+    reverse = np.asarray(reverse, bool)
+    batch = np.broadcast_shapes(p.shape[:-2], dp.shape[:-2], ddp.shape[:-2], start.shape[:-1],
+                                reverse.shape)
+    length = np.broadcast_shapes(p.shape[-2:-1], dp.shape[-2:-1], ddp.shape[-2:-1])[0]
+
+    def flat(a: NDArray[Any], tail: tuple[int, ...]) -> NDArray[Any]:
+        return np.ascontiguousarray(np.broadcast_to(a, batch + tail).reshape((-1,) + tail))
+
+    out = np.empty((int(np.prod(batch, dtype=np.int64)), length, 5))
+    _table_kernel(out.shape[0], flat(p, (length, 2)), flat(dp, (length, 2)), flat(ddp, (length, 2)),
+                  flat(start, (3,)), flat(reverse, ()), out)
+    return out.reshape(batch + (length, 5))
+
+
+def flatness(dp: ArrayLike, ddp: ArrayLike, reverse: ArrayLike = False
+             ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Reference heading and inputs from the flat outputs' derivatives (§2).
+
+    ``v_d = +-sqrt(xdot^2 + ydot^2)``, ``theta_d = atan2(ydot, xdot) + k pi``,
+    ``omega_d = (yddot xdot - xddot ydot) / (xdot^2 + ydot^2)``.
+
+    Parameters
+    ----------
+    dp, ddp : array_like, shape (..., L, 2)
+        ``(xdot_d, ydot_d)`` [m/s] and ``(xddot_d, yddot_d)`` [m/s^2] on an
+        increasing time grid of ``L`` samples.
+    reverse : array_like of bool, shape (...)
+        Drive backwards (``k = 1``: ``v_d < 0``, ``theta_d`` turned by pi).
+
+    Returns
+    -------
+    theta_d : ndarray, shape (..., L)
+        Heading [rad], unwrapped along the grid (continuous); held through
+        stops (speed below :data:`STOP_SPEED`).
+    v_d : ndarray, shape (..., L)
+        Driving velocity [m/s], negative in reverse.
+    omega_d : ndarray, shape (..., L)
+        Steering velocity [rad/s]; 0 at stops.
+    """
+    dp = np.asarray(dp, np.float64)
+    tab = _table(np.zeros_like(dp), dp, np.asarray(ddp, np.float64), np.zeros(3), reverse)
+    return tab[..., 2], tab[..., 3], tab[..., 4]
+
+
+class Reference(abc.ABC):
+    """A twice-differentiable Cartesian reference ``p_d(t)`` for the axle midpoint.
+
+    Subclasses implement :meth:`local_flat_outputs` in a local frame whose
+    origin and axes are then placed by ``start``.
+
+    Parameters
+    ----------
+    duration : float
+        Length of the reference [s]; the episode is truncated there.
+    start : array_like, shape (..., 3)
+        Pose ``(x0 [m], y0 [m], heading0 [rad])`` of the local frame.
+    reverse : array_like of bool, shape (...)
+        Drive the path backwards (``v_d < 0``).
+    """
+
+    #: ``True`` when ``|v_d|`` stays bounded away from zero.
+    persistent: bool = True
+
+    def __init__(self, duration: float, start: ArrayLike = (0.0, 0.0, 0.0),
+                 reverse: ArrayLike = False) -> None:
+        if not (np.isfinite(duration) and duration > 0):
+            raise ValueError(f"{type(self).__name__}.duration: must be > 0 s, got {duration!r}")
+        start = np.asarray(start, dtype=np.float64)
+        if start.shape[-1:] != (3,) or not np.all(np.isfinite(start)):
+            raise ValueError(f"{type(self).__name__}.start: must be finite (x, y, heading), "
+                             f"got {start!r}")
+        self.duration = float(duration)
+        self.start = start
+        self.reverse = np.asarray(reverse, dtype=bool)
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """Leading batch axes of the parameters (``()`` for one reference)."""
+        return np.broadcast_shapes(self.start.shape[:-1], self.reverse.shape,
+                                   self._param_batch_shape())
+
+    def _param_batch_shape(self) -> tuple[int, ...]:
+        return ()
+
+    @abc.abstractmethod
+    def local_flat_outputs(self, t: NDArray[np.float64]
+                           ) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                      NDArray[np.float64]]:
+        """``p, dp, ddp`` in the local frame, each ``(*batch, L, 2)`` for ``t`` ``(L,)``."""
+
+    def flat_outputs(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                  NDArray[np.float64]]:
+        """Flat outputs in the world frame.
+
+        Parameters
+        ----------
+        t : array_like, shape (L,)
+            Times [s].
+
+        Returns
+        -------
+        p, dp, ddp : ndarray, shape (*batch, L, 2)
+            Position [m], velocity [m/s] and acceleration [m/s^2] of ``p_d``.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        p, dp, ddp = self.local_flat_outputs(t)
+        h = self.start[..., None, 2]
+        c, s = np.cos(h), np.sin(h)
+
+        def rot(u: NDArray[np.float64]) -> NDArray[np.float64]:
+            return np.stack([c * u[..., 0] - s * u[..., 1], s * u[..., 0] + c * u[..., 1]],
+                            axis=-1)
+
+        return rot(p) + self.start[..., None, :2], rot(dp), rot(ddp)
+
+    def sample(self, t: ArrayLike) -> NDArray[np.float64]:
+        """Reference state on an increasing time grid.
+
+        Parameters
+        ----------
+        t : array_like, shape (L,)
+            Increasing times [s], fine enough that ``theta_d`` moves less than
+            pi between samples (it is unwrapped along the grid).
+
+        Returns
+        -------
+        ndarray, shape (*batch, L, 5)
+            Columns :data:`TABLE_COLUMNS`: ``x_d, y_d`` [m], ``theta_d`` [rad],
+            ``v_d`` [m/s], ``omega_d`` [rad/s].
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        p, dp, ddp = self.local_flat_outputs(t)
+        return _table(p, dp, ddp, self.start, self.reverse)
+
+    def time_grid(self, dt: float, extra_steps: int = 0) -> NDArray[np.float64]:
+        """Control-period grid ``k dt`` for ``k = 0 .. n_steps + extra_steps``."""
+        return dt * np.arange(self.n_steps(dt) + 1 + extra_steps)
+
+    def n_steps(self, dt: float) -> int:
+        """Number of control periods of length ``dt`` in the reference."""
+        return int(np.floor(self.duration / dt + 1e-9))
+
+
+class ReferenceDistribution(abc.ABC):
+    """A family that draws one reference per episode from the env's ``np_random``.
+
+    A draw takes :attr:`n_uniforms` numbers ``rng.random(n_uniforms)`` from
+    each generator and maps them with :meth:`from_uniforms`.
+    """
+
+    duration: float
+
+    @property
+    @abc.abstractmethod
+    def n_uniforms(self) -> int:
+        """Uniform numbers that one reference takes."""
+
+    @abc.abstractmethod
+    def from_uniforms(self, u: NDArray[np.float64]) -> Reference:
+        """References (batch axis first) from uniforms ``(B, n_uniforms)``."""
+
+    def draw(self, rngs: Sequence[np.random.Generator]) -> Reference:
+        """Draw ``len(rngs)`` references (batch axis first), one per generator."""
+        return self.from_uniforms(np.stack([rng.random(self.n_uniforms) for rng in rngs])
+                                  if len(rngs) else np.zeros((0, self.n_uniforms)))

@@ -1,0 +1,220 @@
+"""Batched simulation state: the one engine behind the single and the vector env.
+
+:class:`TrackingSimulator` owns the state of ``num_envs`` robots as arrays,
+draws each episode's randomness from the generator of the env that owns the
+row, and advances rows with the compiled kernel of :mod:`wmr_gym._kernel`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wmr_gym import _kernel
+from wmr_gym.config import TrackingConfig
+from wmr_gym.kinematics import saturate_velocity, wrap_angle
+from wmr_gym.reference import Reference
+from wmr_gym.reward import REWARD_TERMS
+
+__all__ = ["TrackingSimulator"]
+
+
+class TrackingSimulator:
+    """State and physics of ``num_envs`` tracking robots.
+
+    Parameters
+    ----------
+    config : TrackingConfig
+        The task.
+    num_envs : int
+        Number of robots (rows).
+    """
+
+    def __init__(self, config: TrackingConfig, num_envs: int = 1) -> None:
+        if not (isinstance(num_envs, int) and num_envs >= 1):
+            raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
+        self.config = config
+        self.num_envs = n = num_envs
+        self.layout = config.layout
+        obs_cfg = config.observation
+        self.n_steps = config.n_steps
+        extra = obs_cfg.preview_steps * obs_cfg.preview_stride
+        self._grid = config.dt * np.arange(self.n_steps + 1 + extra)
+        ref = config.reference
+        if isinstance(ref, Reference):
+            self.ref_table = np.ascontiguousarray(ref.sample(self._grid).reshape(1, -1, 5))
+        else:
+            self.ref_table = np.zeros((n, self._grid.size, 5))
+        cond, robot = config.conditions, config.robot
+        self.pose = np.zeros((n, 3))
+        self.vel = np.zeros((n, 2))
+        self.delay = np.zeros((n, cond.delay_steps, 2))
+        self.k = np.zeros(n, dtype=np.int64)
+        self.slip = np.ones((n, 2))
+        self.keys = np.zeros(n, dtype=np.uint64)
+        self.prev_cmd = np.zeros((n, 2))
+        self.prev_act = np.zeros((n, 2))
+        self.meas = np.zeros((n, 3))
+        self.obs = np.zeros((n, self.layout.size), dtype=np.float32)
+        self.reward = np.zeros(n)
+        self.terminated = np.zeros(n, dtype=bool)
+        self.truncated = np.zeros(n, dtype=bool)
+        self.command = np.zeros((n, 2))
+        self.executed = np.zeros((n, 2))
+        self.error = np.zeros((n, 3))
+        self.terms = np.zeros((n, len(REWARD_TERMS)))
+        self.ref_now = np.zeros((n, 5))
+        self.all_rows = np.arange(n, dtype=np.int64)
+        self.rim_speed_max = robot.wheel_linear_speed_max if cond.wheel_limits else 0.0
+        self.params = self._kernel_params()
+
+    def _kernel_params(self) -> NDArray[np.float64]:
+        c = self.config
+        cond, robot, rw, ob = c.conditions, c.robot, c.reward, c.observation
+        h = c.dt / cond.substeps
+        values = {
+            "dt": c.dt,
+            "substeps": cond.substeps,
+            "lag_alpha": 1.0 - math.exp(-h / cond.lag_tau) if cond.lag_tau > 0 else 1.0,
+            "dv_max": robot.accel_max * h if cond.accel_limits else math.inf,
+            "dw_max": robot.alpha_max * h if cond.accel_limits else math.inf,
+            "rim_speed_max": self.rim_speed_max,
+            "track_width": robot.track_width,
+            "v_max": robot.v_max,
+            "omega_max": robot.omega_max,
+            "residual": float(c.action_mode == "residual"),
+            "residual_scale": c.residual_scale,
+            "noise_v": cond.process_noise_v,
+            "noise_omega": cond.process_noise_omega,
+            "noise_xy": cond.loc_noise_xy,
+            "noise_theta": cond.loc_noise_theta,
+            "max_position_error": c.max_position_error,
+            "reward_scale": rw.position_scale,
+            "reward_heading": rw.heading_weight,
+            "reward_effort": rw.effort_weight,
+            "reward_smooth": rw.smoothness_weight,
+            "preview_steps": ob.preview_steps,
+            "preview_stride": ob.preview_stride,
+            "previous_action": float(ob.previous_action),
+            "error_bound": self.error_bound,
+        }
+        par = _kernel.new_params()
+        for name, value in values.items():
+            par[_kernel.PARAMS[name]] = value
+        return par
+
+    @property
+    def error_bound(self) -> float:
+        """Bound [m] on the observed ``|e1|, |e2|``: ``2 max_position_error + 1``."""
+        return 2.0 * self.config.max_position_error + 1.0
+
+    def reset(self, rows: NDArray[np.int64], rngs: Sequence[np.random.Generator],
+              initial_poses: NDArray[np.float64] | None = None) -> None:
+        """Start new episodes in ``rows``, one generator per row.
+
+        Each generator makes one call, ``rng.random(6 + m)``: initial offset
+        radius, direction and heading; slip on v and omega; the 53-bit noise
+        key; then the ``m`` uniforms of the reference when it is a
+        distribution (``m = 0`` otherwise).
+
+        Parameters
+        ----------
+        rows : ndarray of int, shape (m,)
+        rngs : sequence of m generators
+        initial_poses : ndarray, shape (m, 3), optional
+            Start poses ``(x, y, theta)`` that replace the random offset.
+        """
+        rows = np.asarray(rows, dtype=np.int64)
+        c = self.config
+        ref = c.reference
+        n_ref = 0 if isinstance(ref, Reference) else ref.n_uniforms
+        u = np.stack([rng.random(6 + n_ref) for rng in rngs]) if len(rngs) else np.zeros(
+            (0, 6 + n_ref))
+        self.keys[rows] = (u[:, 5] * 2.0**53).astype(np.uint64)
+        if not isinstance(ref, Reference):
+            self.ref_table[rows] = ref.from_uniforms(u[:, 6:]).sample(self._grid)
+        first = self.ref_table[rows if self.ref_table.shape[0] > 1 else np.zeros_like(rows), 0]
+        ie = c.initial_error
+        radius = ie.position_min + (ie.position_max - ie.position_min) * u[:, 0]
+        angle = 2 * np.pi * u[:, 1]
+        start = first[:, :3].copy()
+        start[:, 0] += radius * np.cos(angle)
+        start[:, 1] += radius * np.sin(angle)
+        start[:, 2] = wrap_angle(start[:, 2] + ie.heading_max * (2 * u[:, 2] - 1))
+        if initial_poses is not None:
+            start = np.asarray(initial_poses, dtype=np.float64).reshape(rows.size, 3)
+            if not np.all(np.isfinite(start)):
+                raise ValueError(f"initial_pose: must be finite (x, y, theta), got {start}")
+        self.pose[rows] = start
+        cond = c.conditions
+        self.slip[rows, 0] = 1.0 + cond.slip_v * (2 * u[:, 3] - 1)
+        self.slip[rows, 1] = 1.0 + cond.slip_omega * (2 * u[:, 4] - 1)
+        ff = first[:, 3:5]
+        c0 = saturate_velocity(ff[:, 0], ff[:, 1], c.robot.v_max, c.robot.omega_max,
+                               self.rim_speed_max, c.robot.track_width)
+        self.vel[rows] = c0
+        self.delay[rows] = c0[:, None, :]
+        self.prev_cmd[rows] = c0
+        self.prev_act[rows] = c.action_map.to_action(c0, ff)
+        self.k[rows] = 0
+        self.reward[rows] = 0.0
+        self.terminated[rows] = False
+        self.truncated[rows] = False
+        self.command[rows] = c0
+        self.executed[rows] = c0
+        self.terms[rows] = 0.0
+        _kernel.observe_rows(rows, self.k, self.pose, self.keys, self.prev_act, self.ref_table,
+                             self.params, self.meas, self.obs, self.error, self.ref_now)
+
+    def step(self, actions: NDArray[Any], rows: NDArray[np.int64] | None = None) -> None:
+        """Advance ``rows`` (all by default) by one control period.
+
+        ``actions`` is ``(num_envs, 2)``; rows not stepped keep their state.
+        Results are left in ``obs``, ``reward``, ``terminated``, ``truncated``,
+        ``command``, ``executed``, ``error`` and ``terms``.
+        """
+        _kernel.step_rows(self.all_rows if rows is None else rows, actions, self.pose, self.vel,
+                          self.delay, self.k, self.slip, self.keys, self.prev_cmd,
+                          self.prev_act, self.ref_table, self.n_steps, self.params, self.meas,
+                          self.obs, self.reward, self.terminated, self.truncated, self.command,
+                          self.executed, self.error, self.terms, self.ref_now)
+
+    def reference_rows(self, rows: NDArray[np.int64] | slice) -> NDArray[np.float64]:
+        """Current reference state ``(num_rows, 5)`` (:data:`~wmr_gym.reference.TABLE_COLUMNS`)."""
+        return self.ref_now[rows].copy()
+
+    def info(self, i: int) -> dict[str, Any]:
+        """The ``info`` dict of row ``i`` (copies)."""
+        ref = self.ref_now[i]
+        terms = self.terms[i].tolist()
+        return {
+            "pose": self.pose[i].copy(),
+            "measured_pose": self.meas[i].copy(),
+            "reference_pose": ref[:3].copy(),
+            "reference_velocity": ref[3:5].copy(),
+            "command": self.command[i].copy(),
+            "velocity": self.executed[i].copy(),
+            "error": self.error[i].copy(),
+            "time": float(self.k[i]) * self.config.dt,
+            "reward_terms": dict(zip(REWARD_TERMS, terms, strict=True)),
+        }
+
+    def batch_info(self, rows: NDArray[np.int64] | slice = slice(None)) -> dict[str, Any]:
+        """The ``info`` arrays of ``rows`` (copies), keys as in :meth:`info`."""
+        ref = self.reference_rows(rows)
+        return {
+            "pose": self.pose[rows].copy(),
+            "measured_pose": self.meas[rows].copy(),
+            "reference_pose": ref[:, :3],
+            "reference_velocity": ref[:, 3:5],
+            "command": self.command[rows].copy(),
+            "velocity": self.executed[rows].copy(),
+            "error": self.error[rows].copy(),
+            "time": self.k[rows] * self.config.dt,
+            "reward_terms": {name: self.terms[rows, j].copy()
+                             for j, name in enumerate(REWARD_TERMS)},
+        }

@@ -1,0 +1,186 @@
+"""Native vector version of the tracking env: N robots as numpy arrays, one process."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import ArrayLike, NDArray
+
+from wmr_gym.actions import ActionMap
+from wmr_gym.config import TrackingConfig, make_config
+from wmr_gym.env import ENV_OPTIONS, action_space, check_action, observation_space
+from wmr_gym.observation import ObservationLayout
+from wmr_gym.simulator import TrackingSimulator
+
+__all__ = ["UnicycleTrackingVectorEnv"]
+
+
+class UnicycleTrackingVectorEnv(VectorEnv):
+    """``num_envs`` copies of :class:`~wmr_gym.env.UnicycleTrackingEnv`, batched.
+
+    It runs the same :class:`~wmr_gym.simulator.TrackingSimulator` kernel as
+    the single env: with ``reset(seed=s)``, row ``i`` follows exactly the
+    trajectory of a single env reset with ``seed=s + i`` and given the same
+    actions.
+
+    Parameters
+    ----------
+    num_envs : int
+        Number of robots.
+    autoreset_mode : AutoresetMode or str
+        ``"next_step"`` (Gymnasium's default) or ``"same_step"`` (what SB3
+        needs: the returned observation of a finished row is already the
+        first of its next episode; the last one is in ``info["final_obs"]``
+        and its info in ``info["final_info"]``).
+    render_mode : str, optional
+        ``"rgb_array"`` renders row 0.
+    **options
+        The single env's arguments (``trajectory``, ``conditions``, ...).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20,
+                "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, autoreset_mode: AutoresetMode | str =
+                 AutoresetMode.NEXT_STEP, render_mode: str | None = None,
+                 **options: Any) -> None:
+        unknown = sorted(set(options) - set(ENV_OPTIONS))
+        if unknown:
+            raise ValueError(f"UnicycleTrackingVectorEnv: unknown option(s) {unknown}; "
+                             f"valid options are {sorted(ENV_OPTIONS)}")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError as exc:
+            raise ValueError(f"autoreset_mode: must be 'next_step' or 'same_step', got "
+                             f"{autoreset_mode!r}") from exc
+        if mode == AutoresetMode.DISABLED:
+            raise ValueError("autoreset_mode: 'disabled' is not supported")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: must be 'rgb_array' or None, got {render_mode!r}")
+        self.config: TrackingConfig = make_config(**options)
+        self.num_envs = num_envs
+        self.sim = TrackingSimulator(self.config, num_envs)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "autoreset_mode": mode,
+                         "render_fps": round(1.0 / self.config.dt)}
+        self.autoreset_mode = mode
+        self.single_observation_space = observation_space(self.config, self.sim.error_bound)
+        self.single_action_space = action_space()
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._rngs = [seeding.np_random()[0] for _ in range(num_envs)]
+        self._needs_reset = np.zeros(num_envs, dtype=bool)
+        self._renderer: Any = None
+
+    @property
+    def layout(self) -> ObservationLayout:
+        """Named slices of each row's observation."""
+        return self.sim.layout
+
+    @property
+    def action_map(self) -> ActionMap:
+        return self.config.action_map
+
+    @property
+    def dt(self) -> float:
+        return self.config.dt
+
+    @property
+    def np_random_generators(self) -> list[np.random.Generator]:
+        """The per-row generators (row ``i`` is seeded with ``seed + i``)."""
+        return self._rngs
+
+    def reset(self, *, seed: int | list[int | None] | None = None,
+              options: dict[str, Any] | None = None
+              ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Reset every row.
+
+        ``seed`` may be an int (row ``i`` gets ``seed + i``) or one seed per
+        row. ``options={"initial_pose": poses}`` takes a ``(3,)`` pose for all
+        rows or ``(num_envs, 3)`` poses.
+        """
+        n = self.num_envs
+        if seed is not None:
+            seeds = [seed + i for i in range(n)] if isinstance(seed, int) else list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed: expected {n} seeds, got {len(seeds)}")
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+            self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
+        options = dict(options or {})
+        pose = options.pop("initial_pose", None)
+        if options:
+            raise ValueError(f"reset options: unknown key(s) {sorted(options)}; valid: "
+                             f"['initial_pose']")
+        if pose is not None:
+            pose = np.broadcast_to(np.asarray(pose, dtype=np.float64), (n, 3))
+        self.sim.reset(self.sim.all_rows, self._rngs, pose)
+        self._needs_reset[:] = False
+        return self.sim.obs.copy(), self._infos(self.sim.all_rows)
+
+    def _infos(self, rows: NDArray[np.int64] | slice) -> dict[str, Any]:
+        info = self.sim.batch_info(rows)
+        mask = np.ones(self.num_envs, dtype=bool)
+        out: dict[str, Any] = {}
+        for key, value in info.items():
+            if isinstance(value, dict):
+                value = {**value, **{f"_{k}": mask for k in value}}
+            out[key], out[f"_{key}"] = value, mask
+        return out
+
+    def step(self, actions: ArrayLike) -> tuple[NDArray[np.float32], NDArray[np.float64],
+                                                 NDArray[np.bool_], NDArray[np.bool_],
+                                                 dict[str, Any]]:
+        """Step every row; finished rows are reset as ``autoreset_mode`` says.
+
+        Raises
+        ------
+        ValueError
+            If ``actions`` is not ``(num_envs, 2)`` finite numbers (nothing is stepped).
+        """
+        acts = check_action(actions, (self.num_envs,))
+        sim = self.sim
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._needs_reset.any():
+            done_rows = np.flatnonzero(self._needs_reset)
+            live = np.flatnonzero(~self._needs_reset)
+            sim.step(acts, live)
+            sim.reset(done_rows, [self._rngs[i] for i in done_rows])
+        else:
+            sim.step(acts)
+        done = sim.terminated | sim.truncated
+        infos = self._infos(slice(None))
+        obs = sim.obs.copy()
+        rewards = sim.reward.copy()
+        terminated, truncated = sim.terminated.copy(), sim.truncated.copy()
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+            rows = np.flatnonzero(done)
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in rows:
+                final_obs[i] = obs[i].copy()
+            infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+            infos["final_info"] = {k: v for k, v in infos.items() if not k.startswith(
+                ("final", "_final"))}
+            infos["_final_info"] = done.copy()
+            sim.reset(rows, [self._rngs[i] for i in rows])
+            obs[rows] = sim.obs[rows]
+        self._needs_reset = done
+        return obs, rewards, terminated, truncated, infos
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """Frame of row 0 (reference, robot and current reference point)."""
+        if self.render_mode is None:
+            return None
+        from wmr_gym.rendering import TrackingRenderer
+
+        if self._renderer is None:
+            self._renderer = TrackingRenderer()
+        sim = self.sim
+        table = sim.ref_table[0, : sim.n_steps + 1]
+        return self._renderer.draw(table[:, :2], [], sim.pose[0],
+                                   sim.reference_rows(slice(0, 1))[0])
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._renderer = None
