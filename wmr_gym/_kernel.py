@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from numba import prange
 
 from wmr_gym._jit import batched, jit
@@ -42,7 +41,7 @@ PARAMS = {
             "v_max", "omega_max", "residual", "residual_scale", "noise_v", "noise_omega",
             "noise_xy", "noise_theta", "max_position_error", "reward_scale", "reward_heading",
             "reward_effort", "reward_smooth", "preview_steps", "preview_stride",
-            "previous_action", "error_bound",
+            "previous_action", "error_bound", "v_d_bound", "omega_d_bound", "preview_bound",
         )
     )
 }
@@ -50,7 +49,7 @@ N_PARAMS = len(PARAMS)
 
 _DT, _SUB, _ALPHA, _DV, _DW, _RIM, _TRACK, _VMAX, _WMAX, _RES, _RSCALE = range(11)
 _NV, _NW, _NXY, _NTH, _MAXERR, _RWS, _RWH, _RWE, _RWS2, _PREV, _STRIDE = range(11, 22)
-_PACT, _EBOUND = 22, 23
+_PACT, _EBOUND, _VDB, _WDB, _PVB = 22, 23, 24, 25, 26
 
 
 @jit
@@ -78,15 +77,17 @@ def _observe(i, k, pose, keys, ref, r, par, meas, obs, error, ref_now):
     obs[i, 0] = min(bound, max(-bound, m1))
     obs[i, 1] = min(bound, max(-bound, m2))
     obs[i, 2] = m3
-    obs[i, 3] = ref[r, kk, 3]
-    obs[i, 4] = ref[r, kk, 4]
+    obs[i, 3] = min(par[_VDB], max(-par[_VDB], ref[r, kk, 3]))
+    obs[i, 4] = min(par[_WDB], max(-par[_WDB], ref[r, kk, 4]))
     col = 5
     stride = int(par[_STRIDE])
     for j in range(1, int(par[_PREV]) + 1):
         idx = min(k + j * stride, last)
         p1, p2, p3 = tracking_error_scalar(mx, my, mth, ref[r, idx, 0], ref[r, idx, 1],
                                            ref[r, idx, 2])
-        obs[i, col], obs[i, col + 1], obs[i, col + 2] = p1, p2, p3
+        pb = par[_PVB]
+        obs[i, col], obs[i, col + 1] = min(pb, max(-pb, p1)), min(pb, max(-pb, p2))
+        obs[i, col + 2] = p3
         col += 3
     return col
 

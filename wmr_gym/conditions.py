@@ -46,7 +46,8 @@ class Conditions:
         (wheel slip, wrong wheel radius or track width).
     process_noise_v, process_noise_omega
         Standard deviation of white noise added to the executed ``v`` [m/s]
-        and ``omega`` [rad/s], drawn every control period (approximately Gaussian, bounded at 3.46 sigma).
+        and ``omega`` [rad/s], drawn every control period (approximately
+        Gaussian, bounded at 3.46 sigma).
     loc_noise_xy, loc_noise_theta
         Standard deviation of the localization error on the measured position
         [m] and heading [rad]; the observation is computed from the measured

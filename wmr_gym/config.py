@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 import warnings
 from collections.abc import Mapping
@@ -135,13 +136,15 @@ class TrackingConfig:
         require(self.reference.duration >= self.dt, "env", "trajectory",
                 f"reference lasts {self.reference.duration} s, less than dt = {self.dt} s")
 
-    @property
+    @functools.cached_property
     def action_map(self) -> ActionMap:
+        """Action-to-command conversion of this task."""
         return ActionMap(self.robot.v_max, self.robot.omega_max, self.action_mode,
                          self.residual_scale)
 
-    @property
+    @functools.cached_property
     def layout(self) -> ObservationLayout:
+        """Observation layout of this task."""
         return ObservationLayout.from_config(self.observation)
 
     @property

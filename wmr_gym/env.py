@@ -22,13 +22,19 @@ ENV_OPTIONS = ("trajectory", "conditions", "robot", "dt", "v_max", "omega_max", 
                "max_position_error", "warn_infeasible")
 
 
-def observation_space(config: TrackingConfig, error_bound: float) -> spaces.Box:
-    """The flat ``float32`` observation Box of a configuration (see the env docstring)."""
-    layout = config.layout
-    high = np.full(layout.size, np.inf, dtype=np.float32)
-    high[0:2] = error_bound
+def observation_space(sim: TrackingSimulator) -> spaces.Box:
+    """The flat ``float32`` observation Box of a simulator (see the env docstring)."""
+    layout = sim.layout
+    v_b, w_b, p_b = sim.observation_bounds
+    high = np.zeros(layout.size, dtype=np.float64)
+    high[0:2] = sim.error_bound
     high[2] = np.pi
+    high[layout.feedforward] = (v_b, w_b)
+    preview = high[layout.preview].reshape(-1, 3)
+    preview[:] = (p_b, p_b, np.pi)
+    high[layout.preview] = preview.ravel()
     high[layout.previous_action] = 1.0
+    high = high.astype(np.float32)
     return spaces.Box(-high, high, dtype=np.float32)
 
 
@@ -84,12 +90,13 @@ class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | 0             | ``e1``: error along the heading [m]         | ``-B``    | ``B``    |
     | 1             | ``e2``: error to the left [m]               | ``-B``    | ``B``    |
     | 2             | ``e3 = theta_d - theta`` wrapped [rad]      | ``-pi``   | ``pi``   |
-    | 3             | ``v_d`` [m/s]                               | ``-inf``  | ``inf``  |
-    | 4             | ``omega_d`` [rad/s]                         | ``-inf``  | ``inf``  |
-    | 5 .. 5+3H-1   | preview: ``H`` future reference poses ``(dx, dy, dtheta)`` in the robot frame | ``-inf`` | ``inf`` |
+    | 3             | ``v_d`` [m/s]                               | ``-10 v_max`` | ``10 v_max`` |
+    | 4             | ``omega_d`` [rad/s]                         | ``-10 omega_max`` | ``10 omega_max`` |
+    | 5 .. 5+3H-1   | preview: ``H`` future reference poses ``(dx, dy, dtheta)`` in the robot frame | ``-P``, ``-pi`` | ``P``, ``pi`` |
     | last 2        | previous normalized action (optional)       | ``-1``    | ``1``    |
 
-    ``e`` is computed from the *measured* pose; ``B = 2 max_position_error + 1``.
+    ``e`` is computed from the *measured* pose; ``B = 2 max_position_error + 1``,
+    ``P = B + 10 v_max H stride dt``; values beyond a bound are clipped to it.
     ``info["error"]`` holds the true error.
 
     ## Rewards
@@ -154,7 +161,7 @@ class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.dt)}
         self.sim = TrackingSimulator(self.config, 1)
-        self.observation_space = observation_space(self.config, self.sim.error_bound)
+        self.observation_space = observation_space(self.sim)
         self.action_space = action_space()
         self._action = np.zeros((1, 2))
         self._row = np.zeros(1, dtype=np.int64)

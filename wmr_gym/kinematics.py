@@ -232,8 +232,9 @@ def saturation_factor_scalar(
     ``rim_speed_max > 0``, the wheel diamond ``|v| + |omega| d / 2 <= r w_max``.
     """
     f = 1.0
-    av = abs(v)
-    aw = abs(omega)
+    # the max() keeps divisions that the compiler may evaluate early away from 0
+    av = max(abs(v), 1e-300)
+    aw = max(abs(omega), 1e-300)
     if av > v_max:
         f = v_max / av
     if aw * f > omega_max:

@@ -101,6 +101,8 @@ class TrackingSimulator:
             "preview_stride": ob.preview_stride,
             "previous_action": float(ob.previous_action),
             "error_bound": self.error_bound,
+            **dict(zip(("v_d_bound", "omega_d_bound", "preview_bound"), self.observation_bounds,
+                       strict=True)),
         }
         par = _kernel.new_params()
         for name, value in values.items():
@@ -111,6 +113,15 @@ class TrackingSimulator:
     def error_bound(self) -> float:
         """Bound [m] on the observed ``|e1|, |e2|``: ``2 max_position_error + 1``."""
         return 2.0 * self.config.max_position_error + 1.0
+
+    @property
+    def observation_bounds(self) -> tuple[float, float, float]:
+        """Bounds on the observed ``|v_d|`` [m/s], ``|omega_d|`` [rad/s] (10x the
+        limits) and preview ``|dx|, |dy|`` [m]; values beyond are clipped."""
+        c = self.config
+        horizon = c.observation.preview_steps * c.observation.preview_stride * c.dt
+        return (10.0 * c.robot.v_max, 10.0 * c.robot.omega_max,
+                self.error_bound + 10.0 * c.robot.v_max * horizon)
 
     def reset(self, rows: NDArray[np.int64], rngs: Sequence[np.random.Generator],
               initial_poses: NDArray[np.float64] | None = None) -> None:

@@ -7,12 +7,9 @@ their derivatives are closed forms. Speeds are in m/s, sizes in m, times in s.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
-
 from numba import prange
+from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym._jit import batched
 from wmr_gym.reference import Reference, ReferenceDistribution

@@ -52,11 +52,13 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         if unknown:
             raise ValueError(f"UnicycleTrackingVectorEnv: unknown option(s) {unknown}; "
                              f"valid options are {sorted(ENV_OPTIONS)}")
-        try:
-            mode = AutoresetMode(autoreset_mode)
-        except ValueError as exc:
+        names = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
+                 "disabled": AutoresetMode.DISABLED}
+        mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else names.get(
+            str(autoreset_mode).lower())
+        if mode is None:
             raise ValueError(f"autoreset_mode: must be 'next_step' or 'same_step', got "
-                             f"{autoreset_mode!r}") from exc
+                             f"{autoreset_mode!r}")
         if mode == AutoresetMode.DISABLED:
             raise ValueError("autoreset_mode: 'disabled' is not supported")
         if render_mode not in (None, "rgb_array"):
@@ -68,7 +70,7 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         self.metadata = {**self.metadata, "autoreset_mode": mode,
                          "render_fps": round(1.0 / self.config.dt)}
         self.autoreset_mode = mode
-        self.single_observation_space = observation_space(self.config, self.sim.error_bound)
+        self.single_observation_space = observation_space(self.sim)
         self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)

@@ -1,0 +1,171 @@
+"""The single env: API conformance, determinism, info, bad input, rendering."""
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from wmr_gym import ENV_ID, UnicycleTrackingEnv
+
+OPTS = [
+    {},
+    {"conditions": "ideal", "trajectory": "circle"},
+    {"conditions": "harsh", "trajectory": "figure_eight", "action_mode": "residual",
+     "observation": {"preview_steps": 3, "previous_action": True}},
+]
+
+
+@pytest.mark.parametrize("opts", OPTS)
+def test_gymnasium_check_env_is_silent(opts):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(gym.make(ENV_ID, **opts).unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("opts", OPTS)
+def test_sb3_check_env_is_silent(opts):
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_checker.check_env(UnicycleTrackingEnv(**opts), warn=True)
+
+
+def test_make_without_import_and_passive_checker_silent():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gym.make("wmr_gym:wmr_gym/UnicycleTracking-v0")
+        env.reset(seed=0)
+        for _ in range(5):
+            env.step(env.action_space.sample())
+
+
+def rollout(env, seed, n=60):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    out = [obs]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+        out.append(np.r_[obs, r, info["pose"]])
+        if term or trunc:
+            break
+    return out
+
+
+def test_seeded_determinism_and_pickling():
+    env = gym.make(ENV_ID)
+    a = rollout(env, 3)
+    b = rollout(env, 3)
+    c = rollout(env, 4)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert not np.array_equal(a[1], c[1])
+    env2 = pickle.loads(pickle.dumps(env))
+    for x, y in zip(rollout(env2, 3), a, strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_info_contents_and_initial_pose():
+    env = UnicycleTrackingEnv(trajectory="line", conditions="ideal")
+    obs, info = env.reset(seed=0, options={"initial_pose": (0.0, -0.5, 0.0)})
+    for key in ("pose", "reference_pose", "reference_velocity", "command", "error",
+                "measured_pose", "velocity", "reward_terms", "time"):
+        assert key in info
+    np.testing.assert_allclose(info["pose"], [0, -0.5, 0])
+    np.testing.assert_allclose(info["error"], [0, 0.5, 0], atol=1e-12)
+    np.testing.assert_allclose(obs[env.layout.error], [0, 0.5, 0], atol=1e-7)
+    np.testing.assert_allclose(obs[env.layout.feedforward], [0.5, 0.0], atol=1e-7)
+    obs, r, term, trunc, info = env.step(env.command_to_action([0.5, 0.0]))
+    np.testing.assert_allclose(info["command"], [0.5, 0.0], atol=1e-6)
+    np.testing.assert_allclose(info["pose"], [0.025, -0.5, 0.0], atol=1e-6)
+    assert 0.0 <= r <= 1.0 and set(info["reward_terms"]) == {"tracking", "heading", "effort",
+                                                              "smoothness"}
+
+
+def test_action_conversion_both_ways():
+    env = UnicycleTrackingEnv(trajectory="circle", action_mode="residual")
+    env.reset(seed=0)
+    cmd = np.array([0.6, 0.1])
+    np.testing.assert_allclose(env.action_to_command(env.command_to_action(cmd)), cmd, atol=1e-6)
+    env = UnicycleTrackingEnv(trajectory="circle")
+    env.reset(seed=0)
+    np.testing.assert_allclose(env.action_to_command([1.0, -1.0]),
+                               [env.action_map.v_max, -env.action_map.omega_max])
+
+
+def test_truncation_at_reference_end_and_termination_when_lost():
+    env = UnicycleTrackingEnv(trajectory="line", conditions="ideal",
+                              trajectory_kwargs={"duration": 2.0})
+    env.reset(seed=0)
+    for k in range(40):
+        _, _, term, trunc, _ = env.step(env.command_to_action([0.5, 0.0]))
+        assert not term
+        assert trunc == (k == 39)
+    env = UnicycleTrackingEnv(trajectory="line", conditions="ideal", max_position_error=1.0)
+    env.reset(seed=0)
+    for _ in range(200):
+        _, r, term, _, info = env.step(np.array([-1.0, 0.0], np.float32))  # drive away
+        if term:
+            break
+    assert term and np.hypot(*info["error"][:2]) > 1.0
+
+
+def test_bad_actions_leave_state_untouched():
+    env = UnicycleTrackingEnv()
+    env.reset(seed=0)
+    before = env.sim.pose.copy(), env.sim.k.copy()
+    for bad in ([np.nan, 0.0], [0.0, np.inf], [1.0], [[1.0, 2.0]] * 2):
+        with pytest.raises(ValueError, match="action"):
+            env.step(np.array(bad, dtype=np.float32))
+    np.testing.assert_array_equal(env.sim.pose, before[0])
+    np.testing.assert_array_equal(env.sim.k, before[1])
+    _, _, _, _, info = env.step(np.array([5.0, -7.0], np.float32))  # clipped, not an error
+    assert abs(info["command"][0]) <= env.action_map.v_max + 1e-12
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"dt": 0.0}, "dt"), ({"dt": -1}, "dt"), ({"v_max": -1.0}, "v_max"),
+    ({"omega_max": 0}, "omega_max"), ({"foo": 1}, "foo"), ({"trajectory": "zigzag"}, "trajectory"),
+    ({"conditions": {"lag_tau": -0.1}}, "lag_tau"), ({"conditions": {"bogus": 1}}, "bogus"),
+    ({"conditions": "stormy"}, "conditions"), ({"robot": {"wheel_radius": 0}}, "wheel_radius"),
+    ({"action_mode": "delta"}, "action_mode"),
+    ({"conditions": {"delay_steps": 1.5}}, "delay_steps"),
+    ({"initial_error": {"position_min": 2, "position_max": 1}}, "position_min"),
+    ({"observation": {"preview_steps": -1}}, "preview_steps"),
+    ({"reward": {"heading_weight": 2}}, "heading_weight"),
+    ({"trajectory_kwargs": {"radius": -2}, "trajectory": "circle"}, "radius"),
+    ({"render_mode": "ascii"}, "render_mode"),
+])
+def test_invalid_configuration_names_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        gym.make(ENV_ID, **kwargs)
+
+
+def test_infeasible_reference_warns_with_numbers():
+    with pytest.warns(UserWarning, match="above the limit"):
+        UnicycleTrackingEnv(trajectory="circle", robot="turtlebot3_burger",
+                            trajectory_kwargs={"speed": 0.5})
+
+
+def test_csv_trajectory_path(tmp_path):
+    t = np.linspace(0, 10, 51)
+    path = tmp_path / "lap.csv"
+    np.savetxt(path, np.c_[t, 0.3 * t, 0.5 * np.sin(0.3 * t)], delimiter=",", header="t,x,y",
+               comments="")
+    env = gym.make(ENV_ID, trajectory=str(path), conditions="ideal")
+    env.reset(seed=0)
+    assert env.unwrapped.sim.n_steps == 200
+
+
+def test_rgb_array_rendering():
+    env = gym.make(ENV_ID, render_mode="rgb_array", trajectory="square")
+    env.reset(seed=0)
+    env.unwrapped.render_point_b = 0.2
+    for _ in range(3):
+        env.step(env.action_space.sample())
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.std() > 5  # something drawn
+    env.close()

@@ -1,0 +1,95 @@
+"""Native vector env: equivalence with the single env, autoreset semantics, make_vec."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+from wmr_gym import ENV_ID, UnicycleTrackingEnv, UnicycleTrackingVectorEnv
+
+
+@pytest.mark.parametrize("opts", [{}, {"conditions": "harsh", "trajectory": "sinusoid",
+                                       "observation": {"preview_steps": 2,
+                                                       "previous_action": True}}])
+def test_rows_equal_single_envs_for_the_same_seeds(opts):
+    n, steps, seed = 5, 120, 11
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (steps, n, 2)).astype(np.float32)
+    venv = gym.make_vec(ENV_ID, num_envs=n, autoreset_mode="same_step", **opts)
+    obs, _ = venv.reset(seed=seed)
+    v_obs, v_pose = [obs], []
+    for k in range(steps):
+        obs, _, term, trunc, info = venv.step(actions[k])
+        v_obs.append(obs)
+        v_pose.append(info["pose"])
+    for i in range(n):
+        env = UnicycleTrackingEnv(**opts)
+        obs, _ = env.reset(seed=seed + i)
+        np.testing.assert_array_equal(obs, v_obs[0][i])
+        for k in range(steps):
+            obs, _, term, trunc, info = env.step(actions[k, i])
+            if term or trunc:
+                break  # the vector row autoresets here; compared up to the episode end
+            np.testing.assert_array_equal(obs, v_obs[k + 1][i])
+            np.testing.assert_array_equal(info["pose"], v_pose[k][i])
+
+
+def test_next_step_autoreset():
+    venv = UnicycleTrackingVectorEnv(3, trajectory="line", conditions="ideal",
+                                     trajectory_kwargs={"duration": 0.5})
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    venv.reset(seed=0)
+    zero = np.zeros((3, 2), np.float32)
+    for k in range(10):
+        obs, rew, term, trunc, info = venv.step(zero)
+        assert trunc.all() == (k == 9)
+    obs, rew, term, trunc, info = venv.step(zero)  # the reset step
+    np.testing.assert_array_equal(rew, 0.0)
+    assert not (term | trunc).any()
+    np.testing.assert_array_equal(info["time"], 0.0)
+
+
+def test_same_step_autoreset_gives_final_obs():
+    venv = UnicycleTrackingVectorEnv(2, autoreset_mode=AutoresetMode.SAME_STEP,
+                                     trajectory="line", conditions="ideal",
+                                     trajectory_kwargs={"duration": 0.5})
+    venv.reset(seed=0)
+    for _ in range(10):
+        obs, rew, term, trunc, info = venv.step(np.zeros((2, 2), np.float32))
+    assert trunc.all() and info["_final_obs"].all()
+    assert info["final_obs"][0].shape == obs[0].shape
+    assert not np.array_equal(info["final_obs"][0], obs[0])  # obs is the new episode's
+    np.testing.assert_array_equal(info["time"], 0.5)
+    assert "pose" in info["final_info"]
+
+
+def test_vector_bad_input_and_initial_poses():
+    venv = UnicycleTrackingVectorEnv(4)
+    venv.reset(seed=1, options={"initial_pose": np.arange(12.0).reshape(4, 3)})
+    pose = venv.sim.pose.copy()
+    np.testing.assert_array_equal(pose, np.arange(12.0).reshape(4, 3))
+    bad = np.zeros((4, 2))
+    bad[2, 1] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        venv.step(bad)
+    with pytest.raises(ValueError, match="shape"):
+        venv.step(np.zeros((3, 2)))
+    np.testing.assert_array_equal(venv.sim.pose, pose)
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        UnicycleTrackingVectorEnv(2, autoreset_mode="sometimes")
+    with pytest.raises(ValueError, match="unknown option"):
+        UnicycleTrackingVectorEnv(2, colour="red")
+
+
+def test_large_batch_uses_the_same_physics():
+    # the multi-threaded build (>= 512 rows) gives the serial build's results
+    n = 600
+    big = UnicycleTrackingVectorEnv(n)
+    small = UnicycleTrackingVectorEnv(3)
+    big.reset(seed=5)
+    small.reset(seed=[5 + 597, 5 + 598, 5 + 599])
+    acts = np.random.default_rng(1).uniform(-1, 1, (20, n, 2))
+    for k in range(20):
+        ob, *_ = big.step(acts[k])
+        os_, *_ = small.step(acts[k, -3:])
+        np.testing.assert_array_equal(ob[-3:], os_)
