@@ -1,0 +1,26 @@
+# Two entry points, each installing what it needs into .venv:
+#   make report   - run the baseline benchmark suites and write baselines/report/
+#   make test     - lint and run the test suite
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+
+$(VENV)/.installed: pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl]"
+	touch $@
+
+.PHONY: install test report bench
+install: $(VENV)/.installed
+
+test: $(VENV)/.installed
+	$(VENV)/bin/ruff check wmr_gym tests baselines benchmarks
+	$(PY) -m pytest -q
+
+report: $(VENV)/.installed
+	$(PY) baselines/report.py
+
+bench: $(VENV)/.installed
+	$(PY) benchmarks/env_speed.py
+	$(PY) benchmarks/harness_speed.py

@@ -1,0 +1,120 @@
+"""The harness: vectorized vs loop equality, suites, metrics, report script."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wmr_gym.evaluation import (
+    METRICS,
+    Scenario,
+    baseline_factories,
+    episode_metrics,
+    get_suite,
+    median_ci,
+    run_episodes,
+    run_episodes_loop,
+    run_suite,
+    scenario_from_dict,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("policy", ["nonlinear", "point_b", "feedforward"])
+def test_vectorized_harness_equals_plain_loop(policy):
+    sc = Scenario("t", "sinusoid", "harsh", "large", episodes=4, duration=6.0)
+    fac = baseline_factories([policy])[policy]
+    vec, _ = run_episodes(fac, sc, seed=7)
+    loop, _ = run_episodes_loop(fac, sc, seed=7)
+    for a, b in zip(vec, loop, strict=True):
+        for m in METRICS:
+            if m != "compute_us":
+                assert a[m] == pytest.approx(b[m], rel=1e-9, abs=1e-12), m
+
+
+def test_same_initial_poses_for_every_policy():
+    sc = Scenario("t", "circle", "realistic", "large", episodes=3, duration=1.0)
+    starts = []
+    for fac in baseline_factories().values():
+        _, traces = run_episodes(fac, sc, seed=2)
+        starts.append(np.array([t.pose[0] for t in traces]))
+    for s in starts[1:]:
+        np.testing.assert_array_equal(s, starts[0])
+
+
+def test_suites_cover_what_the_protocol_names():
+    std = get_suite("standard")
+    assert len(std) == 8 * 3 * 2
+    assert {s.trajectory for s in std} >= {"line", "circle", "figure_eight", "sinusoid",
+                                           "square", "spline", "stop_and_go", "random"}
+    assert {s.name for s in get_suite("caveats")} == {"far_start", "fast_varying",
+                                                      "stop_and_go", "reverse",
+                                                      "square_corners"}
+    sweeps = {s.name.split("/")[0] for s in get_suite("robustness")}
+    assert sweeps == {"loc_noise", "delay", "lag", "slip", "initial_error"}
+    with pytest.raises(ValueError, match="unknown suite"):
+        get_suite("everything")
+    with pytest.raises(ValueError, match="unknown field"):
+        scenario_from_dict({"name": "x", "colour": 1})
+    with pytest.raises(ValueError, match="unknown policy"):
+        baseline_factories(["pid"])
+
+
+def test_metrics_closed_forms():
+    dt = 0.1
+    e = np.array([1.0, 0.5, 0.01, 0.01, 0.01])
+    m = episode_metrics(e, np.zeros(5), np.ones((4, 2)), np.array([1, 0, 0, 0], bool),
+                        (2.0, 4.0), dt, lost=False, compute_us=3.0, tolerance=0.05)
+    assert m["position_rmse"] == pytest.approx(np.sqrt(np.mean(e**2)))
+    assert m["convergence_time"] == pytest.approx(0.2)
+    assert m["iae"] == pytest.approx(0.53 * dt)
+    assert m["itae"] == pytest.approx((0.1 * 0.5 + 0.2 * 0.01 + 0.3 * 0.01 + 0.4 * 0.01) * dt)
+    assert m["effort"] == pytest.approx(0.25 + 0.0625)
+    assert m["smoothness"] == 0.0 and m["saturated_fraction"] == 0.25 and m["success"] == 1.0
+    lost = episode_metrics(e, np.zeros(5), np.ones((4, 2)), np.zeros(4, bool), (1, 1), dt,
+                           lost=True, compute_us=0.0)
+    assert lost["success"] == 0.0 and np.isinf(lost["convergence_time"])
+    med, lo, hi = median_ci([1, 2, 3, 4, 100])
+    assert med == 3 and lo <= med <= hi
+
+
+def test_caveats_show_in_the_benchmark():
+    rows, _ = run_suite(baseline_factories(["feedforward", "linearized", "nonlinear"]),
+                        get_suite("caveats"), progress=False)
+
+    def med(policy, scenario):
+        return median_ci([r["position_rmse"] for r in rows if r["policy"] == policy
+                          and r["scenario"] == scenario])[0]
+
+    def far(policy, metric):
+        return median_ci([r[metric] for r in rows if r["policy"] == policy
+                          and r["scenario"] == "far_start"])[0]
+
+    for metric in ("final_error", "iae"):
+        assert far("linearized", metric) > 2 * far("nonlinear", metric), metric
+    assert med("linearized", "far_start") > 1.3 * med("nonlinear", "far_start")
+    assert all(np.isfinite(r["position_rmse"]) for r in rows)
+    assert med("feedforward", "far_start") > 1.0
+
+
+def test_report_script_rejects_bad_input_before_work(tmp_path):
+    for args in (["--suites", "nope"], ["--policies", "pid"]):
+        res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"), *args,
+                              "--out", str(tmp_path / "r")], capture_output=True, text=True)
+        assert res.returncode == 2 and "unknown" in res.stderr
+        assert not (tmp_path / "r").exists()
+
+
+def test_report_script_small_run(tmp_path):
+    res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"), "--suites",
+                          "caveats", "--no-progress", "--out", str(tmp_path / "r")],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    out = tmp_path / "r"
+    for f in ("report.md", "results.csv", "config.json", "caveats.png", "episode.gif"):
+        assert (out / f).stat().st_size > 0
+    assert "square_corners" in (out / "report.md").read_text()
+    assert not list(tmp_path.glob(".report-*"))

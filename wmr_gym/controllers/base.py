@@ -1,0 +1,79 @@
+"""Common interface of the analytical trackers: observation in, action out."""
+
+from __future__ import annotations
+
+import abc
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from wmr_gym.actions import ActionMap
+from wmr_gym.observation import ObservationLayout
+
+__all__ = ["Controller"]
+
+
+class Controller(abc.ABC):
+    """A tracking law used as a policy.
+
+    It reads only the observation: ``e = (e1, e2, e3)`` and the feedforward
+    ``(v_d, omega_d)`` at the slices given by ``layout``. :meth:`command`
+    returns the SI command; :meth:`predict` (SB3's signature) the normalized
+    action for the env's ``action_map``. Both broadcast over leading axes.
+
+    Parameters
+    ----------
+    layout : ObservationLayout
+        Where ``e`` and the feedforward sit in the observation.
+    action_map : ActionMap
+        Limits and action mode of the env it drives.
+    """
+
+    #: Offset [m] ahead of the axle of the point this law makes track ``p_d``
+    #: (0: the axle midpoint). Metrics measure the position error there.
+    tracked_point_offset: float = 0.0
+
+    def __init__(self, layout: ObservationLayout, action_map: ActionMap) -> None:
+        self.layout = layout
+        self.action_map = action_map
+
+    @classmethod
+    def for_env(cls, env: Any, **gains: Any) -> Controller:
+        """Build the controller for an env (single, wrapped or vector) with ``gains``."""
+        base = getattr(env, "unwrapped", env)
+        for attr in ("layout", "action_map"):
+            if not hasattr(base, attr):
+                raise ValueError(f"{cls.__name__}.for_env: {type(base).__name__} has no "
+                                 f"'{attr}'; pass a wmr_gym env")
+        return cls(base.layout, base.action_map, **gains)
+
+    def split(self, observation: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """``(e1, e2, e3, v_d, omega_d)`` from observations ``(..., obs_dim)``."""
+        obs = np.asarray(observation, dtype=np.float64)
+        if obs.shape[-1] != self.layout.size:
+            raise ValueError(f"{type(self).__name__}: observation has {obs.shape[-1]} entries, "
+                             f"the layout expects {self.layout.size}")
+        e = obs[..., self.layout.error]
+        ff = obs[..., self.layout.feedforward]
+        return e[..., 0], e[..., 1], e[..., 2], ff[..., 0], ff[..., 1]
+
+    @abc.abstractmethod
+    def command(self, observation: ArrayLike) -> NDArray[np.float64]:
+        """SI command ``(v [m/s], omega [rad/s])``, shape ``(..., 2)``."""
+
+    def predict(self, observation: ArrayLike, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
+        """SB3-style ``predict``: normalized actions ``(..., 2)`` and no state."""
+        obs = np.asarray(observation, dtype=np.float64)
+        ff = obs[..., self.layout.feedforward]
+        return self.action_map.to_action(self.command(obs), ff), None
+
+    def __repr__(self) -> str:
+        gains = ", ".join(f"{k}={v!r}" for k, v in self.gains.items())
+        return f"{type(self).__name__}({gains})"
+
+    @property
+    def gains(self) -> dict[str, Any]:
+        """The gains, named as in the math."""
+        return {}

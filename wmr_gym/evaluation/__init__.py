@@ -1,0 +1,26 @@
+"""The benchmark protocol: scenarios, suites, metrics and the vectorized harness."""
+
+from wmr_gym.evaluation.harness import (
+    Trace,
+    baseline_factories,
+    run_episodes,
+    run_episodes_loop,
+    run_suite,
+)
+from wmr_gym.evaluation.metrics import METRICS, episode_metrics, median_ci
+from wmr_gym.evaluation.scenarios import SUITES, Scenario, get_suite, scenario_from_dict
+
+__all__ = [
+    "METRICS",
+    "SUITES",
+    "Scenario",
+    "Trace",
+    "baseline_factories",
+    "episode_metrics",
+    "get_suite",
+    "median_ci",
+    "run_episodes",
+    "run_episodes_loop",
+    "run_suite",
+    "scenario_from_dict",
+]

@@ -1,0 +1,223 @@
+"""Run policies (baselines or SB3 models) on scenarios under one protocol.
+
+Every policy sees the same seeds, so the same initial poses, references,
+slip factors and noise. Episodes of a scenario run as one batch of the
+native vector env; :func:`run_episodes_loop` does the same with single envs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wmr_gym.controllers import BASELINES, PointBController
+from wmr_gym.env import UnicycleTrackingEnv
+from wmr_gym.evaluation.metrics import episode_metrics
+from wmr_gym.evaluation.scenarios import Scenario
+from wmr_gym.vector_env import UnicycleTrackingVectorEnv
+
+__all__ = ["PolicyFactory", "Trace", "baseline_factories", "run_episodes", "run_episodes_loop",
+           "run_suite"]
+
+#: Builds a policy (anything with SB3's ``predict``) for an env and a scenario.
+PolicyFactory = Callable[[Any, Scenario], Any]
+
+
+def baseline_factories(names: Sequence[str] | None = None) -> dict[str, PolicyFactory]:
+    """Factories of the analytical baselines with their default gains.
+
+    Point B tracks the shifted reference, or ``p_d`` itself where the
+    scenario is a path for point B (``scenario.point_b``); ``scenario.gains``
+    overrides gains per policy.
+    """
+    names = list(BASELINES) if names is None else list(names)
+    unknown = sorted(set(names) - set(BASELINES))
+    if unknown:
+        raise ValueError(f"unknown policy {unknown}; choose from {sorted(BASELINES)}")
+
+    def make(name: str) -> PolicyFactory:
+        cls = BASELINES[name]
+
+        def factory(env: Any, sc: Scenario) -> Any:
+            gains = dict(sc.gains.get(name, {}))
+            if cls is PointBController:
+                gains.setdefault("reference", "point" if sc.point_b else "shifted")
+            return cls.for_env(env, **gains)
+
+        return factory
+
+    return {name: make(name) for name in names}
+
+
+@dataclasses.dataclass
+class Trace:
+    """Time series of one episode (for figures)."""
+
+    pose: NDArray[np.float64]
+    reference: NDArray[np.float64]
+    position_error: NDArray[np.float64]
+    dt: float
+
+
+class _Recorder:
+    """Collects per-step arrays of a batch of episodes until each ends."""
+
+    def __init__(self, n: int, steps: int, offset: float, action_map: Any, dt: float) -> None:
+        self.n, self.offset, self.map, self.dt = n, offset, action_map, dt
+        self.err = np.zeros((steps + 1, n))
+        self.head = np.zeros((steps + 1, n))
+        self.pose = np.zeros((steps + 1, n, 3))
+        self.ref = np.zeros((steps + 1, n, 3))
+        self.cmd = np.zeros((steps, n, 2))
+        self.sat = np.zeros((steps, n), dtype=bool)
+        self.length = np.zeros(n, dtype=np.int64)
+        self.lost = np.zeros(n, dtype=bool)
+        self.alive = np.ones(n, dtype=bool)
+        self.compute = 0.0
+
+    def state(self, k: int, pose: NDArray[np.float64], ref: NDArray[np.float64],
+              error: NDArray[np.float64], rows: NDArray[np.bool_]) -> None:
+        tracked = pose[:, :2] + self.offset * np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])],
+                                                       -1)
+        self.err[k, rows] = np.linalg.norm(ref[:, :2] - tracked, axis=1)[rows]
+        self.head[k, rows] = error[rows, 2]
+        self.pose[k, rows] = pose[rows]
+        self.ref[k, rows] = ref[rows]
+
+    def action(self, k: int, action: NDArray[np.float64], ff: NDArray[np.float64],
+               command: NDArray[np.float64], rows: NDArray[np.bool_]) -> None:
+        wanted = self.map.to_command(action, ff)
+        sat = np.any(np.abs(action) > 1.0, axis=1) | (
+            np.linalg.norm(wanted - command, axis=1) > 1e-9 * (1 + np.linalg.norm(wanted, axis=1)))
+        self.cmd[k, rows] = command[rows]
+        self.sat[k, rows] = sat[rows]
+
+    def metrics(self, i: int) -> dict[str, float]:
+        n = self.length[i]
+        limits = (self.map.v_max, self.map.omega_max)
+        per_step = 1e6 * self.compute / max(1, int(self.length.sum()))
+        return episode_metrics(self.err[: n + 1, i], self.head[: n + 1, i], self.cmd[:n, i],
+                               self.sat[:n, i], limits, self.dt, bool(self.lost[i]), per_step)
+
+    def trace(self, i: int) -> Trace:
+        n = self.length[i]
+        return Trace(self.pose[: n + 1, i].copy(), self.ref[: n + 1, i].copy(),
+                     self.err[: n + 1, i].copy(), self.dt)
+
+
+def _predict(policy: Any, obs: NDArray[np.float32]) -> NDArray[np.float64]:
+    action, _ = policy.predict(obs, deterministic=True)
+    return np.asarray(action, dtype=np.float64).reshape(obs.shape[0], 2)
+
+
+def run_episodes(factory: PolicyFactory, scenario: Scenario, seed: int = 0
+                 ) -> tuple[list[dict[str, float]], list[Trace]]:
+    """Run ``scenario.episodes`` episodes as one vector-env batch.
+
+    Returns
+    -------
+    metrics : list of dict
+        One dict of :data:`~wmr_gym.evaluation.metrics.METRICS` per episode.
+    traces : list of Trace
+        One per episode.
+    """
+    n = scenario.episodes
+    venv = UnicycleTrackingVectorEnv(n, **scenario.env_kwargs())
+    policy = factory(venv, scenario)
+    obs, info = venv.reset(seed=seed)
+    steps = venv.sim.n_steps
+    rec = _Recorder(n, steps, getattr(policy, "tracked_point_offset", 0.0), venv.action_map,
+                    venv.dt)
+    rec.state(0, info["pose"], info["reference_pose"], info["error"], rec.alive)
+    ff_slice = venv.layout.feedforward
+    for k in range(steps):
+        t0 = time.perf_counter()
+        action = _predict(policy, obs)
+        rec.compute += (time.perf_counter() - t0) * rec.alive.sum() / n
+        ff = obs[:, ff_slice].astype(np.float64)
+        obs, _, term, trunc, info = venv.step(action.astype(np.float32))
+        rows = rec.alive.copy()
+        rec.action(k, action, ff, info["command"], rows)
+        rec.state(k + 1, info["pose"], info["reference_pose"], info["error"], rows)
+        rec.length[rows] = k + 1
+        rec.lost |= rows & term
+        rec.alive &= ~(term | trunc)
+        if not rec.alive.any():
+            break
+    return [rec.metrics(i) for i in range(n)], [rec.trace(i) for i in range(n)]
+
+
+def run_episodes_loop(factory: PolicyFactory, scenario: Scenario, seed: int = 0
+                      ) -> tuple[list[dict[str, float]], list[Trace]]:
+    """The same as :func:`run_episodes` with one single env per episode (reference)."""
+    metrics, traces = [], []
+    for i in range(scenario.episodes):
+        env = UnicycleTrackingEnv(**scenario.env_kwargs())
+        policy = factory(env, scenario)
+        obs, info = env.reset(seed=seed + i)
+        steps = env.sim.n_steps
+        rec = _Recorder(1, steps, getattr(policy, "tracked_point_offset", 0.0), env.action_map,
+                        env.dt)
+        one = np.ones(1, dtype=bool)
+        rec.state(0, info["pose"][None], info["reference_pose"][None], info["error"][None], one)
+        for k in range(steps):
+            t0 = time.perf_counter()
+            action = _predict(policy, obs[None])
+            rec.compute += time.perf_counter() - t0
+            ff = obs[None, env.layout.feedforward].astype(np.float64)
+            obs, _, term, trunc, info = env.step(action[0].astype(np.float32))
+            rec.action(k, action, ff, info["command"][None], one)
+            rec.state(k + 1, info["pose"][None], info["reference_pose"][None],
+                      info["error"][None], one)
+            rec.length[0] = k + 1
+            rec.lost[0] = term
+            if term or trunc:
+                break
+        metrics.append(rec.metrics(0))
+        traces.append(rec.trace(0))
+    return metrics, traces
+
+
+def run_suite(policies: Mapping[str, PolicyFactory], scenarios: Sequence[Scenario],
+              seed: int = 0, suite: str = "", progress: bool = True
+              ) -> tuple[list[dict[str, Any]], dict[tuple[str, str], Trace]]:
+    """Run every policy on every scenario.
+
+    Returns
+    -------
+    rows : list of dict
+        Tidy table: one row per (policy, scenario, episode) with the metrics
+        and the scenario's configuration.
+    traces : dict
+        ``(policy, scenario name) -> Trace`` of the first episode.
+    """
+    from tqdm.auto import tqdm
+
+    rows: list[dict[str, Any]] = []
+    traces: dict[tuple[str, str], Trace] = {}
+    jobs = [(p, s) for s in scenarios for p in policies]
+    for name, sc in tqdm(jobs, desc=f"suite {suite}".strip(), disable=not progress,
+                         unit="run"):
+        metrics, tr = run_episodes(policies[name], sc, seed)
+        traces[(name, sc.name)] = tr[0]
+        for i, m in enumerate(metrics):
+            rows.append({"suite": suite, "policy": name, "scenario": sc.name,
+                         "trajectory": sc.trajectory, "conditions": str(sc.conditions),
+                         "initial_error": str(sc.initial_error), "episode": i,
+                         "seed": seed + i, **m})
+    return rows, traces
+
+
+def check_policies(policies: Mapping[str, Any]) -> None:
+    """Reject a policy without ``predict`` before any work starts."""
+    for name, p in policies.items():
+        if not callable(p):
+            raise ValueError(f"policy {name!r}: expected a factory (env, scenario) -> policy")
+
+
+__all__ += ["check_policies"]

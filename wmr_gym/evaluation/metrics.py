@@ -1,0 +1,84 @@
+"""Per-episode tracking metrics and their aggregation."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["METRICS", "episode_metrics", "median_ci"]
+
+#: Metric names, units in brackets.
+METRICS = {
+    "position_rmse": "m", "heading_rmse": "rad", "max_error": "m", "final_error": "m",
+    "convergence_time": "s", "iae": "m s", "itae": "m s^2", "effort": "-",
+    "smoothness": "1/s^2", "saturated_fraction": "-", "success": "-", "compute_us": "us",
+}
+
+
+def episode_metrics(position_error: NDArray[np.float64], heading_error: NDArray[np.float64],
+                    command: NDArray[np.float64], saturated: NDArray[np.bool_],
+                    limits: tuple[float, float], dt: float, lost: bool, compute_us: float,
+                    tolerance: float = 0.05) -> dict[str, float]:
+    """Metrics of one episode.
+
+    Parameters
+    ----------
+    position_error : ndarray, shape (T + 1,)
+        ``||p_d - p||`` of the tracked point [m], from the start on.
+    heading_error : ndarray, shape (T + 1,)
+        Wrapped ``e3`` [rad].
+    command : ndarray, shape (T, 2)
+        Applied ``(v, omega)`` [m/s, rad/s].
+    saturated : ndarray of bool, shape (T,)
+        Whether the command was clipped or scaled by the limits.
+    limits : (v_max, omega_max)
+        Normalize the command for effort and smoothness.
+    dt : float
+        Control period [s].
+    lost : bool
+        The episode terminated (track lost).
+    compute_us : float
+        Policy compute time per step and robot [us].
+    tolerance : float
+        Band [m] for the convergence time: the first time after which the
+        error stays below it (``inf`` if never).
+    """
+    e = np.asarray(position_error)
+    t = dt * np.arange(e.size)
+    inside = e < tolerance
+    outside = np.flatnonzero(~inside)
+    if not inside[-1] or lost:
+        conv = np.inf
+    else:
+        conv = 0.0 if outside.size == 0 else float(t[outside[-1] + 1])
+    u = np.asarray(command) / np.asarray(limits)
+    du = np.diff(u, axis=0) / dt if len(u) > 1 else np.zeros((1, 2))
+    return {
+        "position_rmse": float(np.sqrt(np.mean(e**2))),
+        "heading_rmse": float(np.sqrt(np.mean(np.asarray(heading_error) ** 2))),
+        "max_error": float(e.max()),
+        "final_error": float(e[-1]),
+        "convergence_time": conv,
+        "iae": float(np.sum(e[1:]) * dt),
+        "itae": float(np.sum(t[1:] * e[1:]) * dt),
+        "effort": float(np.mean(np.sum(u**2, axis=1))) if len(u) else 0.0,
+        "smoothness": float(np.mean(np.sum(du**2, axis=1))),
+        "saturated_fraction": float(np.mean(saturated)) if len(saturated) else 0.0,
+        "success": float(not lost),
+        "compute_us": float(compute_us),
+    }
+
+
+def median_ci(values: Sequence[float], n_boot: int = 1000, level: float = 0.95,
+              seed: int = 0) -> tuple[float, float, float]:
+    """Median and a bootstrap confidence interval ``(median, low, high)``."""
+    x = np.asarray(values, dtype=np.float64)
+    if x.size == 0:
+        return (np.nan, np.nan, np.nan)
+    rng = np.random.default_rng(seed)
+    boots = np.median(x[rng.integers(0, x.size, (n_boot, x.size))], axis=1)
+    with np.errstate(invalid="ignore"):  # inf entries (never converged) are fine
+        lo, hi = np.quantile(boots, [(1 - level) / 2, (1 + level) / 2], method="nearest")
+    return float(np.median(x)), float(lo), float(hi)

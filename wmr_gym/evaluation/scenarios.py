@@ -1,0 +1,141 @@
+"""Scenarios and suites of the benchmark protocol."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+from wmr_gym._validation import from_mapping, require
+from wmr_gym.config import FAMILIES
+
+__all__ = ["Scenario", "SUITES", "get_suite", "scenario_from_dict"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """One cell of the protocol: a reference under given conditions.
+
+    Parameters
+    ----------
+    name
+        Unique label.
+    trajectory
+        Family name (see :data:`~wmr_gym.config.FAMILIES`).
+    conditions
+        Preset name or dict of :class:`~wmr_gym.conditions.Conditions` fields.
+    initial_error
+        Preset name or dict of :class:`~wmr_gym.conditions.InitialError` fields.
+    robot
+        Robot profile name.
+    duration
+        Episode length [s].
+    episodes
+        Episodes (seeds ``seed .. seed + episodes - 1``), run as one batch.
+    trajectory_kwargs
+        Extra arguments of the family.
+    dt
+        Control period [s].
+    point_b
+        Point-B controllers track ``p_d`` with B itself (a path for B).
+    gains
+        Per-policy gain overrides, e.g. ``{"linearized": {"a": 1.0}}``.
+    v_max, omega_max
+        Override of the robot's limits [m/s, rad/s] (``None``: the profile's).
+    """
+
+    name: str
+    trajectory: str = "random"
+    conditions: Any = "realistic"
+    initial_error: Any = "small"
+    robot: str = "pioneer3dx"
+    duration: float = 20.0
+    episodes: int = 16
+    trajectory_kwargs: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    dt: float = 0.05
+    point_b: bool = False
+    gains: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
+    v_max: float | None = None
+    omega_max: float | None = None
+
+    def __post_init__(self) -> None:
+        require(self.trajectory in FAMILIES, "Scenario", "trajectory",
+                f"unknown family {self.trajectory!r}; choose from {sorted(FAMILIES)}")
+        require(isinstance(self.episodes, int) and self.episodes >= 1, "Scenario", "episodes",
+                f"must be an integer >= 1, got {self.episodes!r}")
+        require(self.duration > 0, "Scenario", "duration", f"must be > 0, got {self.duration}")
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of the env for this scenario.
+
+        A spline's duration is set by its waypoints and speed, not ``duration``.
+        """
+        timing = {} if self.trajectory == "spline" else {"duration": self.duration}
+        return {"trajectory": self.trajectory, "conditions": self.conditions,
+                "initial_error": self.initial_error, "robot": self.robot, "dt": self.dt,
+                "trajectory_kwargs": {**timing, **self.trajectory_kwargs},
+                "v_max": self.v_max, "omega_max": self.omega_max, "warn_infeasible": False}
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
+    """A scenario from a mapping; unknown fields raise ``ValueError``."""
+    return from_mapping(Scenario, data)
+
+
+def _standard() -> list[Scenario]:
+    out = []
+    for family in ("line", "circle", "figure_eight", "sinusoid", "square", "spline",
+                   "stop_and_go", "random"):
+        for cond in ("ideal", "realistic", "harsh"):
+            for init in ("small", "large"):
+                out.append(Scenario(f"{family}/{cond}/{init}", family, cond, init,
+                                    point_b=family == "square"))
+    return out
+
+
+def _caveats() -> list[Scenario]:
+    return [
+        # the linear design is local: from far away, with a = 1 close to |omega_d|
+        # and no saturation to hide it, it degrades where the nonlinear law converges
+        Scenario("far_start", "figure_eight", "ideal", {"position_min": 2.0, "position_max": 2.5,
+                                                        "heading_max": 3.0},
+                 trajectory_kwargs={"speed": 0.8, "size": 1.0},
+                 gains={"linearized": {"a": 1.0}}, v_max=50.0, omega_max=50.0),
+        Scenario("fast_varying", "figure_eight", "ideal", "small",
+                 trajectory_kwargs={"speed": 1.0, "size": 0.8}),
+        Scenario("stop_and_go", "stop_and_go", "ideal", "small"),
+        Scenario("reverse", "circle", "ideal", "large", trajectory_kwargs={"reverse": True}),
+        Scenario("square_corners", "square", "ideal", "small", point_b=True),
+    ]
+
+
+def _robustness() -> list[Scenario]:
+    out = []
+    sweeps = {
+        "loc_noise": [{"loc_noise_xy": x, "loc_noise_theta": x} for x in (0, .01, .03, .06, .1)],
+        "delay": [{"delay_steps": d} for d in (0, 1, 2, 4, 6)],
+        "lag": [{"lag_tau": t, "substeps": 4} for t in (0, .05, .1, .2, .4)],
+        "slip": [{"slip_v": s, "slip_omega": 2 * s} for s in (0, .05, .1, .2, .3)],
+    }
+    for sweep, levels in sweeps.items():
+        for level, cond in enumerate(levels):
+            out.append(Scenario(f"{sweep}/{level}", "random", cond, "small"))
+    for level, r in enumerate((0.0, 0.5, 1.0, 2.0, 3.0)):
+        out.append(Scenario(f"initial_error/{level}", "random", "ideal",
+                            {"position_min": r, "position_max": r, "heading_max": min(3.0, r)}))
+    return out
+
+
+#: Suites by name.
+SUITES: Mapping[str, Any] = {"standard": _standard, "caveats": _caveats,
+                             "robustness": _robustness}
+
+
+def get_suite(name: str) -> list[Scenario]:
+    """The scenarios of a suite (``"standard"``, ``"caveats"``, ``"robustness"``)."""
+    if name not in SUITES:
+        raise ValueError(f"unknown suite {name!r}; choose from {sorted(SUITES)}")
+    return SUITES[name]()
