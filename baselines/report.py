@@ -44,14 +44,20 @@ from wmr_gym.evaluation import (  # noqa: E402
 HERE = Path(__file__).resolve().parent
 
 
-def table(rows, row_key, col_key, metric, fmt="{:.3f}", ci=True):
+def _grid(rows, row_key, col_key, metric):
+    """Cells ``(row, col) -> values``, row and column keys in first-seen order,
+    and the Markdown header of the table."""
     cells = defaultdict(list)
     for r in rows:
         cells[(r[row_key], r[col_key])].append(r[metric])
     rks = list(dict.fromkeys(r[row_key] for r in rows))
     cks = list(dict.fromkeys(r[col_key] for r in rows))
-    lines = ["| " + row_key + " | " + " | ".join(cks) + " |",
-             "|---" * (len(cks) + 1) + "|"]
+    header = ["| " + row_key + " | " + " | ".join(cks) + " |", "|---" * (len(cks) + 1) + "|"]
+    return cells, rks, cks, header
+
+
+def table(rows, row_key, col_key, metric, fmt="{:.3f}", ci=True):
+    cells, rks, cks, lines = _grid(rows, row_key, col_key, metric)
     for rk in rks:
         vals = []
         for ck in cks:
@@ -62,16 +68,21 @@ def table(rows, row_key, col_key, metric, fmt="{:.3f}", ci=True):
 
 
 def mean_table(rows, row_key, col_key, metric):
-    cells = defaultdict(list)
-    for r in rows:
-        cells[(r[row_key], r[col_key])].append(r[metric])
-    rks = list(dict.fromkeys(r[row_key] for r in rows))
-    cks = list(dict.fromkeys(r[col_key] for r in rows))
-    lines = ["| " + row_key + " | " + " | ".join(cks) + " |", "|---" * (len(cks) + 1) + "|"]
+    cells, rks, cks, lines = _grid(rows, row_key, col_key, metric)
     for rk in rks:
         lines.append(f"| {rk} | " + " | ".join(f"{100 * np.mean(cells[(rk, ck)]):.0f}%"
                                                 for ck in cks) + " |")
     return "\n".join(lines)
+
+
+def _finish(fig, axes, ylabel, legend_size, path):
+    """Label the first panel, add its legend, save the figure and close it."""
+    first = np.atleast_1d(axes)[0]
+    first.set_ylabel(ylabel)
+    first.legend(fontsize=legend_size)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 def fig_overlays(traces, scenarios, policies, path):
@@ -85,11 +96,7 @@ def fig_overlays(traces, scenarios, policies, path):
         ax.set_title(sc)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x [m]")
-    np.atleast_1d(axes)[0].set_ylabel("y [m]")
-    np.atleast_1d(axes)[0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _finish(fig, axes, "y [m]", 7, path)
 
 
 def fig_error_log(traces, sc, policies, path):
@@ -136,11 +143,7 @@ def fig_robustness(rows, policies, path):
             ax.semilogy(levels, meds, "o-", label=p)
         ax.set_title(sw)
         ax.set_xlabel("level (0 = none)")
-    np.atleast_1d(axes)[0].set_ylabel("median position RMSE [m]")
-    np.atleast_1d(axes)[0].legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _finish(fig, axes, "median position RMSE [m]", 6, path)
 
 
 def animation(path, policy="nonlinear"):

@@ -211,13 +211,3 @@ def run_suite(policies: Mapping[str, PolicyFactory], scenarios: Sequence[Scenari
                          "initial_error": str(sc.initial_error), "episode": i,
                          "seed": seed + i, **m})
     return rows, traces
-
-
-def check_policies(policies: Mapping[str, Any]) -> None:
-    """Reject a policy without ``predict`` before any work starts."""
-    for name, p in policies.items():
-        if not callable(p):
-            raise ValueError(f"policy {name!r}: expected a factory (env, scenario) -> policy")
-
-
-__all__ += ["check_policies"]
