@@ -15,7 +15,7 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 install: $(VENV)/.installed
 
 test: $(VENV)/.installed
-	$(VENV)/bin/ruff check wmr_gym tests baselines benchmarks
+	$(VENV)/bin/ruff check wmr_gym tests baselines benchmarks agents
 	$(PY) -m pytest -q
 
 report: $(VENV)/.installed

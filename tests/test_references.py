@@ -137,3 +137,12 @@ def test_feasibility_names_where_and_how_much():
     report = check_feasibility(StopAndGoReference(), PIONEER_3DX)
     assert report.stops and not report.exceeds_limits and "stops" in str(report)
     assert check_feasibility(CircleReference(), PIONEER_3DX).ok
+
+
+@pytest.mark.parametrize("grid", [0.05 * np.arange(437), np.sort(np.random.default_rng(2).uniform(
+    0, 20, 300))])
+def test_fused_family_table_equals_the_reference_it_draws(grid):
+    fam = RandomSmoothFamily(reverse_prob=0.5)
+    u = np.random.default_rng(1).random((9, fam.n_uniforms))
+    np.testing.assert_allclose(fam.table(u, grid), fam.from_uniforms(u).sample(grid),
+                               rtol=0, atol=1e-12)

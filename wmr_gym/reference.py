@@ -17,7 +17,7 @@ import numpy as np
 from numba import prange
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym._jit import batched
+from wmr_gym._jit import batched, jit
 
 __all__ = ["Reference", "ReferenceDistribution", "flatness", "STOP_SPEED", "TABLE_COLUMNS"]
 
@@ -28,42 +28,48 @@ STOP_SPEED = 1e-9
 TABLE_COLUMNS = ("x_d", "y_d", "theta_d", "v_d", "omega_d")
 
 
+@jit
+def _table_row(p, dp, ddp, x0, y0, h0, reverse, out):  # pragma: no cover - compiled
+    """Place one reference's local flat outputs ``(L, 2)`` by ``(x0, y0, h0)`` and
+    apply flatness into ``out`` ``(L, 5)``: ``(x_d, y_d, theta_d, v_d, omega_d)``.
+
+    ``theta_d`` is unwrapped along the grid and held through stops
+    (back-filled before the first motion).
+    """
+    c, s = math.cos(h0), math.sin(h0)
+    flip = math.pi if reverse else 0.0
+    first = math.nan
+    for n in range(p.shape[0]):
+        dx = c * dp[n, 0] - s * dp[n, 1]
+        dy = s * dp[n, 0] + c * dp[n, 1]
+        ddx = c * ddp[n, 0] - s * ddp[n, 1]
+        ddy = s * ddp[n, 0] + c * ddp[n, 1]
+        out[n, 0] = x0 + c * p[n, 0] - s * p[n, 1]
+        out[n, 1] = y0 + s * p[n, 0] + c * p[n, 1]
+        speed2 = dx * dx + dy * dy
+        speed = math.sqrt(speed2)
+        if speed > STOP_SPEED:
+            out[n, 2] = math.atan2(dy, dx) + flip
+            out[n, 4] = (ddy * dx - ddx * dy) / speed2
+            if math.isnan(first):
+                first = out[n, 2]
+        else:
+            out[n, 2] = math.nan
+            out[n, 4] = 0.0
+        out[n, 3] = -speed if reverse else speed
+    theta = h0 + flip if math.isnan(first) else first
+    for n in range(p.shape[0]):
+        raw = out[n, 2]
+        if not math.isnan(raw):
+            theta += math.pi - (math.pi - (raw - theta)) % (2.0 * math.pi)
+        out[n, 2] = theta
+
+
 @batched
 def _table_kernel(p, dp, ddp, start, reverse, out):  # pragma: no cover - compiled
-    """Place local flat outputs ``(B, L, 2)`` by ``start`` and apply flatness.
-
-    Writes ``out[b, l] = (x_d, y_d, theta_d, v_d, omega_d)``; ``theta_d`` is
-    unwrapped along ``l`` and held through stops (back-filled before the
-    first motion).
-    """
+    """:func:`_table_row` for each of ``B`` references: inputs ``(B, L, 2)``."""
     for b in prange(p.shape[0]):
-        c, s = math.cos(start[b, 2]), math.sin(start[b, 2])
-        flip = math.pi if reverse[b] else 0.0
-        first = math.nan
-        for n in range(p.shape[1]):
-            dx = c * dp[b, n, 0] - s * dp[b, n, 1]
-            dy = s * dp[b, n, 0] + c * dp[b, n, 1]
-            ddx = c * ddp[b, n, 0] - s * ddp[b, n, 1]
-            ddy = s * ddp[b, n, 0] + c * ddp[b, n, 1]
-            out[b, n, 0] = start[b, 0] + c * p[b, n, 0] - s * p[b, n, 1]
-            out[b, n, 1] = start[b, 1] + s * p[b, n, 0] + c * p[b, n, 1]
-            speed2 = dx * dx + dy * dy
-            speed = math.sqrt(speed2)
-            if speed > STOP_SPEED:
-                out[b, n, 2] = math.atan2(dy, dx) + flip
-                out[b, n, 4] = (ddy * dx - ddx * dy) / speed2
-                if math.isnan(first):
-                    first = out[b, n, 2]
-            else:
-                out[b, n, 2] = math.nan
-                out[b, n, 4] = 0.0
-            out[b, n, 3] = -speed if reverse[b] else speed
-        theta = start[b, 2] + flip if math.isnan(first) else first
-        for n in range(p.shape[1]):
-            raw = out[b, n, 2]
-            if not math.isnan(raw):
-                theta += math.pi - (math.pi - (raw - theta)) % (2.0 * math.pi)
-            out[b, n, 2] = theta
+        _table_row(p[b], dp[b], ddp[b], start[b, 0], start[b, 1], start[b, 2], reverse[b], out[b])
 
 
 def _table(p: NDArray[np.float64], dp: NDArray[np.float64], ddp: NDArray[np.float64],
@@ -76,7 +82,9 @@ def _table(p: NDArray[np.float64], dp: NDArray[np.float64], ddp: NDArray[np.floa
     length = np.broadcast_shapes(p.shape[-2:-1], dp.shape[-2:-1], ddp.shape[-2:-1])[0]
 
     def flat(a: NDArray[Any], tail: tuple[int, ...]) -> NDArray[Any]:
-        return np.ascontiguousarray(np.broadcast_to(a, batch + tail).reshape((-1,) + tail))
+        if a.shape != batch + tail:  # broadcast into a writable copy (numba dispatches
+            a = np.broadcast_to(a, batch + tail).copy()  # read-only arrays more slowly)
+        return np.ascontiguousarray(a).reshape((-1,) + tail)
 
     out = np.empty((int(np.prod(batch, dtype=np.int64)), length, 5))
     _table_kernel(out.shape[0], flat(p, (length, 2)), flat(dp, (length, 2)), flat(ddp, (length, 2)),
@@ -230,6 +238,14 @@ class ReferenceDistribution(abc.ABC):
     @abc.abstractmethod
     def from_uniforms(self, u: NDArray[np.float64]) -> Reference:
         """References (batch axis first) from uniforms ``(B, n_uniforms)``."""
+
+    def table(self, u: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Reference tables ``(B, L, 5)`` of :meth:`from_uniforms` ``(u)`` on the grid ``t``.
+
+        The same as ``self.from_uniforms(u).sample(t)``; families may override
+        it with a faster fused path (the env calls it at every reset).
+        """
+        return self.from_uniforms(u).sample(t)
 
     def draw(self, rngs: Sequence[np.random.Generator]) -> Reference:
         """Draw ``len(rngs)`` references (batch axis first), one per generator."""

@@ -147,7 +147,7 @@ class TrackingSimulator:
             (0, 6 + n_ref))
         self.keys[rows] = (u[:, 5] * 2.0**53).astype(np.uint64)
         if not isinstance(ref, Reference):
-            self.ref_table[rows] = ref.from_uniforms(u[:, 6:]).sample(self._grid)
+            self.ref_table[rows] = ref.table(u[:, 6:], self._grid)
         first = self.ref_table[rows if self.ref_table.shape[0] > 1 else np.zeros_like(rows), 0]
         ie = c.initial_error
         radius = ie.position_min + (ie.position_max - ie.position_min) * u[:, 0]

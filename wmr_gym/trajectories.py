@@ -7,12 +7,14 @@ their derivatives are closed forms. Speeds are in m/s, sizes in m, times in s.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import prange
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym._jit import batched
-from wmr_gym.reference import Reference, ReferenceDistribution
+from wmr_gym._jit import batched, jit
+from wmr_gym.reference import Reference, ReferenceDistribution, _table_row
 
 __all__ = [
     "LineReference",
@@ -213,65 +215,119 @@ class RandomSmoothReference(Reference):
                   for a in (self.ax, self.wx, self.phx, self.ay, self.wy, self.phy)]
         speed = np.ascontiguousarray(self.speed.reshape(-1))
         out = np.empty((3, speed.size, t.size, 2))
-        steps = np.diff(t)
-        uniform = bool(t.size > 2 and np.all(np.abs(steps - steps[0]) <= 1e-12 * max(1.0, t[-1])))
-        _harmonic_outputs(speed.size, speed, *params, np.ascontiguousarray(t), uniform, out)
+        _harmonic_outputs(speed.size, speed, *params, np.ascontiguousarray(t), _is_uniform(t),
+                          out)
         shape = batch + (t.size, 2)
         return out[0].reshape(shape), out[1].reshape(shape), out[2].reshape(shape)
 
 
-@batched
-def _harmonic_outputs(speed, ax, wx, phx, ay, wy, phy, t, uniform, out):  # pragma: no cover
-    """Fill ``out[0..2, b, l, :]`` with p, dp, ddp of :class:`RandomSmoothReference`.
+@jit
+def _harmonic_row(speed, ax, wx, phx, ay, wy, phy, t, uniform, p, dp, ddp):  # pragma: no cover
+    """p, dp, ddp ``(L, 2)`` of one :class:`RandomSmoothReference` (harmonics ``(K,)``).
 
     On a uniform grid the harmonics advance by a rotation per sample (angle
     addition) instead of new sines and cosines.
     """
-    n_h = ax.shape[1]
-    for b in prange(speed.size):
-        amp = np.empty(2 * n_h)
-        w = np.empty(2 * n_h)
-        sn = np.empty(2 * n_h)
-        cs = np.empty(2 * n_h)
-        cd = np.empty(2 * n_h)
-        sd = np.empty(2 * n_h)
-        offset_x = 0.0
-        offset_y = 0.0
-        for j in range(n_h):
-            amp[j], w[j] = ax[b, j], wx[b, j]
-            amp[n_h + j], w[n_h + j] = ay[b, j], wy[b, j]
-            sn[j], cs[j] = np.sin(w[j] * t[0] + phx[b, j]), np.cos(w[j] * t[0] + phx[b, j])
-            sn[n_h + j] = np.sin(w[n_h + j] * t[0] + phy[b, j])
-            cs[n_h + j] = np.cos(w[n_h + j] * t[0] + phy[b, j])
-            offset_x += ax[b, j] * np.sin(phx[b, j])
-            offset_y += ay[b, j] * np.sin(phy[b, j])
-        if uniform and t.size > 1:
+    n_h = ax.shape[0]
+    amp = np.empty(2 * n_h)
+    w = np.empty(2 * n_h)
+    sn = np.empty(2 * n_h)
+    cs = np.empty(2 * n_h)
+    cd = np.empty(2 * n_h)
+    sd = np.empty(2 * n_h)
+    offset_x = 0.0
+    offset_y = 0.0
+    for j in range(n_h):
+        amp[j], w[j] = ax[j], wx[j]
+        amp[n_h + j], w[n_h + j] = ay[j], wy[j]
+        sn[j], cs[j] = np.sin(w[j] * t[0] + phx[j]), np.cos(w[j] * t[0] + phx[j])
+        sn[n_h + j] = np.sin(w[n_h + j] * t[0] + phy[j])
+        cs[n_h + j] = np.cos(w[n_h + j] * t[0] + phy[j])
+        offset_x += ax[j] * np.sin(phx[j])
+        offset_y += ay[j] * np.sin(phy[j])
+    if uniform and t.size > 1:
+        for j in range(2 * n_h):
+            cd[j] = np.cos(w[j] * (t[1] - t[0]))
+            sd[j] = np.sin(w[j] * (t[1] - t[0]))
+    for n in range(t.size):
+        if n > 0:
             for j in range(2 * n_h):
-                cd[j] = np.cos(w[j] * (t[1] - t[0]))
-                sd[j] = np.sin(w[j] * (t[1] - t[0]))
-        for n in range(t.size):
-            if n > 0:
-                for j in range(2 * n_h):
-                    if uniform:
-                        s_new = sn[j] * cd[j] + cs[j] * sd[j]
-                        cs[j] = cs[j] * cd[j] - sn[j] * sd[j]
-                        sn[j] = s_new
-                    else:
-                        arg = w[j] * t[n] + (phx[b, j] if j < n_h else phy[b, j - n_h])
-                        sn[j], cs[j] = np.sin(arg), np.cos(arg)
-            x, dx, ddx = speed[b] * t[n] - offset_x, speed[b], 0.0
-            y, dy, ddy = -offset_y, 0.0, 0.0
-            for j in range(n_h):
-                x += amp[j] * sn[j]
-                dx += amp[j] * w[j] * cs[j]
-                ddx -= amp[j] * w[j] * w[j] * sn[j]
-                m = n_h + j
-                y += amp[m] * sn[m]
-                dy += amp[m] * w[m] * cs[m]
-                ddy -= amp[m] * w[m] * w[m] * sn[m]
-            out[0, b, n, 0], out[0, b, n, 1] = x, y
-            out[1, b, n, 0], out[1, b, n, 1] = dx, dy
-            out[2, b, n, 0], out[2, b, n, 1] = ddx, ddy
+                if uniform:
+                    s_new = sn[j] * cd[j] + cs[j] * sd[j]
+                    cs[j] = cs[j] * cd[j] - sn[j] * sd[j]
+                    sn[j] = s_new
+                else:
+                    arg = w[j] * t[n] + (phx[j] if j < n_h else phy[j - n_h])
+                    sn[j], cs[j] = np.sin(arg), np.cos(arg)
+        x, dx, ddx = speed * t[n] - offset_x, speed, 0.0
+        y, dy, ddy = -offset_y, 0.0, 0.0
+        for j in range(n_h):
+            x += amp[j] * sn[j]
+            dx += amp[j] * w[j] * cs[j]
+            ddx -= amp[j] * w[j] * w[j] * sn[j]
+            m = n_h + j
+            y += amp[m] * sn[m]
+            dy += amp[m] * w[m] * cs[m]
+            ddy -= amp[m] * w[m] * w[m] * sn[m]
+        p[n, 0], p[n, 1] = x, y
+        dp[n, 0], dp[n, 1] = dx, dy
+        ddp[n, 0], ddp[n, 1] = ddx, ddy
+
+
+@batched
+def _harmonic_outputs(speed, ax, wx, phx, ay, wy, phy, t, uniform, out):  # pragma: no cover
+    """Fill ``out[0..2, b, l, :]`` with p, dp, ddp of :class:`RandomSmoothReference`."""
+    for b in prange(speed.size):
+        _harmonic_row(speed[b], ax[b], wx[b], phx[b], ay[b], wy[b], phy[b], t, uniform,
+                      out[0, b], out[1, b], out[2, b])
+
+
+@jit
+def _smooth_params(u, speed_lo, speed_hi, freq_lo, freq_hi, k, reverse_prob):  # pragma: no cover
+    """Parameters of :class:`RandomSmoothFamily` references from uniforms ``(B, 3 + 6k)``.
+
+    Returns speed, heading, ax, wx, phx, ay, wy, phy (``(B,)`` or ``(B, k)``)
+    and reverse ``(B,)``; see the family's docstring for the distribution.
+    """
+    n = u.shape[0]
+    speed = speed_lo + (speed_hi - speed_lo) * u[:, 0]
+    heading = np.pi * (2 * u[:, 1] - 1)
+    wx = freq_lo + (freq_hi - freq_lo) * u[:, 2:2 + k]
+    wy = freq_lo + (freq_hi - freq_lo) * u[:, 2 + k:2 + 2 * k]
+    phx = 2 * np.pi * u[:, 2 + 2 * k:2 + 3 * k]
+    phy = 2 * np.pi * u[:, 2 + 3 * k:2 + 4 * k]
+    ax = np.empty((n, k))
+    ay = np.empty((n, k))
+    for b in range(n):
+        # amplitudes with sum(a * w) equal to the budget fraction of the speed
+        sx = 0.0
+        sy = 0.0
+        for j in range(k):
+            sx += u[b, 2 + 4 * k + j] * wx[b, j]
+            sy += u[b, 2 + 5 * k + j] * wy[b, j]
+        for j in range(k):
+            ax[b, j] = u[b, 2 + 4 * k + j] / max(sx, 1e-12) * 0.3 * speed[b]
+            ay[b, j] = u[b, 2 + 5 * k + j] / max(sy, 1e-12) * 0.8 * speed[b]
+    reverse = u[:, u.shape[1] - 1] < reverse_prob
+    return speed, heading, ax, wx, phx, ay, wy, phy, reverse
+
+
+@batched
+def _smooth_tables(speed, heading, ax, wx, phx, ay, wy, phy, reverse, t, uniform,
+                   out):  # pragma: no cover
+    """Fused harmonics and flatness: ``out[b]`` is the table ``(L, 5)`` of reference ``b``."""
+    for b in prange(speed.size):
+        p = np.empty((t.size, 2))
+        dp = np.empty((t.size, 2))
+        ddp = np.empty((t.size, 2))
+        _harmonic_row(speed[b], ax[b], wx[b], phx[b], ay[b], wy[b], phy[b], t, uniform,
+                      p, dp, ddp)
+        _table_row(p, dp, ddp, 0.0, 0.0, heading[b], reverse[b], out[b])
+
+
+def _is_uniform(t: NDArray[np.float64]) -> bool:
+    steps = np.diff(t)
+    return bool(t.size > 2 and np.all(np.abs(steps - steps[0]) <= 1e-12 * max(1.0, t[-1])))
 
 
 class RandomSmoothFamily(ReferenceDistribution):
@@ -313,23 +369,22 @@ class RandomSmoothFamily(ReferenceDistribution):
         """Uniform numbers that one reference takes from the generator."""
         return 3 + 6 * self.n_harmonics
 
+    def _params(self, u: NDArray[np.float64]) -> tuple[NDArray[Any], ...]:
+        u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
+        return _smooth_params(u, *self.speed_range, *self.frequency_range, self.n_harmonics,
+                              self.reverse_prob)
+
     def from_uniforms(self, u: NDArray[np.float64]) -> RandomSmoothReference:
         """References from uniforms ``u`` of shape ``(B, n_uniforms)`` in [0, 1)."""
-        k = self.n_harmonics
-        lo, hi = self.speed_range
-        speed = lo + (hi - lo) * u[:, 0]
-        heading = np.pi * (2 * u[:, 1] - 1)
-        flo, fhi = self.frequency_range
-        wx = flo + (fhi - flo) * u[:, 2:2 + k]
-        wy = flo + (fhi - flo) * u[:, 2 + k:2 + 2 * k]
-        phx = 2 * np.pi * u[:, 2 + 2 * k:2 + 3 * k]
-        phy = 2 * np.pi * u[:, 2 + 3 * k:2 + 4 * k]
-        rx = u[:, 2 + 4 * k:2 + 5 * k]
-        ry = u[:, 2 + 5 * k:2 + 6 * k]
-        # amplitudes with sum(a * w) equal to the budget fraction of the speed
-        ax = rx / np.maximum((rx * wx).sum(-1, keepdims=True), 1e-12) * 0.3 * speed[:, None]
-        ay = ry / np.maximum((ry * wy).sum(-1, keepdims=True), 1e-12) * 0.8 * speed[:, None]
-        reverse = u[:, -1] < self.reverse_prob
+        speed, heading, ax, wx, phx, ay, wy, phy, reverse = self._params(u)
         start = np.stack([np.zeros_like(speed), np.zeros_like(speed), heading], -1)
         return RandomSmoothReference(speed, ax, wx, phx, ay, wy, phy, duration=self.duration,
                                      start=start, reverse=reverse)
+
+    def table(self, u: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Tables ``(B, L, 5)`` in one compiled pass (equal to ``from_uniforms(u).sample(t)``)."""
+        params = self._params(u)
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        out = np.empty((params[0].size, t.size, 5))
+        _smooth_tables(out.shape[0], *params, t, _is_uniform(t), out)
+        return out

@@ -21,11 +21,34 @@ from wmr_gym.evaluation.metrics import episode_metrics
 from wmr_gym.evaluation.scenarios import Scenario
 from wmr_gym.vector_env import UnicycleTrackingVectorEnv
 
-__all__ = ["PolicyFactory", "Trace", "baseline_factories", "run_episodes", "run_episodes_loop",
-           "run_suite"]
+__all__ = ["POLICY_ENV_KEYS", "PolicyFactory", "Trace", "baseline_factories", "run_episodes",
+           "run_episodes_loop", "run_suite", "scenario_env_kwargs"]
 
 #: Builds a policy (anything with SB3's ``predict``) for an env and a scenario.
+#: A factory may carry ``env_kwargs`` (observation layout, action mode, ...):
+#: the env of each scenario is then built with them (see :func:`scenario_env_kwargs`).
 PolicyFactory = Callable[[Any, Scenario], Any]
+
+#: Env options a factory may set; the scenario owns all others.
+POLICY_ENV_KEYS = ("observation", "action_mode", "residual_scale", "reward",
+                   "max_position_error")
+
+
+def scenario_env_kwargs(factory: PolicyFactory, scenario: Scenario) -> dict[str, Any]:
+    """The env arguments of ``scenario`` plus the factory's own ``env_kwargs``.
+
+    Raises
+    ------
+    ValueError
+        If the factory sets an option that the scenario owns (reference,
+        conditions, robot, ...), which would make the comparison unfair.
+    """
+    extra = dict(getattr(factory, "env_kwargs", None) or {})
+    owned = sorted(set(extra) - set(POLICY_ENV_KEYS))
+    if owned:
+        raise ValueError(f"env_kwargs: a policy may only set {list(POLICY_ENV_KEYS)}; "
+                         f"{owned} belong to the scenario")
+    return {**scenario.env_kwargs(), **extra}
 
 
 def baseline_factories(names: Sequence[str] | None = None) -> dict[str, PolicyFactory]:
@@ -43,10 +66,11 @@ def baseline_factories(names: Sequence[str] | None = None) -> dict[str, PolicyFa
     def make(name: str) -> PolicyFactory:
         cls = BASELINES[name]
 
-        def factory(env: Any, sc: Scenario) -> Any:
-            gains = dict(sc.gains.get(name, {}))
+        def factory(env: Any, sc: Scenario | None) -> Any:
+            gains = dict(sc.gains.get(name, {})) if sc is not None else {}
             if cls is PointBController:
-                gains.setdefault("reference", "point" if sc.point_b else "shifted")
+                point = sc is not None and sc.point_b
+                gains.setdefault("reference", "point" if point else "shifted")
             return cls.for_env(env, **gains)
 
         return factory
@@ -127,7 +151,7 @@ def run_episodes(factory: PolicyFactory, scenario: Scenario, seed: int = 0
         One per episode.
     """
     n = scenario.episodes
-    venv = UnicycleTrackingVectorEnv(n, **scenario.env_kwargs())
+    venv = UnicycleTrackingVectorEnv(n, **scenario_env_kwargs(factory, scenario))
     policy = factory(venv, scenario)
     obs, info = venv.reset(seed=seed)
     steps = venv.sim.n_steps
@@ -157,7 +181,7 @@ def run_episodes_loop(factory: PolicyFactory, scenario: Scenario, seed: int = 0
     """The same as :func:`run_episodes` with one single env per episode (reference)."""
     metrics, traces = [], []
     for i in range(scenario.episodes):
-        env = UnicycleTrackingEnv(**scenario.env_kwargs())
+        env = UnicycleTrackingEnv(**scenario_env_kwargs(factory, scenario))
         policy = factory(env, scenario)
         obs, info = env.reset(seed=seed + i)
         steps = env.sim.n_steps

@@ -1,0 +1,24 @@
+# PPO on the native vector env (rl-zoo3 format). Residual mode: the policy
+# corrects the feedforward (v_d, omega_d); the observation adds a preview of
+# 3 future reference poses and the previous action.
+wmr_gym/UnicycleTracking-v0:
+  n_envs: 64
+  n_timesteps: !!float 1.2e7
+  policy: MlpPolicy
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  n_steps: 256
+  batch_size: 4096
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  learning_rate: lin_5e-4
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-1.5, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+  env_kwargs:
+    trajectory: random
+    conditions: realistic
+    initial_error: large
+    action_mode: residual
+    observation: {preview_steps: 3, preview_stride: 5, previous_action: true}

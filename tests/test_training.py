@@ -1,0 +1,112 @@
+"""Training script: tiny runs of each algorithm, resume, rl-zoo3 command, hyperparameter files."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from wmr_gym.sb3 import load_agent  # noqa: E402
+from wmr_gym.sb3.hyperparams import linear_schedule, parse_hyperparams, read_hyperparams  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+TRAIN = ROOT / "agents" / "train.py"
+ENV_ID = "wmr_gym/UnicycleTracking-v0"
+TINY = ["--n-timesteps", "400", "--n-envs", "4", "--eval-freq", "200", "--eval-episodes", "1",
+        "--no-progress", "--no-tensorboard"]
+FAST = {"ppo": ["n_steps:32", "batch_size:64", "n_epochs:2"],
+        "sac": ["learning_starts:100", "batch_size:32", "buffer_size:1000"],
+        "td3": ["learning_starts:100", "batch_size:32", "buffer_size:1000"]}
+
+
+def _run(args, cwd):
+    proc = subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
+    return proc.stdout
+
+
+@pytest.mark.parametrize("algo,mode", [("ppo", "residual"), ("sac", "absolute"),
+                                       ("td3", "residual")])
+def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
+    out = tmp_path / algo
+    _run([str(TRAIN), "--algo", algo, "--out", str(out), "--action-mode", mode, *TINY,
+          "--hyperparams", *FAST[algo]], tmp_path)
+    for name in ("model.zip", "vecnormalize.pkl", "best_model.zip",
+                 "best_model_vecnormalize.pkl", "evaluations.csv", "config.json"):
+        assert (out / name).is_file(), name
+    assert list((out / "checkpoints").glob("rl_model_*_steps.zip"))
+    config = json.loads((out / "config.json").read_text())
+    assert config["algo"] == algo and config["trained_timesteps"] >= 400
+    assert config["env_kwargs"]["action_mode"] == mode
+    assert config["hyperparams"]["n_envs"] == 4 and config["train_seconds"] > 0
+    evals = (out / "evaluations.csv").read_text().splitlines()
+    assert evals[0].startswith("timesteps,position_rmse_median") and len(evals) >= 3
+    agent = load_agent(out)
+    assert agent.env_kwargs["action_mode"] == mode
+    obs = np.zeros((3, agent.model.observation_space.shape[0]), np.float32)
+    action, _ = agent.predict(obs)
+    assert action.shape == (3, 2) and np.all(np.abs(action) <= 1)
+
+
+def test_resume_continues_from_a_checkpoint(tmp_path):
+    out = tmp_path / "ppo"
+    args = [str(TRAIN), "--algo", "ppo", "--out", str(out), *TINY, "--checkpoint-freq", "128",
+            "--hyperparams", *FAST["ppo"]]
+    _run(args, tmp_path)
+    checkpoint = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"),
+                        key=lambda p: int(p.stem.split("_")[2]))[0]
+    done = int(checkpoint.stem.split("_")[2])
+    _run([*args[:-4], "--n-timesteps", "800", "--resume", str(checkpoint), "--hyperparams",
+          *FAST["ppo"]], tmp_path)
+    config = json.loads((out / "config.json").read_text())
+    assert config["resumed_from"] == str(checkpoint)
+    assert config["trained_timesteps"] >= 800 > done
+
+
+def test_time_budget_stops_training(tmp_path):
+    out = tmp_path / "ppo"
+    _run([str(TRAIN), "--algo", "ppo", "--out", str(out), *TINY[2:], "--n-timesteps",
+          "10000000", "--max-minutes", "0.05", "--hyperparams", *FAST["ppo"]], tmp_path)
+    config = json.loads((out / "config.json").read_text())
+    assert config["stopped_by_time_budget"] and config["trained_timesteps"] < 10_000_000
+
+
+def test_rl_zoo3_command_runs_with_the_same_file(tmp_path):
+    _run(["-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV_ID, "--gym-packages", "wmr_gym",
+          "-conf", str(ROOT / "agents" / "hyperparams" / "ppo.yml"), "-n", "2048",
+          "--eval-freq", "-1", "-f", str(tmp_path / "logs"), "--hyperparams", "n_envs:4",
+          "n_steps:256", "batch_size:256"], tmp_path)
+    assert list((tmp_path / "logs" / "ppo").glob("*/wmr_gym-UnicycleTracking-v0.zip"))
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_committed_hyperparameter_files_parse(algo):
+    spec = read_hyperparams(ROOT / "agents" / "hyperparams" / f"{algo}.yml", ENV_ID)
+    assert spec.normalize == {"norm_obs": True, "norm_reward": False}
+    assert spec.env_kwargs["trajectory"] == "random" and spec.n_timesteps > 0
+    assert (spec.noise is not None) == (algo == "td3")
+
+
+def test_hyperparameter_conventions_and_errors():
+    spec = parse_hyperparams({"n_timesteps": 1e3, "learning_rate": "lin_1e-3",
+                              "policy_kwargs": "dict(net_arch=[8, 8])", "train_freq": [1, "step"],
+                              "normalize": True})
+    assert spec.algo_kwargs["learning_rate"](0.5) == pytest.approx(5e-4)
+    assert spec.algo_kwargs["policy_kwargs"] == {"net_arch": [8, 8]}
+    assert spec.algo_kwargs["train_freq"] == (1, "step") and spec.normalize == {}
+    assert linear_schedule(2.0)(0.25) == 0.5
+    with pytest.raises(ValueError, match="frame_stack"):
+        parse_hyperparams({"n_timesteps": 10, "frame_stack": 4})
+    with pytest.raises(ValueError, match="n_timesteps"):
+        parse_hyperparams({})
+    with pytest.raises(ValueError, match="learning_rate"):
+        parse_hyperparams({"n_timesteps": 10, "learning_rate": "exp_1"})
+    with pytest.raises(ValueError, match="policy_kwargs"):
+        parse_hyperparams({"n_timesteps": 10, "policy_kwargs": "__import__('os')"})
+    with pytest.raises(ValueError, match="no entry"):
+        read_hyperparams(ROOT / "agents" / "hyperparams" / "ppo.yml", "CartPole-v1")

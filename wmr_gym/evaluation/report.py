@@ -1,0 +1,233 @@
+"""The evaluation report: run suites for baselines and agents, write tables and figures.
+
+:func:`generate_report` is what ``baselines/report.py`` (the main report,
+agents included when present) and ``agents/evaluate.py`` run. The report is
+written into a temporary folder and moved into place at the end, so an
+interrupted run leaves no half-written report.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import platform
+import shutil
+import tempfile
+import time
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import wmr_gym
+from wmr_gym.controllers import BASELINES
+from wmr_gym.evaluation.figures import (
+    CONDITIONS_ORDER,
+    animation,
+    fig_bars,
+    fig_error_log,
+    fig_overlays,
+    fig_robustness,
+)
+from wmr_gym.evaluation.harness import PolicyFactory, Trace, run_suite
+from wmr_gym.evaluation.metrics import METRICS, median_ci
+from wmr_gym.evaluation.scenarios import Scenario
+
+__all__ = ["agent_comparison", "generate_report", "mean_table", "table"]
+
+Rows = Sequence[Mapping[str, Any]]
+
+
+def _grid(rows: Rows, row_key: str, col_key: str, metric: str
+          ) -> tuple[dict[tuple[Any, Any], list[float]], list[Any], list[Any], list[str]]:
+    """Cells ``(row, col) -> values``, keys in first-seen order, and the Markdown header."""
+    cells: dict[tuple[Any, Any], list[float]] = defaultdict(list)
+    for r in rows:
+        cells[(r[row_key], r[col_key])].append(r[metric])
+    rks = list(dict.fromkeys(r[row_key] for r in rows))
+    cks = list(dict.fromkeys(r[col_key] for r in rows))
+    header = ["| " + row_key + " | " + " | ".join(cks) + " |", "|---" * (len(cks) + 1) + "|"]
+    return cells, rks, cks, header
+
+
+def table(rows: Rows, row_key: str, col_key: str, metric: str, fmt: str = "{:.3f}",
+          ci: bool = True) -> str:
+    """Markdown table of medians (with 95% bootstrap CI) of ``metric``."""
+    cells, rks, cks, lines = _grid(rows, row_key, col_key, metric)
+    for rk in rks:
+        vals = []
+        for ck in cks:
+            med, lo, hi = median_ci(cells[(rk, ck)])
+            vals.append(fmt.format(med) + (f" [{fmt.format(lo)}, {fmt.format(hi)}]" if ci else ""))
+        lines.append(f"| {rk} | " + " | ".join(vals) + " |")
+    return "\n".join(lines)
+
+
+def mean_table(rows: Rows, row_key: str, col_key: str, metric: str) -> str:
+    """Markdown table of means of a 0/1 metric, as percentages."""
+    cells, rks, cks, lines = _grid(rows, row_key, col_key, metric)
+    for rk in rks:
+        lines.append(f"| {rk} | " + " | ".join(f"{100 * np.mean(cells[(rk, ck)]):.0f}%"
+                                                for ck in cks) + " |")
+    return "\n".join(lines)
+
+
+def agent_comparison(rows: Rows, agents: Sequence[str], baselines: Sequence[str]
+                     ) -> list[dict[str, Any]]:
+    """Each agent's median position RMSE against the best baseline, per conditions preset.
+
+    Returns one dict per (conditions, agent): ``best_baseline``, its median,
+    the agent's median, their ``ratio`` (agent / best baseline) and whether
+    the agent ``beats_all`` baselines.
+    """
+    out = []
+    for cond in CONDITIONS_ORDER:
+        sub = [r for r in rows if r["conditions"] == cond]
+        if not sub:
+            continue
+        med = {p: median_ci([r["position_rmse"] for r in sub if r["policy"] == p])[0]
+               for p in [*baselines, *agents]}
+        best = min(baselines, key=lambda p: med[p])
+        for a in agents:
+            out.append({"conditions": cond, "agent": a, "agent_rmse": med[a],
+                        "best_baseline": best, "baseline_rmse": med[best],
+                        "ratio": med[a] / med[best], "beats_all": med[a] < med[best]})
+    return out
+
+
+def _comparison_md(rows: Rows, agents: Sequence[str], baselines: Sequence[str]) -> list[str]:
+    lines = ["## Agents against the best analytical baseline (standard suite)", "",
+             "Median position RMSE [m] over all references and both initial errors; ratio = "
+             "agent / best baseline (< 1: the agent is better). Targets: realistic ratio "
+             "<= 1.5 for the best agent; harsh: below every baseline.", "",
+             "| conditions | agent | agent RMSE | best baseline | its RMSE | ratio | "
+             "beats all baselines |", "|---|---|---|---|---|---|---|"]
+    for c in agent_comparison(rows, agents, baselines):
+        lines.append(f"| {c['conditions']} | {c['agent']} | {c['agent_rmse']:.3f} | "
+                     f"{c['best_baseline']} | {c['baseline_rmse']:.3f} | {c['ratio']:.2f} | "
+                     f"{'yes' if c['beats_all'] else 'no'} |")
+    return [*lines, ""]
+
+
+def _describe(name: str, factory: Any) -> Any:
+    if name in BASELINES:
+        return BASELINES[name].__name__
+    return {"agent": getattr(factory, "source", name),
+            "env_kwargs": getattr(factory, "env_kwargs", {})}
+
+
+def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trace],
+                 policies: Mapping[str, PolicyFactory], timings: Mapping[str, float],
+                 suites: Mapping[str, Sequence[Scenario]], seed: int, title: str,
+                 command: str) -> None:
+    """Write ``report.md``, figures, ``results.csv`` and ``config.json`` into ``folder``."""
+    names = list(policies)
+    agents = [n for n in names if n not in BASELINES]
+    baselines = [n for n in names if n in BASELINES]
+    with open(folder / "results.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    config = {
+        "seed": seed, "command": command,
+        "policies": {n: _describe(n, f) for n, f in policies.items()},
+        "suites": {s: [sc.to_dict() for sc in scs] for s, scs in suites.items()},
+        "versions": {"wmr_gym": wmr_gym.__version__, "python": platform.python_version(),
+                     "numpy": np.__version__},
+        "metrics": METRICS, "timings_s": dict(timings),
+    }
+    (folder / "config.json").write_text(json.dumps(config, indent=1, default=str))
+    md = [f"# {title}", "",
+          f"Generated by `{command}` (seed {seed}) on a {os.cpu_count()}-core machine, Python "
+          f"{platform.python_version()}. Every policy sees the same seeds: the same "
+          "initial poses, references, slip factors and noise.", "",
+          "Suite run times (measured in this run): " + ", ".join(
+              f"{k} {v:.1f} s" for k, v in timings.items()) + ".", ""]
+    if agents:
+        md += ["Agents (SB3, observation normalized with their saved VecNormalize "
+               "statistics): " + ", ".join(f"`{a}` ({_describe(a, policies[a])['agent']})"
+                                          for a in agents) + ".", ""]
+    std = [r for r in rows if r["suite"] == "standard"]
+    if std:
+        md += ["## Standard suite: median position RMSE [m] with 95% bootstrap CI", "",
+               "Every reference family x ideal/realistic/harsh x small/large initial error, "
+               f"{suites['standard'][0].episodes} episodes each. Point B tracks the square "
+               "as a path for B (error measured at B).", "",
+               table(std, "policy", "conditions", "position_rmse"), ""]
+        if agents and baselines:
+            md += _comparison_md(std, agents, baselines)
+        md += ["### Success rate (track kept)", "", mean_table(std, "policy", "conditions",
+                                                               "success"), "",
+               "### By reference family (all conditions), median position RMSE [m]", "",
+               table(std, "policy", "trajectory", "position_rmse", ci=False), "",
+               "### Other metrics (median over the standard suite)", "",
+               "| policy | " + " | ".join(f"{m} [{u}]" for m, u in METRICS.items()) + " |",
+               "|---" * (len(METRICS) + 1) + "|"]
+        for p in names:
+            vals = [median_ci([r[m] for r in std if r["policy"] == p])[0] for m in METRICS]
+            md.append(f"| {p} | " + " | ".join(f"{v:.3g}" for v in vals) + " |")
+        md += ["", "![metric bars](bars.png)", ""]
+        fig_bars(std, names, folder / "bars.png")
+        sc = "figure_eight/realistic/large"
+        if (names[0], sc) in traces:
+            fig_error_log(traces, sc, names, folder / "error_log.png")
+            md += ["![error over time](error_log.png)", ""]
+    cav = [r for r in rows if r["suite"] == "caveats"]
+    if cav:
+        md += ["## Caveats of the notes", "",
+               "far_start: large initial error on a figure-eight whose omega_d approaches the "
+               "linear design's a; fast_varying: fast figure-eight; stop_and_go: "
+               "non-persistent; reverse: v_d < 0; square_corners: a path for point B.", "",
+               table(cav, "policy", "scenario", "position_rmse"), "",
+               mean_table(cav, "policy", "scenario", "success"), ""]
+        fig_overlays(traces, [sc.name for sc in suites["caveats"]], names,
+                     folder / "caveats.png")
+        md += ["![caveat overlays](caveats.png)", ""]
+    rob = [r for r in rows if r["suite"] == "robustness"]
+    if rob:
+        md += ["## Robustness sweeps (random references), median position RMSE [m]", "",
+               table(rob, "policy", "scenario", "position_rmse", ci=False), "",
+               "![robustness](robustness.png)", ""]
+        fig_robustness(rob, names, folder / "robustness.png")
+    shown = agents[0] if agents else ("nonlinear" if "nonlinear" in names else names[0])
+    animation(folder / "episode.gif", policies[shown],
+              getattr(policies[shown], "env_kwargs", None))
+    md += ["## One episode", "", f"`{shown}`, figure-eight, realistic, large "
+           "initial error:", "", "![episode](episode.gif)", ""]
+    (folder / "report.md").write_text("\n".join(md))
+
+
+def generate_report(policies: Mapping[str, PolicyFactory], suites: Mapping[str, Sequence[Scenario]],
+                    out: str | Path, seed: int = 0, progress: bool = True,
+                    title: str = "Evaluation report", command: str = "") -> dict[str, float]:
+    """Run every suite for every policy and write the report into ``out``.
+
+    Returns
+    -------
+    dict
+        Wall time [s] of each suite.
+    """
+    out = Path(out).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".report-", dir=out.parent))
+    try:
+        timings: dict[str, float] = {}
+        all_rows: list[dict[str, Any]] = []
+        traces: dict[tuple[str, str], Trace] = {}
+        for name, scenarios in suites.items():
+            t0 = time.perf_counter()
+            rows, tr = run_suite(policies, scenarios, seed, suite=name, progress=progress)
+            timings[name] = time.perf_counter() - t0
+            all_rows += rows
+            traces.update(tr)
+        write_report(tmp, all_rows, traces, policies, timings, suites, seed, title, command)
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return timings

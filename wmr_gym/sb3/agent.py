@@ -1,0 +1,141 @@
+"""Trained SB3 agents as policies of the evaluation harness.
+
+An agent directory (written by ``agents/train.py``) holds:
+
+- ``<name>.zip``: the SB3 model (``model`` final, ``best_model`` best on the
+  held-out references);
+- ``<name>_vecnormalize.pkl`` (``vecnormalize.pkl`` for the final model):
+  the observation-normalization statistics of ``VecNormalize``;
+- ``config.json``: algorithm, hyperparameters, env arguments, seed, steps,
+  training time and the command that trained it.
+
+:class:`Agent` applies the normalization to raw observations, so it takes
+the env's observation like any controller of :mod:`wmr_gym.controllers`,
+and it is its own harness factory: it carries the env options it was trained
+with (observation layout, action mode) in :attr:`Agent.env_kwargs`.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wmr_gym.evaluation.harness import POLICY_ENV_KEYS
+
+__all__ = ["Agent", "ALGORITHMS", "load_agent"]
+
+
+def _algorithms() -> dict[str, Any]:
+    from stable_baselines3 import PPO, SAC, TD3
+
+    return {"ppo": PPO, "sac": SAC, "td3": TD3}
+
+
+#: Algorithm names accepted by :func:`load_agent` and ``agents/train.py``.
+ALGORITHMS = ("ppo", "sac", "td3")
+
+
+class Agent:
+    """An SB3 model with its observation normalization and env options.
+
+    Parameters
+    ----------
+    model : stable_baselines3.common.base_class.BaseAlgorithm
+        The trained model.
+    vec_normalize : VecNormalize, optional
+        Statistics applied to raw observations (``None``: none).
+    env_kwargs : mapping, optional
+        The env options of training; those in
+        :data:`~wmr_gym.evaluation.harness.POLICY_ENV_KEYS` are used when the
+        harness builds an env for this agent.
+    name : str
+        Label in reports.
+    source : str
+        Where it was loaded from (for reports).
+    """
+
+    def __init__(self, model: Any, vec_normalize: Any = None,
+                 env_kwargs: Mapping[str, Any] | None = None, name: str = "agent",
+                 source: str = "") -> None:
+        self.model = model
+        self.source = source or name
+        self.vec_normalize = vec_normalize
+        self.name = name
+        self.train_env_kwargs = dict(env_kwargs or {})
+        self.env_kwargs = {k: v for k, v in self.train_env_kwargs.items() if k in POLICY_ENV_KEYS}
+        self.tracked_point_offset = 0.0
+
+    def normalize(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Raw observation(s) ``(..., n_obs)`` to what the network was trained on."""
+        if self.vec_normalize is None:
+            return obs
+        return np.asarray(self.vec_normalize.normalize_obs(obs), dtype=np.float32)
+
+    def predict(self, observation: NDArray[np.float32], state: Any = None,
+                episode_start: Any = None, deterministic: bool = True
+                ) -> tuple[NDArray[np.float32], Any]:
+        """SB3's ``predict`` on *raw* observations ``(2+?,)`` or ``(n, n_obs)``.
+
+        Returns normalized actions in ``[-1, 1]^2`` and ``None``.
+        """
+        obs = np.asarray(observation, dtype=np.float32)
+        action, state = self.model.predict(self.normalize(obs), state=state,
+                                           episode_start=episode_start,
+                                           deterministic=deterministic)
+        return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), state
+
+    def __call__(self, env: Any, scenario: Any = None) -> Agent:
+        """Harness factory: check the env matches and return ``self``."""
+        space = getattr(env, "single_observation_space", env.observation_space)
+        expected = self.model.observation_space.shape
+        if tuple(space.shape) != tuple(expected):
+            raise ValueError(f"observation: agent {self.name!r} was trained on observations of "
+                             f"shape {expected}, the env gives {space.shape}; build the env with "
+                             f"the agent's env_kwargs {self.env_kwargs}")
+        return self
+
+
+def load_agent(path: str | Path, model: str = "best_model", name: str | None = None) -> Agent:
+    """Load an agent directory written by ``agents/train.py``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The directory (holding ``config.json``).
+    model : str
+        ``"best_model"`` (best held-out score) or ``"model"`` (final), or
+        a checkpoint's stem.
+    name : str, optional
+        Label (default: the directory name).
+
+    Raises
+    ------
+    FileNotFoundError
+        If the directory, its ``config.json`` or the model file is missing.
+    """
+    path = Path(path)
+    cfg_file = path / "config.json"
+    if not cfg_file.is_file():
+        raise FileNotFoundError(f"{cfg_file}: no agent config (train with agents/train.py)")
+    config = json.loads(cfg_file.read_text())
+    algo = config.get("algo")
+    if algo not in ALGORITHMS:
+        raise ValueError(f"{cfg_file}: algo must be one of {ALGORITHMS}, got {algo!r}")
+    zip_file = path / f"{model}.zip"
+    if not zip_file.is_file():
+        raise FileNotFoundError(f"{zip_file}: no such model in {path}")
+    sb3_model = _algorithms()[algo].load(zip_file, device="cpu")
+    stats = path / ("vecnormalize.pkl" if model == "model" else f"{model}_vecnormalize.pkl")
+    vec_normalize = None
+    if stats.is_file():
+        with stats.open("rb") as fh:
+            vec_normalize = pickle.load(fh)
+        vec_normalize.training = False
+    return Agent(sb3_model, vec_normalize, config.get("env_kwargs", {}), name or path.name,
+                 source=str(zip_file))

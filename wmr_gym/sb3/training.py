@@ -1,0 +1,279 @@
+"""Training of SB3 agents on the native vector env (used by ``agents/train.py``).
+
+:func:`train` builds the env (:func:`~wmr_gym.sb3.vec_env.make_sb3_vec_env`,
+``VecMonitor``, optional ``VecNormalize``), the algorithm, and callbacks for
+checkpoints (model and normalization), a wall-clock budget, and periodic
+evaluation on *held-out references* through the benchmark harness, keeping
+the model with the lowest median position RMSE as ``best_model``. The full
+configuration is written to ``config.json`` next to the models.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import platform
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wmr_gym.evaluation.harness import run_episodes
+from wmr_gym.evaluation.scenarios import Scenario
+from wmr_gym.sb3.agent import ALGORITHMS, Agent, _algorithms
+from wmr_gym.sb3.hyperparams import TrainingSpec
+from wmr_gym.sb3.vec_env import make_sb3_vec_env
+
+try:
+    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+except ImportError as exc:  # pragma: no cover
+    raise ImportError("wmr_gym.sb3 needs the 'rl' extra") from exc
+
+__all__ = ["HELD_OUT_FAMILIES", "HeldOutEvalCallback", "TimeBudgetCallback", "held_out_scenarios",
+           "train"]
+
+#: Reference families of the held-out evaluation (training draws from ``"random"``).
+HELD_OUT_FAMILIES = ("figure_eight", "square", "spline", "stop_and_go")
+
+
+def held_out_scenarios(conditions: Any, episodes: int = 8, duration: float = 20.0
+                       ) -> list[Scenario]:
+    """Held-out evaluation scenarios: the fixed families, small and large initial errors.
+
+    ``conditions`` may be a list (a training mixture): every entry is evaluated.
+    """
+    mix = list(conditions) if isinstance(conditions, (list, tuple)) else [conditions]
+    return [Scenario(f"{fam}/{c}/{init}", fam, c, init, episodes=episodes, duration=duration)
+            for fam in HELD_OUT_FAMILIES for c in mix for init in ("small", "large")]
+
+
+class TimeBudgetCallback(BaseCallback):
+    """Stop training once ``seconds`` of wall time have passed."""
+
+    def __init__(self, seconds: float) -> None:
+        super().__init__()
+        self.seconds = seconds
+        self.start = time.perf_counter()
+        self.stopped = False
+
+    def _on_training_start(self) -> None:
+        self.start = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        if time.perf_counter() - self.start > self.seconds:
+            self.stopped = True
+            return False
+        return True
+
+
+class HeldOutEvalCallback(BaseCallback):
+    """Evaluate on held-out references every ``eval_freq`` env steps; keep the best.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        Evaluation scenarios (references not used in training).
+    eval_freq : int
+        Env steps between evaluations (all robots counted).
+    out_dir : Path
+        Where ``best_model.zip``, ``best_model_vecnormalize.pkl`` and
+        ``evaluations.csv`` go.
+    env_kwargs : dict
+        The training env's options (observation layout, action mode).
+    """
+
+    def __init__(self, scenarios: Sequence[Scenario], eval_freq: int, out_dir: Path,
+                 env_kwargs: dict[str, Any], seed: int = 10_000) -> None:
+        super().__init__()
+        self.scenarios = list(scenarios)
+        self.eval_freq = max(1, int(eval_freq))
+        self.out_dir = out_dir
+        self.env_kwargs = env_kwargs
+        self.seed = seed
+        self.best = float("inf")
+        previous = out_dir / "evaluations.csv"
+        if previous.exists():  # a resumed run keeps its best score
+            with previous.open() as fh:
+                scores = [float(r["position_rmse_median"]) for r in csv.DictReader(fh)]
+            self.best = min(scores, default=self.best)
+        self.last_eval = 0
+        self.history: list[dict[str, float]] = []
+
+    def evaluate(self) -> dict[str, float]:
+        """Run the held-out scenarios now; save the model if it is the best so far."""
+        vn = self.model.get_vec_normalize_env()
+        stats = copy.deepcopy(vn) if vn is not None else None
+        if stats is not None:
+            stats.venv = None
+            stats.training = False
+        agent = Agent(self.model, stats, self.env_kwargs, name="eval")
+        rmse, success = [], []
+        for sc in self.scenarios:
+            metrics, _ = run_episodes(agent, sc, seed=self.seed)
+            rmse += [m["position_rmse"] for m in metrics]
+            success += [m["success"] for m in metrics]
+        row = {"timesteps": int(self.num_timesteps), "position_rmse_median": float(
+            np.median(rmse)), "position_rmse_mean": float(np.mean(rmse)),
+            "success_fraction": float(np.mean(success))}
+        self.history.append(row)
+        self.logger.record("eval/position_rmse_median", row["position_rmse_median"])
+        self.logger.record("eval/success_fraction", row["success_fraction"])
+        new_file = not (self.out_dir / "evaluations.csv").exists()
+        with (self.out_dir / "evaluations.csv").open("a", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(row))
+            if new_file:
+                writer.writeheader()
+            writer.writerow(row)
+        if row["position_rmse_median"] < self.best:
+            self.best = row["position_rmse_median"]
+            self.model.save(self.out_dir / "best_model.zip")
+            if vn is not None:
+                vn.save(str(self.out_dir / "best_model_vecnormalize.pkl"))
+        if self.verbose:
+            print(f"[eval] {row['timesteps']} steps: median position RMSE "
+                  f"{row['position_rmse_median']:.4f} m (best {self.best:.4f}), "
+                  f"success {row['success_fraction']:.2f}")
+        return row
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self.last_eval >= self.eval_freq:
+            self.last_eval = self.num_timesteps
+            self.evaluate()
+        return True
+
+
+def _versions() -> dict[str, str]:
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    import wmr_gym
+
+    return {"python": platform.python_version(), "wmr_gym": wmr_gym.__version__,
+            "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
+            "gymnasium": gymnasium.__version__, "numpy": np.__version__}
+
+
+def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
+          resume: str | Path | None = None, eval_freq: int | None = None,
+          eval_episodes: int = 8, checkpoint_freq: int | None = None,
+          max_seconds: float | None = None, progress_bar: bool = True,
+          tensorboard: bool | None = None, verbose: int = 1,
+          command: str = "", source: str = "") -> dict[str, Any]:
+    """Train ``algo`` as ``spec`` says and save everything under ``out_dir``.
+
+    Parameters
+    ----------
+    algo : {"ppo", "sac", "td3"}
+    spec : TrainingSpec
+        From :func:`~wmr_gym.sb3.hyperparams.read_hyperparams`; a list in
+        ``env_kwargs["conditions"]`` trains on a mixture.
+    out_dir : str or Path
+        Run directory: ``model.zip``, ``vecnormalize.pkl``, ``best_model*``,
+        ``checkpoints/``, ``evaluations.csv``, ``config.json``, ``tb/``.
+    seed : int
+        Seed of the algorithm and of the first reset.
+    resume : path, optional
+        A checkpoint ``.zip``; its ``*_vecnormalize_*.pkl`` is loaded too and
+        training continues up to ``spec.n_timesteps`` in total.
+    eval_freq, checkpoint_freq : int, optional
+        Env steps between held-out evaluations / checkpoints (default: a
+        twentieth / a fifth of the budget).
+    max_seconds : float, optional
+        Wall-clock budget; training stops when it is spent.
+    tensorboard : bool, optional
+        Log to ``out_dir/tb`` (default: when tensorboard is installed).
+    command, source : str
+        The command line and the hyperparameter file, recorded in ``config.json``.
+
+    Returns
+    -------
+    dict
+        The configuration written to ``config.json`` (with the timings).
+    """
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    if algo not in ALGORITHMS:
+        raise ValueError(f"algo: must be one of {ALGORITHMS}, got {algo!r}")
+    if algo == "ppo" and spec.noise is not None:
+        raise ValueError("noise_type: action noise is for off-policy algorithms (sac, td3)")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    env_kwargs = dict(spec.env_kwargs)
+    conditions = env_kwargs.pop("conditions", "realistic")
+    venv: Any = VecMonitor(make_sb3_vec_env(spec.n_envs, conditions, seed=seed, **env_kwargs))
+    cls = _algorithms()[algo]
+    if tensorboard is None:
+        try:
+            import tensorboard as _tb  # noqa: F401
+
+            tensorboard = True
+        except ImportError:
+            tensorboard = False
+    tb_log = str(out / "tb") if tensorboard else None
+    if resume is not None:
+        resume = Path(resume)
+        stats = sorted(resume.parent.glob(resume.stem.replace("rl_model_", "rl_model_vecnormalize_")
+                                          + ".pkl"))
+        if spec.normalize is not None:
+            if not stats:
+                raise FileNotFoundError(f"{resume}: no VecNormalize statistics beside it")
+            venv = VecNormalize.load(str(stats[0]), venv)
+        model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb_log)
+    else:
+        if spec.normalize is not None:
+            norm = dict(spec.normalize)
+            if "gamma" in spec.algo_kwargs:
+                norm.setdefault("gamma", spec.algo_kwargs["gamma"])
+            venv = VecNormalize(venv, **norm)
+        kwargs = dict(spec.algo_kwargs)
+        if spec.noise is not None:
+            kind, std = spec.noise
+            n_act = venv.action_space.shape[0]
+            noise_cls = NormalActionNoise if kind == "normal" else OrnsteinUhlenbeckActionNoise
+            kwargs["action_noise"] = noise_cls(np.zeros(n_act), std * np.ones(n_act))
+        model = cls(spec.policy, venv, seed=seed, verbose=0, device="cpu",
+                    tensorboard_log=tb_log, **kwargs)
+    done = int(model.num_timesteps)
+    remaining = max(0, spec.n_timesteps - done)
+    eval_freq = eval_freq or max(1, spec.n_timesteps // 20)
+    checkpoint_freq = checkpoint_freq or max(1, spec.n_timesteps // 5)
+    scenarios = held_out_scenarios(conditions, episodes=eval_episodes)
+    config: dict[str, Any] = {
+        "algo": algo, "env_id": "wmr_gym/UnicycleTracking-v0",
+        "env_kwargs": {**env_kwargs, "conditions": conditions},
+        "hyperparams": spec.raw, "hyperparams_file": source,
+        "n_timesteps": spec.n_timesteps, "seed": seed,
+        "resumed_from": str(resume) if resume else None, "command": command,
+        "held_out_scenarios": [s.name for s in scenarios], "versions": _versions(),
+        "machine": f"{platform.machine()}, {__import__('os').cpu_count()} cores",
+    }
+    (out / "config.json").write_text(json.dumps(config, indent=2, default=str))
+    evaluator = HeldOutEvalCallback(scenarios, eval_freq, out, config["env_kwargs"])
+    evaluator.verbose = verbose
+    budget = TimeBudgetCallback(max_seconds if max_seconds else float("inf"))
+    checkpoints = CheckpointCallback(max(1, checkpoint_freq // spec.n_envs), str(out /
+                                     "checkpoints"), save_vecnormalize=True)
+    t0 = time.perf_counter()
+    model.learn(remaining, callback=[checkpoints, evaluator, budget], progress_bar=progress_bar,
+                reset_num_timesteps=resume is None, tb_log_name="run")
+    seconds = time.perf_counter() - t0
+    last = evaluator.history[-1] if evaluator.history else None
+    final = last if last and last["timesteps"] == model.num_timesteps else evaluator.evaluate()
+    model.save(out / "model.zip")
+    vn = model.get_vec_normalize_env()
+    if vn is not None:
+        vn.save(str(out / "vecnormalize.pkl"))
+    config.update({
+        "trained_timesteps": int(model.num_timesteps), "train_seconds": round(seconds, 1),
+        "stopped_by_time_budget": budget.stopped,
+        "steps_per_second": round((model.num_timesteps - done) / max(seconds, 1e-9), 1),
+        "best_held_out_rmse_median": evaluator.best, "final_held_out": final,
+    })
+    (out / "config.json").write_text(json.dumps(config, indent=2, default=str))
+    venv.close()
+    return config
