@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TRAIN = ROOT / "agents" / "train.py"
 ENV_ID = "wmr_gym/UnicycleTracking-v0"
 TINY = ["--n-timesteps", "400", "--n-envs", "4", "--eval-freq", "200", "--eval-episodes", "1",
-        "--no-progress", "--no-tensorboard"]
+        "--no-progress"]
 FAST = {"ppo": ["n_steps:32", "batch_size:64", "n_epochs:2"],
         "sac": ["learning_starts:100", "batch_size:32", "buffer_size:1000"],
         "td3": ["learning_starts:100", "batch_size:32", "buffer_size:1000"]}
@@ -34,8 +34,11 @@ def _run(args, cwd):
                                        ("td3", "residual")])
 def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     out = tmp_path / algo
+    tensorboard = algo == "ppo"
     _run([str(TRAIN), "--algo", algo, "--out", str(out), "--action-mode", mode, *TINY,
-          "--hyperparams", *FAST[algo]], tmp_path)
+          *([] if tensorboard else ["--no-tensorboard"]), "--hyperparams", *FAST[algo]],
+         tmp_path)
+    assert bool(list(out.glob("tb/*/events.out.tfevents.*"))) == tensorboard
     for name in ("model.zip", "vecnormalize.pkl", "best_model.zip",
                  "best_model_vecnormalize.pkl", "evaluations.csv", "config.json"):
         assert (out / name).is_file(), name
@@ -55,7 +58,8 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
 
 def test_resume_continues_from_a_checkpoint(tmp_path):
     out = tmp_path / "ppo"
-    args = [str(TRAIN), "--algo", "ppo", "--out", str(out), *TINY, "--checkpoint-freq", "128",
+    args = [str(TRAIN), "--algo", "ppo", "--out", str(out), *TINY, "--no-tensorboard",
+            "--checkpoint-freq", "128",
             "--hyperparams", *FAST["ppo"]]
     _run(args, tmp_path)
     checkpoint = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"),
@@ -70,7 +74,8 @@ def test_resume_continues_from_a_checkpoint(tmp_path):
 
 def test_time_budget_stops_training(tmp_path):
     out = tmp_path / "ppo"
-    _run([str(TRAIN), "--algo", "ppo", "--out", str(out), *TINY[2:], "--n-timesteps",
+    _run([str(TRAIN), "--algo", "ppo", "--out", str(out), *TINY[2:], "--no-tensorboard",
+          "--n-timesteps",
           "10000000", "--max-minutes", "0.05", "--hyperparams", *FAST["ppo"]], tmp_path)
     config = json.loads((out / "config.json").read_text())
     assert config["stopped_by_time_budget"] and config["trained_timesteps"] < 10_000_000

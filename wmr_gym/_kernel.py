@@ -25,12 +25,17 @@ import numpy as np
 from numba import prange
 
 from wmr_gym._jit import batched, jit
-from wmr_gym.actions import action_to_command_scalar
-from wmr_gym.kinematics import saturation_factor_scalar, tracking_error_scalar, unicycle_step_scalar
+from wmr_gym.actions import action_to_command_scalar, command_to_action_scalar
+from wmr_gym.kinematics import (
+    saturation_factor_scalar,
+    tracking_error_scalar,
+    unicycle_step_scalar,
+    wrap_angle_scalar,
+)
 from wmr_gym.noise import normal_scalar
 from wmr_gym.reward import reward_scalar
 
-__all__ = ["PARAMS", "N_PARAMS", "step_rows", "observe_rows"]
+__all__ = ["PARAMS", "N_PARAMS", "step_rows", "observe_rows", "reset_rows"]
 
 #: Index of each scalar in the kernel's parameter vector.
 PARAMS = {
@@ -42,6 +47,8 @@ PARAMS = {
             "noise_xy", "noise_theta", "max_position_error", "reward_scale", "reward_heading",
             "reward_effort", "reward_smooth", "preview_steps", "preview_stride",
             "previous_action", "error_bound", "v_d_bound", "omega_d_bound", "preview_bound",
+            "start_position_min", "start_position_max", "start_heading_max", "slip_v",
+            "slip_omega",
         )
     )
 }
@@ -50,6 +57,7 @@ N_PARAMS = len(PARAMS)
 _DT, _SUB, _ALPHA, _DV, _DW, _RIM, _TRACK, _VMAX, _WMAX, _RES, _RSCALE = range(11)
 _NV, _NW, _NXY, _NTH, _MAXERR, _RWS, _RWH, _RWE, _RWS2, _PREV, _STRIDE = range(11, 22)
 _PACT, _EBOUND, _VDB, _WDB, _PVB = 22, 23, 24, 25, 26
+_PMIN, _PMAX, _HMAX, _SLIPV, _SLIPW = range(27, 32)
 
 
 @jit
@@ -102,6 +110,56 @@ def observe_rows(rows, k, pose, keys, prev_act, ref, par, meas, obs, error, ref_
                        ref_now)
         if par[_PACT] > 0.0:
             obs[i, col], obs[i, col + 1] = prev_act[i, 0], prev_act[i, 1]
+
+
+@jit
+def reset_rows(rows, u, poses, given, pose, vel, delay, k, slip, keys, prev_cmd, prev_act, ref,
+               par, meas, obs, reward, terminated, truncated, command, executed, error, terms,
+               ref_now):
+    """Start new episodes in ``rows`` from the uniforms ``u`` ``(m, >= 6)``.
+
+    ``u[:, 0:3]``: initial offset radius, direction and heading; ``u[:, 3:5]``:
+    slip on v and omega; ``u[:, 5]``: the 53-bit noise key. With ``given``
+    the start poses are ``poses`` ``(m, 3)`` instead of the random offset.
+    The velocity loop, the delay line and the previous command start at the
+    saturated feedforward, the previous action at its normalized value.
+    """
+    shared = ref.shape[0] == 1
+    depth = delay.shape[1]
+    for n in range(rows.size):
+        i = rows[n]
+        r = 0 if shared else i
+        keys[i] = np.uint64(u[n, 5] * 2.0**53)
+        if given:
+            x, y, th = poses[n, 0], poses[n, 1], poses[n, 2]
+        else:
+            radius = par[_PMIN] + (par[_PMAX] - par[_PMIN]) * u[n, 0]
+            angle = 2.0 * math.pi * u[n, 1]
+            x = ref[r, 0, 0] + radius * math.cos(angle)
+            y = ref[r, 0, 1] + radius * math.sin(angle)
+            th = wrap_angle_scalar(ref[r, 0, 2] + par[_HMAX] * (2.0 * u[n, 2] - 1.0))
+        pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
+        slip[i, 0] = 1.0 + par[_SLIPV] * (2.0 * u[n, 3] - 1.0)
+        slip[i, 1] = 1.0 + par[_SLIPW] * (2.0 * u[n, 4] - 1.0)
+        vd, wd = ref[r, 0, 3], ref[r, 0, 4]
+        f = saturation_factor_scalar(vd, wd, par[_VMAX], par[_WMAX], par[_RIM], par[_TRACK])
+        v0, w0 = f * vd, f * wd
+        vel[i, 0], vel[i, 1] = v0, w0
+        for j in range(depth):
+            delay[i, j, 0], delay[i, j, 1] = v0, w0
+        prev_cmd[i, 0], prev_cmd[i, 1] = v0, w0
+        command[i, 0], command[i, 1] = v0, w0
+        executed[i, 0], executed[i, 1] = v0, w0
+        a_v, a_w = command_to_action_scalar(v0, w0, vd, wd, par[_VMAX], par[_WMAX],
+                                            par[_RES] > 0.0, par[_RSCALE])
+        prev_act[i, 0], prev_act[i, 1] = np.float32(a_v), np.float32(a_w)
+        k[i] = 0
+        reward[i] = 0.0
+        terminated[i] = False
+        truncated[i] = False
+        for j in range(terms.shape[1]):
+            terms[i, j] = 0.0
+    observe_rows(rows, k, pose, keys, prev_act, ref, par, meas, obs, error, ref_now)
 
 
 @batched

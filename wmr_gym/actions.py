@@ -44,6 +44,35 @@ def _to_command_gu(a, ff, v_max, omega_max, residual, scale, out):  # pragma: no
                                               residual, scale)
 
 
+@jit
+def command_to_action_scalar(v: float, w: float, v_d: float, omega_d: float, v_max: float,
+                             omega_max: float, residual: bool, residual_scale: float
+                             ) -> tuple[float, float]:
+    """Normalized action for one SI command (the inverse of :func:`action_to_command_scalar`).
+
+    Absolute mode scales a command outside the box into it, curvature kept;
+    the result is clipped to [-1, 1].
+    """
+    if residual:
+        a_v = (v - v_d) / (residual_scale * v_max)
+        a_w = (w - omega_d) / (residual_scale * omega_max)
+    else:
+        a_v = v / v_max
+        a_w = w / omega_max
+        peak = max(abs(a_v), abs(a_w))
+        if peak > 1.0:
+            a_v /= peak
+            a_w /= peak
+    return min(1.0, max(-1.0, a_v)), min(1.0, max(-1.0, a_w))
+
+
+@gufunc(["void(float64[:], float64[:], float64, float64, boolean, float64, float64[:])"],
+        "(n),(n),(),(),(),()->(n)")
+def _to_action_gu(c, ff, v_max, omega_max, residual, scale, out):  # pragma: no cover
+    out[0], out[1] = command_to_action_scalar(c[0], c[1], ff[0], ff[1], v_max, omega_max,
+                                              residual, scale)
+
+
 @dataclasses.dataclass(frozen=True)
 class ActionMap:
     """How the env reads a normalized action.
@@ -110,13 +139,6 @@ class ActionMap:
         -------
         ndarray of float32, shape (..., 2)
         """
-        cmd = np.asarray(command, np.float64)
-        ff = np.asarray(feedforward, np.float64)
-        limits = np.array([self.v_max, self.omega_max])
-        if self.residual:
-            a = (cmd - ff) / (self.residual_scale * limits)
-        else:
-            a = cmd / limits
-            peak = np.max(np.abs(a), axis=-1, keepdims=True)
-            a = a / np.maximum(peak, 1.0)
-        return np.clip(a, -1.0, 1.0).astype(np.float32)
+        return _to_action_gu(np.asarray(command, np.float64), np.asarray(feedforward, np.float64),
+                             self.v_max, self.omega_max, self.residual,
+                             self.residual_scale).astype(np.float32)

@@ -16,7 +16,6 @@ from numpy.typing import NDArray
 
 from wmr_gym import _kernel
 from wmr_gym.config import TrackingConfig
-from wmr_gym.kinematics import saturate_velocity, wrap_angle
 from wmr_gym.reference import Reference
 from wmr_gym.reward import REWARD_TERMS
 
@@ -103,6 +102,11 @@ class TrackingSimulator:
             "error_bound": self.error_bound,
             **dict(zip(("v_d_bound", "omega_d_bound", "preview_bound"), self.observation_bounds,
                        strict=True)),
+            "start_position_min": c.initial_error.position_min,
+            "start_position_max": c.initial_error.position_max,
+            "start_heading_max": c.initial_error.heading_max,
+            "slip_v": cond.slip_v,
+            "slip_omega": cond.slip_omega,
         }
         par = _kernel.new_params()
         for name, value in values.items():
@@ -140,46 +144,24 @@ class TrackingSimulator:
             Start poses ``(x, y, theta)`` that replace the random offset.
         """
         rows = np.asarray(rows, dtype=np.int64)
-        c = self.config
-        ref = c.reference
+        ref = self.config.reference
         n_ref = 0 if isinstance(ref, Reference) else ref.n_uniforms
         u = np.stack([rng.random(6 + n_ref) for rng in rngs]) if len(rngs) else np.zeros(
             (0, 6 + n_ref))
-        self.keys[rows] = (u[:, 5] * 2.0**53).astype(np.uint64)
         if not isinstance(ref, Reference):
             self.ref_table[rows] = ref.table(u[:, 6:], self._grid)
-        first = self.ref_table[rows if self.ref_table.shape[0] > 1 else np.zeros_like(rows), 0]
-        ie = c.initial_error
-        radius = ie.position_min + (ie.position_max - ie.position_min) * u[:, 0]
-        angle = 2 * np.pi * u[:, 1]
-        start = first[:, :3].copy()
-        start[:, 0] += radius * np.cos(angle)
-        start[:, 1] += radius * np.sin(angle)
-        start[:, 2] = wrap_angle(start[:, 2] + ie.heading_max * (2 * u[:, 2] - 1))
-        if initial_poses is not None:
-            start = np.asarray(initial_poses, dtype=np.float64).reshape(rows.size, 3)
-            if not np.all(np.isfinite(start)):
-                raise ValueError(f"initial_pose: must be finite (x, y, theta), got {start}")
-        self.pose[rows] = start
-        cond = c.conditions
-        self.slip[rows, 0] = 1.0 + cond.slip_v * (2 * u[:, 3] - 1)
-        self.slip[rows, 1] = 1.0 + cond.slip_omega * (2 * u[:, 4] - 1)
-        ff = first[:, 3:5]
-        c0 = saturate_velocity(ff[:, 0], ff[:, 1], c.robot.v_max, c.robot.omega_max,
-                               self.rim_speed_max, c.robot.track_width)
-        self.vel[rows] = c0
-        self.delay[rows] = c0[:, None, :]
-        self.prev_cmd[rows] = c0
-        self.prev_act[rows] = c.action_map.to_action(c0, ff)
-        self.k[rows] = 0
-        self.reward[rows] = 0.0
-        self.terminated[rows] = False
-        self.truncated[rows] = False
-        self.command[rows] = c0
-        self.executed[rows] = c0
-        self.terms[rows] = 0.0
-        _kernel.observe_rows(rows, self.k, self.pose, self.keys, self.prev_act, self.ref_table,
-                             self.params, self.meas, self.obs, self.error, self.ref_now)
+        given = initial_poses is not None
+        if given:
+            poses = np.asarray(initial_poses, dtype=np.float64).reshape(rows.size, 3)
+            if not np.all(np.isfinite(poses)):
+                raise ValueError(f"initial_pose: must be finite (x, y, theta), got {poses}")
+        else:
+            poses = np.zeros((rows.size, 3))
+        _kernel.reset_rows(rows, u, poses, given, self.pose, self.vel, self.delay, self.k,
+                           self.slip, self.keys, self.prev_cmd, self.prev_act, self.ref_table,
+                           self.params, self.meas, self.obs, self.reward, self.terminated,
+                           self.truncated, self.command, self.executed, self.error, self.terms,
+                           self.ref_now)
 
     def step(self, actions: NDArray[Any], rows: NDArray[np.int64] | None = None) -> None:
         """Advance ``rows`` (all by default) by one control period.

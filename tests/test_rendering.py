@@ -1,0 +1,46 @@
+"""Rendering: human mode draws into a window, rgb_array frames feed RecordVideo."""
+
+import warnings
+
+import gymnasium as gym
+import matplotlib
+import numpy as np
+import pytest
+
+from wmr_gym import ENV_ID
+
+matplotlib.use("Agg")  # no display here: the "window" is an Agg figure
+
+
+def test_human_mode_updates_a_window_each_step():
+    env = gym.make(ENV_ID, render_mode="human", trajectory="circle", conditions="ideal")
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*non-interactive.*")
+        env.reset(seed=0)
+        renderer = env.unwrapped._renderer
+        fig, _ = renderer._window
+        first = np.asarray(renderer._image.get_array()).copy()
+        for _ in range(20):
+            env.step(np.array([1.0, 0.0], np.float32))  # off the circle: the robot moves
+        latest = np.asarray(renderer._image.get_array())
+    assert first.shape == latest.shape and first.shape[2] == 3
+    assert not np.array_equal(first, latest)  # the window shows the new state
+    assert env.render() is None  # human mode returns nothing
+    env.close()
+    assert renderer._window is None and not matplotlib.pyplot.fignum_exists(fig.number)
+
+
+def test_record_video_writes_an_episode(tmp_path):
+    pytest.importorskip("moviepy")
+    env = gym.wrappers.RecordVideo(
+        gym.make(ENV_ID, render_mode="rgb_array", trajectory="line",
+                 trajectory_kwargs={"duration": 1.0}),
+        str(tmp_path / "videos"), episode_trigger=lambda e: True, disable_logger=True)
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        done = term or trunc
+    env.close()
+    videos = list((tmp_path / "videos").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
