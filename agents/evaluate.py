@@ -16,8 +16,7 @@ import sys
 from pathlib import Path
 
 from wmr_gym.controllers import BASELINES
-from wmr_gym.evaluation import SUITES, baseline_factories, get_suite
-from wmr_gym.evaluation.report import generate_report
+from wmr_gym.evaluation.report import generate_report, resolve_inputs
 
 HERE = Path(__file__).resolve().parent
 
@@ -34,18 +33,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=HERE / "report")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
-    for s in args.suites:
-        if s not in SUITES:
-            parser.error(f"unknown suite {s!r}; choose from {sorted(SUITES)}")
-    from wmr_gym.sb3 import load_agent
-
-    policies = dict(baseline_factories(args.policies))
-    for d in args.agents:
-        agent = load_agent(d, args.model)
-        if agent.name in policies:
-            parser.error(f"agent name {agent.name!r} is taken; rename its directory")
-        policies[agent.name] = agent
-    suites = {s: get_suite(s) for s in args.suites}
+    try:  # validate everything before any work starts
+        policies, suites = resolve_inputs(args.suites, args.policies, args.agents, args.model)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
     command = "python agents/evaluate.py " + " ".join(
         shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     timings = generate_report(policies, suites, args.out, args.seed, not args.no_progress,

@@ -18,8 +18,7 @@ import sys
 from pathlib import Path
 
 from wmr_gym.controllers import BASELINES
-from wmr_gym.evaluation import SUITES, baseline_factories, get_suite
-from wmr_gym.evaluation.report import generate_report
+from wmr_gym.evaluation.report import generate_report, resolve_inputs
 
 HERE = Path(__file__).resolve().parent
 PRETRAINED = HERE.parent / "agents" / "pretrained"
@@ -45,22 +44,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=HERE / "report")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
-    # validate everything before any work starts
-    for s in args.suites:
-        if s not in SUITES:
-            parser.error(f"unknown suite {s!r}; choose from {sorted(SUITES)}")
-    try:
-        policies = dict(baseline_factories(args.policies))
-    except ValueError as exc:
-        parser.error(str(exc))
     dirs = [] if args.no_agents else (args.agents or pretrained_agents())
-    if dirs:
-        from wmr_gym.sb3 import load_agent
-
-        for d in dirs:
-            agent = load_agent(d)
-            policies[agent.name] = agent
-    suites = {s: get_suite(s) for s in args.suites}
+    try:  # validate everything before any work starts
+        policies, suites = resolve_inputs(args.suites, args.policies, dirs)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
     command = "python baselines/report.py " + " ".join(shlex.quote(a) for a in
                                                        (argv if argv is not None else sys.argv[1:]))
     timings = generate_report(policies, suites, args.out, args.seed, not args.no_progress,

@@ -67,3 +67,33 @@ def test_missing_agent_files_raise():
         load_agent(PRETRAINED / "nope")
     with pytest.raises(FileNotFoundError, match="no such model"):
         load_agent(PRETRAINED / "ppo", model="missing")
+
+
+def test_evaluate_script_writes_the_comparison(tmp_path):
+    import subprocess
+    import sys
+
+    root = PRETRAINED.parents[1]
+    res = subprocess.run([sys.executable, str(root / "agents" / "evaluate.py"),
+                          str(PRETRAINED / "ppo"), "--suites", "caveats", "--policies",
+                          "nonlinear", "--no-progress", "--out", str(tmp_path / "r")],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    text = (tmp_path / "r" / "report.md").read_text()
+    assert "| ppo |" in text and "| nonlinear |" in text and "`ppo`" in text
+    config = json.loads((tmp_path / "r" / "config.json").read_text())
+    assert config["policies"]["ppo"]["env_kwargs"]["action_mode"] == "residual"
+    bad = subprocess.run([sys.executable, str(root / "agents" / "evaluate.py"),
+                          str(tmp_path / "missing"), "--out", str(tmp_path / "r2")],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "config.json" in bad.stderr
+
+
+def test_agent_comparison_ratios():
+    from wmr_gym.evaluation.report import agent_comparison
+
+    rows = [{"conditions": "harsh", "policy": p, "position_rmse": v}
+            for p, vals in {"a": [0.2, 0.2, 0.2], "b": [0.4, 0.4, 0.4], "rl": [0.1, 0.1, 0.1]
+                            }.items() for v in vals]
+    (c,) = agent_comparison(rows, ["rl"], ["a", "b"])
+    assert c["best_baseline"] == "a" and c["ratio"] == pytest.approx(0.5) and c["beats_all"]

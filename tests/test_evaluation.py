@@ -116,5 +116,7 @@ def test_report_script_small_run(tmp_path):
     out = tmp_path / "r"
     for f in ("report.md", "results.csv", "config.json", "caveats.png", "episode.gif"):
         assert (out / f).stat().st_size > 0
-    assert "square_corners" in (out / "report.md").read_text()
+    text = (out / "report.md").read_text()
+    assert "square_corners" in text
+    assert "| ppo |" in text and "| sac |" in text  # the pretrained agents are extra rows
     assert not list(tmp_path.glob(".report-*"))

@@ -56,17 +56,21 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     assert action.shape == (3, 2) and np.all(np.abs(action) <= 1)
 
 
-def test_resume_continues_from_a_checkpoint(tmp_path):
-    out = tmp_path / "ppo"
-    args = [str(TRAIN), "--algo", "ppo", "--out", str(out), *TINY, "--no-tensorboard",
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_resume_continues_from_a_checkpoint(tmp_path, algo):
+    out = tmp_path / algo
+    args = [str(TRAIN), "--algo", algo, "--out", str(out), *TINY, "--no-tensorboard",
             "--checkpoint-freq", "128",
-            "--hyperparams", *FAST["ppo"]]
+            "--hyperparams", *FAST[algo]]
     _run(args, tmp_path)
     checkpoint = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"),
                         key=lambda p: int(p.stem.split("_")[2]))[0]
     done = int(checkpoint.stem.split("_")[2])
+    if algo == "sac":  # off-policy checkpoints keep the replay buffer
+        assert (checkpoint.parent / checkpoint.name.replace("rl_model_", "rl_model_replay_buffer_")
+                .replace(".zip", ".pkl")).is_file()
     _run([*args[:-4], "--n-timesteps", "800", "--resume", str(checkpoint), "--hyperparams",
-          *FAST["ppo"]], tmp_path)
+          *FAST[algo]], tmp_path)
     config = json.loads((out / "config.json").read_text())
     assert config["resumed_from"] == str(checkpoint)
     assert config["trained_timesteps"] >= 800 > done

@@ -36,7 +36,7 @@ from wmr_gym.evaluation.harness import PolicyFactory, Trace, run_suite
 from wmr_gym.evaluation.metrics import METRICS, median_ci
 from wmr_gym.evaluation.scenarios import Scenario
 
-__all__ = ["agent_comparison", "generate_report", "mean_table", "table"]
+__all__ = ["agent_comparison", "generate_report", "mean_table", "resolve_inputs", "table"]
 
 Rows = Sequence[Mapping[str, Any]]
 
@@ -198,6 +198,36 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
     md += ["## One episode", "", f"`{shown}`, figure-eight, realistic, large "
            "initial error:", "", "![episode](episode.gif)", ""]
     (folder / "report.md").write_text("\n".join(md))
+
+
+def resolve_inputs(suites: Sequence[str], baselines: Sequence[str],
+                   agent_dirs: Sequence[str | Path] = (), model: str = "best_model"
+                   ) -> tuple[dict[str, PolicyFactory], dict[str, list[Scenario]]]:
+    """Policies (baselines, then agents loaded from ``agent_dirs``) and suites by name.
+
+    Everything is checked before any work starts.
+
+    Raises
+    ------
+    ValueError
+        On an unknown suite or baseline, or two policies with one name.
+    FileNotFoundError
+        On a missing agent directory or model file.
+    """
+    from wmr_gym.evaluation.harness import baseline_factories
+    from wmr_gym.evaluation.scenarios import get_suite
+
+    scenarios = {s: get_suite(s) for s in suites}
+    policies: dict[str, PolicyFactory] = dict(baseline_factories(baselines))
+    if agent_dirs:
+        from wmr_gym.sb3 import load_agent
+
+        for d in agent_dirs:
+            agent = load_agent(d, model)
+            if agent.name in policies:
+                raise ValueError(f"agent name {agent.name!r} is taken; rename its directory")
+            policies[agent.name] = agent
+    return policies, scenarios
 
 
 def generate_report(policies: Mapping[str, PolicyFactory], suites: Mapping[str, Sequence[Scenario]],

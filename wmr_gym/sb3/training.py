@@ -177,8 +177,9 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     seed : int
         Seed of the algorithm and of the first reset.
     resume : path, optional
-        A checkpoint ``.zip``; its ``*_vecnormalize_*.pkl`` is loaded too and
-        training continues up to ``spec.n_timesteps`` in total.
+        A checkpoint ``.zip``; its ``*_vecnormalize_*.pkl`` (and, for SAC and
+        TD3, ``*_replay_buffer_*.pkl``) is loaded too and training continues
+        up to ``spec.n_timesteps`` in total.
     eval_freq, checkpoint_freq : int, optional
         Env steps between held-out evaluations / checkpoints (default: a
         twentieth / a fifth of the budget).
@@ -224,6 +225,10 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
                 raise FileNotFoundError(f"{resume}: no VecNormalize statistics beside it")
             venv = VecNormalize.load(str(stats[0]), venv)
         model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb_log)
+        buffer = resume.parent / (resume.stem.replace("rl_model_", "rl_model_replay_buffer_")
+                                  + ".pkl")
+        if algo != "ppo" and buffer.is_file():
+            model.load_replay_buffer(str(buffer))
     else:
         if spec.normalize is not None:
             norm = dict(spec.normalize)
@@ -256,8 +261,9 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     evaluator = HeldOutEvalCallback(scenarios, eval_freq, out, config["env_kwargs"])
     evaluator.verbose = verbose
     budget = TimeBudgetCallback(max_seconds if max_seconds else float("inf"))
-    checkpoints = CheckpointCallback(max(1, checkpoint_freq // spec.n_envs), str(out /
-                                     "checkpoints"), save_vecnormalize=True)
+    checkpoints = CheckpointCallback(max(1, checkpoint_freq // spec.n_envs),
+                                     str(out / "checkpoints"), save_vecnormalize=True,
+                                     save_replay_buffer=algo != "ppo")
     t0 = time.perf_counter()
     model.learn(remaining, callback=[checkpoints, evaluator, budget], progress_bar=progress_bar,
                 reset_num_timesteps=resume is None, tb_log_name="run")
