@@ -115,8 +115,11 @@ def _comparison_md(rows: Rows, agents: Sequence[str], baselines: Sequence[str]) 
 def _describe(name: str, factory: Any) -> Any:
     if name in BASELINES:
         return BASELINES[name].__name__
-    return {"agent": getattr(factory, "source", name),
-            "env_kwargs": getattr(factory, "env_kwargs", {})}
+    source = str(getattr(factory, "source", name))
+    if os.path.isabs(source):  # relative to the working directory when below it
+        rel = os.path.relpath(source)
+        source = source if rel.startswith("..") else rel
+    return {"agent": source, "env_kwargs": getattr(factory, "env_kwargs", {})}
 
 
 def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trace],
