@@ -9,13 +9,18 @@ API share one implementation.
 from __future__ import annotations
 
 import functools
+import types
 
 from numba import guvectorize, njit
 
-__all__ = ["jit", "parallel_jit", "gufunc", "batched", "PARALLEL_MIN_ROWS"]
+__all__ = ["jit", "parallel_jit", "gufunc", "batched", "PARALLEL_MIN_ROWS",
+           "TABLE_PARALLEL_ROWS"]
 
 #: Batches of at least this many rows run the multi-threaded build.
 PARALLEL_MIN_ROWS = 512
+
+#: The same for reference tables (hundreds of samples per row: worth threads early).
+TABLE_PARALLEL_ROWS = 4
 
 #: ``numba.njit`` with on-disk caching (first import compiles, later ones load).
 jit = functools.partial(njit, cache=True, nogil=True)
@@ -34,16 +39,32 @@ class batched:  # noqa: N801 - used as a decorator
     """Compile ``fn`` twice, serial and multi-threaded, from one source.
 
     ``fn``'s loop over rows uses ``numba.prange``; calling the result with
-    ``(n_rows, *args)`` picks the multi-threaded build for large batches and
-    the serial one (no thread start-up) for small ones.
+    ``(n_rows, *args)`` picks the multi-threaded build for batches of at least
+    ``min_rows`` rows and the serial one (no thread start-up) for smaller ones.
+    Use ``@batched`` (``min_rows=PARALLEL_MIN_ROWS``, for cheap rows) or
+    ``@batched.at_least(n)`` for rows that are expensive on their own.
     """
 
-    def __init__(self, fn):
+    def __init__(self, fn, min_rows: int = PARALLEL_MIN_ROWS):
+        self.min_rows = min_rows
         self.serial = jit(fn)
-        self.parallel = parallel_jit(fn)
+        # numba's on-disk cache is keyed by the function's qualified name and line, not by
+        # the ``parallel`` flag: the parallel build needs a name of its own, or it would
+        # load the serial machine code from the cache
+        twin = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + "_parallel",
+                                  fn.__defaults__, fn.__closure__)
+        twin.__qualname__ = fn.__qualname__ + "_parallel"
+        twin.__module__ = fn.__module__
+        twin.__doc__ = fn.__doc__
+        self.parallel = parallel_jit(twin)
         self.__doc__ = fn.__doc__
         self.__name__ = fn.__name__
 
+    @classmethod
+    def at_least(cls, min_rows: int):
+        """Decorator: the multi-threaded build from ``min_rows`` rows."""
+        return functools.partial(cls, min_rows=min_rows)
+
     def __call__(self, n_rows: int, *args):
-        build = self.parallel if n_rows >= PARALLEL_MIN_ROWS else self.serial
+        build = self.parallel if n_rows >= self.min_rows else self.serial
         return build(*args)

@@ -17,7 +17,7 @@ import numpy as np
 from numba import prange
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym._jit import batched, jit
+from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, jit
 
 __all__ = ["Reference", "ReferenceDistribution", "flatness", "STOP_SPEED", "TABLE_COLUMNS"]
 
@@ -65,7 +65,7 @@ def _table_row(p, dp, ddp, x0, y0, h0, reverse, out):  # pragma: no cover - comp
         out[n, 2] = theta
 
 
-@batched
+@batched.at_least(TABLE_PARALLEL_ROWS)
 def _table_kernel(p, dp, ddp, start, reverse, out):  # pragma: no cover - compiled
     """:func:`_table_row` for each of ``B`` references: inputs ``(B, L, 2)``."""
     for b in prange(p.shape[0]):

@@ -13,7 +13,7 @@ import numpy as np
 from numba import prange
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym._jit import batched, jit
+from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, jit
 from wmr_gym.reference import Reference, ReferenceDistribution, _table_row
 
 __all__ = [
@@ -274,7 +274,7 @@ def _harmonic_row(speed, ax, wx, phx, ay, wy, phy, t, uniform, p, dp, ddp):  # p
         ddp[n, 0], ddp[n, 1] = ddx, ddy
 
 
-@batched
+@batched.at_least(TABLE_PARALLEL_ROWS)
 def _harmonic_outputs(speed, ax, wx, phx, ay, wy, phy, t, uniform, out):  # pragma: no cover
     """Fill ``out[0..2, b, l, :]`` with p, dp, ddp of :class:`RandomSmoothReference`."""
     for b in prange(speed.size):
@@ -312,7 +312,7 @@ def _smooth_params(u, speed_lo, speed_hi, freq_lo, freq_hi, k, reverse_prob):  #
     return speed, heading, ax, wx, phx, ay, wy, phy, reverse
 
 
-@batched
+@batched.at_least(TABLE_PARALLEL_ROWS)
 def _smooth_tables(speed, heading, ax, wx, phx, ay, wy, phy, reverse, t, uniform,
                    out):  # pragma: no cover
     """Fused harmonics and flatness: ``out[b]`` is the table ``(L, 5)`` of reference ``b``."""
