@@ -105,8 +105,10 @@ class HeldOutEvalCallback(BaseCallback):
     def evaluate(self) -> dict[str, float]:
         """Run the held-out scenarios now; save the model if it is the best so far."""
         vn = self.model.get_vec_normalize_env()
-        stats = copy.deepcopy(vn) if vn is not None else None
-        if stats is not None:
+        stats = None
+        if vn is not None:  # frozen statistics, without the training envs
+            stats = copy.copy(vn)
+            stats.obs_rms = copy.deepcopy(vn.obs_rms)
             stats.venv = None
             stats.training = False
         agent = Agent(self.model, stats, self.env_kwargs, name="eval")
