@@ -23,4 +23,5 @@ report: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/env_speed.py
+	$(PY) benchmarks/sb3_vec_env_speed.py
 	$(PY) benchmarks/harness_speed.py
