@@ -325,9 +325,21 @@ def _smooth_tables(speed, heading, ax, wx, phx, ay, wy, phy, reverse, t, uniform
         _table_row(p, dp, ddp, 0.0, 0.0, heading[b], reverse[b], out[b])
 
 
+@jit
+def _uniform_grid(t):  # pragma: no cover - compiled
+    if t.size <= 2:
+        return False
+    step = t[1] - t[0]
+    tol = 1e-12 * max(1.0, t[t.size - 1])
+    for n in range(1, t.size - 1):
+        if abs((t[n + 1] - t[n]) - step) > tol:
+            return False
+    return True
+
+
 def _is_uniform(t: NDArray[np.float64]) -> bool:
-    steps = np.diff(t)
-    return bool(t.size > 2 and np.all(np.abs(steps - steps[0]) <= 1e-12 * max(1.0, t[-1])))
+    """Whether the grid ``t`` is evenly spaced (to 1e-12 of its span)."""
+    return bool(_uniform_grid(np.ascontiguousarray(t, dtype=np.float64)))
 
 
 class RandomSmoothFamily(ReferenceDistribution):
