@@ -69,6 +69,14 @@ def test_resume_continues_from_a_checkpoint(tmp_path, algo):
     if algo == "sac":  # off-policy checkpoints keep the replay buffer
         assert (checkpoint.parent / checkpoint.name.replace("rl_model_", "rl_model_replay_buffer_")
                 .replace(".zip", ".pkl")).is_file()
+    # a checkpoint loads as an agent with its own normalization statistics
+    assert load_agent(out, f"checkpoints/{checkpoint.stem}").vec_normalize is not None
+    (checkpoint.parent / checkpoint.name.replace("rl_model_", "rl_model_vecnormalize_")
+     .replace(".zip", ".pkl")).rename(tmp_path / "stats.pkl")
+    with pytest.raises(FileNotFoundError, match="statistics are missing"):
+        load_agent(out, f"checkpoints/{checkpoint.stem}")
+    (tmp_path / "stats.pkl").rename(checkpoint.parent / checkpoint.name.replace(
+        "rl_model_", "rl_model_vecnormalize_").replace(".zip", ".pkl"))
     _run([*args[:-4], "--n-timesteps", "800", "--resume", str(checkpoint), "--hyperparams",
           *FAST[algo]], tmp_path)
     config = json.loads((out / "config.json").read_text())

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from wmr_gym.evaluation.harness import POLICY_ENV_KEYS
 
-__all__ = ["Agent", "ALGORITHMS", "load_agent"]
+__all__ = ["Agent", "ALGORITHMS", "companion_path", "load_agent"]
 
 
 def _algorithms() -> dict[str, Any]:
@@ -39,6 +39,22 @@ def _algorithms() -> dict[str, Any]:
 
 #: Algorithm names accepted by :func:`load_agent` and ``agents/train.py``.
 ALGORITHMS = ("ppo", "sac", "td3")
+
+
+def companion_path(model_zip: str | Path, kind: str = "vecnormalize") -> Path:
+    """The file saved beside a model: its ``"vecnormalize"`` statistics or ``"replay_buffer"``.
+
+    ``model.zip`` -> ``vecnormalize.pkl``; ``best_model.zip`` ->
+    ``best_model_vecnormalize.pkl``; SB3 checkpoints ``rl_model_N_steps.zip``
+    -> ``rl_model_vecnormalize_N_steps.pkl`` (``CheckpointCallback``'s names).
+    """
+    model_zip = Path(model_zip)
+    stem = model_zip.stem
+    if stem == "model":
+        return model_zip.with_name(f"{kind}.pkl")
+    if stem.startswith("rl_model_"):
+        return model_zip.with_name(stem.replace("rl_model_", f"rl_model_{kind}_", 1) + ".pkl")
+    return model_zip.with_name(f"{stem}_{kind}.pkl")
 
 
 class Agent:
@@ -110,14 +126,15 @@ def load_agent(path: str | Path, model: str = "best_model", name: str | None = N
         The directory (holding ``config.json``).
     model : str
         ``"best_model"`` (best held-out score) or ``"model"`` (final), or
-        a checkpoint's stem.
+        a checkpoint such as ``"checkpoints/rl_model_2400000_steps"``.
     name : str, optional
         Label (default: the directory name).
 
     Raises
     ------
     FileNotFoundError
-        If the directory, its ``config.json`` or the model file is missing.
+        If the directory, its ``config.json``, the model file or (for a model
+        trained with ``VecNormalize``) its statistics are missing.
     """
     path = Path(path)
     cfg_file = path / "config.json"
@@ -131,11 +148,14 @@ def load_agent(path: str | Path, model: str = "best_model", name: str | None = N
     if not zip_file.is_file():
         raise FileNotFoundError(f"{zip_file}: no such model in {path}")
     sb3_model = _algorithms()[algo].load(zip_file, device="cpu")
-    stats = path / ("vecnormalize.pkl" if model == "model" else f"{model}_vecnormalize.pkl")
+    stats = companion_path(zip_file)
     vec_normalize = None
     if stats.is_file():
         with stats.open("rb") as fh:
             vec_normalize = pickle.load(fh)
         vec_normalize.training = False
+    elif config.get("hyperparams", {}).get("normalize", False) not in (False, None):
+        raise FileNotFoundError(f"{stats}: the agent was trained with VecNormalize but its "
+                                f"statistics are missing")
     return Agent(sb3_model, vec_normalize, config.get("env_kwargs", {}), name or path.name,
                  source=str(zip_file))

@@ -23,7 +23,7 @@ import numpy as np
 
 from wmr_gym.evaluation.harness import run_episodes
 from wmr_gym.evaluation.scenarios import Scenario
-from wmr_gym.sb3.agent import ALGORITHMS, Agent, _algorithms
+from wmr_gym.sb3.agent import ALGORITHMS, Agent, _algorithms, companion_path
 from wmr_gym.sb3.hyperparams import TrainingSpec
 from wmr_gym.sb3.vec_env import make_sb3_vec_env
 
@@ -133,7 +133,7 @@ class HeldOutEvalCallback(BaseCallback):
             self.best = row["position_rmse_median"]
             self.model.save(self.out_dir / "best_model.zip")
             if vn is not None:
-                vn.save(str(self.out_dir / "best_model_vecnormalize.pkl"))
+                vn.save(str(companion_path(self.out_dir / "best_model.zip")))
         if self.verbose:
             print(f"[eval] {row['timesteps']} steps: median position RMSE "
                   f"{row['position_rmse_median']:.4f} m (best {self.best:.4f}), "
@@ -220,15 +220,13 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     tb_log = str(out / "tb") if tensorboard else None
     if resume is not None:
         resume = Path(resume)
-        stats = sorted(resume.parent.glob(resume.stem.replace("rl_model_", "rl_model_vecnormalize_")
-                                          + ".pkl"))
         if spec.normalize is not None:
-            if not stats:
+            stats = companion_path(resume)
+            if not stats.is_file():
                 raise FileNotFoundError(f"{resume}: no VecNormalize statistics beside it")
-            venv = VecNormalize.load(str(stats[0]), venv)
+            venv = VecNormalize.load(str(stats), venv)
         model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb_log)
-        buffer = resume.parent / (resume.stem.replace("rl_model_", "rl_model_replay_buffer_")
-                                  + ".pkl")
+        buffer = companion_path(resume, "replay_buffer")
         if algo != "ppo" and buffer.is_file():
             model.load_replay_buffer(str(buffer))
     else:
@@ -275,7 +273,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     model.save(out / "model.zip")
     vn = model.get_vec_normalize_env()
     if vn is not None:
-        vn.save(str(out / "vecnormalize.pkl"))
+        vn.save(str(companion_path(out / "model.zip")))
     config.update({
         "trained_timesteps": int(model.num_timesteps), "train_seconds": round(seconds, 1),
         "stopped_by_time_budget": budget.stopped,
