@@ -71,16 +71,16 @@ class SB3VecEnv(VecEnv):
                                  "spaces (same observation options, robot limits, bounds)")
         self.groups = groups
         self.info_keys = tuple(info_keys)
-        sizes = [g.num_envs for g in groups]
-        self._bounds = np.cumsum([0, *sizes])
-        super().__init__(int(self._bounds[-1]), first.single_observation_space,
+        bounds = np.cumsum([0, *(g.num_envs for g in groups)])
+        self._bounds = bounds
+        #: Rows of each group in the concatenation.
+        self._slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:],
+                                                              strict=True)]
+        super().__init__(int(bounds[-1]), first.single_observation_space,
                          first.single_action_space)
         self._actions: NDArray[np.float32] | None = None
 
     # -- helpers ----------------------------------------------------------------------------
-    def _split(self, array: NDArray[Any]) -> list[NDArray[Any]]:
-        return [array[a:b] for a, b in zip(self._bounds[:-1], self._bounds[1:], strict=True)]
-
     def _group_of(self, indices: VecEnvIndices) -> list[tuple[int, UnicycleTrackingVectorEnv]]:
         rows = list(self._get_indices(indices))
         return [(i, self.groups[int(np.searchsorted(self._bounds, i, side="right")) - 1])
@@ -91,13 +91,12 @@ class SB3VecEnv(VecEnv):
         """Reset every row (with the seeds and options given since the last reset)."""
         seeds, options = self._seeds, self._options
         obs, infos = [], []
-        for g, (a, b) in zip(self.groups, zip(self._bounds[:-1], self._bounds[1:], strict=True),
-                             strict=True):
-            group_seeds = seeds[a:b]
+        for g, rows in zip(self.groups, self._slices, strict=True):
+            group_seeds = seeds[rows]
             seed = None if all(s is None for s in group_seeds) else [
                 s if s is not None else int(np.random.SeedSequence().generate_state(1)[0])
                 for s in group_seeds]
-            poses = [o.get("initial_pose") for o in options[a:b]]
+            poses = [o.get("initial_pose") for o in options[rows]]
             opts = None
             if any(p is not None for p in poses):
                 if not all(p is not None for p in poses):
@@ -121,7 +120,7 @@ class SB3VecEnv(VecEnv):
             raise RuntimeError("step_wait called before step_async")
         acts = self._actions.reshape(self.num_envs, -1)
         self._actions = None
-        results = [g.step(a) for g, a in zip(self.groups, self._split(acts), strict=True)]
+        results = [g.step(acts[rows]) for g, rows in zip(self.groups, self._slices, strict=True)]
         obs = np.concatenate([r[0] for r in results])
         rewards = np.concatenate([r[1] for r in results]).astype(np.float32)
         term = np.concatenate([r[2] for r in results])
@@ -134,14 +133,10 @@ class SB3VecEnv(VecEnv):
                 d["TimeLimit.truncated"] = t
         else:
             infos = [{"TimeLimit.truncated": t} for t in timeout]
-        if dones.any():
-            finals = [r[4].get("final_obs") for r in results]
-            for g_index, (a, final) in enumerate(zip(self._bounds[:-1], finals, strict=True)):
-                if final is None:
-                    continue
-                mask = results[g_index][4]["_final_obs"]
-                for j in np.flatnonzero(mask):
-                    infos[a + j]["terminal_observation"] = final[j]
+        for rows, (*_, info) in zip(self._slices, results, strict=True):
+            if "final_obs" in info:
+                for j in np.flatnonzero(info["_final_obs"]):
+                    infos[rows.start + j]["terminal_observation"] = info["final_obs"][j]
         return obs, rewards, dones, infos
 
     def _row_infos(self, infos: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
