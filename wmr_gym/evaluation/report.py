@@ -32,9 +32,9 @@ from wmr_gym.evaluation.figures import (
     fig_overlays,
     fig_robustness,
 )
-from wmr_gym.evaluation.harness import PolicyFactory, Trace, run_suite
+from wmr_gym.evaluation.harness import PolicyFactory, Trace, baseline_factories, run_suite
 from wmr_gym.evaluation.metrics import METRICS, median_ci
-from wmr_gym.evaluation.scenarios import Scenario
+from wmr_gym.evaluation.scenarios import Scenario, get_suite
 
 __all__ = ["agent_comparison", "generate_report", "mean_table", "resolve_inputs", "table"]
 
@@ -217,9 +217,6 @@ def resolve_inputs(suites: Sequence[str], baselines: Sequence[str],
     FileNotFoundError
         On a missing agent directory or model file.
     """
-    from wmr_gym.evaluation.harness import baseline_factories
-    from wmr_gym.evaluation.scenarios import get_suite
-
     scenarios = {s: get_suite(s) for s in suites}
     policies: dict[str, PolicyFactory] = dict(baseline_factories(baselines))
     if agent_dirs:

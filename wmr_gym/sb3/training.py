@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import copy
 import csv
+import importlib.util
 import json
+import os
 import platform
 import time
 from collections.abc import Sequence
@@ -83,11 +85,15 @@ class HeldOutEvalCallback(BaseCallback):
         ``evaluations.csv`` go.
     env_kwargs : dict
         The training env's options (observation layout, action mode).
+    seed : int
+        Seed of the evaluation episodes (the same at every evaluation).
+    verbose : int
+        Print one line per evaluation when > 0.
     """
 
     def __init__(self, scenarios: Sequence[Scenario], eval_freq: int, out_dir: Path,
-                 env_kwargs: dict[str, Any], seed: int = 10_000) -> None:
-        super().__init__()
+                 env_kwargs: dict[str, Any], seed: int = 10_000, verbose: int = 0) -> None:
+        super().__init__(verbose)
         self.scenarios = list(scenarios)
         self.eval_freq = max(1, int(eval_freq))
         self.out_dir = out_dir
@@ -211,12 +217,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     venv: Any = VecMonitor(make_sb3_vec_env(spec.n_envs, conditions, seed=seed, **env_kwargs))
     cls = _algorithms()[algo]
     if tensorboard is None:
-        try:
-            import tensorboard as _tb  # noqa: F401
-
-            tensorboard = True
-        except ImportError:
-            tensorboard = False
+        tensorboard = importlib.util.find_spec("tensorboard") is not None
     tb_log = str(out / "tb") if tensorboard else None
     if resume is not None:
         resume = Path(resume)
@@ -255,11 +256,11 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         "n_timesteps": spec.n_timesteps, "seed": seed,
         "resumed_from": str(resume) if resume else None, "command": command,
         "held_out_scenarios": [s.name for s in scenarios], "versions": _versions(),
-        "machine": f"{platform.machine()}, {__import__('os').cpu_count()} cores",
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores",
     }
     (out / "config.json").write_text(json.dumps(config, indent=2, default=str))
-    evaluator = HeldOutEvalCallback(scenarios, eval_freq, out, config["env_kwargs"])
-    evaluator.verbose = verbose
+    evaluator = HeldOutEvalCallback(scenarios, eval_freq, out, config["env_kwargs"],
+                                    verbose=verbose)
     budget = TimeBudgetCallback(max_seconds if max_seconds else float("inf"))
     checkpoints = CheckpointCallback(max(1, checkpoint_freq // spec.n_envs),
                                      str(out / "checkpoints"), save_vecnormalize=True,
