@@ -22,14 +22,17 @@ import shlex
 import sys
 from pathlib import Path
 
+from wmr_gym import ENV_ID
+from wmr_gym.sb3.agent import ALGORITHMS
+
 HERE = Path(__file__).resolve().parent
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--algo", required=True, choices=["ppo", "sac", "td3"])
+    parser.add_argument("--algo", required=True, choices=ALGORITHMS)
     parser.add_argument("--conf", type=Path, help="YAML file (default agents/hyperparams/ALGO.yml)")
-    parser.add_argument("--env", default="wmr_gym/UnicycleTracking-v0", help="entry of the file")
+    parser.add_argument("--env", default=ENV_ID, help="entry of the file")
     parser.add_argument("--out", type=Path, help="run directory (default agents/runs/ALGO)")
     parser.add_argument("--n-timesteps", type=int, help="override the file's n_timesteps")
     parser.add_argument("--n-envs", type=int, help="override the file's n_envs")

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from wmr_gym import ENV_ID
 from wmr_gym.evaluation.harness import run_episodes
 from wmr_gym.evaluation.scenarios import Scenario
 from wmr_gym.sb3.agent import ALGORITHMS, Agent, _algorithms, companion_path
@@ -250,7 +251,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     checkpoint_freq = checkpoint_freq or max(1, spec.n_timesteps // 5)
     scenarios = held_out_scenarios(conditions, episodes=eval_episodes)
     config: dict[str, Any] = {
-        "algo": algo, "env_id": "wmr_gym/UnicycleTracking-v0",
+        "algo": algo, "env_id": ENV_ID,
         "env_kwargs": {**env_kwargs, "conditions": conditions},
         "hyperparams": spec.raw, "hyperparams_file": source,
         "n_timesteps": spec.n_timesteps, "seed": seed,
