@@ -11,9 +11,13 @@ from __future__ import annotations
 import functools
 import types
 
+from llvmlite import ir
 from numba import guvectorize, njit
+from numba import types as nbtypes
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-__all__ = ["jit", "parallel_jit", "gufunc", "batched", "PARALLEL_MIN_ROWS",
+__all__ = ["jit", "parallel_jit", "gufunc", "batched", "prefetch", "PARALLEL_MIN_ROWS",
            "TABLE_PARALLEL_ROWS"]
 
 #: Batches of at least this many rows run the multi-threaded build.
@@ -28,6 +32,13 @@ jit = functools.partial(njit, cache=True, nogil=True)
 #: The same, multi-threaded over ``numba.prange`` loops (used for large batches;
 #: the serial build of the same source serves small ones).
 parallel_jit = functools.partial(njit, cache=True, nogil=True, parallel=True)
+
+
+#: ``jit`` for kernels and their helpers that never allocate and only index the
+#: arrays they are given (the caller owns them). Without numba's reference
+#: counting, which otherwise adds atomic increments and decrements around the
+#: array arguments that a helper uses on some branches only, once per row.
+borrowing_jit = functools.partial(jit, _nrt=False)
 
 
 def gufunc(signatures: list[str], layout: str):
@@ -45,9 +56,9 @@ class batched:  # noqa: N801 - used as a decorator
     ``@batched.at_least(n)`` for rows that are expensive on their own.
     """
 
-    def __init__(self, fn, min_rows: int = PARALLEL_MIN_ROWS):
+    def __init__(self, fn, min_rows: int = PARALLEL_MIN_ROWS, **options):
         self.min_rows = min_rows
-        self.serial = jit(fn)
+        self.serial = jit(fn, **options)
         # numba's on-disk cache is keyed by the function's qualified name and line, not by
         # the ``parallel`` flag: the parallel build needs a name of its own, or it would
         # load the serial machine code from the cache
@@ -56,7 +67,7 @@ class batched:  # noqa: N801 - used as a decorator
         twin.__qualname__ = fn.__qualname__ + "_parallel"
         twin.__module__ = fn.__module__
         twin.__doc__ = fn.__doc__
-        self.parallel = parallel_jit(twin)
+        self.parallel = parallel_jit(twin, **options)
         self.__doc__ = fn.__doc__
         self.__name__ = fn.__name__
 
@@ -65,6 +76,42 @@ class batched:  # noqa: N801 - used as a decorator
         """Decorator: the multi-threaded build from ``min_rows`` rows."""
         return functools.partial(cls, min_rows=min_rows)
 
+    @classmethod
+    def borrowing(cls, fn):
+        """Decorator for kernels that only index the arrays they are given (see
+        :data:`borrowing_jit`)."""
+        return cls(fn, _nrt=False)
+
     def __call__(self, n_rows: int, *args):
         build = self.parallel if n_rows >= self.min_rows else self.serial
         return build(*args)
+
+
+@intrinsic
+def prefetch(typingctx, ary, i, j):  # pragma: no cover - compiled
+    """``prefetch(ary, i, j)``: ask the CPU to start loading ``ary[i, j, 0]`` into cache.
+
+    A hint for a 3-d array read at scattered places (each robot's reference
+    table, at its own step): issued a few rows ahead, the load overlaps the
+    work on the rows before it. It changes no value; in-bounds indices only.
+    """
+    if not (isinstance(ary, nbtypes.Array) and ary.ndim == 3 and isinstance(i, nbtypes.Integer)
+            and isinstance(j, nbtypes.Integer)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        arr = context.make_array(aryty)(context, builder, args[0])
+        idx = [context.cast(builder, args[1], signature.args[1], nbtypes.intp),
+               context.cast(builder, args[2], signature.args[2], nbtypes.intp),
+               context.get_constant(nbtypes.intp, 0)]
+        ptr = cgutils.get_item_pointer(context, builder, aryty, arr, idx, wraparound=False)
+        i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+            "llvm.prefetch.p0")
+        # read access, high temporal locality, data cache
+        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])
+        return context.get_dummy_value()
+
+    return nbtypes.void(ary, i, j), codegen

@@ -24,12 +24,13 @@ import math
 import numpy as np
 from numba import prange
 
-from wmr_gym._jit import batched, jit
+from wmr_gym._jit import batched, borrowing_jit, prefetch
+from wmr_gym._trig import sinc_cos_scalar
 from wmr_gym.actions import action_to_command_scalar, command_to_action_scalar
 from wmr_gym.kinematics import (
     saturation_factor_scalar,
-    tracking_error_scalar,
-    unicycle_step_scalar,
+    tracking_error_cs_scalar,
+    unicycle_step_cs_scalar,
     wrap_angle_scalar,
 )
 from wmr_gym.noise import normal_scalar
@@ -59,26 +60,35 @@ _NV, _NW, _NXY, _NTH, _MAXERR, _RWS, _RWH, _RWE, _RWS2, _PREV, _STRIDE = range(1
 _PACT, _EBOUND, _VDB, _WDB, _PVB = 22, 23, 24, 25, 26
 _PMIN, _PMAX, _HMAX, _SLIPV, _SLIPW = range(27, 32)
 
+#: How many rows ahead the step prefetches each robot's reference table.
+_AHEAD = 8
 
-@jit
-def _observe(i, k, pose, keys, ref, r, par, meas, obs, error, ref_now):
-    """Measured pose, true error and observation of row ``i`` at step ``k``."""
+
+@borrowing_jit(inline="always")
+def _observe(i, k, c, s, pose, keys, ref, r, par, meas, obs, error, ref_now):
+    """Measured pose, true error and observation of row ``i`` at step ``k``;
+    ``(c, s)`` are the cosine and sine of the true heading."""
     last = ref.shape[1] - 1
     kk = min(k, last)
     xd, yd, thd = ref[r, kk, 0], ref[r, kk, 1], ref[r, kk, 2]
-    for c in range(5):
-        ref_now[i, c] = ref[r, kk, c]
-    e1, e2, e3 = tracking_error_scalar(pose[i, 0], pose[i, 1], pose[i, 2], xd, yd, thd)
+    for col in range(5):
+        ref_now[i, col] = ref[r, kk, col]
+    x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+    e1, e2, e3 = tracking_error_cs_scalar(x, y, c, s, th, xd, yd, thd)
     error[i, 0], error[i, 1], error[i, 2] = e1, e2, e3
-    mx, my, mth = pose[i, 0], pose[i, 1], pose[i, 2]
+    mx, my, mth, mc, ms = x, y, th, c, s
     if par[_NXY] > 0.0:
         mx += par[_NXY] * normal_scalar(keys[i], k, 2)
         my += par[_NXY] * normal_scalar(keys[i], k, 3)
     if par[_NTH] > 0.0:
-        mth += par[_NTH] * normal_scalar(keys[i], k, 4)
+        turn = par[_NTH] * normal_scalar(keys[i], k, 4)
+        sinc, ct = sinc_cos_scalar(turn)
+        st = turn * sinc
+        mth += turn
+        mc, ms = c * ct - s * st, s * ct + c * st
     meas[i, 0], meas[i, 1], meas[i, 2] = mx, my, mth
     if par[_NXY] > 0.0 or par[_NTH] > 0.0:
-        m1, m2, m3 = tracking_error_scalar(mx, my, mth, xd, yd, thd)
+        m1, m2, m3 = tracking_error_cs_scalar(mx, my, mc, ms, mth, xd, yd, thd)
     else:
         m1, m2, m3 = e1, e2, e3
     bound = par[_EBOUND]
@@ -91,8 +101,8 @@ def _observe(i, k, pose, keys, ref, r, par, meas, obs, error, ref_now):
     stride = int(par[_STRIDE])
     for j in range(1, int(par[_PREV]) + 1):
         idx = min(k + j * stride, last)
-        p1, p2, p3 = tracking_error_scalar(mx, my, mth, ref[r, idx, 0], ref[r, idx, 1],
-                                           ref[r, idx, 2])
+        p1, p2, p3 = tracking_error_cs_scalar(mx, my, mc, ms, mth, ref[r, idx, 0],
+                                              ref[r, idx, 1], ref[r, idx, 2])
         pb = par[_PVB]
         obs[i, col], obs[i, col + 1] = min(pb, max(-pb, p1)), min(pb, max(-pb, p2))
         obs[i, col + 2] = p3
@@ -100,19 +110,20 @@ def _observe(i, k, pose, keys, ref, r, par, meas, obs, error, ref_now):
     return col
 
 
-@jit
+@borrowing_jit
 def observe_rows(rows, k, pose, keys, prev_act, ref, par, meas, obs, error, ref_now):
     """Fill observation, measured pose and true error for the given rows."""
     shared = ref.shape[0] == 1
     for n in range(rows.size):
         i = rows[n]
-        col = _observe(i, k[i], pose, keys, ref, 0 if shared else i, par, meas, obs, error,
-                       ref_now)
+        th = pose[i, 2]
+        col = _observe(i, k[i], math.cos(th), math.sin(th), pose, keys, ref,
+                       0 if shared else i, par, meas, obs, error, ref_now)
         if par[_PACT] > 0.0:
             obs[i, col], obs[i, col + 1] = prev_act[i, 0], prev_act[i, 1]
 
 
-@jit
+@borrowing_jit
 def reset_rows(rows, u, poses, given, pose, vel, delay, k, slip, keys, prev_cmd, prev_act, ref,
                par, meas, obs, reward, terminated, truncated, command, executed, error, terms,
                ref_now):
@@ -162,7 +173,7 @@ def reset_rows(rows, u, poses, given, pose, vel, delay, k, slip, keys, prev_cmd,
     observe_rows(rows, k, pose, keys, prev_act, ref, par, meas, obs, error, ref_now)
 
 
-@batched
+@batched.borrowing
 def _step_rows(rows, actions, pose, vel, delay, k, slip, keys, prev_cmd, prev_act, ref,
                n_steps, par, meas, obs, reward, terminated, truncated, command, executed,
                error, terms, ref_now):
@@ -172,10 +183,14 @@ def _step_rows(rows, actions, pose, vel, delay, k, slip, keys, prev_cmd, prev_ac
     n_sub = int(par[_SUB])
     h = par[_DT] / n_sub
     vmax, wmax = par[_VMAX], par[_WMAX]
+    last = ref.shape[1] - 1
     for n in prange(rows.size):
+        if not shared and n + _AHEAD < rows.size:
+            ahead = rows[n + _AHEAD]
+            prefetch(ref, ahead, min(k[ahead], last))
         i = rows[n]
         r = 0 if shared else i
-        kk = min(k[i], ref.shape[1] - 1)
+        kk = min(k[i], last)
         vd, wd = ref[r, kk, 3], ref[r, kk, 4]
         a_v = float(actions[i, 0])
         a_w = float(actions[i, 1])
@@ -199,18 +214,20 @@ def _step_rows(rows, actions, pose, vel, delay, k, slip, keys, prev_cmd, prev_ac
         ev = 0.0
         ew = 0.0
         x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+        c, s = math.cos(th), math.sin(th)
         lv, lw = vel[i, 0], vel[i, 1]
         for _ in range(n_sub):
             lv += min(par[_DV], max(-par[_DV], par[_ALPHA] * (uv - lv)))
             lw += min(par[_DW], max(-par[_DW], par[_ALPHA] * (uw - lw)))
             ev = lv * slip[i, 0] + nv
             ew = lw * slip[i, 1] + nw
-            x, y, th = unicycle_step_scalar(x, y, th, ev, ew, h)
+            x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
+            th += ew * h
         vel[i, 0], vel[i, 1] = lv, lw
         executed[i, 0], executed[i, 1] = ev, ew
         pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
         k[i] += 1
-        col = _observe(i, k[i], pose, keys, ref, r, par, meas, obs, error, ref_now)
+        col = _observe(i, k[i], c, s, pose, keys, ref, r, par, meas, obs, error, ref_now)
         a_v = min(1.0, max(-1.0, a_v))
         a_w = min(1.0, max(-1.0, a_w))
         if par[_PACT] > 0.0:

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym._jit import gufunc, jit
+from wmr_gym._trig import sinc_cos_scalar
 
 __all__ = [
     "wrap_angle",
@@ -34,8 +35,19 @@ _TWO_PI = 2.0 * math.pi
 
 @jit
 def wrap_angle_scalar(angle: float) -> float:
-    """Wrap one angle to ``(-pi, pi]``."""
-    return math.pi - (math.pi - angle) % _TWO_PI
+    """Wrap one angle to ``(-pi, pi]`` (angles already inside are returned as they are).
+
+    Outside, ``angle - 2 pi n`` with ``n = ceil((angle - pi) / (2 pi))`` (no
+    ``fmod``: this runs several times per step in the kernel).
+    """
+    if -math.pi < angle <= math.pi:
+        return angle
+    r = angle - _TWO_PI * math.ceil((angle - math.pi) / _TWO_PI)
+    if r > math.pi:  # the division may round across a boundary
+        r -= _TWO_PI
+    elif r <= -math.pi:
+        r += _TWO_PI
+    return r
 
 
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
@@ -55,18 +67,31 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
 
 
 @jit
+def unicycle_step_cs_scalar(
+    x: float, y: float, c: float, s: float, v: float, omega: float, dt: float
+) -> tuple[float, float, float, float]:
+    """Exact zero-order-hold step (tracking-control.md §1) with the heading given
+    as ``(c, s) = (cos theta, sin theta)``; returns ``x, y`` and the new ``(c, s)``.
+
+    The heading is turned by rotations (angle addition), so that a step needs
+    no sine or cosine of ``theta`` itself; ``theta`` advances by ``omega dt``.
+    """
+    half = 0.5 * omega * dt
+    sinc, ch = sinc_cos_scalar(half)
+    sh = half * sinc
+    cm = c * ch - s * sh  # cos and sin of the mid-period heading theta + half
+    sm = s * ch + c * sh
+    dist = v * dt * sinc
+    return x + dist * cm, y + dist * sm, cm * ch - sm * sh, sm * ch + cm * sh
+
+
+@jit
 def unicycle_step_scalar(
     x: float, y: float, theta: float, v: float, omega: float, dt: float
 ) -> tuple[float, float, float]:
     """Exact zero-order-hold step of the unicycle (tracking-control.md §1)."""
-    half = 0.5 * omega * dt
-    if abs(half) < 5e-5:  # |omega T| < 1e-4: series s = 1 - (omega T)^2 / 24
-        s = 1.0 - half * half / 6.0
-    else:
-        s = math.sin(half) / half
-    dist = v * dt * s
-    mid = theta + half
-    return x + dist * math.cos(mid), y + dist * math.sin(mid), theta + omega * dt
+    x, y, _, _ = unicycle_step_cs_scalar(x, y, math.cos(theta), math.sin(theta), v, omega, dt)
+    return x, y, theta + omega * dt
 
 
 @gufunc(["void(float64[:], float64, float64, float64, float64[:])"], "(n),(),(),()->(n)")
@@ -102,15 +127,23 @@ def unicycle_step(pose: ArrayLike, v: ArrayLike, omega: ArrayLike, dt: float
 
 
 @jit
+def tracking_error_cs_scalar(
+    x: float, y: float, c: float, s: float, theta: float, x_d: float, y_d: float,
+    theta_d: float,
+) -> tuple[float, float, float]:
+    """Body-frame error of tracking-control.md §3 with ``(c, s) = (cos theta, sin theta)``."""
+    dx = x_d - x
+    dy = y_d - y
+    return c * dx + s * dy, -s * dx + c * dy, wrap_angle_scalar(theta_d - theta)
+
+
+@jit
 def tracking_error_scalar(
     x: float, y: float, theta: float, x_d: float, y_d: float, theta_d: float
 ) -> tuple[float, float, float]:
     """Body-frame error ``(e1, e2, e3)`` of tracking-control.md §3."""
-    c = math.cos(theta)
-    s = math.sin(theta)
-    dx = x_d - x
-    dy = y_d - y
-    return c * dx + s * dy, -s * dx + c * dy, wrap_angle_scalar(theta_d - theta)
+    return tracking_error_cs_scalar(x, y, math.cos(theta), math.sin(theta), theta, x_d, y_d,
+                                    theta_d)
 
 
 @gufunc(["void(float64[:], float64[:], float64[:])"], "(n),(n)->(n)")

@@ -44,7 +44,8 @@ def normal_scalar(key: np.uint64, step: int, channel: int) -> float:
     scaled to unit variance; bounded at +-sqrt(12) = +-3.46 sigma, excess
     kurtosis -0.3. No transcendental function, so it is cheap in the kernel.
     """
-    z = _mix(key ^ _mix(np.uint64(step * N_CHANNELS + channel)))
+    # SplitMix64: the output function on the Weyl sequence key + (counter + 1) * golden
+    z = _mix(key + np.uint64(step * N_CHANNELS + channel) * _GOLDEN)
     total = 0.0
     for _ in range(4):
         total += float(z & _MASK16)

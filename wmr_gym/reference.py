@@ -18,6 +18,7 @@ from numba import prange
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, jit
+from wmr_gym.kinematics import wrap_angle_scalar
 
 __all__ = ["Reference", "ReferenceDistribution", "flatness", "STOP_SPEED", "TABLE_COLUMNS"]
 
@@ -29,52 +30,67 @@ TABLE_COLUMNS = ("x_d", "y_d", "theta_d", "v_d", "omega_d")
 
 
 @jit
-def _table_row(p, dp, ddp, x0, y0, h0, reverse, out):  # pragma: no cover - compiled
-    """Place one reference's local flat outputs ``(L, 2)`` by ``(x0, y0, h0)`` and
-    apply flatness into ``out`` ``(L, 5)``: ``(x_d, y_d, theta_d, v_d, omega_d)``.
-
-    ``theta_d`` is unwrapped along the grid and held through stops
-    (back-filled before the first motion).
-    """
+def _place_row(p, dp, ddp, x0, y0, h0, reverse, out):  # pragma: no cover - compiled
+    """First pass of one reference's table ``out`` ``(L, 5)``: the local flat
+    outputs ``(L, 2)`` placed by ``(x0, y0, h0)`` in columns 0, 1, and
+    flatness's ``v_d``, ``omega_d`` (§2) in columns 3, 4. Speed and turn rate
+    do not depend on the placement: they come from the local derivatives."""
     c, s = math.cos(h0), math.sin(h0)
-    flip = math.pi if reverse else 0.0
-    first = math.nan
     for n in range(p.shape[0]):
-        dx = c * dp[n, 0] - s * dp[n, 1]
-        dy = s * dp[n, 0] + c * dp[n, 1]
-        ddx = c * ddp[n, 0] - s * ddp[n, 1]
-        ddy = s * ddp[n, 0] + c * ddp[n, 1]
+        dx, dy = dp[n, 0], dp[n, 1]
         out[n, 0] = x0 + c * p[n, 0] - s * p[n, 1]
         out[n, 1] = y0 + s * p[n, 0] + c * p[n, 1]
         speed2 = dx * dx + dy * dy
         speed = math.sqrt(speed2)
-        if speed > STOP_SPEED:
-            out[n, 2] = math.atan2(dy, dx) + flip
-            out[n, 4] = (ddy * dx - ddx * dy) / speed2
-            if math.isnan(first):
-                first = out[n, 2]
-        else:
-            out[n, 2] = math.nan
-            out[n, 4] = 0.0
         out[n, 3] = -speed if reverse else speed
-    theta = h0 + flip if math.isnan(first) else first
-    for n in range(p.shape[0]):
-        raw = out[n, 2]
-        if not math.isnan(raw):
-            theta += math.pi - (math.pi - (raw - theta)) % (2.0 * math.pi)
+        out[n, 4] = (ddp[n, 1] * dx - ddp[n, 0] * dy) / speed2 if speed > STOP_SPEED else 0.0
+
+
+@jit
+def _heading_row(raw, h0, reverse, out):  # pragma: no cover - compiled
+    """Second pass: ``theta_d`` into column 2 of ``out`` from ``raw`` ``(L,)``,
+    the angles ``atan2`` of the local velocity, turned by ``h0`` (and by ``pi``
+    in reverse). It is unwrapped along the grid and held through stops
+    (back-filled before the first motion); the first moving heading lies in
+    ``(-pi, pi]`` (plus ``pi`` in reverse)."""
+    flip = math.pi if reverse else 0.0
+    theta = h0 + flip
+    for n in range(raw.shape[0]):
+        if abs(out[n, 3]) > STOP_SPEED:
+            theta = wrap_angle_scalar(raw[n] + h0) + flip
+            break
+    for n in range(raw.shape[0]):
+        if abs(out[n, 3]) > STOP_SPEED:
+            theta += wrap_angle_scalar(raw[n] + h0 + flip - theta)
         out[n, 2] = theta
 
 
 @batched.at_least(TABLE_PARALLEL_ROWS)
-def _table_kernel(p, dp, ddp, start, reverse, out):  # pragma: no cover - compiled
-    """:func:`_table_row` for each of ``B`` references: inputs ``(B, L, 2)``."""
+def _place_rows(p, dp, ddp, start, reverse, out):  # pragma: no cover - compiled
+    """:func:`_place_row` for each of ``B`` references: inputs ``(B, L, 2)``."""
     for b in prange(p.shape[0]):
-        _table_row(p[b], dp[b], ddp[b], start[b, 0], start[b, 1], start[b, 2], reverse[b], out[b])
+        _place_row(p[b], dp[b], ddp[b], start[b, 0], start[b, 1], start[b, 2], reverse[b], out[b])
+
+
+@batched.at_least(TABLE_PARALLEL_ROWS)
+def _heading_rows(raw, h0, reverse, out):  # pragma: no cover - compiled
+    """:func:`_heading_row` for each of ``B`` references: ``raw`` ``(B, L)``, ``h0`` ``(B,)``."""
+    for b in prange(raw.shape[0]):
+        _heading_row(raw[b], h0[b], reverse[b], out[b])
+
+
+def _local_headings(dp: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``atan2(ydot, xdot)`` of local velocities ``(B, L, 2)``, shape ``(B, L)``.
+
+    numpy's ``arctan2`` runs in SIMD lanes, several times faster than a
+    compiled scalar loop: the tables of a reset spend most of their time here.
+    """
+    return np.arctan2(dp[..., 1], dp[..., 0])
 
 
 def _table(p: NDArray[np.float64], dp: NDArray[np.float64], ddp: NDArray[np.float64],
            start: ArrayLike, reverse: ArrayLike) -> NDArray[np.float64]:
-    """Batched :func:`_table_kernel`: inputs ``(*batch, L, 2)``, output ``(*batch, L, 5)``."""
+    """Tables ``(*batch, L, 5)`` from local flat outputs ``(*batch, L, 2)``."""
     start = np.asarray(start, np.float64)
     reverse = np.asarray(reverse, bool)
     batch = np.broadcast_shapes(p.shape[:-2], dp.shape[:-2], ddp.shape[:-2], start.shape[:-1],
@@ -87,8 +103,10 @@ def _table(p: NDArray[np.float64], dp: NDArray[np.float64], ddp: NDArray[np.floa
         return np.ascontiguousarray(a).reshape((-1,) + tail)
 
     out = np.empty((int(np.prod(batch, dtype=np.int64)), length, 5))
-    _table_kernel(out.shape[0], flat(p, (length, 2)), flat(dp, (length, 2)), flat(ddp, (length, 2)),
-                  flat(start, (3,)), flat(reverse, ()), out)
+    dp, start, reverse = flat(dp, (length, 2)), flat(start, (3,)), flat(reverse, ())
+    _place_rows(out.shape[0], flat(p, (length, 2)), dp, flat(ddp, (length, 2)), start, reverse,
+                out)
+    _heading_rows(out.shape[0], _local_headings(dp), start[:, 2].copy(), reverse, out)
     return out.reshape(batch + (length, 5))
 
 

@@ -14,7 +14,13 @@ from numba import prange
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, jit
-from wmr_gym.reference import Reference, ReferenceDistribution, _table_row
+from wmr_gym.reference import (
+    Reference,
+    ReferenceDistribution,
+    _heading_rows,
+    _local_headings,
+    _place_row,
+)
 
 __all__ = [
     "LineReference",
@@ -229,46 +235,44 @@ def _harmonic_row(speed, ax, wx, phx, ay, wy, phy, t, uniform, p, dp, ddp):  # p
     addition) instead of new sines and cosines.
     """
     n_h = ax.shape[0]
-    amp = np.empty(2 * n_h)
-    w = np.empty(2 * n_h)
-    sn = np.empty(2 * n_h)
-    cs = np.empty(2 * n_h)
-    cd = np.empty(2 * n_h)
-    sd = np.empty(2 * n_h)
-    offset_x = 0.0
-    offset_y = 0.0
+    m = 2 * n_h  # harmonics of x, then of y
+    amp = np.empty(m)
+    w = np.empty(m)
+    ph = np.empty(m)
     for j in range(n_h):
-        amp[j], w[j] = ax[j], wx[j]
-        amp[n_h + j], w[n_h + j] = ay[j], wy[j]
-        sn[j], cs[j] = np.sin(w[j] * t[0] + phx[j]), np.cos(w[j] * t[0] + phx[j])
-        sn[n_h + j] = np.sin(w[n_h + j] * t[0] + phy[j])
-        cs[n_h + j] = np.cos(w[n_h + j] * t[0] + phy[j])
-        offset_x += ax[j] * np.sin(phx[j])
-        offset_y += ay[j] * np.sin(phy[j])
-    if uniform and t.size > 1:
-        for j in range(2 * n_h):
-            cd[j] = np.cos(w[j] * (t[1] - t[0]))
-            sd[j] = np.sin(w[j] * (t[1] - t[0]))
+        amp[j], w[j], ph[j] = ax[j], wx[j], phx[j]
+        amp[n_h + j], w[n_h + j], ph[n_h + j] = ay[j], wy[j], phy[j]
+    sn = np.sin(w * t[0] + ph)
+    cs = np.cos(w * t[0] + ph)
+    aw = amp * w
+    aww = aw * w
+    offset = amp * np.sin(ph)  # x(0) = y(0) = 0
+    step = t[1] - t[0] if t.size > 1 else 0.0
+    cd = np.cos(w * step)
+    sd = np.sin(w * step)
+    x0 = -offset[:n_h].sum()
+    y0 = -offset[n_h:].sum()
     for n in range(t.size):
         if n > 0:
-            for j in range(2 * n_h):
-                if uniform:
+            if uniform:
+                for j in range(m):
                     s_new = sn[j] * cd[j] + cs[j] * sd[j]
                     cs[j] = cs[j] * cd[j] - sn[j] * sd[j]
                     sn[j] = s_new
-                else:
-                    arg = w[j] * t[n] + (phx[j] if j < n_h else phy[j - n_h])
-                    sn[j], cs[j] = np.sin(arg), np.cos(arg)
-        x, dx, ddx = speed * t[n] - offset_x, speed, 0.0
-        y, dy, ddy = -offset_y, 0.0, 0.0
+            else:
+                for j in range(m):
+                    sn[j] = np.sin(w[j] * t[n] + ph[j])
+                    cs[j] = np.cos(w[j] * t[n] + ph[j])
+        x, dx, ddx = speed * t[n] + x0, speed, 0.0
+        y, dy, ddy = y0, 0.0, 0.0
         for j in range(n_h):
             x += amp[j] * sn[j]
-            dx += amp[j] * w[j] * cs[j]
-            ddx -= amp[j] * w[j] * w[j] * sn[j]
-            m = n_h + j
-            y += amp[m] * sn[m]
-            dy += amp[m] * w[m] * cs[m]
-            ddy -= amp[m] * w[m] * w[m] * sn[m]
+            dx += aw[j] * cs[j]
+            ddx -= aww[j] * sn[j]
+            k = n_h + j
+            y += amp[k] * sn[k]
+            dy += aw[k] * cs[k]
+            ddy -= aww[k] * sn[k]
         p[n, 0], p[n, 1] = x, y
         dp[n, 0], dp[n, 1] = dx, dy
         ddp[n, 0], ddp[n, 1] = ddx, ddy
@@ -313,16 +317,16 @@ def _smooth_params(u, speed_lo, speed_hi, freq_lo, freq_hi, k, reverse_prob):  #
 
 
 @batched.at_least(TABLE_PARALLEL_ROWS)
-def _smooth_tables(speed, heading, ax, wx, phx, ay, wy, phy, reverse, t, uniform,
+def _smooth_tables(speed, heading, ax, wx, phx, ay, wy, phy, reverse, t, uniform, dp,
                    out):  # pragma: no cover
-    """Fused harmonics and flatness: ``out[b]`` is the table ``(L, 5)`` of reference ``b``."""
+    """Harmonics and the first table pass of each reference: ``out[b]`` ``(L, 5)``
+    but its headings, and the local velocities ``dp[b]`` ``(L, 2)`` for them."""
     for b in prange(speed.size):
         p = np.empty((t.size, 2))
-        dp = np.empty((t.size, 2))
         ddp = np.empty((t.size, 2))
         _harmonic_row(speed[b], ax[b], wx[b], phx[b], ay[b], wy[b], phy[b], t, uniform,
-                      p, dp, ddp)
-        _table_row(p, dp, ddp, 0.0, 0.0, heading[b], reverse[b], out[b])
+                      p, dp[b], ddp)
+        _place_row(p, dp[b], ddp, 0.0, 0.0, heading[b], reverse[b], out[b])
 
 
 @jit
@@ -398,5 +402,7 @@ class RandomSmoothFamily(ReferenceDistribution):
         params = self._params(u)
         t = np.ascontiguousarray(t, dtype=np.float64)
         out = np.empty((params[0].size, t.size, 5))
-        _smooth_tables(out.shape[0], *params, t, _is_uniform(t), out)
+        dp = np.empty((out.shape[0], t.size, 2))
+        _smooth_tables(out.shape[0], *params, t, _is_uniform(t), dp, out)
+        _heading_rows(out.shape[0], _local_headings(dp), params[1], params[8], out)
         return out
