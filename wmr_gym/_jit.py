@@ -11,13 +11,9 @@ from __future__ import annotations
 import functools
 import types
 
-from llvmlite import ir
 from numba import guvectorize, njit
-from numba import types as nbtypes
-from numba.core import cgutils
-from numba.extending import intrinsic
 
-__all__ = ["jit", "parallel_jit", "gufunc", "batched", "prefetch", "PARALLEL_MIN_ROWS",
+__all__ = ["jit", "parallel_jit", "gufunc", "batched", "borrowing_jit", "PARALLEL_MIN_ROWS",
            "TABLE_PARALLEL_ROWS"]
 
 #: Batches of at least this many rows run the multi-threaded build.
@@ -86,32 +82,3 @@ class batched:  # noqa: N801 - used as a decorator
         build = self.parallel if n_rows >= self.min_rows else self.serial
         return build(*args)
 
-
-@intrinsic
-def prefetch(typingctx, ary, i, j):  # pragma: no cover - compiled
-    """``prefetch(ary, i, j)``: ask the CPU to start loading ``ary[i, j, 0]`` into cache.
-
-    A hint for a 3-d array read at scattered places (each robot's reference
-    table, at its own step): issued a few rows ahead, the load overlaps the
-    work on the rows before it. It changes no value; in-bounds indices only.
-    """
-    if not (isinstance(ary, nbtypes.Array) and ary.ndim == 3 and isinstance(i, nbtypes.Integer)
-            and isinstance(j, nbtypes.Integer)):
-        return None
-
-    def codegen(context, builder, signature, args):
-        aryty = signature.args[0]
-        arr = context.make_array(aryty)(context, builder, args[0])
-        idx = [context.cast(builder, args[1], signature.args[1], nbtypes.intp),
-               context.cast(builder, args[2], signature.args[2], nbtypes.intp),
-               context.get_constant(nbtypes.intp, 0)]
-        ptr = cgutils.get_item_pointer(context, builder, aryty, arr, idx, wraparound=False)
-        i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
-        fn = cgutils.get_or_insert_function(
-            builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
-            "llvm.prefetch.p0")
-        # read access, high temporal locality, data cache
-        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])
-        return context.get_dummy_value()
-
-    return nbtypes.void(ary, i, j), codegen

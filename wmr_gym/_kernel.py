@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import prange
 
-from wmr_gym._jit import batched, borrowing_jit, prefetch
+from wmr_gym._jit import batched, borrowing_jit
 from wmr_gym._trig import sinc_cos_scalar
 from wmr_gym.actions import action_to_command_scalar, command_to_action_scalar
 from wmr_gym.kinematics import (
@@ -59,9 +59,6 @@ _DT, _SUB, _ALPHA, _DV, _DW, _RIM, _TRACK, _VMAX, _WMAX, _RES, _RSCALE = range(1
 _NV, _NW, _NXY, _NTH, _MAXERR, _RWS, _RWH, _RWE, _RWS2, _PREV, _STRIDE = range(11, 22)
 _PACT, _EBOUND, _VDB, _WDB, _PVB = 22, 23, 24, 25, 26
 _PMIN, _PMAX, _HMAX, _SLIPV, _SLIPW = range(27, 32)
-
-#: How many rows ahead the step prefetches each robot's reference table.
-_AHEAD = 8
 
 
 @borrowing_jit(inline="always")
@@ -185,9 +182,6 @@ def _step_rows(rows, actions, pose, vel, delay, k, slip, keys, prev_cmd, prev_ac
     vmax, wmax = par[_VMAX], par[_WMAX]
     last = ref.shape[1] - 1
     for n in prange(rows.size):
-        if not shared and n + _AHEAD < rows.size:
-            ahead = rows[n + _AHEAD]
-            prefetch(ref, ahead, min(k[ahead], last))
         i = rows[n]
         r = 0 if shared else i
         kk = min(k[i], last)
