@@ -7,11 +7,17 @@ against ``Pendulum-v1``, and env-steps/s of the native vector env at
 ``num_envs=4096`` against ``CartPoleVectorEnv`` of the same size, both with
 uniformly random actions and autoreset included. Numba compilation is
 warmed up first and not timed.
+
+Shared machines are noisy, and the noise drifts over seconds: each
+comparison is measured in ``--rounds`` rounds that alternate the two envs
+(``--seconds`` each), and the ratio is reported per round, as the median and
+the range over the rounds.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 import gymnasium as gym
@@ -43,39 +49,54 @@ def vector_rate(env, actions: np.ndarray, seconds: float) -> float:
     return n / (time.perf_counter() - t0)
 
 
+def compare(ours, theirs, rounds: int) -> tuple[list[float], list[float]]:
+    """Alternate the two measurements ``rounds`` times; returns both rates."""
+    a, b = [], []
+    for _ in range(rounds):
+        a.append(ours())
+        b.append(theirs())
+    return a, b
+
+
+def summary(label: str, rates: list[float], refs: list[float], target: float) -> str:
+    ratios = sorted(r / q for r, q in zip(rates, refs, strict=True))
+    return (f"{label}: {statistics.median(rates):12,.0f} /s (median), ratio median "
+            f"{statistics.median(ratios):.2f}, range {ratios[0]:.2f}-{ratios[-1]:.2f} over "
+            f"{len(ratios)} rounds (target >= {target})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--seconds", type=float, default=5.0, help="time per measurement")
+    parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
+    parser.add_argument("--rounds", type=int, default=5, help="alternations per comparison")
     parser.add_argument("--num-envs", type=int, default=4096)
     args = parser.parse_args()
     rng = np.random.default_rng(0)
-    n = args.num_envs
+    n, sec = args.num_envs, args.seconds
 
     ours = gym.make(wmr_gym.ENV_ID)
     pend = gym.make("Pendulum-v1")
     single_actions = rng.uniform(-1, 1, (512, 2)).astype(np.float32)
     pend_actions = rng.uniform(-2, 2, (512, 1)).astype(np.float32)
     single_rate(ours, single_actions, 0.5)  # warm-up (numba cache)
-    r_ours = single_rate(ours, single_actions, args.seconds)
-    r_pend = single_rate(pend, pend_actions, args.seconds)
-    print(f"single env  wmr_gym (default config): {r_ours:12,.0f} steps/s")
-    print(f"single env  Pendulum-v1             : {r_pend:12,.0f} steps/s")
-    print(f"ratio single/Pendulum = {r_ours / r_pend:.2f}  (target >= 1.0)")
+    r_ours, r_pend = compare(lambda: single_rate(ours, single_actions, sec),
+                             lambda: single_rate(pend, pend_actions, sec), args.rounds)
+    print(f"Pendulum-v1 (single env): {statistics.median(r_pend):12,.0f} steps/s (median)")
+    print(summary("single env, default config      ", r_ours, r_pend, 1.0))
 
-    results = {}
+    cart = CartPoleVectorEnv(num_envs=n)
+    cart_acts = rng.integers(0, 2, (64, n))
+    print(f"CartPoleVectorEnv(num_envs={n}) is the reference of each vector comparison")
     for label, opts in (("default config", {}),
                         ("ideal, circle", {"conditions": "ideal", "trajectory": "circle"})):
         venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=n, **opts)
         acts = rng.uniform(-1, 1, (64, n, 2)).astype(np.float32)
         vector_rate(venv, acts[:8], 1.0)  # warm-up
-        results[label] = vector_rate(venv, acts, args.seconds)
-    cart = CartPoleVectorEnv(num_envs=n)
-    cart_acts = rng.integers(0, 2, (64, n))
-    r_cart = vector_rate(cart, cart_acts, args.seconds)
-    print(f"vector env  CartPoleVectorEnv(n={n}): {r_cart:12,.0f} env-steps/s")
-    for label, rate in results.items():
-        print(f"vector env  wmr_gym {label:14s} : {rate:12,.0f} env-steps/s  "
-              f"ratio {rate / r_cart:.2f}  (target >= 0.5)")
+        rates, refs = compare(lambda venv=venv, acts=acts: vector_rate(venv, acts, sec),
+                              lambda: vector_rate(cart, cart_acts, sec), args.rounds)
+        print(f"  CartPoleVectorEnv: {statistics.median(refs):12,.0f} env-steps/s (median)")
+        print(summary(f"vector env ({n}), {label:14s}", rates, refs, 0.5))
+        venv.close()
 
 
 if __name__ == "__main__":

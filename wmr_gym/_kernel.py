@@ -165,8 +165,8 @@ def reset_rows(rows, u, poses, given, pose, vel, delay, k, slip, keys, prev_cmd,
         reward[i] = 0.0
         terminated[i] = False
         truncated[i] = False
-        for j in range(terms.shape[1]):
-            terms[i, j] = 0.0
+        for j in range(terms.shape[0]):
+            terms[j, i] = 0.0
     observe_rows(rows, k, pose, keys, prev_act, ref, par, meas, obs, error, ref_now)
 
 
@@ -231,7 +231,7 @@ def _step_rows(rows, actions, pose, vel, delay, k, slip, keys, prev_cmd, prev_ac
             e1, e2, e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
             (w - prev_cmd[i, 1]) / wmax, par[_RWS], par[_RWH], par[_RWE], par[_RWS2])
         reward[i] = rw
-        terms[i, 0], terms[i, 1], terms[i, 2], terms[i, 3] = t1, t2, t3, t4
+        terms[0, i], terms[1, i], terms[2, i], terms[3, i] = t1, t2, t3, t4
         prev_cmd[i, 0], prev_cmd[i, 1] = v, w
         prev_act[i, 0], prev_act[i, 1] = a_v, a_w
         lost = math.sqrt(e1 * e1 + e2 * e2) > par[_MAXERR]

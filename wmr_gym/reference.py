@@ -73,10 +73,11 @@ def _place_rows(p, dp, ddp, start, reverse, out):  # pragma: no cover - compiled
 
 
 @batched.at_least(TABLE_PARALLEL_ROWS)
-def _heading_rows(raw, h0, reverse, out):  # pragma: no cover - compiled
-    """:func:`_heading_row` for each of ``B`` references: ``raw`` ``(B, L)``, ``h0`` ``(B,)``."""
+def _heading_rows(raw, h0, reverse, out, rows):  # pragma: no cover - compiled
+    """:func:`_heading_row` for each of ``B`` references (``raw`` ``(B, L)``, ``h0``
+    ``(B,)``) into the tables ``out[rows[b]]``."""
     for b in prange(raw.shape[0]):
-        _heading_row(raw[b], h0[b], reverse[b], out[b])
+        _heading_row(raw[b], h0[b], reverse[b], out[rows[b]])
 
 
 def _local_headings(dp: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -106,7 +107,8 @@ def _table(p: NDArray[np.float64], dp: NDArray[np.float64], ddp: NDArray[np.floa
     dp, start, reverse = flat(dp, (length, 2)), flat(start, (3,)), flat(reverse, ())
     _place_rows(out.shape[0], flat(p, (length, 2)), dp, flat(ddp, (length, 2)), start, reverse,
                 out)
-    _heading_rows(out.shape[0], _local_headings(dp), start[:, 2].copy(), reverse, out)
+    _heading_rows(out.shape[0], _local_headings(dp), start[:, 2].copy(), reverse, out,
+                  np.arange(out.shape[0]))
     return out.reshape(batch + (length, 5))
 
 
@@ -257,13 +259,21 @@ class ReferenceDistribution(abc.ABC):
     def from_uniforms(self, u: NDArray[np.float64]) -> Reference:
         """References (batch axis first) from uniforms ``(B, n_uniforms)``."""
 
-    def table(self, u: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+    def table(self, u: NDArray[np.float64], t: NDArray[np.float64],
+              out: NDArray[np.float64] | None = None,
+              rows: NDArray[np.int64] | None = None) -> NDArray[np.float64]:
         """Reference tables ``(B, L, 5)`` of :meth:`from_uniforms` ``(u)`` on the grid ``t``.
 
         The same as ``self.from_uniforms(u).sample(t)``; families may override
-        it with a faster fused path (the env calls it at every reset).
+        it with a faster fused path (the env calls it at every reset). With
+        ``out`` ``(N, L, 5)`` and ``rows`` ``(B,)``, table ``b`` is written to
+        ``out[rows[b]]`` and ``out`` is returned.
         """
-        return self.from_uniforms(u).sample(t)
+        tables = self.from_uniforms(u).sample(t)
+        if out is None:
+            return tables
+        out[rows] = tables
+        return out
 
     def draw(self, rngs: Sequence[np.random.Generator]) -> Reference:
         """Draw ``len(rngs)`` references (batch axis first), one per generator."""

@@ -65,7 +65,7 @@ class TrackingSimulator:
         self.command = np.zeros((n, 2))
         self.executed = np.zeros((n, 2))
         self.error = np.zeros((n, 3))
-        self.terms = np.zeros((n, len(REWARD_TERMS)))
+        self.terms = np.zeros((len(REWARD_TERMS), n))  # one contiguous row per term
         self.ref_now = np.zeros((n, 5))
         self.all_rows = np.arange(n, dtype=np.int64)
         self.rim_speed_max = robot.wheel_linear_speed_max if cond.wheel_limits else 0.0
@@ -149,7 +149,7 @@ class TrackingSimulator:
         u = np.stack([rng.random(6 + n_ref) for rng in rngs]) if len(rngs) else np.zeros(
             (0, 6 + n_ref))
         if not isinstance(ref, Reference):
-            self.ref_table[rows] = ref.table(u[:, 6:], self._grid)
+            ref.table(u[:, 6:], self._grid, out=self.ref_table, rows=rows)
         given = initial_poses is not None
         if given:
             poses = np.asarray(initial_poses, dtype=np.float64).reshape(rows.size, 3)
@@ -183,7 +183,7 @@ class TrackingSimulator:
     def info(self, i: int) -> dict[str, Any]:
         """The ``info`` dict of row ``i`` (copies)."""
         ref = self.ref_now[i]
-        terms = self.terms[i].tolist()
+        terms = self.terms[:, i].tolist()
         return {
             "pose": self.pose[i].copy(),
             "measured_pose": self.meas[i].copy(),
@@ -208,6 +208,6 @@ class TrackingSimulator:
             "velocity": self.executed[rows].copy(),
             "error": self.error[rows].copy(),
             "time": self.k[rows] * self.config.dt,
-            "reward_terms": {name: self.terms[rows, j].copy()
+            "reward_terms": {name: self.terms[j, rows].copy()
                              for j, name in enumerate(REWARD_TERMS)},
         }

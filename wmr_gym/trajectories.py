@@ -318,15 +318,15 @@ def _smooth_params(u, speed_lo, speed_hi, freq_lo, freq_hi, k, reverse_prob):  #
 
 @batched.at_least(TABLE_PARALLEL_ROWS)
 def _smooth_tables(speed, heading, ax, wx, phx, ay, wy, phy, reverse, t, uniform, dp,
-                   out):  # pragma: no cover
-    """Harmonics and the first table pass of each reference: ``out[b]`` ``(L, 5)``
-    but its headings, and the local velocities ``dp[b]`` ``(L, 2)`` for them."""
+                   out, rows):  # pragma: no cover
+    """Harmonics and the first table pass of each reference: ``out[rows[b]]``
+    ``(L, 5)`` but its headings, and the local velocities ``dp[b]`` ``(L, 2)``."""
     for b in prange(speed.size):
         p = np.empty((t.size, 2))
         ddp = np.empty((t.size, 2))
         _harmonic_row(speed[b], ax[b], wx[b], phx[b], ay[b], wy[b], phy[b], t, uniform,
                       p, dp[b], ddp)
-        _place_row(p, dp[b], ddp, 0.0, 0.0, heading[b], reverse[b], out[b])
+        _place_row(p, dp[b], ddp, 0.0, 0.0, heading[b], reverse[b], out[rows[b]])
 
 
 @jit
@@ -397,12 +397,21 @@ class RandomSmoothFamily(ReferenceDistribution):
         return RandomSmoothReference(speed, ax, wx, phx, ay, wy, phy, duration=self.duration,
                                      start=start, reverse=reverse)
 
-    def table(self, u: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Tables ``(B, L, 5)`` in one compiled pass (equal to ``from_uniforms(u).sample(t)``)."""
+    def table(self, u: NDArray[np.float64], t: NDArray[np.float64],
+              out: NDArray[np.float64] | None = None,
+              rows: NDArray[np.int64] | None = None) -> NDArray[np.float64]:
+        """Tables ``(B, L, 5)`` in compiled passes (equal to ``from_uniforms(u).sample(t)``),
+        written in place into ``out[rows]`` when given (see the base class)."""
         params = self._params(u)
         t = np.ascontiguousarray(t, dtype=np.float64)
-        out = np.empty((params[0].size, t.size, 5))
-        dp = np.empty((out.shape[0], t.size, 2))
-        _smooth_tables(out.shape[0], *params, t, _is_uniform(t), dp, out)
-        _heading_rows(out.shape[0], _local_headings(dp), params[1], params[8], out)
+        n = params[0].size
+        if out is None:
+            out, rows = np.empty((n, t.size, 5)), np.arange(n)
+        rows = np.asarray(rows, dtype=np.int64)
+        if out.shape[1:] != (t.size, 5) or rows.shape != (n,):
+            raise ValueError(f"table: out must be (N, {t.size}, 5) and rows ({n},), got "
+                             f"{out.shape} and {rows.shape}")
+        dp = np.empty((n, t.size, 2))
+        _smooth_tables(n, *params, t, _is_uniform(t), dp, out, rows)
+        _heading_rows(n, _local_headings(dp), params[1], params[8], out, rows)
         return out
