@@ -169,3 +169,19 @@ def test_rgb_array_rendering():
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert frame.std() > 5  # something drawn
     env.close()
+
+
+def test_env_kernel_lands_on_the_closed_form_circle():
+    # the fused kernel turns the heading by rotations; the pose must still be exact
+    env = UnicycleTrackingEnv(trajectory="circle", conditions="ideal", max_position_error=1e3)
+    env.reset(seed=0, options={"initial_pose": (1.0, -2.0, 0.3)})
+    v, w, dt = 0.2, 0.5, env.dt
+    action = env.command_to_action([v, w])
+    cmd = env.action_to_command(action)  # float32 action: the command actually applied
+    v, w = float(cmd[0]), float(cmd[1])
+    for _ in range(300):
+        *_, info = env.step(action)
+    theta = 0.3 + w * 300 * dt
+    x = 1.0 + v / w * (np.sin(theta) - np.sin(0.3))
+    y = -2.0 - v / w * (np.cos(theta) - np.cos(0.3))
+    np.testing.assert_allclose(info["pose"], [x, y, theta], atol=1e-9)

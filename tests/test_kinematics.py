@@ -43,9 +43,10 @@ def test_straight_line_and_tiny_turn_rates(w):
                                           theta], atol=1e-9)
 
 
-@pytest.mark.parametrize("w", [0.999e-4, 1.001e-4, 3e-5])
+@pytest.mark.parametrize("w", [0.4999, 0.5001, 3e-5, -0.3, 2.5])
 def test_series_branch_matches_closed_form(w):
-    # both sides of the |omega T| = 1e-4 switch agree with the arc's closed form
+    # both sides of the |omega T / 2| = 0.25 switch to the series agree with the arc's
+    # closed form
     th = 0.2
     out = unicycle_step([0, 0, th], 1.0, w, 1.0)
     exact = [(np.sin(th + w) - np.sin(th)) / w, -(np.cos(th + w) - np.cos(th)) / w, th + w]
@@ -66,6 +67,21 @@ def test_wrap_angle_range_and_equivalence():
     np.testing.assert_allclose(np.cos(w), np.cos(a), atol=1e-12)
     np.testing.assert_allclose(np.sin(w), np.sin(a), atol=1e-12)
     assert wrap_angle(-np.pi) == pytest.approx(np.pi)
+
+
+def test_error_heading_is_wrapped_like_atan2_at_and_past_the_branch_cut():
+    # e3 comes from the compiled scalar wrap (fast path inside (-pi, pi], no fmod outside)
+    k = np.arange(-40, 41)
+    theta_d = np.concatenate([k * np.pi, np.nextafter(k * np.pi, np.inf),
+                              np.nextafter(k * np.pi, -np.inf), np.linspace(-1e3, 1e3, 20001)])
+    zero = np.zeros_like(theta_d)
+    e3 = tracking_error(np.stack([zero, zero, zero], -1),
+                        np.stack([zero, zero, theta_d], -1))[:, 2]
+    assert np.all(e3 > -np.pi) and np.all(e3 <= np.pi)
+    np.testing.assert_allclose(np.cos(e3), np.cos(theta_d), atol=1e-12)
+    np.testing.assert_allclose(np.sin(e3), np.sin(theta_d), atol=1e-12)
+    inside = np.abs(theta_d) < 3.0
+    np.testing.assert_array_equal(e3[inside], theta_d[inside])  # returned as they are
 
 
 def test_tracking_error_is_body_frame():

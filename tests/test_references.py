@@ -146,3 +146,11 @@ def test_fused_family_table_equals_the_reference_it_draws(grid):
     u = np.random.default_rng(1).random((9, fam.n_uniforms))
     np.testing.assert_allclose(fam.table(u, grid), fam.from_uniforms(u).sample(grid),
                                rtol=0, atol=1e-12)
+    # written in place into chosen rows of a larger table, the rest untouched
+    big = np.full((12, grid.size, 5), 7.0)
+    rows = np.array([11, 0, 5, 3, 8, 1, 10, 2, 6])
+    assert fam.table(u, grid, out=big, rows=rows) is big
+    np.testing.assert_array_equal(big[rows], fam.table(u, grid))
+    np.testing.assert_array_equal(big[[4, 7, 9]], 7.0)
+    with pytest.raises(ValueError, match="rows"):
+        fam.table(u, grid, out=big, rows=rows[:3])
