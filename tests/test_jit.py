@@ -31,3 +31,28 @@ def test_batched_picks_the_build_by_rows_and_both_agree():
     fn(10, x, b)  # 10 >= 3: the parallel build
     np.testing.assert_array_equal(a, 2 * x)
     np.testing.assert_array_equal(b, 2 * x)
+
+
+def test_kernel_builds_agree_and_run_without_reference_counting():
+    import copy
+
+    import gymnasium as gym
+
+    import wmr_gym
+
+    n = PARALLEL_MIN_ROWS + 88
+    venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=n)
+    venv.reset(seed=3)
+    sims = [venv.unwrapped.sim, copy.deepcopy(venv.unwrapped.sim)]
+    acts = np.random.default_rng(0).uniform(-1, 1, (20, n, 2)).astype(np.float32)
+    for sim, build in zip(sims, (_kernel._step_rows.serial, _kernel._step_rows.parallel),
+                          strict=True):
+        for a in acts:
+            build(sim.all_rows, a, sim.pose, sim.vel, sim.delay, sim.k, sim.slip, sim.keys,
+                  sim.prev_cmd, sim.prev_act, sim.ref_table, sim.n_steps, sim.params, sim.meas,
+                  sim.obs, sim.reward, sim.terminated, sim.truncated, sim.command, sim.executed,
+                  sim.error, sim.terms, sim.ref_now)
+    for name in ("pose", "obs", "reward", "terminated", "error", "terms", "command"):
+        np.testing.assert_array_equal(getattr(sims[0], name), getattr(sims[1], name), name)
+    for build in (_kernel._step_rows.serial, _kernel._step_rows.parallel, _kernel.reset_rows):
+        assert build.targetoptions.get("_nrt") is False
