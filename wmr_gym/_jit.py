@@ -81,4 +81,3 @@ class batched:  # noqa: N801 - used as a decorator
     def __call__(self, n_rows: int, *args):
         build = self.parallel if n_rows >= self.min_rows else self.serial
         return build(*args)
-

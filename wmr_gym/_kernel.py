@@ -61,7 +61,7 @@ _PACT, _EBOUND, _VDB, _WDB, _PVB = 22, 23, 24, 25, 26
 _PMIN, _PMAX, _HMAX, _SLIPV, _SLIPW = range(27, 32)
 
 
-@borrowing_jit(inline="always")
+@borrowing_jit(inline="always")  # numba-IR inlined into the row loops
 def _observe(i, k, c, s, pose, keys, ref, r, par, meas, obs, error, ref_now):
     """Measured pose, true error and observation of row ``i`` at step ``k``;
     ``(c, s)`` are the cosine and sine of the true heading."""
