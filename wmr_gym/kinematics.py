@@ -50,6 +50,11 @@ def wrap_angle_scalar(angle: float) -> float:
     return r
 
 
+@gufunc(["void(float64, float64[:])"], "()->()")
+def _wrap_angle_gu(angle, out):  # pragma: no cover - compiled
+    out[0] = wrap_angle_scalar(angle)
+
+
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     """Wrap angles to ``(-pi, pi]``; same result as ``atan2(sin a, cos a)``.
 
@@ -63,7 +68,7 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     ndarray, shape (...)
         Wrapped angles [rad].
     """
-    return np.pi - np.mod(np.pi - np.asarray(angle, dtype=np.float64), _TWO_PI)
+    return _wrap_angle_gu(np.asarray(angle, dtype=np.float64))
 
 
 @jit
