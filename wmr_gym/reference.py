@@ -272,8 +272,22 @@ class ReferenceDistribution(abc.ABC):
         tables = self.from_uniforms(u).sample(t)
         if out is None:
             return tables
+        out, rows = self._table_target(tables.shape[0], tables.shape[1], out, rows)
         out[rows] = tables
         return out
+
+    @staticmethod
+    def _table_target(n: int, length: int, out: NDArray[np.float64] | None,
+                      rows: ArrayLike | None) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """Where :meth:`table` writes ``n`` tables of ``length`` samples: a new
+        ``(n, length, 5)`` array, or ``out[rows]`` after checking the shapes."""
+        if out is None:
+            return np.empty((n, length, 5)), np.arange(n)
+        rows = np.asarray(rows, dtype=np.int64)
+        if out.shape[1:] != (length, 5) or rows.shape != (n,):
+            raise ValueError(f"table: out must be (N, {length}, 5) and rows ({n},), got "
+                             f"{out.shape} and {rows.shape}")
+        return out, rows
 
     def draw(self, rngs: Sequence[np.random.Generator]) -> Reference:
         """Draw ``len(rngs)`` references (batch axis first), one per generator."""

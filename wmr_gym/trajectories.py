@@ -405,12 +405,7 @@ class RandomSmoothFamily(ReferenceDistribution):
         params = self._params(u)
         t = np.ascontiguousarray(t, dtype=np.float64)
         n = params[0].size
-        if out is None:
-            out, rows = np.empty((n, t.size, 5)), np.arange(n)
-        rows = np.asarray(rows, dtype=np.int64)
-        if out.shape[1:] != (t.size, 5) or rows.shape != (n,):
-            raise ValueError(f"table: out must be (N, {t.size}, 5) and rows ({n},), got "
-                             f"{out.shape} and {rows.shape}")
+        out, rows = self._table_target(n, t.size, out, rows)
         dp = np.empty((n, t.size, 2))
         _smooth_tables(n, *params, t, _is_uniform(t), dp, out, rows)
         _heading_rows(n, _local_headings(dp), params[1], params[8], out, rows)
