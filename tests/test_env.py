@@ -185,3 +185,18 @@ def test_env_kernel_lands_on_the_closed_form_circle():
     x = 1.0 + v / w * (np.sin(theta) - np.sin(0.3))
     y = -2.0 - v / w * (np.cos(theta) - np.cos(0.3))
     np.testing.assert_allclose(info["pose"], [x, y, theta], atol=1e-9)
+
+
+def test_carried_heading_vector_stays_the_cosine_and_sine_of_the_heading():
+    # the kernel carries (cos theta, sin theta) from step to step instead of new trig calls
+    env = UnicycleTrackingEnv(conditions="harsh", max_position_error=1e3,
+                              trajectory_kwargs={"duration": 120.0})
+    env.reset(seed=1)
+    rng = np.random.default_rng(1)
+    for _ in range(2000):  # 4 substeps each: 8000 turns of the vector
+        *_, term, trunc, _ = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+        assert not (term or trunc)
+    c, s = env.sim.heading[0]
+    theta = env.sim.pose[0, 2]
+    assert abs(c * c + s * s - 1.0) < 1e-15
+    np.testing.assert_allclose([c, s], [np.cos(theta), np.sin(theta)], atol=1e-12)

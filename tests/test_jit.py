@@ -5,13 +5,13 @@ from numba import prange
 
 from wmr_gym import _kernel
 from wmr_gym._jit import PARALLEL_MIN_ROWS, batched
-from wmr_gym.trajectories import _smooth_tables
+from wmr_gym.random_reference import _start_streams
 
 
 def test_parallel_build_has_its_own_cache_entry():
     # numba keys its disk cache by name and line only: with one name the parallel
     # dispatcher loaded the serial machine code and never used a second thread
-    for kernel in (_kernel._step_rows, _smooth_tables):
+    for kernel in (_kernel._step_rows, _start_streams):
         serial, parallel = kernel.serial, kernel.parallel
         assert parallel.targetoptions.get("parallel") and not serial.targetoptions.get("parallel")
         assert (parallel._cache._cache_file._index_name
@@ -48,10 +48,7 @@ def test_kernel_builds_agree_and_run_without_reference_counting():
     for sim, build in zip(sims, (_kernel._step_rows.serial, _kernel._step_rows.parallel),
                           strict=True):
         for a in acts:
-            build(sim.all_rows, a, sim.pose, sim.vel, sim.delay, sim.k, sim.slip, sim.keys,
-                  sim.prev_cmd, sim.prev_act, sim.ref_table, sim.n_steps, sim.params, sim.meas,
-                  sim.obs, sim.reward, sim.terminated, sim.truncated, sim.command, sim.executed,
-                  sim.error, sim.terms, sim.ref_now)
+            build(sim.all_rows, *sim.kernel_arguments(a))
     for name in ("pose", "obs", "reward", "terminated", "error", "terms", "command"):
         np.testing.assert_array_equal(getattr(sims[0], name), getattr(sims[1], name), name)
     for build in (_kernel._step_rows.serial, _kernel._step_rows.parallel, _kernel.reset_rows):

@@ -15,6 +15,13 @@ Per control period and environment:
    velocity, and the exact ZOH step advances the true pose;
 5. the true error gives reward and termination; the measured pose (true pose
    plus localization noise) gives the observation.
+
+The reference is read from ``ref``: a whole table per row (or one shared by
+all rows), or, for a streamed random reference
+(:mod:`wmr_gym.random_reference`), a ring of ``ref_mask + 1`` samples per row
+into which each step emits the sample that the observation's preview reaches
+next. Sample ``n`` lies at ``ref[r, n & ref_mask]`` (``ref_mask = -1`` for
+tables); ``ref_last`` is the last sample of the reference.
 """
 
 from __future__ import annotations
@@ -34,9 +41,16 @@ from wmr_gym.kinematics import (
     wrap_angle_scalar,
 )
 from wmr_gym.noise import normal_scalar
+from wmr_gym.random_reference import emit_sample
+from wmr_gym.reference import TABLE_COLUMNS
 from wmr_gym.reward import reward_scalar
 
-__all__ = ["PARAMS", "N_PARAMS", "step_rows", "observe_rows", "reset_rows"]
+__all__ = ["PARAMS", "N_PARAMS", "REF_COLUMNS", "step_rows", "observe_rows", "reset_rows",
+           "kernel_table"]
+
+#: Columns of the kernel's reference samples: the table's, then the cosine and
+#: sine of ``theta_d`` (the reward's ``cos e3`` is a dot product with them).
+REF_COLUMNS = (*TABLE_COLUMNS, "cos_theta_d", "sin_theta_d")
 
 #: Index of each scalar in the kernel's parameter vector.
 PARAMS = {
@@ -49,7 +63,7 @@ PARAMS = {
             "reward_effort", "reward_smooth", "preview_steps", "preview_stride",
             "previous_action", "error_bound", "v_d_bound", "omega_d_bound", "preview_bound",
             "start_position_min", "start_position_max", "start_heading_max", "slip_v",
-            "slip_omega",
+            "slip_omega", "ref_last", "ref_mask",
         )
     )
 }
@@ -58,20 +72,23 @@ N_PARAMS = len(PARAMS)
 _DT, _SUB, _ALPHA, _DV, _DW, _RIM, _TRACK, _VMAX, _WMAX, _RES, _RSCALE = range(11)
 _NV, _NW, _NXY, _NTH, _MAXERR, _RWS, _RWH, _RWE, _RWS2, _PREV, _STRIDE = range(11, 22)
 _PACT, _EBOUND, _VDB, _WDB, _PVB = 22, 23, 24, 25, 26
-_PMIN, _PMAX, _HMAX, _SLIPV, _SLIPW = range(27, 32)
+_PMIN, _PMAX, _HMAX, _SLIPV, _SLIPW, _LAST, _MASK = range(27, 34)
 
 
 @borrowing_jit(inline="always")  # numba-IR inlined into the row loops
 def _observe(i, k, c, s, pose, keys, ref, r, par, meas, obs, error, ref_now):
     """Measured pose, true error and observation of row ``i`` at step ``k``;
-    ``(c, s)`` are the cosine and sine of the true heading."""
-    last = ref.shape[1] - 1
-    kk = min(k, last)
+    ``(c, s)`` are the cosine and sine of the true heading. Returns the next
+    free column of ``obs[i]`` and ``cos e3`` (true)."""
+    last = int(par[_LAST])
+    mask = int(par[_MASK])
+    kk = min(k, last) & mask
     xd, yd, thd = ref[r, kk, 0], ref[r, kk, 1], ref[r, kk, 2]
     for col in range(5):
         ref_now[i, col] = ref[r, kk, col]
     x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
     e1, e2, e3 = tracking_error_cs_scalar(x, y, c, s, th, xd, yd, thd)
+    cos_e3 = c * ref[r, kk, 5] + s * ref[r, kk, 6]  # cos(theta_d - theta)
     error[i, 0], error[i, 1], error[i, 2] = e1, e2, e3
     mx, my, mth, mc, ms = x, y, th, c, s
     if par[_NXY] > 0.0:
@@ -97,33 +114,32 @@ def _observe(i, k, c, s, pose, keys, ref, r, par, meas, obs, error, ref_now):
     col = 5
     stride = int(par[_STRIDE])
     for j in range(1, int(par[_PREV]) + 1):
-        idx = min(k + j * stride, last)
+        idx = min(k + j * stride, last) & mask
         p1, p2, p3 = tracking_error_cs_scalar(mx, my, mc, ms, mth, ref[r, idx, 0],
                                               ref[r, idx, 1], ref[r, idx, 2])
         pb = par[_PVB]
         obs[i, col], obs[i, col + 1] = min(pb, max(-pb, p1)), min(pb, max(-pb, p2))
         obs[i, col + 2] = p3
         col += 3
-    return col
+    return col, cos_e3
 
 
 @borrowing_jit
-def observe_rows(rows, k, pose, keys, prev_act, ref, par, meas, obs, error, ref_now):
+def observe_rows(rows, k, pose, heading, keys, prev_act, ref, par, meas, obs, error, ref_now):
     """Fill observation, measured pose and true error for the given rows."""
     shared = ref.shape[0] == 1
     for n in range(rows.size):
         i = rows[n]
-        th = pose[i, 2]
-        col = _observe(i, k[i], math.cos(th), math.sin(th), pose, keys, ref,
-                       0 if shared else i, par, meas, obs, error, ref_now)
+        col, _ = _observe(i, k[i], heading[i, 0], heading[i, 1], pose, keys, ref,
+                          0 if shared else i, par, meas, obs, error, ref_now)
         if par[_PACT] > 0.0:
             obs[i, col], obs[i, col + 1] = prev_act[i, 0], prev_act[i, 1]
 
 
 @borrowing_jit
-def reset_rows(rows, u, poses, given, pose, vel, delay, k, slip, keys, prev_cmd, prev_act, ref,
-               par, meas, obs, reward, terminated, truncated, command, executed, error, terms,
-               ref_now):
+def reset_rows(rows, u, poses, given, pose, heading, vel, delay, k, slip, keys, prev_cmd,
+               prev_act, ref, par, meas, obs, reward, terminated, truncated, command, executed,
+               error, terms, ref_now):
     """Start new episodes in ``rows`` from the uniforms ``u`` ``(m, >= 6)``.
 
     ``u[:, 0:3]``: initial offset radius, direction and heading; ``u[:, 3:5]``:
@@ -147,6 +163,7 @@ def reset_rows(rows, u, poses, given, pose, vel, delay, k, slip, keys, prev_cmd,
             y = ref[r, 0, 1] + radius * math.sin(angle)
             th = wrap_angle_scalar(ref[r, 0, 2] + par[_HMAX] * (2.0 * u[n, 2] - 1.0))
         pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
+        heading[i, 0], heading[i, 1] = math.cos(th), math.sin(th)
         slip[i, 0] = 1.0 + par[_SLIPV] * (2.0 * u[n, 3] - 1.0)
         slip[i, 1] = 1.0 + par[_SLIPW] * (2.0 * u[n, 4] - 1.0)
         vd, wd = ref[r, 0, 3], ref[r, 0, 4]
@@ -167,24 +184,27 @@ def reset_rows(rows, u, poses, given, pose, vel, delay, k, slip, keys, prev_cmd,
         truncated[i] = False
         for j in range(terms.shape[0]):
             terms[j, i] = 0.0
-    observe_rows(rows, k, pose, keys, prev_act, ref, par, meas, obs, error, ref_now)
+    observe_rows(rows, k, pose, heading, keys, prev_act, ref, par, meas, obs, error, ref_now)
 
 
 @batched.borrowing
-def _step_rows(rows, actions, pose, vel, delay, k, slip, keys, prev_cmd, prev_act, ref,
-               n_steps, par, meas, obs, reward, terminated, truncated, command, executed,
-               error, terms, ref_now):
-    """Advance the given rows by one control period (see the module docstring)."""
+def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd, prev_act, ref,
+               streams, n_steps, par, meas, obs, reward, terminated, truncated, command,
+               executed, error, terms, ref_now):
+    """Advance the given rows by one control period (see the module docstring);
+    ``streams`` holds the rows' reference streams when ``ref`` is a ring."""
     shared = ref.shape[0] == 1
     depth = delay.shape[1]
     n_sub = int(par[_SUB])
     h = par[_DT] / n_sub
     vmax, wmax = par[_VMAX], par[_WMAX]
-    last = ref.shape[1] - 1
+    last = int(par[_LAST])
+    mask = int(par[_MASK])
+    horizon = int(par[_PREV]) * int(par[_STRIDE])
     for n in prange(rows.size):
         i = rows[n]
         r = 0 if shared else i
-        kk = min(k[i], last)
+        kk = min(k[i], last) & mask
         vd, wd = ref[r, kk, 3], ref[r, kk, 4]
         a_v = float(actions[i, 0])
         a_w = float(actions[i, 1])
@@ -208,7 +228,7 @@ def _step_rows(rows, actions, pose, vel, delay, k, slip, keys, prev_cmd, prev_ac
         ev = 0.0
         ew = 0.0
         x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
-        c, s = math.cos(th), math.sin(th)
+        c, s = heading[i, 0], heading[i, 1]
         lv, lw = vel[i, 0], vel[i, 1]
         for _ in range(n_sub):
             lv += min(par[_DV], max(-par[_DV], par[_ALPHA] * (uv - lv)))
@@ -218,17 +238,25 @@ def _step_rows(rows, actions, pose, vel, delay, k, slip, keys, prev_cmd, prev_ac
             x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
             th += ew * h
         vel[i, 0], vel[i, 1] = lv, lw
+        norm = 1.5 - 0.5 * (c * c + s * s)  # one Newton step back to |(c, s)| = 1
+        c *= norm
+        s *= norm
+        heading[i, 0], heading[i, 1] = c, s
         executed[i, 0], executed[i, 1] = ev, ew
         pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
         k[i] += 1
-        col = _observe(i, k[i], c, s, pose, keys, ref, r, par, meas, obs, error, ref_now)
+        ahead = k[i] + horizon
+        if mask >= 0 and ahead <= last:  # the sample that the preview reaches now
+            emit_sample(streams, i, ahead * par[_DT], ref, i, ahead & mask, False)
+        col, cos_e3 = _observe(i, k[i], c, s, pose, keys, ref, r, par, meas, obs, error,
+                               ref_now)
         a_v = min(1.0, max(-1.0, a_v))
         a_w = min(1.0, max(-1.0, a_w))
         if par[_PACT] > 0.0:
             obs[i, col], obs[i, col + 1] = a_v, a_w
-        e1, e2, e3 = error[i, 0], error[i, 1], error[i, 2]
+        e1, e2 = error[i, 0], error[i, 1]
         rw, t1, t2, t3, t4 = reward_scalar(
-            e1, e2, e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
+            e1, e2, cos_e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
             (w - prev_cmd[i, 1]) / wmax, par[_RWS], par[_RWH], par[_RWE], par[_RWS2])
         reward[i] = rw
         terms[0, i], terms[1, i], terms[2, i], terms[3, i] = t1, t2, t3, t4
@@ -237,6 +265,13 @@ def _step_rows(rows, actions, pose, vel, delay, k, slip, keys, prev_cmd, prev_ac
         lost = math.sqrt(e1 * e1 + e2 * e2) > par[_MAXERR]
         terminated[i] = lost
         truncated[i] = (not lost) and k[i] >= n_steps
+
+
+def kernel_table(table: np.ndarray) -> np.ndarray:
+    """Reference samples ``(..., L, 7)`` (:data:`REF_COLUMNS`) from a table
+    ``(..., L, 5)`` of :meth:`~wmr_gym.reference.Reference.sample`."""
+    theta = table[..., 2:3]
+    return np.ascontiguousarray(np.concatenate([table, np.cos(theta), np.sin(theta)], axis=-1))
 
 
 def step_rows(rows, *args):

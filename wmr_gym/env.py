@@ -244,8 +244,7 @@ class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if self._renderer is None:
             self._renderer = TrackingRenderer()
         sim = self.sim
-        table = sim.ref_table[0, : sim.n_steps + 1]
-        frame = self._renderer.draw(table[:, :2], self._trail, sim.pose[0],
+        frame = self._renderer.draw(sim.reference_path(0), self._trail, sim.pose[0],
                                     sim.reference_rows(slice(0, 1))[0], self.render_point_b)
         if self.render_mode == "human":
             self._renderer.show(frame, self.metadata["render_fps"])

@@ -30,20 +30,25 @@ TABLE_COLUMNS = ("x_d", "y_d", "theta_d", "v_d", "omega_d")
 
 
 @jit
+def flat_sample_scalar(px, py, dx, dy, ddx, ddy, x0, y0, c, s, reverse):
+    """One sample of a table from local flat outputs (§2): the position
+    ``(px, py)`` placed by ``(x0, y0)`` and ``(c, s) = (cos h0, sin h0)``, and
+    ``v_d``, ``omega_d`` from the local derivatives (the placement does not
+    change them). Returns ``(x_d, y_d, v_d, omega_d)``; ``omega_d = 0`` at stops."""
+    speed2 = dx * dx + dy * dy
+    speed = math.sqrt(speed2)
+    return (x0 + c * px - s * py, y0 + s * px + c * py, -speed if reverse else speed,
+            (ddy * dx - ddx * dy) / speed2 if speed > STOP_SPEED else 0.0)
+
+
+@jit
 def _place_row(p, dp, ddp, x0, y0, h0, reverse, out):  # pragma: no cover - compiled
-    """First pass of one reference's table ``out`` ``(L, 5)``: the local flat
-    outputs ``(L, 2)`` placed by ``(x0, y0, h0)`` in columns 0, 1, and
-    flatness's ``v_d``, ``omega_d`` (§2) in columns 3, 4. Speed and turn rate
-    do not depend on the placement: they come from the local derivatives."""
+    """First pass of one reference's table ``out`` ``(L, 5)``: columns 0, 1, 3, 4
+    by :func:`flat_sample_scalar` for the local flat outputs ``(L, 2)``."""
     c, s = math.cos(h0), math.sin(h0)
     for n in range(p.shape[0]):
-        dx, dy = dp[n, 0], dp[n, 1]
-        out[n, 0] = x0 + c * p[n, 0] - s * p[n, 1]
-        out[n, 1] = y0 + s * p[n, 0] + c * p[n, 1]
-        speed2 = dx * dx + dy * dy
-        speed = math.sqrt(speed2)
-        out[n, 3] = -speed if reverse else speed
-        out[n, 4] = (ddp[n, 1] * dx - ddp[n, 0] * dy) / speed2 if speed > STOP_SPEED else 0.0
+        out[n, 0], out[n, 1], out[n, 3], out[n, 4] = flat_sample_scalar(
+            p[n, 0], p[n, 1], dp[n, 0], dp[n, 1], ddp[n, 0], ddp[n, 1], x0, y0, c, s, reverse)
 
 
 @jit

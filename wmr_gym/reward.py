@@ -60,7 +60,7 @@ class RewardConfig:
 
 
 @jit
-def reward_scalar(e1: float, e2: float, e3: float, dv: float, dw: float, sv: float,
+def reward_scalar(e1: float, e2: float, cos_e3: float, dv: float, dw: float, sv: float,
                   sw: float, position_scale: float, heading_weight: float,
                   effort_weight: float, smoothness_weight: float
                   ) -> tuple[float, float, float, float, float]:
@@ -68,8 +68,11 @@ def reward_scalar(e1: float, e2: float, e3: float, dv: float, dw: float, sv: flo
 
     Parameters
     ----------
-    e1, e2, e3
-        True tracking error [m, m, rad].
+    e1, e2
+        True position error [m] in the robot frame.
+    cos_e3
+        Cosine of the true heading error ``e3`` (the kernel has it as the dot
+        product of the robot's and the reference's heading vectors).
     dv, dw
         Applied command minus feedforward, divided by ``v_max``, ``omega_max``.
     sv, sw
@@ -80,7 +83,7 @@ def reward_scalar(e1: float, e2: float, e3: float, dv: float, dw: float, sv: flo
     reward, tracking, heading, effort, smoothness
     """
     tracking = math.exp(-math.sqrt(e1 * e1 + e2 * e2) / position_scale)
-    heading = 0.5 * (1.0 + math.cos(e3))
+    heading = 0.5 * (1.0 + cos_e3)
     effort = min(1.0, dv * dv + dw * dw)
     smooth = min(1.0, 0.25 * (sv * sv + sw * sw))
     r = tracking * (1.0 - heading_weight + heading_weight * heading)

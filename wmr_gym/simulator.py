@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from wmr_gym import _kernel
 from wmr_gym.config import TrackingConfig
+from wmr_gym.random_reference import STATE_SIZE, RandomSmoothFamily
 from wmr_gym.reference import Reference
 from wmr_gym.reward import REWARD_TERMS
 
@@ -41,15 +42,25 @@ class TrackingSimulator:
         self.layout = config.layout
         obs_cfg = config.observation
         self.n_steps = config.n_steps
-        extra = obs_cfg.preview_steps * obs_cfg.preview_stride
-        self._grid = config.dt * np.arange(self.n_steps + 1 + extra)
+        self._horizon = obs_cfg.preview_steps * obs_cfg.preview_stride
+        self._grid = config.dt * np.arange(self.n_steps + 1 + self._horizon)
         ref = config.reference
+        #: Whether each row streams its random reference (a ring of samples).
+        self.streamed = isinstance(ref, RandomSmoothFamily)
+        self.ref_mask = -1
+        width = len(_kernel.REF_COLUMNS)
         if isinstance(ref, Reference):
-            self.ref_table = np.ascontiguousarray(ref.sample(self._grid).reshape(1, -1, 5))
+            self.ref_table = _kernel.kernel_table(ref.sample(self._grid).reshape(1, -1, 5))
+        elif self.streamed:  # the smallest power of two that holds the preview
+            self.ref_mask = (1 << self._horizon.bit_length()) - 1
+            self.ref_table = np.zeros((n, self.ref_mask + 1, width))
         else:
-            self.ref_table = np.zeros((n, self._grid.size, 5))
+            self.ref_table = np.zeros((n, self._grid.size, width))
+        self.streams = np.zeros((n if self.streamed else 1, STATE_SIZE))
+        self.ref_u = np.zeros((n, 0 if isinstance(ref, Reference) else ref.n_uniforms))
         cond, robot = config.conditions, config.robot
         self.pose = np.zeros((n, 3))
+        self.heading = np.zeros((n, 2))  # cos, sin of the true heading
         self.vel = np.zeros((n, 2))
         self.delay = np.zeros((n, cond.delay_steps, 2))
         self.k = np.zeros(n, dtype=np.int64)
@@ -107,6 +118,8 @@ class TrackingSimulator:
             "start_heading_max": c.initial_error.heading_max,
             "slip_v": cond.slip_v,
             "slip_omega": cond.slip_omega,
+            "ref_last": self._grid.size - 1,
+            "ref_mask": self.ref_mask,
         }
         par = _kernel.new_params()
         for name, value in values.items():
@@ -148,8 +161,12 @@ class TrackingSimulator:
         n_ref = 0 if isinstance(ref, Reference) else ref.n_uniforms
         u = np.stack([rng.random(6 + n_ref) for rng in rngs]) if len(rngs) else np.zeros(
             (0, 6 + n_ref))
-        if not isinstance(ref, Reference):
-            ref.table(u[:, 6:], self._grid, out=self.ref_table, rows=rows)
+        if self.streamed:
+            ref.start_streams(u[:, 6:], self._grid, self._horizon + 1, self.streams,
+                              self.ref_table, rows)
+        elif not isinstance(ref, Reference):
+            self.ref_table[rows] = _kernel.kernel_table(ref.table(u[:, 6:], self._grid))
+        self.ref_u[rows] = u[:, 6:]
         given = initial_poses is not None
         if given:
             poses = np.asarray(initial_poses, dtype=np.float64).reshape(rows.size, 3)
@@ -157,11 +174,11 @@ class TrackingSimulator:
                 raise ValueError(f"initial_pose: must be finite (x, y, theta), got {poses}")
         else:
             poses = np.zeros((rows.size, 3))
-        _kernel.reset_rows(rows, u, poses, given, self.pose, self.vel, self.delay, self.k,
-                           self.slip, self.keys, self.prev_cmd, self.prev_act, self.ref_table,
-                           self.params, self.meas, self.obs, self.reward, self.terminated,
-                           self.truncated, self.command, self.executed, self.error, self.terms,
-                           self.ref_now)
+        _kernel.reset_rows(rows, u, poses, given, self.pose, self.heading, self.vel, self.delay,
+                           self.k, self.slip, self.keys, self.prev_cmd, self.prev_act,
+                           self.ref_table, self.params, self.meas, self.obs, self.reward,
+                           self.terminated, self.truncated, self.command, self.executed,
+                           self.error, self.terms, self.ref_now)
 
     def step(self, actions: NDArray[Any], rows: NDArray[np.int64] | None = None) -> None:
         """Advance ``rows`` (all by default) by one control period.
@@ -170,11 +187,22 @@ class TrackingSimulator:
         Results are left in ``obs``, ``reward``, ``terminated``, ``truncated``,
         ``command``, ``executed``, ``error`` and ``terms``.
         """
-        _kernel.step_rows(self.all_rows if rows is None else rows, actions, self.pose, self.vel,
-                          self.delay, self.k, self.slip, self.keys, self.prev_cmd,
-                          self.prev_act, self.ref_table, self.n_steps, self.params, self.meas,
-                          self.obs, self.reward, self.terminated, self.truncated, self.command,
-                          self.executed, self.error, self.terms, self.ref_now)
+        _kernel.step_rows(self.all_rows if rows is None else rows, *self.kernel_arguments(actions))
+
+    def kernel_arguments(self, actions: NDArray[Any]) -> tuple[Any, ...]:
+        """The arguments of :func:`wmr_gym._kernel.step_rows` after ``rows``."""
+        return (actions, self.pose, self.heading, self.vel, self.delay, self.k, self.slip,
+                self.keys, self.prev_cmd, self.prev_act, self.ref_table, self.streams,
+                self.n_steps, self.params, self.meas, self.obs, self.reward, self.terminated,
+                self.truncated, self.command, self.executed, self.error, self.terms,
+                self.ref_now)
+
+    def reference_path(self, i: int = 0) -> NDArray[np.float64]:
+        """Positions ``(n_steps + 1, 2)`` [m] of row ``i``'s reference over its episode."""
+        if self.streamed:
+            grid = self._grid[: self.n_steps + 1]
+            return self.config.reference.table(self.ref_u[i : i + 1], grid)[0, :, :2]
+        return self.ref_table[0 if self.ref_table.shape[0] == 1 else i, : self.n_steps + 1, :2]
 
     def reference_rows(self, rows: NDArray[np.int64] | slice) -> NDArray[np.float64]:
         """Current reference state ``(num_rows, 5)`` (:data:`~wmr_gym.reference.TABLE_COLUMNS`)."""

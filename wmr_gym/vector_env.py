@@ -180,8 +180,7 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         if self._renderer is None:
             self._renderer = TrackingRenderer()
         sim = self.sim
-        table = sim.ref_table[0, : sim.n_steps + 1]
-        return self._renderer.draw(table[:, :2], [], sim.pose[0],
+        return self._renderer.draw(sim.reference_path(0), [], sim.pose[0],
                                    sim.reference_rows(slice(0, 1))[0])
 
     def close_extras(self, **kwargs: Any) -> None:

@@ -1,0 +1,357 @@
+"""The randomized smooth reference family: the default training distribution.
+
+A :class:`RandomSmoothReference` is ``x = v t + sum_k a_k sin(wx_k t + phx_k)``,
+``y = sum_k b_k sin(wy_k t + phy_k)``, shifted to start at the origin and then
+placed at a start heading; :class:`RandomSmoothFamily` draws them.
+
+Streaming
+---------
+The env does not tabulate a drawn reference at reset. Each row of the kernel
+keeps its reference as a *stream*: :data:`STATE_SIZE` numbers (the harmonics'
+amplitudes, their sines and cosines at the next sample, the rotation that
+advances them by one grid step, and the running heading). :func:`emit_sample`
+writes one reference sample from it and advances it, once per control period,
+into a ring of the few samples that the observation looks ahead.
+:meth:`RandomSmoothFamily.table` runs the same emitter over a whole grid, so its
+tables are, bit for bit, what the env sees.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import prange
+from numpy.typing import ArrayLike, NDArray
+
+from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, borrowing_jit, jit
+from wmr_gym.kinematics import wrap_angle_scalar
+from wmr_gym.reference import STOP_SPEED, Reference, ReferenceDistribution, flat_sample_scalar
+
+__all__ = ["RandomSmoothReference", "RandomSmoothFamily", "STATE_SIZE", "emit_sample"]
+
+Arr = NDArray[np.float64]
+
+#: Harmonics per axis.
+N_HARMONICS = 3
+_M = 2 * N_HARMONICS  # harmonics of x, then of y
+
+# one stream's state row: scalars, then blocks of _M per harmonic quantity
+_V, _X0, _Y0, _C0, _S0, _H0, _REV, _TH = range(8)
+_AMP = 8
+_AW, _AWW, _CD, _SD, _SN, _CS = (_AMP + _M * q for q in range(1, 7))
+#: Numbers in one stream's state row.
+STATE_SIZE = _CS + _M
+
+
+@borrowing_jit
+def _stream_init(state, i, speed, heading, ax, wx, phx, ay, wy, phy, reverse, t0, step):
+    """Set ``state[i]`` to the reference with these parameters at its sample
+    at ``t0`` [s], on a grid of ``step`` [s]; ``x(0) = y(0) = 0``."""
+    state[i, _V], state[i, _H0] = speed, heading
+    state[i, _C0], state[i, _S0] = math.cos(heading), math.sin(heading)
+    state[i, _REV] = 1.0 if reverse else 0.0
+    state[i, _TH] = 0.0
+    x0 = 0.0
+    y0 = 0.0
+    for j in range(_M):
+        y_axis = j >= N_HARMONICS
+        h = j - N_HARMONICS if y_axis else j
+        amp, w, ph = (ay[h], wy[h], phy[h]) if y_axis else (ax[h], wx[h], phx[h])
+        state[i, _AMP + j] = amp
+        state[i, _AW + j] = amp * w
+        state[i, _AWW + j] = amp * w * w
+        state[i, _CD + j], state[i, _SD + j] = math.cos(w * step), math.sin(w * step)
+        state[i, _SN + j], state[i, _CS + j] = math.sin(w * t0 + ph), math.cos(w * t0 + ph)
+        if y_axis:
+            y0 -= amp * math.sin(ph)
+        else:
+            x0 -= amp * math.sin(ph)
+    state[i, _X0], state[i, _Y0] = x0, y0
+
+
+@borrowing_jit(inline="always")
+def _local_outputs(state, i, t):
+    """Local flat outputs ``(x, y, xdot, ydot, xddot, yddot)`` at ``t`` [s] from
+    the harmonics' sines and cosines held in ``state[i]``."""
+    x, dx, ddx = state[i, _V] * t + state[i, _X0], state[i, _V], 0.0
+    y, dy, ddy = state[i, _Y0], 0.0, 0.0
+    for j in range(N_HARMONICS):
+        sn, cs = state[i, _SN + j], state[i, _CS + j]
+        x += state[i, _AMP + j] * sn
+        dx += state[i, _AW + j] * cs
+        ddx -= state[i, _AWW + j] * sn
+        k = N_HARMONICS + j
+        sn, cs = state[i, _SN + k], state[i, _CS + k]
+        y += state[i, _AMP + k] * sn
+        dy += state[i, _AW + k] * cs
+        ddy -= state[i, _AWW + k] * sn
+    return x, y, dx, dy, ddx, ddy
+
+
+@borrowing_jit(inline="always")
+def _advance(state, i):
+    """Turn every harmonic of ``state[i]`` by one grid step (angle addition)."""
+    for j in range(_M):
+        sn, cs, cd, sd = state[i, _SN + j], state[i, _CS + j], state[i, _CD + j], state[i, _SD + j]
+        state[i, _SN + j] = sn * cd + cs * sd
+        state[i, _CS + j] = cs * cd - sn * sd
+
+
+@borrowing_jit(inline="always")  # numba-IR inlined into the step kernel
+def emit_sample(state, i, t, out, r, n, first):
+    """Write the reference state at ``t`` [s], the stream's next sample, into
+    ``out[r, n, :5]`` (:data:`~wmr_gym.reference.TABLE_COLUMNS`), and when
+    ``out`` has 7 columns ``cos theta_d, sin theta_d`` into ``out[r, n, 5:7]``;
+    advance stream ``state[i]`` by one grid step. ``first`` starts the heading:
+    it lies in ``(-pi, pi]`` (plus ``pi`` in reverse); later samples unwrap it."""
+    x, y, dx, dy, ddx, ddy = _local_outputs(state, i, t)
+    _advance(state, i)
+    reverse = state[i, _REV] > 0.0
+    px, py, v, w = flat_sample_scalar(x, y, dx, dy, ddx, ddy, 0.0, 0.0, state[i, _C0],
+                                      state[i, _S0], reverse)
+    out[r, n, 0], out[r, n, 1], out[r, n, 3], out[r, n, 4] = px, py, v, w
+    h0 = state[i, _H0]
+    flip = math.pi if reverse else 0.0
+    theta = h0 + flip if first else state[i, _TH]
+    moving = abs(v) > STOP_SPEED  # always, for this persistent family
+    if moving:
+        raw = math.atan2(dy, dx) + h0
+        theta = wrap_angle_scalar(raw) + flip if first else theta + wrap_angle_scalar(
+            raw + flip - theta)
+    state[i, _TH] = theta
+    out[r, n, 2] = theta
+    if out.shape[2] >= 7:
+        if moving:  # the unit velocity, turned by h0 (and reversed): no sine, no cosine
+            unit = (-1.0 if reverse else 1.0) / abs(v)
+            out[r, n, 5] = (state[i, _C0] * dx - state[i, _S0] * dy) * unit
+            out[r, n, 6] = (state[i, _S0] * dx + state[i, _C0] * dy) * unit
+        else:
+            out[r, n, 5], out[r, n, 6] = math.cos(theta), math.sin(theta)
+
+
+@batched.at_least(TABLE_PARALLEL_ROWS)
+def _start_streams(speed, heading, ax, wx, phx, ay, wy, phy, reverse, t, n_samples, state, out,
+                   rows, mask):  # pragma: no cover - compiled
+    """Start stream ``rows[b]`` of ``state`` for each reference ``b`` on the
+    uniform grid ``t`` and emit its first ``n_samples`` samples into
+    ``out[rows[b], n & mask]``."""
+    step = t[1] - t[0] if t.size > 1 else 0.0
+    for b in prange(speed.size):
+        i = rows[b]
+        _stream_init(state, i, speed[b], heading[b], ax[b], wx[b], phx[b], ay[b], wy[b], phy[b],
+                     reverse[b], t[0], step)
+        for n in range(n_samples):
+            emit_sample(state, i, t[n], out, i, n & mask, n == 0)
+
+
+@jit
+def _harmonic_row(speed, ax, wx, phx, ay, wy, phy, t, uniform, p, dp, ddp):  # pragma: no cover
+    """p, dp, ddp ``(L, 2)`` of one :class:`RandomSmoothReference` (harmonics ``(K,)``).
+
+    On a uniform grid the harmonics advance by a rotation per sample, as in a
+    stream; on another grid they are evaluated anew at each time.
+    """
+    state = np.empty((1, STATE_SIZE))
+    step = t[1] - t[0] if t.size > 1 else 0.0
+    _stream_init(state, 0, speed, 0.0, ax, wx, phx, ay, wy, phy, False, t[0], step)
+    for n in range(t.size):
+        if n > 0 and not uniform:
+            for j in range(N_HARMONICS):
+                state[0, _SN + j] = math.sin(wx[j] * t[n] + phx[j])
+                state[0, _CS + j] = math.cos(wx[j] * t[n] + phx[j])
+                k = N_HARMONICS + j
+                state[0, _SN + k] = math.sin(wy[j] * t[n] + phy[j])
+                state[0, _CS + k] = math.cos(wy[j] * t[n] + phy[j])
+        p[n, 0], p[n, 1], dp[n, 0], dp[n, 1], ddp[n, 0], ddp[n, 1] = _local_outputs(state, 0,
+                                                                                    t[n])
+        _advance(state, 0)
+
+
+@batched.at_least(TABLE_PARALLEL_ROWS)
+def _harmonic_outputs(speed, ax, wx, phx, ay, wy, phy, t, uniform, out):  # pragma: no cover
+    """Fill ``out[0..2, b, l, :]`` with p, dp, ddp of :class:`RandomSmoothReference`."""
+    for b in prange(speed.size):
+        _harmonic_row(speed[b], ax[b], wx[b], phx[b], ay[b], wy[b], phy[b], t, uniform,
+                      out[0, b], out[1, b], out[2, b])
+
+
+class RandomSmoothReference(Reference):
+    """Smooth persistent reference ``x = v t + sum a_k sin(wx_k t + phx_k)``,
+    ``y = sum b_k sin(wy_k t + phy_k)`` (shifted so that it starts at the local
+    origin) with batched parameters.
+
+    Parameters
+    ----------
+    speed : array_like, shape (...)
+        Mean forward speed ``v`` [m/s].
+    ax, wx, phx, ay, wy, phy : array_like, shape (..., 3)
+        Amplitudes [m], frequencies [rad/s] and phases [rad] of the harmonics.
+    """
+
+    def __init__(self, speed: ArrayLike, ax: ArrayLike, wx: ArrayLike, phx: ArrayLike,
+                 ay: ArrayLike, wy: ArrayLike, phy: ArrayLike, duration: float = 20.0,
+                 start: ArrayLike = (0.0, 0.0, 0.0), reverse: ArrayLike = False) -> None:
+        super().__init__(duration, start, reverse)
+        self.speed = np.asarray(speed, dtype=np.float64)
+        self.ax, self.wx, self.phx, self.ay, self.wy, self.phy = (
+            np.asarray(a, dtype=np.float64) for a in (ax, wx, phx, ay, wy, phy))
+        _positive_speed(self.speed)
+        if self.ax.shape[-1:] != (N_HARMONICS,):
+            raise ValueError(f"RandomSmoothReference.ax: needs {N_HARMONICS} harmonics on the "
+                             f"last axis, got shape {self.ax.shape}")
+
+    def _param_batch_shape(self) -> tuple[int, ...]:
+        return self.speed.shape
+
+    def local_flat_outputs(self, t: Arr) -> tuple[Arr, Arr, Arr]:
+        batch = self.speed.shape
+        params = [np.ascontiguousarray(np.broadcast_to(a, batch + (N_HARMONICS,)).reshape(
+            -1, N_HARMONICS)) for a in (self.ax, self.wx, self.phx, self.ay, self.wy, self.phy)]
+        speed = np.ascontiguousarray(self.speed.reshape(-1))
+        out = np.empty((3, speed.size, t.size, 2))
+        _harmonic_outputs(speed.size, speed, *params, np.ascontiguousarray(t), _is_uniform(t),
+                          out)
+        shape = batch + (t.size, 2)
+        return out[0].reshape(shape), out[1].reshape(shape), out[2].reshape(shape)
+
+
+def _positive_speed(speed: Arr) -> None:
+    if not (np.all(np.isfinite(speed)) and np.all(speed > 0)):
+        raise ValueError(f"RandomSmoothReference.speed: must be > 0, got {speed!r}")
+
+
+@jit
+def _smooth_params(u, speed_lo, speed_hi, freq_lo, freq_hi, k, reverse_prob):  # pragma: no cover
+    """Parameters of :class:`RandomSmoothFamily` references from uniforms ``(B, 3 + 6k)``.
+
+    Returns speed, heading, ax, wx, phx, ay, wy, phy (``(B,)`` or ``(B, k)``)
+    and reverse ``(B,)``; see the family's docstring for the distribution.
+    """
+    n = u.shape[0]
+    speed = speed_lo + (speed_hi - speed_lo) * u[:, 0]
+    heading = np.pi * (2 * u[:, 1] - 1)
+    wx = freq_lo + (freq_hi - freq_lo) * u[:, 2:2 + k]
+    wy = freq_lo + (freq_hi - freq_lo) * u[:, 2 + k:2 + 2 * k]
+    phx = 2 * np.pi * u[:, 2 + 2 * k:2 + 3 * k]
+    phy = 2 * np.pi * u[:, 2 + 3 * k:2 + 4 * k]
+    ax = np.empty((n, k))
+    ay = np.empty((n, k))
+    for b in range(n):
+        # amplitudes with sum(a * w) equal to the budget fraction of the speed
+        sx = 0.0
+        sy = 0.0
+        for j in range(k):
+            sx += u[b, 2 + 4 * k + j] * wx[b, j]
+            sy += u[b, 2 + 5 * k + j] * wy[b, j]
+        for j in range(k):
+            ax[b, j] = u[b, 2 + 4 * k + j] / max(sx, 1e-12) * 0.3 * speed[b]
+            ay[b, j] = u[b, 2 + 5 * k + j] / max(sy, 1e-12) * 0.8 * speed[b]
+    reverse = u[:, u.shape[1] - 1] < reverse_prob
+    return speed, heading, ax, wx, phx, ay, wy, phy, reverse
+
+
+@jit
+def _uniform_grid(t):  # pragma: no cover - compiled
+    if t.size <= 2:
+        return False
+    step = t[1] - t[0]
+    tol = 1e-12 * max(1.0, t[t.size - 1])
+    for n in range(1, t.size - 1):
+        if abs((t[n + 1] - t[n]) - step) > tol:
+            return False
+    return True
+
+
+def _is_uniform(t: NDArray[np.float64]) -> bool:
+    """Whether the grid ``t`` is evenly spaced (to 1e-12 of its span)."""
+    return bool(_uniform_grid(np.ascontiguousarray(t, dtype=np.float64)))
+
+
+class RandomSmoothFamily(ReferenceDistribution):
+    """Draws :class:`RandomSmoothReference` s: the default training distribution.
+
+    The mean speed is uniform in ``speed_range`` [m/s]; three harmonics per axis
+    with frequencies uniform in ``frequency_range`` [rad/s]. Amplitudes are
+    scaled so that ``sum |a_k| wx_k <= 0.3 v`` and ``sum |b_k| wy_k <= 0.8 v``:
+    the speed stays within ``[0.7 v, 1.53 v]`` (persistent) and the turn rate
+    bounded by ``2.1 max(frequency_range)``. The start heading is uniform on the
+    circle; a reference is driven in reverse with probability ``reverse_prob``.
+    The env streams these references (see the module docstring).
+    """
+
+    n_harmonics = N_HARMONICS
+
+    def __init__(self, speed_range: tuple[float, float] = (0.2, 0.5),
+                 frequency_range: tuple[float, float] = (0.2, 0.8), duration: float = 20.0,
+                 reverse_prob: float = 0.0) -> None:
+        lo, hi = speed_range
+        if not (0 < lo <= hi and np.isfinite(hi)):
+            raise ValueError(f"RandomSmoothFamily.speed_range: need 0 < low <= high, "
+                             f"got {speed_range!r}")
+        flo, fhi = frequency_range
+        if not (0 < flo <= fhi and np.isfinite(fhi)):
+            raise ValueError(f"RandomSmoothFamily.frequency_range: need 0 < low <= high, "
+                             f"got {frequency_range!r}")
+        if not 0 <= reverse_prob <= 1:
+            raise ValueError(f"RandomSmoothFamily.reverse_prob: must be in [0, 1], "
+                             f"got {reverse_prob!r}")
+        if not duration > 0:
+            raise ValueError(f"RandomSmoothFamily.duration: must be > 0, got {duration!r}")
+        self.speed_range = (float(lo), float(hi))
+        self.frequency_range = (float(flo), float(fhi))
+        self.duration = float(duration)
+        self.reverse_prob = float(reverse_prob)
+
+    @property
+    def n_uniforms(self) -> int:
+        """Uniform numbers that one reference takes from the generator."""
+        return 3 + 6 * self.n_harmonics
+
+    def _params(self, u: NDArray[np.float64]) -> tuple[NDArray[Any], ...]:
+        u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
+        return _smooth_params(u, *self.speed_range, *self.frequency_range, self.n_harmonics,
+                              self.reverse_prob)
+
+    def from_uniforms(self, u: NDArray[np.float64]) -> RandomSmoothReference:
+        """References from uniforms ``u`` of shape ``(B, n_uniforms)`` in [0, 1)."""
+        speed, heading, ax, wx, phx, ay, wy, phy, reverse = self._params(u)
+        start = np.stack([np.zeros_like(speed), np.zeros_like(speed), heading], -1)
+        return RandomSmoothReference(speed, ax, wx, phx, ay, wy, phy, duration=self.duration,
+                                     start=start, reverse=reverse)
+
+    def start_streams(self, u: NDArray[np.float64], t: NDArray[np.float64], n_samples: int,
+                      state: NDArray[np.float64], out: NDArray[np.float64],
+                      rows: NDArray[np.int64]) -> None:
+        """Start the streams of the references drawn from ``u`` ``(B, n_uniforms)``.
+
+        Stream ``b`` goes to ``state[rows[b]]`` (``state`` is ``(N, STATE_SIZE)``)
+        and emits its samples ``n < n_samples`` of the uniform grid ``t``
+        ``(L,)`` into ``out[rows[b], n % W]``, ``out`` being ``(N, W, >= 5)``
+        with ``W`` a power of two (a ring) or ``W = L`` (a whole table); 7
+        columns add ``cos theta_d, sin theta_d`` (see :func:`emit_sample`).
+        """
+        width = out.shape[1]
+        if not (width == t.size or width & (width - 1) == 0) or not 0 <= n_samples <= t.size:
+            raise ValueError(f"start_streams: out must hold W = {t.size} samples or a power "
+                             f"of two, and n_samples <= {t.size}; got W = {width}, "
+                             f"n_samples = {n_samples}")
+        mask = -1 if width == t.size else width - 1
+        params = self._params(u)
+        _start_streams(params[0].size, *params, np.ascontiguousarray(t, dtype=np.float64),
+                       n_samples, state, out, np.asarray(rows, dtype=np.int64), mask)
+
+    def table(self, u: NDArray[np.float64], t: NDArray[np.float64],
+              out: NDArray[np.float64] | None = None,
+              rows: NDArray[np.int64] | None = None) -> NDArray[np.float64]:
+        """Tables ``(B, L, 5)`` equal to ``from_uniforms(u).sample(t)``: on a uniform
+        grid, the streams that the env runs (see the module docstring), written
+        in place into ``out[rows]`` when given (see the base class)."""
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        if not _is_uniform(t):
+            return super().table(u, t, out, rows)
+        n = np.asarray(u).reshape(-1, self.n_uniforms).shape[0]
+        out, rows = self._table_target(n, t.size, out, rows)
+        self.start_streams(u, t, t.size, np.empty((out.shape[0], STATE_SIZE)), out, rows)
+        return out
