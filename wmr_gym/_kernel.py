@@ -76,10 +76,11 @@ _PMIN, _PMAX, _HMAX, _SLIPV, _SLIPW, _LAST, _MASK = range(27, 34)
 
 
 @borrowing_jit(inline="always")  # numba-IR inlined into the row loops
-def _observe(i, k, c, s, pose, keys, ref, r, par, meas, obs, error, ref_now):
+def _observe(i, k, c, s, pose, keys, ref, r, par, meas, obs, error, ref_now, pose_now, time):
     """Measured pose, true error and observation of row ``i`` at step ``k``;
     ``(c, s)`` are the cosine and sine of the true heading. Returns the next
-    free column of ``obs[i]`` and ``cos e3`` (true)."""
+    free column of ``obs[i]`` and ``cos e3`` (true). ``pose_now`` and ``time``
+    get the pose and ``k dt`` [s] for the info."""
     last = int(par[_LAST])
     mask = int(par[_MASK])
     kk = min(k, last) & mask
@@ -87,6 +88,8 @@ def _observe(i, k, c, s, pose, keys, ref, r, par, meas, obs, error, ref_now):
     for col in range(5):
         ref_now[i, col] = ref[r, kk, col]
     x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+    pose_now[i, 0], pose_now[i, 1], pose_now[i, 2] = x, y, th
+    time[i] = k * par[_DT]
     e1, e2, e3 = tracking_error_cs_scalar(x, y, c, s, th, xd, yd, thd)
     cos_e3 = c * ref[r, kk, 5] + s * ref[r, kk, 6]  # cos(theta_d - theta)
     error[i, 0], error[i, 1], error[i, 2] = e1, e2, e3
@@ -125,13 +128,14 @@ def _observe(i, k, c, s, pose, keys, ref, r, par, meas, obs, error, ref_now):
 
 
 @borrowing_jit
-def observe_rows(rows, k, pose, heading, keys, prev_act, ref, par, meas, obs, error, ref_now):
+def observe_rows(rows, k, pose, heading, keys, prev_act, ref, par, meas, obs, error, ref_now,
+                 pose_now, time):
     """Fill observation, measured pose and true error for the given rows."""
     shared = ref.shape[0] == 1
     for n in range(rows.size):
         i = rows[n]
         col, _ = _observe(i, k[i], heading[i, 0], heading[i, 1], pose, keys, ref,
-                          0 if shared else i, par, meas, obs, error, ref_now)
+                          0 if shared else i, par, meas, obs, error, ref_now, pose_now, time)
         if par[_PACT] > 0.0:
             obs[i, col], obs[i, col + 1] = prev_act[i, 0], prev_act[i, 1]
 
@@ -139,7 +143,7 @@ def observe_rows(rows, k, pose, heading, keys, prev_act, ref, par, meas, obs, er
 @borrowing_jit
 def reset_rows(rows, u, poses, given, pose, heading, vel, delay, k, slip, keys, prev_cmd,
                prev_act, ref, par, meas, obs, reward, terminated, truncated, command, executed,
-               error, terms, ref_now):
+               error, terms, ref_now, pose_now, time):
     """Start new episodes in ``rows`` from the uniforms ``u`` ``(m, >= 6)``.
 
     ``u[:, 0:3]``: initial offset radius, direction and heading; ``u[:, 3:5]``:
@@ -184,13 +188,14 @@ def reset_rows(rows, u, poses, given, pose, heading, vel, delay, k, slip, keys, 
         truncated[i] = False
         for j in range(terms.shape[0]):
             terms[j, i] = 0.0
-    observe_rows(rows, k, pose, heading, keys, prev_act, ref, par, meas, obs, error, ref_now)
+    observe_rows(rows, k, pose, heading, keys, prev_act, ref, par, meas, obs, error, ref_now,
+                 pose_now, time)
 
 
 @batched.borrowing
 def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd, prev_act, ref,
                streams, n_steps, par, meas, obs, reward, terminated, truncated, command,
-               executed, error, terms, ref_now):
+               executed, error, terms, ref_now, pose_now, time):
     """Advance the given rows by one control period (see the module docstring);
     ``streams`` holds the rows' reference streams when ``ref`` is a ring."""
     shared = ref.shape[0] == 1
@@ -249,7 +254,7 @@ def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd
         if mask >= 0 and ahead <= last:  # the sample that the preview reaches now
             emit_sample(streams, i, ahead * par[_DT], ref, i, ahead & mask, False)
         col, cos_e3 = _observe(i, k[i], c, s, pose, keys, ref, r, par, meas, obs, error,
-                               ref_now)
+                               ref_now, pose_now, time)
         a_v = min(1.0, max(-1.0, a_v))
         a_w = min(1.0, max(-1.0, a_w))
         if par[_PACT] > 0.0:

@@ -3,9 +3,9 @@
 The kernel turns headings by small angles many times per step (``omega h / 2``
 on each substep, the localization noise on the heading). For
 ``|a| <= SMALL_ANGLE`` the Taylor series below, truncated after the ``a^12``
-term, is exact to double rounding (the first omitted term is below
-``1e-17`` relative), and it is several times cheaper than ``libm``'s sine and
-cosine; larger angles fall back to :mod:`math`.
+term (after ``a^8`` for ``|a| <= TINY_ANGLE``), is exact to double rounding
+(the first omitted term is below ``3e-17`` relative), and it is several times
+cheaper than ``libm``'s sine and cosine; larger angles fall back to :mod:`math`.
 """
 
 from __future__ import annotations
@@ -14,10 +14,21 @@ import math
 
 from wmr_gym._jit import jit
 
-__all__ = ["SMALL_ANGLE", "sinc_cos_scalar"]
+__all__ = ["SMALL_ANGLE", "TINY_ANGLE", "sinc_cos_scalar"]
 
 #: Largest ``|a|`` [rad] that :func:`sinc_cos_scalar` evaluates by polynomial.
 SMALL_ANGLE = 0.25
+
+#: Below this ``|a|`` [rad] a shorter polynomial is exact to rounding (the
+#: kernel's turns ``omega h / 2`` are almost always this small).
+TINY_ANGLE = 0.1
+
+# Taylor coefficients in q = a^2 (multiplications only: a division at the head
+# of a Horner chain would add its latency to every evaluation)
+_S3, _S5, _S7, _S9, _S11, _S13 = (-1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0,
+                                  -1.0 / 39916800.0, 1.0 / 6227020800.0)
+_C2, _C4, _C6, _C8, _C10, _C12 = (-0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0,
+                                  -1.0 / 3628800.0, 1.0 / 479001600.0)
 
 
 @jit
@@ -26,12 +37,17 @@ def sinc_cos_scalar(a: float) -> tuple[float, float]:
 
     Multiplying the first by ``a`` gives ``sin(a)``; the ratio itself is the
     ``omega -> 0`` series of the exact unicycle step (tracking-control.md §1).
+    For ``|a| <= TINY_ANGLE`` the series stop after the ``a^8`` terms (the
+    first omitted one is below ``3e-17``), up to ``SMALL_ANGLE`` after the
+    ``a^12`` terms (below ``1e-17``); beyond, :mod:`math` evaluates them.
     """
+    q = a * a
+    if abs(a) <= TINY_ANGLE:
+        sinc = 1.0 + q * (_S3 + q * (_S5 + q * (_S7 + q * _S9)))
+        cos = 1.0 + q * (_C2 + q * (_C4 + q * (_C6 + q * _C8)))
+        return sinc, cos
     if abs(a) <= SMALL_ANGLE:
-        q = a * a
-        sinc = 1.0 + q * (-1.0 / 6.0 + q * (1.0 / 120.0 + q * (-1.0 / 5040.0 + q * (
-            1.0 / 362880.0 + q * (-1.0 / 39916800.0 + q / 6227020800.0)))))
-        cos = 1.0 + q * (-0.5 + q * (1.0 / 24.0 + q * (-1.0 / 720.0 + q * (1.0 / 40320.0 + q * (
-            -1.0 / 3628800.0 + q / 479001600.0)))))
+        sinc = 1.0 + q * (_S3 + q * (_S5 + q * (_S7 + q * (_S9 + q * (_S11 + q * _S13)))))
+        cos = 1.0 + q * (_C2 + q * (_C4 + q * (_C6 + q * (_C8 + q * (_C10 + q * _C12)))))
         return sinc, cos
     return math.sin(a) / a, math.cos(a)

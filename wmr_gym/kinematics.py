@@ -31,6 +31,7 @@ __all__ = [
 ]
 
 _TWO_PI = 2.0 * math.pi
+_INV_TWO_PI = 1.0 / _TWO_PI
 
 
 @jit
@@ -38,12 +39,12 @@ def wrap_angle_scalar(angle: float) -> float:
     """Wrap one angle to ``(-pi, pi]`` (angles already inside are returned as they are).
 
     Outside, ``angle - 2 pi n`` with ``n = ceil((angle - pi) / (2 pi))`` (no
-    ``fmod``: this runs several times per step in the kernel).
+    ``fmod`` and no division: this runs several times per step in the kernel).
     """
     if -math.pi < angle <= math.pi:
         return angle
-    r = angle - _TWO_PI * math.ceil((angle - math.pi) / _TWO_PI)
-    if r > math.pi:  # the division may round across a boundary
+    r = angle - _TWO_PI * math.ceil((angle - math.pi) * _INV_TWO_PI)
+    if r > math.pi:  # the quotient may round across a boundary
         r -= _TWO_PI
     elif r <= -math.pi:
         r += _TWO_PI

@@ -46,9 +46,33 @@ STATE_SIZE = _CS + _M
 
 
 @borrowing_jit
-def _stream_init(state, i, speed, heading, ax, wx, phx, ay, wy, phy, reverse, t0, step):
-    """Set ``state[i]`` to the reference with these parameters at its sample
-    at ``t0`` [s], on a grid of ``step`` [s]; ``x(0) = y(0) = 0``."""
+def _draw_row(u, b, speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, amp, w, ph):
+    """Reference ``b`` of :class:`RandomSmoothFamily` from its uniforms ``u[b]``
+    ``(3 + 6K)``: the harmonics' amplitudes, frequencies and phases into
+    ``amp[b], w[b], ph[b]`` ``(2K,)`` (those of x, then of y); returns
+    ``(speed, heading, reverse)``. See the family's docstring for the law."""
+    k = N_HARMONICS
+    speed = speed_lo + (speed_hi - speed_lo) * u[b, 0]
+    heading = np.pi * (2 * u[b, 1] - 1)
+    for j in range(_M):
+        w[b, j] = freq_lo + (freq_hi - freq_lo) * u[b, 2 + j]
+        ph[b, j] = 2 * np.pi * u[b, 2 + 2 * k + j]
+    # amplitudes with sum(a * w) equal to the budget fraction of the speed
+    sx = 0.0
+    sy = 0.0
+    for j in range(k):
+        sx += u[b, 2 + 4 * k + j] * w[b, j]
+        sy += u[b, 2 + 5 * k + j] * w[b, k + j]
+    for j in range(k):
+        amp[b, j] = u[b, 2 + 4 * k + j] / max(sx, 1e-12) * 0.3 * speed
+        amp[b, k + j] = u[b, 2 + 5 * k + j] / max(sy, 1e-12) * 0.8 * speed
+    return speed, heading, u[b, u.shape[1] - 1] < reverse_prob
+
+
+@borrowing_jit
+def _stream_init(state, i, speed, heading, amp, w, ph, b, reverse, t0, step):
+    """Set ``state[i]`` to the reference with harmonics ``amp[b], w[b], ph[b]``
+    at its sample at ``t0`` [s], on a grid of ``step`` [s]; ``x(0) = y(0) = 0``."""
     state[i, _V], state[i, _H0] = speed, heading
     state[i, _C0], state[i, _S0] = math.cos(heading), math.sin(heading)
     state[i, _REV] = 1.0 if reverse else 0.0
@@ -56,18 +80,16 @@ def _stream_init(state, i, speed, heading, ax, wx, phx, ay, wy, phy, reverse, t0
     x0 = 0.0
     y0 = 0.0
     for j in range(_M):
-        y_axis = j >= N_HARMONICS
-        h = j - N_HARMONICS if y_axis else j
-        amp, w, ph = (ay[h], wy[h], phy[h]) if y_axis else (ax[h], wx[h], phx[h])
-        state[i, _AMP + j] = amp
-        state[i, _AW + j] = amp * w
-        state[i, _AWW + j] = amp * w * w
-        state[i, _CD + j], state[i, _SD + j] = math.cos(w * step), math.sin(w * step)
-        state[i, _SN + j], state[i, _CS + j] = math.sin(w * t0 + ph), math.cos(w * t0 + ph)
-        if y_axis:
-            y0 -= amp * math.sin(ph)
+        a, wj, pj = amp[b, j], w[b, j], ph[b, j]
+        state[i, _AMP + j] = a
+        state[i, _AW + j] = a * wj
+        state[i, _AWW + j] = a * wj * wj
+        state[i, _CD + j], state[i, _SD + j] = math.cos(wj * step), math.sin(wj * step)
+        state[i, _SN + j], state[i, _CS + j] = math.sin(wj * t0 + pj), math.cos(wj * t0 + pj)
+        if j < N_HARMONICS:
+            x0 -= a * math.sin(pj)
         else:
-            x0 -= amp * math.sin(ph)
+            y0 -= a * math.sin(pj)
     state[i, _X0], state[i, _Y0] = x0, y0
 
 
@@ -131,17 +153,22 @@ def emit_sample(state, i, t, out, r, n, first):
             out[r, n, 5], out[r, n, 6] = math.cos(theta), math.sin(theta)
 
 
-@batched.at_least(TABLE_PARALLEL_ROWS)
-def _start_streams(speed, heading, ax, wx, phx, ay, wy, phy, reverse, t, n_samples, state, out,
-                   rows, mask):  # pragma: no cover - compiled
-    """Start stream ``rows[b]`` of ``state`` for each reference ``b`` on the
-    uniform grid ``t`` and emit its first ``n_samples`` samples into
-    ``out[rows[b], n & mask]``."""
+#: Streams start on several threads from this many samples in all.
+STREAM_PARALLEL_SAMPLES = 2000
+
+
+@batched.at_least(STREAM_PARALLEL_SAMPLES)  # called with rows x samples
+def _start_streams(u, speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, t, n_samples, state,
+                   out, rows, mask, amp, w, ph):  # pragma: no cover - compiled
+    """Draw reference ``b`` from ``u[b]``, start stream ``rows[b]`` of ``state``
+    with it on the uniform grid ``t`` and emit its first ``n_samples`` samples
+    into ``out[rows[b], n & mask]``; ``amp, w, ph`` ``(B, 2K)`` are scratch."""
     step = t[1] - t[0] if t.size > 1 else 0.0
-    for b in prange(speed.size):
+    for b in prange(rows.size):
         i = rows[b]
-        _stream_init(state, i, speed[b], heading[b], ax[b], wx[b], phx[b], ay[b], wy[b], phy[b],
-                     reverse[b], t[0], step)
+        speed, heading, reverse = _draw_row(u, b, speed_lo, speed_hi, freq_lo, freq_hi,
+                                            reverse_prob, amp, w, ph)
+        _stream_init(state, i, speed, heading, amp, w, ph, b, reverse, t[0], step)
         for n in range(n_samples):
             emit_sample(state, i, t[n], out, i, n & mask, n == 0)
 
@@ -153,17 +180,18 @@ def _harmonic_row(speed, ax, wx, phx, ay, wy, phy, t, uniform, p, dp, ddp):  # p
     On a uniform grid the harmonics advance by a rotation per sample, as in a
     stream; on another grid they are evaluated anew at each time.
     """
+    amp, w, ph = np.empty((1, _M)), np.empty((1, _M)), np.empty((1, _M))
+    amp[0, :N_HARMONICS], amp[0, N_HARMONICS:] = ax, ay
+    w[0, :N_HARMONICS], w[0, N_HARMONICS:] = wx, wy
+    ph[0, :N_HARMONICS], ph[0, N_HARMONICS:] = phx, phy
     state = np.empty((1, STATE_SIZE))
     step = t[1] - t[0] if t.size > 1 else 0.0
-    _stream_init(state, 0, speed, 0.0, ax, wx, phx, ay, wy, phy, False, t[0], step)
+    _stream_init(state, 0, speed, 0.0, amp, w, ph, 0, False, t[0], step)
     for n in range(t.size):
         if n > 0 and not uniform:
-            for j in range(N_HARMONICS):
-                state[0, _SN + j] = math.sin(wx[j] * t[n] + phx[j])
-                state[0, _CS + j] = math.cos(wx[j] * t[n] + phx[j])
-                k = N_HARMONICS + j
-                state[0, _SN + k] = math.sin(wy[j] * t[n] + phy[j])
-                state[0, _CS + k] = math.cos(wy[j] * t[n] + phy[j])
+            for j in range(_M):
+                state[0, _SN + j] = math.sin(w[0, j] * t[n] + ph[0, j])
+                state[0, _CS + j] = math.cos(w[0, j] * t[n] + ph[0, j])
         p[n, 0], p[n, 1], dp[n, 0], dp[n, 1], ddp[n, 0], ddp[n, 1] = _local_outputs(state, 0,
                                                                                     t[n])
         _advance(state, 0)
@@ -223,33 +251,20 @@ def _positive_speed(speed: Arr) -> None:
 
 
 @jit
-def _smooth_params(u, speed_lo, speed_hi, freq_lo, freq_hi, k, reverse_prob):  # pragma: no cover
-    """Parameters of :class:`RandomSmoothFamily` references from uniforms ``(B, 3 + 6k)``.
-
-    Returns speed, heading, ax, wx, phx, ay, wy, phy (``(B,)`` or ``(B, k)``)
-    and reverse ``(B,)``; see the family's docstring for the distribution.
-    """
+def _smooth_params(u, speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob):  # pragma: no cover
+    """Parameters of :class:`RandomSmoothFamily` references from uniforms ``(B, 3 + 6K)``
+    by :func:`_draw_row`: speed, heading, ax, wx, phx, ay, wy, phy (``(B,)``
+    or ``(B, K)``) and reverse ``(B,)``."""
     n = u.shape[0]
-    speed = speed_lo + (speed_hi - speed_lo) * u[:, 0]
-    heading = np.pi * (2 * u[:, 1] - 1)
-    wx = freq_lo + (freq_hi - freq_lo) * u[:, 2:2 + k]
-    wy = freq_lo + (freq_hi - freq_lo) * u[:, 2 + k:2 + 2 * k]
-    phx = 2 * np.pi * u[:, 2 + 2 * k:2 + 3 * k]
-    phy = 2 * np.pi * u[:, 2 + 3 * k:2 + 4 * k]
-    ax = np.empty((n, k))
-    ay = np.empty((n, k))
+    k = N_HARMONICS
+    amp, w, ph = np.empty((n, 2 * k)), np.empty((n, 2 * k)), np.empty((n, 2 * k))
+    speed, heading = np.empty(n), np.empty(n)
+    reverse = np.empty(n, dtype=np.bool_)
     for b in range(n):
-        # amplitudes with sum(a * w) equal to the budget fraction of the speed
-        sx = 0.0
-        sy = 0.0
-        for j in range(k):
-            sx += u[b, 2 + 4 * k + j] * wx[b, j]
-            sy += u[b, 2 + 5 * k + j] * wy[b, j]
-        for j in range(k):
-            ax[b, j] = u[b, 2 + 4 * k + j] / max(sx, 1e-12) * 0.3 * speed[b]
-            ay[b, j] = u[b, 2 + 5 * k + j] / max(sy, 1e-12) * 0.8 * speed[b]
-    reverse = u[:, u.shape[1] - 1] < reverse_prob
-    return speed, heading, ax, wx, phx, ay, wy, phy, reverse
+        speed[b], heading[b], reverse[b] = _draw_row(u, b, speed_lo, speed_hi, freq_lo, freq_hi,
+                                                     reverse_prob, amp, w, ph)
+    return (speed, heading, amp[:, :k], w[:, :k], ph[:, :k], amp[:, k:], w[:, k:], ph[:, k:],
+            reverse)
 
 
 @jit
@@ -311,8 +326,7 @@ class RandomSmoothFamily(ReferenceDistribution):
 
     def _params(self, u: NDArray[np.float64]) -> tuple[NDArray[Any], ...]:
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
-        return _smooth_params(u, *self.speed_range, *self.frequency_range, self.n_harmonics,
-                              self.reverse_prob)
+        return _smooth_params(u, *self.speed_range, *self.frequency_range, self.reverse_prob)
 
     def from_uniforms(self, u: NDArray[np.float64]) -> RandomSmoothReference:
         """References from uniforms ``u`` of shape ``(B, n_uniforms)`` in [0, 1)."""
@@ -338,9 +352,12 @@ class RandomSmoothFamily(ReferenceDistribution):
                              f"of two, and n_samples <= {t.size}; got W = {width}, "
                              f"n_samples = {n_samples}")
         mask = -1 if width == t.size else width - 1
-        params = self._params(u)
-        _start_streams(params[0].size, *params, np.ascontiguousarray(t, dtype=np.float64),
-                       n_samples, state, out, np.asarray(rows, dtype=np.int64), mask)
+        u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
+        rows = np.asarray(rows, dtype=np.int64)
+        scratch = np.empty((3, u.shape[0], 2 * self.n_harmonics))
+        _start_streams(rows.size * n_samples, u, *self.speed_range, *self.frequency_range,
+                       self.reverse_prob, np.ascontiguousarray(t, dtype=np.float64), n_samples,
+                       state, out, rows, mask, *scratch)
 
     def table(self, u: NDArray[np.float64], t: NDArray[np.float64],
               out: NDArray[np.float64] | None = None,

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym import _kernel
+from wmr_gym._random import uniforms
 from wmr_gym.config import TrackingConfig
 from wmr_gym.random_reference import STATE_SIZE, RandomSmoothFamily
 from wmr_gym.reference import Reference
@@ -68,19 +69,34 @@ class TrackingSimulator:
         self.keys = np.zeros(n, dtype=np.uint64)
         self.prev_cmd = np.zeros((n, 2))
         self.prev_act = np.zeros((n, 2))
-        self.meas = np.zeros((n, 3))
-        self.obs = np.zeros((n, self.layout.size), dtype=np.float32)
-        self.reward = np.zeros(n)
-        self.terminated = np.zeros(n, dtype=bool)
-        self.truncated = np.zeros(n, dtype=bool)
-        self.command = np.zeros((n, 2))
-        self.executed = np.zeros((n, 2))
-        self.error = np.zeros((n, 3))
-        self.terms = np.zeros((len(REWARD_TERMS), n))  # one contiguous row per term
-        self.ref_now = np.zeros((n, 5))
+        self._output_shapes = {
+            "obs": ((n, self.layout.size), np.float32), "reward": ((n,), np.float64),
+            "terminated": ((n,), np.bool_), "truncated": ((n,), np.bool_),
+            "meas": ((n, 3), np.float64), "command": ((n, 2), np.float64),
+            "executed": ((n, 2), np.float64), "error": ((n, 3), np.float64),
+            "terms": ((len(REWARD_TERMS), n), np.float64),  # one contiguous row per term
+            "ref_now": ((n, 5), np.float64), "pose_now": ((n, 3), np.float64),
+            "time": ((n,), np.float64),
+        }
+        self.new_outputs(zeros=True)
         self.all_rows = np.arange(n, dtype=np.int64)
         self.rim_speed_max = robot.wheel_linear_speed_max if cond.wheel_limits else 0.0
         self.params = self._kernel_params()
+
+    def new_outputs(self, zeros: bool = False) -> None:
+        """Give the next steps and resets new output arrays to write.
+
+        The outputs (``obs``, ``reward``, ``terminated``, ``truncated``,
+        ``meas``, ``command``, ``executed``, ``error``, ``terms``, ``ref_now``,
+        ``pose_now``, ``time``) are overwritten by every step and reset, for
+        the rows that it steps or resets. After this call the arrays handed
+        out before are never written again, so they can be returned without
+        copies; rows that are neither stepped nor reset hold arbitrary values
+        (zeros with ``zeros=True``) until they are.
+        """
+        make = np.zeros if zeros else np.empty
+        for name, (shape, dtype) in self._output_shapes.items():
+            setattr(self, name, make(shape, dtype=dtype))
 
     def _kernel_params(self) -> NDArray[np.float64]:
         c = self.config
@@ -144,7 +160,8 @@ class TrackingSimulator:
               initial_poses: NDArray[np.float64] | None = None) -> None:
         """Start new episodes in ``rows``, one generator per row.
 
-        Each generator makes one call, ``rng.random(6 + m)``: initial offset
+        Each generator draws what one call ``rng.random(6 + m)`` would
+        (:func:`wmr_gym._random.uniforms`, the same numbers): initial offset
         radius, direction and heading; slip on v and omega; the 53-bit noise
         key; then the ``m`` uniforms of the reference when it is a
         distribution (``m = 0`` otherwise).
@@ -159,8 +176,7 @@ class TrackingSimulator:
         rows = np.asarray(rows, dtype=np.int64)
         ref = self.config.reference
         n_ref = 0 if isinstance(ref, Reference) else ref.n_uniforms
-        u = np.stack([rng.random(6 + n_ref) for rng in rngs]) if len(rngs) else np.zeros(
-            (0, 6 + n_ref))
+        u = uniforms(rngs, 6 + n_ref)
         if self.streamed:
             ref.start_streams(u[:, 6:], self._grid, self._horizon + 1, self.streams,
                               self.ref_table, rows)
@@ -178,7 +194,7 @@ class TrackingSimulator:
                            self.k, self.slip, self.keys, self.prev_cmd, self.prev_act,
                            self.ref_table, self.params, self.meas, self.obs, self.reward,
                            self.terminated, self.truncated, self.command, self.executed,
-                           self.error, self.terms, self.ref_now)
+                           self.error, self.terms, self.ref_now, self.pose_now, self.time)
 
     def step(self, actions: NDArray[Any], rows: NDArray[np.int64] | None = None) -> None:
         """Advance ``rows`` (all by default) by one control period.
@@ -195,7 +211,7 @@ class TrackingSimulator:
                 self.keys, self.prev_cmd, self.prev_act, self.ref_table, self.streams,
                 self.n_steps, self.params, self.meas, self.obs, self.reward, self.terminated,
                 self.truncated, self.command, self.executed, self.error, self.terms,
-                self.ref_now)
+                self.ref_now, self.pose_now, self.time)
 
     def reference_path(self, i: int = 0) -> NDArray[np.float64]:
         """Positions ``(n_steps + 1, 2)`` [m] of row ``i``'s reference over its episode."""
@@ -205,37 +221,39 @@ class TrackingSimulator:
         return self.ref_table[0 if self.ref_table.shape[0] == 1 else i, : self.n_steps + 1, :2]
 
     def reference_rows(self, rows: NDArray[np.int64] | slice) -> NDArray[np.float64]:
-        """Current reference state ``(num_rows, 5)`` (:data:`~wmr_gym.reference.TABLE_COLUMNS`)."""
-        return self.ref_now[rows].copy()
+        """Reference state ``(num_rows, 5)`` (:data:`~wmr_gym.reference.TABLE_COLUMNS`)
+        of ``rows`` at their current step (a copy)."""
+        k = np.minimum(self.k[rows], self._grid.size - 1) & self.ref_mask
+        r = 0 if self.ref_table.shape[0] == 1 else self.all_rows[rows]
+        return self.ref_table[r, k, :5]
 
     def info(self, i: int) -> dict[str, Any]:
-        """The ``info`` dict of row ``i`` (copies)."""
+        """The ``info`` dict of row ``i`` after its last step or reset (copies)."""
         ref = self.ref_now[i]
         terms = self.terms[:, i].tolist()
         return {
-            "pose": self.pose[i].copy(),
+            "pose": self.pose_now[i].copy(),
             "measured_pose": self.meas[i].copy(),
             "reference_pose": ref[:3].copy(),
             "reference_velocity": ref[3:5].copy(),
             "command": self.command[i].copy(),
             "velocity": self.executed[i].copy(),
             "error": self.error[i].copy(),
-            "time": float(self.k[i]) * self.config.dt,
+            "time": float(self.time[i]),
             "reward_terms": dict(zip(REWARD_TERMS, terms, strict=True)),
         }
 
-    def batch_info(self, rows: NDArray[np.int64] | slice = slice(None)) -> dict[str, Any]:
-        """The ``info`` arrays of ``rows`` (copies), keys as in :meth:`info`."""
-        ref = self.reference_rows(rows)
+    def batch_info(self) -> dict[str, Any]:
+        """The ``info`` arrays of all rows, keys as in :meth:`info`: the current
+        outputs themselves, not copies (see :meth:`new_outputs`)."""
         return {
-            "pose": self.pose[rows].copy(),
-            "measured_pose": self.meas[rows].copy(),
-            "reference_pose": ref[:, :3],
-            "reference_velocity": ref[:, 3:5],
-            "command": self.command[rows].copy(),
-            "velocity": self.executed[rows].copy(),
-            "error": self.error[rows].copy(),
-            "time": self.k[rows] * self.config.dt,
-            "reward_terms": {name: self.terms[j, rows].copy()
-                             for j, name in enumerate(REWARD_TERMS)},
+            "pose": self.pose_now,
+            "measured_pose": self.meas,
+            "reference_pose": self.ref_now[:, :3],
+            "reference_velocity": self.ref_now[:, 3:5],
+            "command": self.command,
+            "velocity": self.executed,
+            "error": self.error,
+            "time": self.time,
+            "reward_terms": dict(zip(REWARD_TERMS, self.terms, strict=True)),
         }

@@ -119,12 +119,14 @@ class UnicycleTrackingVectorEnv(VectorEnv):
                              f"['initial_pose']")
         if pose is not None:
             pose = np.broadcast_to(np.asarray(pose, dtype=np.float64), (n, 3))
+        self.sim.new_outputs()
         self.sim.reset(self.sim.all_rows, self._rngs, pose)
         self._needs_reset[:] = False
-        return self.sim.obs.copy(), self._infos(self.sim.all_rows)
+        return self.sim.obs, self._infos()
 
-    def _infos(self, rows: NDArray[np.int64] | slice) -> dict[str, Any]:
-        info = self.sim.batch_info(rows)
+    def _infos(self) -> dict[str, Any]:
+        """Gymnasium's batched info (each key with its ``_key`` mask) of the outputs."""
+        info = self.sim.batch_info()
         mask = np.ones(self.num_envs, dtype=bool)
         out: dict[str, Any] = {}
         for key, value in info.items():
@@ -145,18 +147,16 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         """
         acts = check_action(actions, (self.num_envs,))
         sim = self.sim
+        sim.new_outputs()  # the arrays returned below are not written again
         if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._needs_reset.any():
             done_rows = np.flatnonzero(self._needs_reset)
-            live = np.flatnonzero(~self._needs_reset)
-            sim.step(acts, live)
+            sim.step(acts, np.flatnonzero(~self._needs_reset))
             sim.reset(done_rows, [self._rngs[i] for i in done_rows])
         else:
             sim.step(acts)
-        done = sim.terminated | sim.truncated
-        infos = self._infos(slice(None))
-        obs = sim.obs.copy()
-        rewards = sim.reward.copy()
-        terminated, truncated = sim.terminated.copy(), sim.truncated.copy()
+        obs, rewards, terminated, truncated = sim.obs, sim.reward, sim.terminated, sim.truncated
+        done = terminated | truncated
+        infos = self._infos()
         if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
             rows = np.flatnonzero(done)
             final_obs = np.full(self.num_envs, None, dtype=object)
@@ -166,8 +166,9 @@ class UnicycleTrackingVectorEnv(VectorEnv):
             infos["final_info"] = {k: v for k, v in infos.items() if not k.startswith(
                 ("final", "_final"))}
             infos["_final_info"] = done.copy()
+            sim.new_outputs()  # the reset must not write into the infos above
             sim.reset(rows, [self._rngs[i] for i in rows])
-            obs[rows] = sim.obs[rows]
+            obs[rows] = sim.obs[rows]  # obs is no output of the simulator any more
         self._needs_reset = done
         return obs, rewards, terminated, truncated, infos
 
