@@ -1,5 +1,7 @@
 """Native vector env: equivalence with the single env, autoreset semantics, make_vec."""
 
+import copy
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -93,3 +95,25 @@ def test_large_batch_uses_the_same_physics():
         ob, *_ = big.step(acts[k])
         os_, *_ = small.step(acts[k, -3:])
         np.testing.assert_array_equal(ob[-3:], os_)
+
+
+@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+def test_returned_arrays_are_not_written_by_later_steps(mode):
+    # the vector env returns the kernel's output arrays without copies
+    venv = gym.make_vec(ENV_ID, num_envs=64, vectorization_mode="vector_entry_point",
+                        autoreset_mode=mode, max_position_error=0.4)  # episodes end often
+    out = venv.reset(seed=0)
+    kept = [(out, copy.deepcopy(out))]  # what each call returned, and a copy taken then
+    for a in np.random.default_rng(0).uniform(-1, 1, (60, 64, 2)).astype(np.float32):
+        out = venv.step(a)
+        kept.append((out, copy.deepcopy(out)))
+    assert sum(out[2].sum() for out, _ in kept[1:]) > 20  # many rows were reset on the way
+    for now, then in kept:
+        for x, y in zip(now, then, strict=True):
+            if isinstance(x, dict):
+                for key in ("pose", "error", "command", "time", "reference_pose"):
+                    np.testing.assert_array_equal(x[key], y[key])
+                np.testing.assert_array_equal(x["reward_terms"]["tracking"],
+                                              y["reward_terms"]["tracking"])
+            else:
+                np.testing.assert_array_equal(x, y)
