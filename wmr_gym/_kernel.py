@@ -18,10 +18,14 @@ Per control period and environment:
 
 The reference is read from ``ref``: a whole table per row (or one shared by
 all rows), or, for a streamed random reference
-(:mod:`wmr_gym.random_reference`), a ring of ``ref_mask + 1`` samples per row
-into which each step emits the sample that the observation's preview reaches
-next. Sample ``n`` lies at ``ref[r, n & ref_mask]`` (``ref_mask = -1`` for
-tables); ``ref_last`` is the last sample of the reference.
+(:mod:`wmr_gym.random_reference`), a ring of ``ref_mask + 1`` samples per row.
+A step first emits, in a loop of its own, the sample that the observation's
+preview reaches after it (``k + 1 + horizon``), and then runs the physics;
+the ring holds at least ``horizon + 2`` samples, so the sample ``k`` of the
+feedforward is still there. Sample ``n`` lies at ``ref[r, n & ref_mask]``
+(``ref_mask = -1`` for tables); ``ref_last`` is the last sample of the
+reference. Two short loops run faster than one long one here: the processor
+overlaps more rows of each.
 """
 
 from __future__ import annotations
@@ -206,6 +210,12 @@ def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd
     last = int(par[_LAST])
     mask = int(par[_MASK])
     horizon = int(par[_PREV]) * int(par[_STRIDE])
+    if mask >= 0:  # first the samples that the preview reaches after this step
+        for n in prange(rows.size):
+            i = rows[n]
+            ahead = k[i] + 1 + horizon
+            if ahead <= last:
+                emit_sample(streams, i, ahead * par[_DT], ref, i, ahead & mask, False)
     for n in prange(rows.size):
         i = rows[n]
         r = 0 if shared else i
@@ -219,10 +229,11 @@ def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd
         v *= f
         w *= f
         command[i, 0], command[i, 1] = v, w
-        if depth > 0:
-            slot = k[i] % depth
-            uv, uw = delay[i, slot, 0], delay[i, slot, 1]
-            delay[i, slot, 0], delay[i, slot, 1] = v, w
+        if depth > 0:  # a shift register, oldest first (no modulo on the hot path)
+            uv, uw = delay[i, 0, 0], delay[i, 0, 1]
+            for j in range(depth - 1):
+                delay[i, j, 0], delay[i, j, 1] = delay[i, j + 1, 0], delay[i, j + 1, 1]
+            delay[i, depth - 1, 0], delay[i, depth - 1, 1] = v, w
         else:
             uv, uw = v, w
         nv = 0.0
@@ -250,9 +261,6 @@ def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd
         executed[i, 0], executed[i, 1] = ev, ew
         pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
         k[i] += 1
-        ahead = k[i] + horizon
-        if mask >= 0 and ahead <= last:  # the sample that the preview reaches now
-            emit_sample(streams, i, ahead * par[_DT], ref, i, ahead & mask, False)
         col, cos_e3 = _observe(i, k[i], c, s, pose, keys, ref, r, par, meas, obs, error,
                                ref_now, pose_now, time)
         a_v = min(1.0, max(-1.0, a_v))

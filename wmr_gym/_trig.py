@@ -14,7 +14,7 @@ import math
 
 from wmr_gym._jit import jit
 
-__all__ = ["SMALL_ANGLE", "TINY_ANGLE", "sinc_cos_scalar"]
+__all__ = ["SMALL_ANGLE", "TINY_ANGLE", "SMALL_SLOPE", "sinc_cos_scalar", "atan2_small_scalar"]
 
 #: Largest ``|a|`` [rad] that :func:`sinc_cos_scalar` evaluates by polynomial.
 SMALL_ANGLE = 0.25
@@ -51,3 +51,26 @@ def sinc_cos_scalar(a: float) -> tuple[float, float]:
         cos = 1.0 + q * (_C2 + q * (_C4 + q * (_C6 + q * (_C8 + q * (_C10 + q * _C12)))))
         return sinc, cos
     return math.sin(a) / a, math.cos(a)
+
+
+#: Largest ``|y / x|`` (``x > 0``) that :func:`atan2_small_scalar` evaluates by polynomial.
+SMALL_SLOPE = 0.1
+
+_ATAN = tuple((-1.0) ** k / (2 * k + 1) for k in range(1, 9))  # z^3 .. z^17
+
+
+@jit
+def atan2_small_scalar(y: float, x: float) -> float:
+    """``atan2(y, x)`` [rad], by the Taylor series of ``atan(y / x)`` when ``x > 0``
+    and ``|y| <= SMALL_SLOPE x`` (through ``z^17``: the first omitted term is
+    below ``1e-19`` relative), by :mod:`math` otherwise. It turns the heading
+    of a streamed reference by the small angle between successive velocities.
+    """
+    if x > 0.0 and abs(y) <= SMALL_SLOPE * x:
+        z = y / x
+        q = z * z
+        p = _ATAN[7]
+        for c in (_ATAN[6], _ATAN[5], _ATAN[4], _ATAN[3], _ATAN[2], _ATAN[1], _ATAN[0]):
+            p = c + q * p
+        return z + z * q * p
+    return math.atan2(y, x)

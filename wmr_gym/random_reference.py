@@ -9,7 +9,9 @@ Streaming
 The env does not tabulate a drawn reference at reset. Each row of the kernel
 keeps its reference as a *stream*: :data:`STATE_SIZE` numbers (the harmonics'
 amplitudes, their sines and cosines at the next sample, the rotation that
-advances them by one grid step, and the running heading). :func:`emit_sample`
+advances them by one grid step, the running heading and the last velocity).
+The heading turns from sample to sample by the small angle between successive
+velocities, so it is continuous with no unwrapping. :func:`emit_sample`
 writes one reference sample from it and advances it, once per control period,
 into a ring of the few samples that the observation looks ahead.
 :meth:`RandomSmoothFamily.table` runs the same emitter over a whole grid, so its
@@ -26,6 +28,7 @@ from numba import prange
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, borrowing_jit, jit
+from wmr_gym._trig import atan2_small_scalar
 from wmr_gym.kinematics import wrap_angle_scalar
 from wmr_gym.reference import STOP_SPEED, Reference, ReferenceDistribution, flat_sample_scalar
 
@@ -38,8 +41,8 @@ N_HARMONICS = 3
 _M = 2 * N_HARMONICS  # harmonics of x, then of y
 
 # one stream's state row: scalars, then blocks of _M per harmonic quantity
-_V, _X0, _Y0, _C0, _S0, _H0, _REV, _TH = range(8)
-_AMP = 8
+_V, _X0, _Y0, _C0, _S0, _H0, _REV, _TH, _DXP, _DYP = range(10)
+_AMP = 10
 _AW, _AWW, _CD, _SD, _SN, _CS = (_AMP + _M * q for q in range(1, 7))
 #: Numbers in one stream's state row.
 STATE_SIZE = _CS + _M
@@ -127,7 +130,8 @@ def emit_sample(state, i, t, out, r, n, first):
     ``out[r, n, :5]`` (:data:`~wmr_gym.reference.TABLE_COLUMNS`), and when
     ``out`` has 7 columns ``cos theta_d, sin theta_d`` into ``out[r, n, 5:7]``;
     advance stream ``state[i]`` by one grid step. ``first`` starts the heading:
-    it lies in ``(-pi, pi]`` (plus ``pi`` in reverse); later samples unwrap it."""
+    it lies in ``(-pi, pi]`` (plus ``pi`` in reverse); later samples turn it by
+    the angle between the last velocity and this one."""
     x, y, dx, dy, ddx, ddy = _local_outputs(state, i, t)
     _advance(state, i)
     reverse = state[i, _REV] > 0.0
@@ -135,13 +139,15 @@ def emit_sample(state, i, t, out, r, n, first):
                                       state[i, _S0], reverse)
     out[r, n, 0], out[r, n, 1], out[r, n, 3], out[r, n, 4] = px, py, v, w
     h0 = state[i, _H0]
-    flip = math.pi if reverse else 0.0
-    theta = h0 + flip if first else state[i, _TH]
+    theta = h0 + (math.pi if reverse else 0.0) if first else state[i, _TH]
     moving = abs(v) > STOP_SPEED  # always, for this persistent family
     if moving:
-        raw = math.atan2(dy, dx) + h0
-        theta = wrap_angle_scalar(raw) + flip if first else theta + wrap_angle_scalar(
-            raw + flip - theta)
+        if first:
+            theta = wrap_angle_scalar(math.atan2(dy, dx) + h0) + (math.pi if reverse else 0.0)
+        else:  # turned by the angle from the last velocity to this one: continuous
+            px, py = state[i, _DXP], state[i, _DYP]
+            theta += atan2_small_scalar(px * dy - py * dx, px * dx + py * dy)
+        state[i, _DXP], state[i, _DYP] = dx, dy
     state[i, _TH] = theta
     out[r, n, 2] = theta
     if out.shape[2] >= 7:

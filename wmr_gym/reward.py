@@ -82,7 +82,8 @@ def reward_scalar(e1: float, e2: float, cos_e3: float, dv: float, dw: float, sv:
     -------
     reward, tracking, heading, effort, smoothness
     """
-    tracking = math.exp(-math.sqrt(e1 * e1 + e2 * e2) / position_scale)
+    # the reciprocal does not wait for the error: off the kernel's critical path
+    tracking = math.exp(-math.sqrt(e1 * e1 + e2 * e2) * (1.0 / position_scale))
     heading = 0.5 * (1.0 + cos_e3)
     effort = min(1.0, dv * dv + dw * dw)
     smooth = min(1.0, 0.25 * (sv * sv + sw * sw))

@@ -52,8 +52,8 @@ class TrackingSimulator:
         width = len(_kernel.REF_COLUMNS)
         if isinstance(ref, Reference):
             self.ref_table = _kernel.kernel_table(ref.sample(self._grid).reshape(1, -1, 5))
-        elif self.streamed:  # the smallest power of two that holds the preview
-            self.ref_mask = (1 << self._horizon.bit_length()) - 1
+        elif self.streamed:  # the smallest power of two that holds k .. k + 1 + horizon
+            self.ref_mask = (1 << (self._horizon + 1).bit_length()) - 1
             self.ref_table = np.zeros((n, self.ref_mask + 1, width))
         else:
             self.ref_table = np.zeros((n, self._grid.size, width))
