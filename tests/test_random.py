@@ -21,3 +21,20 @@ def test_other_bit_generators_fall_back_to_generator_random():
     rngs = [np.random.Generator(np.random.MT19937(1)), np.random.default_rng(2)]
     twins = copy.deepcopy(rngs)
     np.testing.assert_array_equal(uniforms(rngs, 9), np.stack([r.random(9) for r in twins]))
+
+
+def test_generator_bank_draws_by_row_and_survives_pickling():
+    import pickle
+
+    from wmr_gym._random import GeneratorBank
+
+    bank = GeneratorBank([np.random.default_rng(s) for s in range(5)])
+    twins = copy.deepcopy(list(bank.generators))
+    rows = np.array([3, 0, 4])
+    np.testing.assert_array_equal(bank.uniforms(rows, 8), np.stack([twins[i].random(8)
+                                                                    for i in rows]))
+    clone = pickle.loads(pickle.dumps(bank))  # new generators, addresses found anew
+    np.testing.assert_array_equal(clone.uniforms(rows, 4), bank.uniforms(rows, 4))
+    mixed = GeneratorBank([np.random.Generator(np.random.MT19937(1)), np.random.default_rng(1)])
+    expect = [np.random.Generator(np.random.MT19937(1)).random(3)]
+    np.testing.assert_array_equal(mixed.uniforms(np.array([0]), 3), expect)

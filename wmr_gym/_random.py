@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from wmr_gym._jit import jit
 
-__all__ = ["uniforms"]
+__all__ = ["uniforms", "GeneratorBank"]
 
 _NEXT_DOUBLE = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_void_p)(
     ctypes.cast(np.random.PCG64().ctypes.next_double, ctypes.c_void_p).value)
@@ -31,6 +31,28 @@ def _draw(next_double, states, out):  # pragma: no cover - compiled
     for b in range(states.size):
         for j in range(out.shape[1]):
             out[b, j] = next_double(states[b])
+
+
+def _states(rngs: Sequence[np.random.Generator]) -> NDArray[np.uint64] | None:
+    """State addresses of the generators' PCG64 bit generators (``None`` unless all are)."""
+    if not all(type(rng.bit_generator) is np.random.PCG64 for rng in rngs):
+        return None
+    return np.array([rng.bit_generator.ctypes.state_address for rng in rngs], dtype=np.uint64)
+
+
+def _draw_states(states: NDArray[np.uint64], n: int) -> NDArray[np.float64]:
+    """``n`` uniforms from each PCG64 bit generator at the addresses ``states``."""
+    out = np.empty((states.size, n))
+    _draw(_NEXT_DOUBLE, states, out)
+    return out
+
+
+def _random_each(rngs: Sequence[np.random.Generator], n: int) -> NDArray[np.float64]:
+    """The fallback: one ``rng.random(n)`` per generator."""
+    out = np.empty((len(rngs), n))
+    for b, rng in enumerate(rngs):
+        out[b] = rng.random(n)
+    return out
 
 
 def uniforms(rngs: Sequence[np.random.Generator], n: int) -> NDArray[np.float64]:
@@ -45,11 +67,39 @@ def uniforms(rngs: Sequence[np.random.Generator], n: int) -> NDArray[np.float64]
     ndarray, shape (len(rngs), n)
         Uniforms in [0, 1).
     """
-    out = np.empty((len(rngs), n))
-    if not all(type(rng.bit_generator) is np.random.PCG64 for rng in rngs):
-        for b, rng in enumerate(rngs):
-            out[b] = rng.random(n)
-        return out
-    states = np.array([rng.bit_generator.ctypes.state_address for rng in rngs], dtype=np.uint64)
-    _draw(_NEXT_DOUBLE, states, out)
-    return out
+    states = _states(rngs)
+    return _random_each(rngs, n) if states is None else _draw_states(states, n)
+
+
+class GeneratorBank:
+    """One generator per row, drawn from by row index (for the vector env's resets).
+
+    It keeps the generators' state addresses, so that :meth:`uniforms` for any
+    set of rows makes no Python call per row. Pickling and copying keep the
+    generators and find the addresses anew.
+
+    Parameters
+    ----------
+    generators : sequence of numpy.random.Generator
+        Generator of row ``i`` at position ``i``.
+    """
+
+    def __init__(self, generators: Sequence[np.random.Generator]) -> None:
+        self.generators = tuple(generators)
+        self._addresses = _states(self.generators)
+
+    def __len__(self) -> int:
+        return len(self.generators)
+
+    def uniforms(self, rows: NDArray[np.int64], n: int) -> NDArray[np.float64]:
+        """``uniforms([generators[i] for i in rows], n)``, shape ``(len(rows), n)``."""
+        rows = np.asarray(rows, dtype=np.int64)
+        if self._addresses is None:
+            return _random_each([self.generators[i] for i in rows.tolist()], n)
+        return _draw_states(self._addresses[rows], n)
+
+    def __getstate__(self) -> dict[str, object]:
+        return {"generators": self.generators}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__init__(state["generators"])  # type: ignore[misc, arg-type]

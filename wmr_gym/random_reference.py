@@ -88,11 +88,13 @@ def _stream_init(state, i, speed, heading, amp, w, ph, b, reverse, t0, step):
         state[i, _AW + j] = a * wj
         state[i, _AWW + j] = a * wj * wj
         state[i, _CD + j], state[i, _SD + j] = math.cos(wj * step), math.sin(wj * step)
-        state[i, _SN + j], state[i, _CS + j] = math.sin(wj * t0 + pj), math.cos(wj * t0 + pj)
+        sn = math.sin(wj * t0 + pj)
+        state[i, _SN + j], state[i, _CS + j] = sn, math.cos(wj * t0 + pj)
+        offset = a * (sn if t0 == 0.0 else math.sin(pj))  # the value at t = 0
         if j < N_HARMONICS:
-            x0 -= a * math.sin(pj)
+            x0 -= offset
         else:
-            y0 -= a * math.sin(pj)
+            y0 -= offset
     state[i, _X0], state[i, _Y0] = x0, y0
 
 
@@ -165,13 +167,17 @@ STREAM_PARALLEL_SAMPLES = 2000
 
 @batched.at_least(STREAM_PARALLEL_SAMPLES)  # called with rows x samples
 def _start_streams(u, speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, t, n_samples, state,
-                   out, rows, mask, amp, w, ph):  # pragma: no cover - compiled
+                   out, rows, mask, amp, w, ph, keep):  # pragma: no cover - compiled
     """Draw reference ``b`` from ``u[b]``, start stream ``rows[b]`` of ``state``
     with it on the uniform grid ``t`` and emit its first ``n_samples`` samples
-    into ``out[rows[b], n & mask]``; ``amp, w, ph`` ``(B, 2K)`` are scratch."""
+    into ``out[rows[b], n & mask]``; ``amp, w, ph`` ``(B, 2K)`` are scratch.
+    ``u[b]`` is kept in ``keep[rows[b]]`` unless ``keep`` has no rows."""
     step = t[1] - t[0] if t.size > 1 else 0.0
     for b in prange(rows.size):
         i = rows[b]
+        if keep.shape[0] > 0:
+            for c in range(u.shape[1]):
+                keep[i, c] = u[b, c]
         speed, heading, reverse = _draw_row(u, b, speed_lo, speed_hi, freq_lo, freq_hi,
                                             reverse_prob, amp, w, ph)
         _stream_init(state, i, speed, heading, amp, w, ph, b, reverse, t[0], step)
@@ -343,7 +349,7 @@ class RandomSmoothFamily(ReferenceDistribution):
 
     def start_streams(self, u: NDArray[np.float64], t: NDArray[np.float64], n_samples: int,
                       state: NDArray[np.float64], out: NDArray[np.float64],
-                      rows: NDArray[np.int64]) -> None:
+                      rows: NDArray[np.int64], keep: NDArray[np.float64] | None = None) -> None:
         """Start the streams of the references drawn from ``u`` ``(B, n_uniforms)``.
 
         Stream ``b`` goes to ``state[rows[b]]`` (``state`` is ``(N, STATE_SIZE)``)
@@ -351,6 +357,7 @@ class RandomSmoothFamily(ReferenceDistribution):
         ``(L,)`` into ``out[rows[b], n % W]``, ``out`` being ``(N, W, >= 5)``
         with ``W`` a power of two (a ring) or ``W = L`` (a whole table); 7
         columns add ``cos theta_d, sin theta_d`` (see :func:`emit_sample`).
+        With ``keep`` ``(N, n_uniforms)``, ``u[b]`` is stored in ``keep[rows[b]]``.
         """
         width = out.shape[1]
         if not (width == t.size or width & (width - 1) == 0) or not 0 <= n_samples <= t.size:
@@ -363,7 +370,8 @@ class RandomSmoothFamily(ReferenceDistribution):
         scratch = np.empty((3, u.shape[0], 2 * self.n_harmonics))
         _start_streams(rows.size * n_samples, u, *self.speed_range, *self.frequency_range,
                        self.reverse_prob, np.ascontiguousarray(t, dtype=np.float64), n_samples,
-                       state, out, rows, mask, *scratch)
+                       state, out, rows, mask, *scratch,
+                       np.empty((0, self.n_uniforms)) if keep is None else keep)
 
     def table(self, u: NDArray[np.float64], t: NDArray[np.float64],
               out: NDArray[np.float64] | None = None,

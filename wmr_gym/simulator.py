@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym import _kernel
-from wmr_gym._random import uniforms
+from wmr_gym._random import GeneratorBank, uniforms
 from wmr_gym.config import TrackingConfig
 from wmr_gym.random_reference import STATE_SIZE, RandomSmoothFamily
 from wmr_gym.reference import Reference
@@ -156,9 +156,10 @@ class TrackingSimulator:
         return (10.0 * c.robot.v_max, 10.0 * c.robot.omega_max,
                 self.error_bound + 10.0 * c.robot.v_max * horizon)
 
-    def reset(self, rows: NDArray[np.int64], rngs: Sequence[np.random.Generator],
+    def reset(self, rows: NDArray[np.int64], rngs: Sequence[np.random.Generator] | GeneratorBank,
               initial_poses: NDArray[np.float64] | None = None) -> None:
-        """Start new episodes in ``rows``, one generator per row.
+        """Start new episodes in ``rows``, one generator per row (``rngs[j]`` for
+        ``rows[j]``, or a :class:`~wmr_gym._random.GeneratorBank` indexed by row).
 
         Each generator draws what one call ``rng.random(6 + m)`` would
         (:func:`wmr_gym._random.uniforms`, the same numbers): initial offset
@@ -169,20 +170,21 @@ class TrackingSimulator:
         Parameters
         ----------
         rows : ndarray of int, shape (m,)
-        rngs : sequence of m generators
+        rngs : sequence of m generators, or GeneratorBank
         initial_poses : ndarray, shape (m, 3), optional
             Start poses ``(x, y, theta)`` that replace the random offset.
         """
         rows = np.asarray(rows, dtype=np.int64)
         ref = self.config.reference
         n_ref = 0 if isinstance(ref, Reference) else ref.n_uniforms
-        u = uniforms(rngs, 6 + n_ref)
+        u = (rngs.uniforms(rows, 6 + n_ref) if isinstance(rngs, GeneratorBank)
+             else uniforms(rngs, 6 + n_ref))
         if self.streamed:
             ref.start_streams(u[:, 6:], self._grid, self._horizon + 1, self.streams,
-                              self.ref_table, rows)
+                              self.ref_table, rows, keep=self.ref_u)
         elif not isinstance(ref, Reference):
             self.ref_table[rows] = _kernel.kernel_table(ref.table(u[:, 6:], self._grid))
-        self.ref_u[rows] = u[:, 6:]
+            self.ref_u[rows] = u[:, 6:]
         given = initial_poses is not None
         if given:
             poses = np.asarray(initial_poses, dtype=np.float64).reshape(rows.size, 3)

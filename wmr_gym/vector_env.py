@@ -10,6 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike, NDArray
 
+from wmr_gym._random import GeneratorBank
 from wmr_gym.actions import ActionMap
 from wmr_gym.config import TrackingConfig, make_config
 from wmr_gym.env import ENV_OPTIONS, action_space, check_action, observation_space
@@ -74,7 +75,7 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        self._rngs = [seeding.np_random()[0] for _ in range(num_envs)]
+        self._bank = GeneratorBank([seeding.np_random()[0] for _ in range(num_envs)])
         self._needs_reset = np.zeros(num_envs, dtype=bool)
         self._renderer: Any = None
 
@@ -92,9 +93,9 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         return self.config.dt
 
     @property
-    def np_random_generators(self) -> list[np.random.Generator]:
+    def np_random_generators(self) -> tuple[np.random.Generator, ...]:
         """The per-row generators (row ``i`` is seeded with ``seed + i``)."""
-        return self._rngs
+        return self._bank.generators
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None
@@ -110,7 +111,7 @@ class UnicycleTrackingVectorEnv(VectorEnv):
             seeds = [seed + i for i in range(n)] if isinstance(seed, int) else list(seed)
             if len(seeds) != n:
                 raise ValueError(f"seed: expected {n} seeds, got {len(seeds)}")
-            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+            self._bank = GeneratorBank([seeding.np_random(s)[0] for s in seeds])
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
         options = dict(options or {})
         pose = options.pop("initial_pose", None)
@@ -120,7 +121,7 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         if pose is not None:
             pose = np.broadcast_to(np.asarray(pose, dtype=np.float64), (n, 3))
         self.sim.new_outputs()
-        self.sim.reset(self.sim.all_rows, self._rngs, pose)
+        self.sim.reset(self.sim.all_rows, self._bank, pose)
         self._needs_reset[:] = False
         return self.sim.obs, self._infos()
 
@@ -151,7 +152,7 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._needs_reset.any():
             done_rows = np.flatnonzero(self._needs_reset)
             sim.step(acts, np.flatnonzero(~self._needs_reset))
-            sim.reset(done_rows, [self._rngs[i] for i in done_rows])
+            sim.reset(done_rows, self._bank)
         else:
             sim.step(acts)
         obs, rewards, terminated, truncated = sim.obs, sim.reward, sim.terminated, sim.truncated
@@ -167,7 +168,7 @@ class UnicycleTrackingVectorEnv(VectorEnv):
                 ("final", "_final"))}
             infos["_final_info"] = done.copy()
             sim.new_outputs()  # the reset must not write into the infos above
-            sim.reset(rows, [self._rngs[i] for i in rows])
+            sim.reset(rows, self._bank)
             obs[rows] = sim.obs[rows]  # obs is no output of the simulator any more
         self._needs_reset = done
         return obs, rewards, terminated, truncated, infos
