@@ -72,7 +72,7 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     return _wrap_angle_gu(np.asarray(angle, dtype=np.float64))
 
 
-@jit
+@jit(inline="always")  # numba-IR inlined: LLVM kept it as a call in the kernel's substep loop
 def unicycle_step_cs_scalar(
     x: float, y: float, c: float, s: float, v: float, omega: float, dt: float
 ) -> tuple[float, float, float, float]:
