@@ -78,6 +78,9 @@ _NV, _NW, _NXY, _NTH, _MAXERR, _RWS, _RWH, _RWE, _RWS2, _PREV, _STRIDE = range(1
 _PACT, _EBOUND, _VDB, _WDB, _PVB = 22, 23, 24, 25, 26
 _PMIN, _PMAX, _HMAX, _SLIPV, _SLIPW, _LAST, _MASK = range(27, 34)
 
+#: Rows per block of the step kernel: its streams and physics stay in cache in between.
+_BLOCK = 256
+
 
 @borrowing_jit(inline="always")  # numba-IR inlined into the row loops
 def _observe(i, k, c, s, pose, keys, ref, r, par, meas, obs, error, ref_now, pose_now, time):
@@ -210,74 +213,78 @@ def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd
     last = int(par[_LAST])
     mask = int(par[_MASK])
     horizon = int(par[_PREV]) * int(par[_STRIDE])
-    if mask >= 0:  # first the samples that the preview reaches after this step
-        for n in prange(rows.size):
+    n_blocks = (rows.size + _BLOCK - 1) // _BLOCK
+    for blk in prange(n_blocks):  # one parallel region; two short loops per block
+        lo = blk * _BLOCK
+        hi = min(rows.size, lo + _BLOCK)
+        if mask >= 0:  # first the samples that the preview reaches after this step
+            for n in range(lo, hi):
+                i = rows[n]
+                ahead = k[i] + 1 + horizon
+                if ahead <= last:
+                    emit_sample(streams, i, ahead * par[_DT], ref, i, ahead & mask, False)
+        for n in range(lo, hi):
             i = rows[n]
-            ahead = k[i] + 1 + horizon
-            if ahead <= last:
-                emit_sample(streams, i, ahead * par[_DT], ref, i, ahead & mask, False)
-    for n in prange(rows.size):
-        i = rows[n]
-        r = 0 if shared else i
-        kk = min(k[i], last) & mask
-        vd, wd = ref[r, kk, 3], ref[r, kk, 4]
-        a_v = float(actions[i, 0])
-        a_w = float(actions[i, 1])
-        v, w = action_to_command_scalar(a_v, a_w, vd, wd, vmax, wmax, par[_RES] > 0.0,
-                                        par[_RSCALE])
-        f = saturation_factor_scalar(v, w, vmax, wmax, par[_RIM], par[_TRACK])
-        v *= f
-        w *= f
-        command[i, 0], command[i, 1] = v, w
-        if depth > 0:  # a shift register, oldest first (no modulo on the hot path)
-            uv, uw = delay[i, 0, 0], delay[i, 0, 1]
-            for j in range(depth - 1):
-                delay[i, j, 0], delay[i, j, 1] = delay[i, j + 1, 0], delay[i, j + 1, 1]
-            delay[i, depth - 1, 0], delay[i, depth - 1, 1] = v, w
-        else:
-            uv, uw = v, w
-        nv = 0.0
-        nw = 0.0
-        if par[_NV] > 0.0 or par[_NW] > 0.0:
-            nv = par[_NV] * normal_scalar(keys[i], k[i], 0)
-            nw = par[_NW] * normal_scalar(keys[i], k[i], 1)
-        ev = 0.0
-        ew = 0.0
-        x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
-        c, s = heading[i, 0], heading[i, 1]
-        lv, lw = vel[i, 0], vel[i, 1]
-        for _ in range(n_sub):
-            lv += min(par[_DV], max(-par[_DV], par[_ALPHA] * (uv - lv)))
-            lw += min(par[_DW], max(-par[_DW], par[_ALPHA] * (uw - lw)))
-            ev = lv * slip[i, 0] + nv
-            ew = lw * slip[i, 1] + nw
-            x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
-            th += ew * h
-        vel[i, 0], vel[i, 1] = lv, lw
-        norm = 1.5 - 0.5 * (c * c + s * s)  # one Newton step back to |(c, s)| = 1
-        c *= norm
-        s *= norm
-        heading[i, 0], heading[i, 1] = c, s
-        executed[i, 0], executed[i, 1] = ev, ew
-        pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
-        k[i] += 1
-        col, cos_e3 = _observe(i, k[i], c, s, pose, keys, ref, r, par, meas, obs, error,
-                               ref_now, pose_now, time)
-        a_v = min(1.0, max(-1.0, a_v))
-        a_w = min(1.0, max(-1.0, a_w))
-        if par[_PACT] > 0.0:
-            obs[i, col], obs[i, col + 1] = a_v, a_w
-        e1, e2 = error[i, 0], error[i, 1]
-        rw, t1, t2, t3, t4 = reward_scalar(
-            e1, e2, cos_e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
-            (w - prev_cmd[i, 1]) / wmax, par[_RWS], par[_RWH], par[_RWE], par[_RWS2])
-        reward[i] = rw
-        terms[0, i], terms[1, i], terms[2, i], terms[3, i] = t1, t2, t3, t4
-        prev_cmd[i, 0], prev_cmd[i, 1] = v, w
-        prev_act[i, 0], prev_act[i, 1] = a_v, a_w
-        lost = math.sqrt(e1 * e1 + e2 * e2) > par[_MAXERR]
-        terminated[i] = lost
-        truncated[i] = (not lost) and k[i] >= n_steps
+            r = 0 if shared else i
+            kk = min(k[i], last) & mask
+            vd, wd = ref[r, kk, 3], ref[r, kk, 4]
+            a_v = float(actions[i, 0])
+            a_w = float(actions[i, 1])
+            v, w = action_to_command_scalar(a_v, a_w, vd, wd, vmax, wmax, par[_RES] > 0.0,
+                                            par[_RSCALE])
+            f = saturation_factor_scalar(v, w, vmax, wmax, par[_RIM], par[_TRACK])
+            v *= f
+            w *= f
+            command[i, 0], command[i, 1] = v, w
+            if depth > 0:  # a shift register, oldest first (no modulo on the hot path)
+                uv, uw = delay[i, 0, 0], delay[i, 0, 1]
+                for j in range(depth - 1):
+                    delay[i, j, 0], delay[i, j, 1] = delay[i, j + 1, 0], delay[i, j + 1, 1]
+                delay[i, depth - 1, 0], delay[i, depth - 1, 1] = v, w
+            else:
+                uv, uw = v, w
+            nv = 0.0
+            nw = 0.0
+            if par[_NV] > 0.0 or par[_NW] > 0.0:
+                nv = par[_NV] * normal_scalar(keys[i], k[i], 0)
+                nw = par[_NW] * normal_scalar(keys[i], k[i], 1)
+            ev = 0.0
+            ew = 0.0
+            x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+            c, s = heading[i, 0], heading[i, 1]
+            lv, lw = vel[i, 0], vel[i, 1]
+            for _ in range(n_sub):
+                lv += min(par[_DV], max(-par[_DV], par[_ALPHA] * (uv - lv)))
+                lw += min(par[_DW], max(-par[_DW], par[_ALPHA] * (uw - lw)))
+                ev = lv * slip[i, 0] + nv
+                ew = lw * slip[i, 1] + nw
+                x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
+                th += ew * h
+            vel[i, 0], vel[i, 1] = lv, lw
+            norm = 1.5 - 0.5 * (c * c + s * s)  # one Newton step back to |(c, s)| = 1
+            c *= norm
+            s *= norm
+            heading[i, 0], heading[i, 1] = c, s
+            executed[i, 0], executed[i, 1] = ev, ew
+            pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
+            k[i] += 1
+            col, cos_e3 = _observe(i, k[i], c, s, pose, keys, ref, r, par, meas, obs, error,
+                                   ref_now, pose_now, time)
+            a_v = min(1.0, max(-1.0, a_v))
+            a_w = min(1.0, max(-1.0, a_w))
+            if par[_PACT] > 0.0:
+                obs[i, col], obs[i, col + 1] = a_v, a_w
+            e1, e2 = error[i, 0], error[i, 1]
+            rw, t1, t2, t3, t4 = reward_scalar(
+                e1, e2, cos_e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
+                (w - prev_cmd[i, 1]) / wmax, par[_RWS], par[_RWH], par[_RWE], par[_RWS2])
+            reward[i] = rw
+            terms[0, i], terms[1, i], terms[2, i], terms[3, i] = t1, t2, t3, t4
+            prev_cmd[i, 0], prev_cmd[i, 1] = v, w
+            prev_act[i, 0], prev_act[i, 1] = a_v, a_w
+            lost = math.sqrt(e1 * e1 + e2 * e2) > par[_MAXERR]
+            terminated[i] = lost
+            truncated[i] = (not lost) and k[i] >= n_steps
 
 
 def kernel_table(table: np.ndarray) -> np.ndarray:
