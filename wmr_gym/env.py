@@ -10,6 +10,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
+from wmr_gym._jit import jit
 from wmr_gym.actions import ActionMap
 from wmr_gym.config import TrackingConfig, make_config
 from wmr_gym.observation import ObservationLayout
@@ -43,14 +44,31 @@ def action_space() -> spaces.Box:
     return spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
 
+@jit
+def _finite_float64(a, out):  # pragma: no cover - compiled
+    """Copy ``a`` into ``out`` (float64) in one pass; whether all values are finite."""
+    finite = True
+    for j in range(a.size):
+        x = np.float64(a.flat[j])
+        out.flat[j] = x
+        finite &= math.isfinite(x)
+    return finite
+
+
 def check_action(action: ArrayLike, batch: tuple[int, ...] = ()) -> NDArray[np.float64]:
     """Validate actions of shape ``(*batch, 2)``: ``ValueError`` if malformed or not finite."""
-    a = np.asarray(action, dtype=np.float64)
+    a = action if type(action) is np.ndarray else np.asarray(action)
     if a.shape != (*batch, 2):
         raise ValueError(f"action: expected shape {(*batch, 2)}, got {a.shape}")
-    if not np.isfinite(a).all():
+    if a.dtype in (np.float32, np.float64) and a.flags.c_contiguous:
+        out = np.empty(a.shape)  # one compiled pass instead of a conversion and a check
+        finite = _finite_float64(a, out)
+    else:
+        out = np.asarray(a, dtype=np.float64)
+        finite = bool(np.isfinite(out).all())
+    if not finite:
         raise ValueError(f"action: must be finite, got {action!r}; the env state is unchanged")
-    return a
+    return out
 
 
 class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):

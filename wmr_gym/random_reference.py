@@ -21,6 +21,7 @@ tables are, bit for bit, what the env sees.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -28,7 +29,7 @@ from numba import prange
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, borrowing_jit, jit
-from wmr_gym._trig import atan2_small_scalar
+from wmr_gym._trig import atan2_small_scalar, sinc_cos_scalar
 from wmr_gym.kinematics import wrap_angle_scalar
 from wmr_gym.reference import STOP_SPEED, Reference, ReferenceDistribution, flat_sample_scalar
 
@@ -87,7 +88,8 @@ def _stream_init(state, i, speed, heading, amp, w, ph, b, reverse, t0, step):
         state[i, _AMP + j] = a
         state[i, _AW + j] = a * wj
         state[i, _AWW + j] = a * wj * wj
-        state[i, _CD + j], state[i, _SD + j] = math.cos(wj * step), math.sin(wj * step)
+        sinc, cos = sinc_cos_scalar(wj * step)  # a small angle: no libm call
+        state[i, _CD + j], state[i, _SD + j] = cos, wj * step * sinc
         sn = math.sin(wj * t0 + pj)
         state[i, _SN + j], state[i, _CS + j] = sn, math.cos(wj * t0 + pj)
         offset = a * (sn if t0 == 0.0 else math.sin(pj))  # the value at t = 0
@@ -296,6 +298,19 @@ def _is_uniform(t: NDArray[np.float64]) -> bool:
     return bool(_uniform_grid(np.ascontiguousarray(t, dtype=np.float64)))
 
 
+class _StreamStarter:
+    """The callable of :meth:`RandomSmoothFamily.stream_starter` (picklable)."""
+
+    def __init__(self, n_uniforms: int, n_samples: int, head: tuple[Any, ...],
+                 tail: tuple[Any, ...]) -> None:
+        self.n_uniforms, self.n_samples, self.head, self.tail = n_uniforms, n_samples, head, tail
+
+    def __call__(self, u: NDArray[np.float64], rows: NDArray[np.int64]) -> None:
+        u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
+        rows = np.asarray(rows, dtype=np.int64)
+        _start_streams(rows.size * self.n_samples, u, *self.head, rows, *self.tail)
+
+
 class RandomSmoothFamily(ReferenceDistribution):
     """Draws :class:`RandomSmoothReference` s: the default training distribution.
 
@@ -359,19 +374,24 @@ class RandomSmoothFamily(ReferenceDistribution):
         columns add ``cos theta_d, sin theta_d`` (see :func:`emit_sample`).
         With ``keep`` ``(N, n_uniforms)``, ``u[b]`` is stored in ``keep[rows[b]]``.
         """
+        self.stream_starter(t, n_samples, state, out, keep)(u, rows)
+
+    def stream_starter(self, t: NDArray[np.float64], n_samples: int, state: NDArray[np.float64],
+                       out: NDArray[np.float64], keep: NDArray[np.float64] | None = None
+                       ) -> Callable[[NDArray[np.float64], NDArray[np.int64]], None]:
+        """:meth:`start_streams` with all but ``u`` and ``rows`` fixed and checked once
+        (the simulator calls it at every reset)."""
         width = out.shape[1]
         if not (width == t.size or width & (width - 1) == 0) or not 0 <= n_samples <= t.size:
             raise ValueError(f"start_streams: out must hold W = {t.size} samples or a power "
                              f"of two, and n_samples <= {t.size}; got W = {width}, "
                              f"n_samples = {n_samples}")
         mask = -1 if width == t.size else width - 1
-        u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
-        rows = np.asarray(rows, dtype=np.int64)
-        scratch = np.empty((3, u.shape[0], 2 * self.n_harmonics))
-        _start_streams(rows.size * n_samples, u, *self.speed_range, *self.frequency_range,
-                       self.reverse_prob, np.ascontiguousarray(t, dtype=np.float64), n_samples,
-                       state, out, rows, mask, *scratch,
-                       np.empty((0, self.n_uniforms)) if keep is None else keep)
+        head = (*self.speed_range, *self.frequency_range, self.reverse_prob,
+                np.ascontiguousarray(t, dtype=np.float64), n_samples, state, out)
+        tail = (mask, *np.empty((3, state.shape[0], 2 * self.n_harmonics)),  # scratch
+                np.empty((0, self.n_uniforms)) if keep is None else keep)
+        return _StreamStarter(self.n_uniforms, n_samples, head, tail)
 
     def table(self, u: NDArray[np.float64], t: NDArray[np.float64],
               out: NDArray[np.float64] | None = None,

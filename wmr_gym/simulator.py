@@ -59,6 +59,9 @@ class TrackingSimulator:
             self.ref_table = np.zeros((n, self._grid.size, width))
         self.streams = np.zeros((n if self.streamed else 1, STATE_SIZE))
         self.ref_u = np.zeros((n, 0 if isinstance(ref, Reference) else ref.n_uniforms))
+        if self.streamed:
+            self._start_streams = ref.stream_starter(self._grid, self._horizon + 1, self.streams,
+                                                     self.ref_table, self.ref_u)
         cond, robot = config.conditions, config.robot
         self.pose = np.zeros((n, 3))
         self.heading = np.zeros((n, 2))  # cos, sin of the true heading
@@ -180,8 +183,7 @@ class TrackingSimulator:
         u = (rngs.uniforms(rows, 6 + n_ref) if isinstance(rngs, GeneratorBank)
              else uniforms(rngs, 6 + n_ref))
         if self.streamed:
-            ref.start_streams(u[:, 6:], self._grid, self._horizon + 1, self.streams,
-                              self.ref_table, rows, keep=self.ref_u)
+            self._start_streams(u[:, 6:], rows)
         elif not isinstance(ref, Reference):
             self.ref_table[rows] = _kernel.kernel_table(ref.table(u[:, 6:], self._grid))
             self.ref_u[rows] = u[:, 6:]

@@ -10,6 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike, NDArray
 
+from wmr_gym._jit import jit
 from wmr_gym._random import GeneratorBank
 from wmr_gym.actions import ActionMap
 from wmr_gym.config import TrackingConfig, make_config
@@ -18,6 +19,20 @@ from wmr_gym.observation import ObservationLayout
 from wmr_gym.simulator import TrackingSimulator
 
 __all__ = ["UnicycleTrackingVectorEnv"]
+
+
+@jit
+def _partition(flags: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Indices where ``flags`` is false, and where it is true (one branch-free pass)."""
+    false, true = np.empty(flags.size + 1, np.int64), np.empty(flags.size + 1, np.int64)
+    a = b = 0
+    for i in range(flags.size):
+        f = np.int64(flags[i])
+        false[a] = i
+        true[b] = i
+        a += 1 - f
+        b += f
+    return false[:a], true[:b]
 
 
 class UnicycleTrackingVectorEnv(VectorEnv):
@@ -149,9 +164,9 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         acts = check_action(actions, (self.num_envs,))
         sim = self.sim
         sim.new_outputs()  # the arrays returned below are not written again
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._needs_reset.any():
-            done_rows = np.flatnonzero(self._needs_reset)
-            sim.step(acts, np.flatnonzero(~self._needs_reset))
+        live, done_rows = _partition(self._needs_reset)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP and done_rows.size:
+            sim.step(acts, live)
             sim.reset(done_rows, self._bank)
         else:
             sim.step(acts)
