@@ -8,7 +8,7 @@ from wmr_gym._random import uniforms
 
 
 def test_uniforms_equal_rng_random_and_advance_the_generators_alike():
-    rngs = [np.random.default_rng(s) for s in range(7)]
+    rngs = [np.random.default_rng(s) for s in range(7)]  # enough for the compiled path
     twins = copy.deepcopy(rngs)
     for n in (33, 1, 0, 6):
         np.testing.assert_array_equal(uniforms(rngs, n), np.stack([r.random(n) for r in twins]))

@@ -26,6 +26,10 @@ _NEXT_DOUBLE = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_void_p)(
     ctypes.cast(np.random.PCG64().ctypes.next_double, ctypes.c_void_p).value)
 
 
+#: Below this many generators the Python calls cost less than reaching the C function.
+_FEW = 4
+
+
 @jit
 def _draw(next_double, states, out):  # pragma: no cover - compiled
     for b in range(states.size):
@@ -67,6 +71,8 @@ def uniforms(rngs: Sequence[np.random.Generator], n: int) -> NDArray[np.float64]
     ndarray, shape (len(rngs), n)
         Uniforms in [0, 1).
     """
+    if len(rngs) < _FEW:
+        return _random_each(rngs, n)
     states = _states(rngs)
     return _random_each(rngs, n) if states is None else _draw_states(states, n)
 
