@@ -270,7 +270,8 @@ class ReferenceDistribution(abc.ABC):
         """Reference tables ``(B, L, 5)`` of :meth:`from_uniforms` ``(u)`` on the grid ``t``.
 
         The same as ``self.from_uniforms(u).sample(t)``; families may override
-        it with a faster fused path (the env calls it at every reset). With
+        it with a faster fused path (the env calls it at every reset of a
+        distribution that it does not stream). With
         ``out`` ``(N, L, 5)`` and ``rows`` ``(B,)``, table ``b`` is written to
         ``out[rows[b]]`` and ``out`` is returned.
         """
