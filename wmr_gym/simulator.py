@@ -178,6 +178,13 @@ class TrackingSimulator:
             Start poses ``(x, y, theta)`` that replace the random offset.
         """
         rows = np.asarray(rows, dtype=np.int64)
+        given = initial_poses is not None
+        if given:  # checked before anything is drawn or written
+            poses = np.asarray(initial_poses, dtype=np.float64).reshape(rows.size, 3)
+            if not np.all(np.isfinite(poses)):
+                raise ValueError(f"initial_pose: must be finite (x, y, theta), got {poses}")
+        else:
+            poses = np.zeros((rows.size, 3))
         ref = self.config.reference
         n_ref = 0 if isinstance(ref, Reference) else ref.n_uniforms
         u = (rngs.uniforms(rows, 6 + n_ref) if isinstance(rngs, GeneratorBank)
@@ -187,13 +194,6 @@ class TrackingSimulator:
         elif not isinstance(ref, Reference):
             self.ref_table[rows] = _kernel.kernel_table(ref.table(u[:, 6:], self._grid))
             self.ref_u[rows] = u[:, 6:]
-        given = initial_poses is not None
-        if given:
-            poses = np.asarray(initial_poses, dtype=np.float64).reshape(rows.size, 3)
-            if not np.all(np.isfinite(poses)):
-                raise ValueError(f"initial_pose: must be finite (x, y, theta), got {poses}")
-        else:
-            poses = np.zeros((rows.size, 3))
         _kernel.reset_rows(rows, u, poses, given, self.pose, self.heading, self.vel, self.delay,
                            self.k, self.slip, self.keys, self.prev_cmd, self.prev_act,
                            self.ref_table, self.params, self.meas, self.obs, self.reward,

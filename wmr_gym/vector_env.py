@@ -164,8 +164,9 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         acts = check_action(actions, (self.num_envs,))
         sim = self.sim
         sim.new_outputs()  # the arrays returned below are not written again
-        live, done_rows = _partition(self._needs_reset)
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP and done_rows.size:
+        live, done_rows = (_partition(self._needs_reset)
+                           if self.autoreset_mode == AutoresetMode.NEXT_STEP else (None, ()))
+        if len(done_rows):  # next-step autoreset: these rows start anew instead of stepping
             sim.step(acts, live)
             sim.reset(done_rows, self._bank)
         else:
