@@ -154,3 +154,46 @@ def test_fused_family_table_equals_the_reference_it_draws(grid):
     np.testing.assert_array_equal(big[[4, 7, 9]], 7.0)
     with pytest.raises(ValueError, match="rows"):
         fam.table(u, grid, out=big, rows=rows[:3])
+
+
+def test_user_distribution_is_tabulated_at_each_reset():
+    from wmr_gym import UnicycleTrackingEnv
+    from wmr_gym.reference import Reference, ReferenceDistribution
+
+    class BatchedCircle(Reference):  # circles of radii (B,) at 0.3 m/s
+        def __init__(self, radius):
+            super().__init__(6.0)
+            self.radius = np.asarray(radius, dtype=float)
+
+        def _param_batch_shape(self):
+            return self.radius.shape
+
+        def local_flat_outputs(self, t):
+            r = self.radius[..., None]
+            ph = 0.3 / r * t
+            p = np.stack([r * np.sin(ph), r * (1 - np.cos(ph))], -1)
+            dp = np.stack([0.3 * np.cos(ph), 0.3 * np.sin(ph)], -1)
+            return p, dp, np.stack([-0.09 / r * np.sin(ph), 0.09 / r * np.cos(ph)], -1)
+
+    class Circles(ReferenceDistribution):  # radius drawn per episode
+        duration = 6.0
+        n_uniforms = 1
+
+        def from_uniforms(self, u):
+            return BatchedCircle(1.0 + 2.0 * np.asarray(u)[:, 0])
+
+    env = UnicycleTrackingEnv(trajectory=Circles(), conditions="ideal")
+    sim = env.sim
+    assert not sim.streamed
+    drawn = []
+    for seed in (0, 1):
+        env.reset(seed=seed)
+        drawn.append(float(sim.ref_u[0, 0]))
+        table = Circles().from_uniforms(sim.ref_u[:1]).sample(sim._grid)[0]
+        for _ in range(50):
+            *_, info = env.step(np.zeros(2, np.float32))
+            k = int(sim.k[0])
+            np.testing.assert_array_equal(info["reference_pose"], table[k, :3])
+        np.testing.assert_allclose(sim.ref_table[0, :, 5], np.cos(table[:, 2]), atol=1e-15)
+        np.testing.assert_array_equal(sim.reference_path(0), table[: sim.n_steps + 1, :2])
+    assert drawn[0] != drawn[1]  # a new reference per episode
