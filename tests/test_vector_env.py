@@ -117,3 +117,19 @@ def test_returned_arrays_are_not_written_by_later_steps(mode):
                                               y["reward_terms"]["tracking"])
             else:
                 np.testing.assert_array_equal(x, y)
+
+
+def test_outputs_nobody_holds_are_reused():
+    venv = gym.make_vec(ENV_ID, num_envs=8, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    sim, a = venv.unwrapped.sim, np.zeros((8, 2), np.float32)
+    venv.step(a)
+    first = id(sim.obs)
+    venv.step(a)  # the last results were dropped: same arrays again
+    assert id(sim.obs) == first
+    view = venv.step(a)[4]["reference_pose"]  # a view keeps its base alive
+    ref_now = sim.ref_now
+    assert view.base is ref_now
+    del ref_now
+    venv.step(a)
+    assert sim.ref_now is not view.base

@@ -8,6 +8,7 @@ row, and advances rows with the compiled kernel of :mod:`wmr_gym._kernel`.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -22,6 +23,10 @@ from wmr_gym.reference import Reference
 from wmr_gym.reward import REWARD_TERMS
 
 __all__ = ["TrackingSimulator"]
+
+#: ``sys.getrefcount`` of an output that only the simulator holds: its
+#: attribute and the call's own argument.
+_OWN_REFS = 2
 
 
 class TrackingSimulator:
@@ -95,8 +100,13 @@ class TrackingSimulator:
         the rows that it steps or resets. After this call the arrays handed
         out before are never written again, so they can be returned without
         copies; rows that are neither stepped nor reset hold arbitrary values
-        (zeros with ``zeros=True``) until they are.
+        (zeros with ``zeros=True``) until they are. Arrays that nothing but
+        the simulator refers to any more (no returned array, view or info
+        holds them) are kept instead of new ones.
         """
+        if not zeros and all(sys.getrefcount(getattr(self, name)) <= _OWN_REFS
+                             for name in self._output_shapes):
+            return  # nobody else holds the current ones: writing them again is invisible
         make = np.zeros if zeros else np.empty
         for name, (shape, dtype) in self._output_shapes.items():
             setattr(self, name, make(shape, dtype=dtype))

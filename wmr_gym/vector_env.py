@@ -144,12 +144,11 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         """Gymnasium's batched info (each key with its ``_key`` mask) of the outputs."""
         info = self.sim.batch_info()
         mask = np.ones(self.num_envs, dtype=bool)
-        out: dict[str, Any] = {}
-        for key, value in info.items():
+        for key, value in list(info.items()):
             if isinstance(value, dict):
-                value = {**value, **{f"_{k}": mask for k in value}}
-            out[key], out[f"_{key}"] = value, mask
-        return out
+                value.update(dict.fromkeys([f"_{k}" for k in value], mask))
+            info[f"_{key}"] = mask
+        return info
 
     def step(self, actions: ArrayLike) -> tuple[NDArray[np.float32], NDArray[np.float64],
                                                  NDArray[np.bool_], NDArray[np.bool_],
