@@ -41,7 +41,9 @@ class UnicycleTrackingVectorEnv(VectorEnv):
     It runs the same :class:`~wmr_gym.simulator.TrackingSimulator` kernel as
     the single env: with ``reset(seed=s)``, row ``i`` follows exactly the
     trajectory of a single env reset with ``seed=s + i`` and given the same
-    actions.
+    actions. The arrays that ``reset`` and ``step`` return (observations,
+    rewards, flags, every info array) are the ones the kernel wrote, not
+    copies; later steps never write them again.
 
     Parameters
     ----------
