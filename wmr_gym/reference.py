@@ -78,18 +78,18 @@ def _place_rows(p, dp, ddp, start, reverse, out):  # pragma: no cover - compiled
 
 
 @batched.at_least(TABLE_PARALLEL_ROWS)
-def _heading_rows(raw, h0, reverse, out, rows):  # pragma: no cover - compiled
+def _heading_rows(raw, h0, reverse, out):  # pragma: no cover - compiled
     """:func:`_heading_row` for each of ``B`` references (``raw`` ``(B, L)``, ``h0``
-    ``(B,)``) into the tables ``out[rows[b]]``."""
+    ``(B,)``) into the tables ``out[b]``."""
     for b in prange(raw.shape[0]):
-        _heading_row(raw[b], h0[b], reverse[b], out[rows[b]])
+        _heading_row(raw[b], h0[b], reverse[b], out[b])
 
 
 def _local_headings(dp: NDArray[np.float64]) -> NDArray[np.float64]:
     """``atan2(ydot, xdot)`` of local velocities ``(B, L, 2)``, shape ``(B, L)``.
 
     numpy's ``arctan2`` runs in SIMD lanes, several times faster than a
-    compiled scalar loop: the tables of a reset spend most of their time here.
+    compiled scalar loop.
     """
     return np.arctan2(dp[..., 1], dp[..., 0])
 
@@ -112,8 +112,7 @@ def _table(p: NDArray[np.float64], dp: NDArray[np.float64], ddp: NDArray[np.floa
     dp, start, reverse = flat(dp, (length, 2)), flat(start, (3,)), flat(reverse, ())
     _place_rows(out.shape[0], flat(p, (length, 2)), dp, flat(ddp, (length, 2)), start, reverse,
                 out)
-    _heading_rows(out.shape[0], _local_headings(dp), start[:, 2].copy(), reverse, out,
-                  np.arange(out.shape[0]))
+    _heading_rows(out.shape[0], _local_headings(dp), start[:, 2].copy(), reverse, out)
     return out.reshape(batch + (length, 5))
 
 
