@@ -143,14 +143,15 @@ def emit_sample(state, i, t, out, r, n, first):
                                       state[i, _S0], reverse)
     out[r, n, 0], out[r, n, 1], out[r, n, 3], out[r, n, 4] = px, py, v, w
     h0 = state[i, _H0]
-    theta = h0 + (math.pi if reverse else 0.0) if first else state[i, _TH]
+    flip = math.pi if reverse else 0.0
+    theta = h0 + flip if first else state[i, _TH]
     moving = abs(v) > STOP_SPEED  # always, for this persistent family
     if moving:
         if first:
-            theta = wrap_angle_scalar(math.atan2(dy, dx) + h0) + (math.pi if reverse else 0.0)
+            theta = wrap_angle_scalar(math.atan2(dy, dx) + h0) + flip
         else:  # turned by the angle from the last velocity to this one: continuous
-            px, py = state[i, _DXP], state[i, _DYP]
-            theta += atan2_small_scalar(px * dy - py * dx, px * dx + py * dy)
+            last_dx, last_dy = state[i, _DXP], state[i, _DYP]
+            theta += atan2_small_scalar(last_dx * dy - last_dy * dx, last_dx * dx + last_dy * dy)
         state[i, _DXP], state[i, _DYP] = dx, dy
     state[i, _TH] = theta
     out[r, n, 2] = theta
@@ -208,7 +209,8 @@ def _harmonic_row(speed, ax, wx, phx, ay, wy, phy, t, uniform, p, dp, ddp):  # p
                 state[0, _CS + j] = math.cos(w[0, j] * t[n] + ph[0, j])
         p[n, 0], p[n, 1], dp[n, 0], dp[n, 1], ddp[n, 0], ddp[n, 1] = _local_outputs(state, 0,
                                                                                     t[n])
-        _advance(state, 0)
+        if uniform:
+            _advance(state, 0)
 
 
 @batched.at_least(TABLE_PARALLEL_ROWS)
