@@ -19,9 +19,10 @@ Per control period and environment:
 The reference is read from ``ref``: a whole table per row (or one shared by
 all rows), or, for a streamed random reference
 (:mod:`wmr_gym.random_reference`), a ring of ``ref_mask + 1`` samples per row.
-A step first emits, in a loop of its own, the sample that the observation's
-preview reaches after it (``k + 1 + horizon``), and then runs the physics;
-the ring holds at least ``horizon + 2`` samples, so the sample ``k`` of the
+A step runs over blocks of ``_BLOCK`` rows; in each block it first emits, in a
+loop of its own, the sample that the observation's preview reaches after the
+step (``k + 1 + horizon``), and then runs the physics in a second loop. The
+ring holds at least ``horizon + 2`` samples, so the sample ``k`` of the
 feedforward is still there. Sample ``n`` lies at ``ref[r, n & ref_mask]``
 (``ref_mask = -1`` for tables); ``ref_last`` is the last sample of the
 reference. Two short loops run faster than one long one here: the processor
