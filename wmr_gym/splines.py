@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from wmr_gym._jit import jit
 from wmr_gym.reference import Reference
 
 __all__ = ["SplineReference"]
@@ -21,19 +22,44 @@ __all__ = ["SplineReference"]
 Arr = NDArray[np.float64]
 
 
+@jit
+def _solve_tridiagonal(lower, diag, upper, rhs):  # pragma: no cover - compiled
+    """Solve a tridiagonal system by the Thomas algorithm in O(n) time and memory.
+
+    ``lower[i]``, ``diag[i]``, ``upper[i]`` are the entries of row ``i`` left of,
+    on and right of the diagonal (``lower[0]`` and ``upper[-1]`` unused);
+    ``rhs`` is ``(n, m)``. Stable without pivoting for the diagonally dominant
+    systems of cubic splines.
+    """
+    n, m = rhs.shape
+    c = np.empty(n)
+    d = np.empty((n, m))
+    c[0] = upper[0] / diag[0]
+    for j in range(m):
+        d[0, j] = rhs[0, j] / diag[0]
+    for i in range(1, n):
+        den = diag[i] - lower[i] * c[i - 1]
+        c[i] = upper[i] / den if i < n - 1 else 0.0
+        for j in range(m):
+            d[i, j] = (rhs[i, j] - lower[i] * d[i - 1, j]) / den
+    for i in range(n - 2, -1, -1):
+        for j in range(m):
+            d[i, j] -= c[i] * d[i + 1, j]
+    return d
+
+
 def _natural_second_derivatives(t: Arr, y: Arr) -> Arr:
-    """Second derivatives at the knots of the natural cubic spline, ``y`` (n, 2)."""
+    """Second derivatives ``(n, m)`` at the knots ``t`` (n,) of the natural cubic
+    spline through ``y`` (n, m): the tridiagonal system of the knot conditions,
+    solved in O(n) time and memory."""
     n = t.size
     h = np.diff(t)
-    m = np.zeros((n, n))
+    lower, diag, upper = np.zeros(n), np.ones(n), np.zeros(n)
+    lower[1:-1], diag[1:-1], upper[1:-1] = h[:-1], 2.0 * (h[:-1] + h[1:]), h[1:]
     rhs = np.zeros((n, y.shape[1]))
-    m[0, 0] = m[-1, -1] = 1.0
-    for i in range(1, n - 1):
-        m[i, i - 1] = h[i - 1]
-        m[i, i] = 2 * (h[i - 1] + h[i])
-        m[i, i + 1] = h[i]
-        rhs[i] = 6 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1])
-    return np.linalg.solve(m, rhs)
+    slope = np.diff(y, axis=0) / h[:, None]
+    rhs[1:-1] = 6.0 * (slope[1:] - slope[:-1])
+    return _solve_tridiagonal(lower, diag, upper, rhs)
 
 
 class SplineReference(Reference):
