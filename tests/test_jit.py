@@ -5,13 +5,13 @@ from numba import prange
 
 from wmr_gym import _kernel
 from wmr_gym._jit import PARALLEL_MIN_ROWS, batched
-from wmr_gym.random_reference import _start_streams
+from wmr_gym.random_reference import _start_streams, emit_sample
 
 
 def test_parallel_build_has_its_own_cache_entry():
     # numba keys its disk cache by name and line only: with one name the parallel
     # dispatcher loaded the serial machine code and never used a second thread
-    for kernel in (_kernel._step_rows, _start_streams):
+    for kernel in (_kernel.step_kernel(), _kernel.step_kernel(emit_sample), _start_streams):
         serial, parallel = kernel.serial, kernel.parallel
         assert parallel.targetoptions.get("parallel") and not serial.targetoptions.get("parallel")
         assert (parallel._cache._cache_file._index_name
@@ -45,11 +45,12 @@ def test_kernel_builds_agree_and_run_without_reference_counting():
     venv.reset(seed=3)
     sims = [venv.unwrapped.sim, copy.deepcopy(venv.unwrapped.sim)]
     acts = np.random.default_rng(0).uniform(-1, 1, (20, n, 2)).astype(np.float32)
-    for sim, build in zip(sims, (_kernel._step_rows.serial, _kernel._step_rows.parallel),
-                          strict=True):
+    kernel = _kernel.step_kernel(sims[0].emitter)
+    assert kernel is _kernel.step_kernel(emit_sample)  # one build per emitter
+    for sim, build in zip(sims, (kernel.serial, kernel.parallel), strict=True):
         for a in acts:
             build(sim.all_rows, *sim.kernel_arguments(a))
     for name in ("pose", "obs", "reward", "terminated", "error", "terms", "command"):
         np.testing.assert_array_equal(getattr(sims[0], name), getattr(sims[1], name), name)
-    for build in (_kernel._step_rows.serial, _kernel._step_rows.parallel, _kernel.reset_rows):
+    for build in (kernel.serial, kernel.parallel, _kernel.reset_rows):
         assert build.targetoptions.get("_nrt") is False

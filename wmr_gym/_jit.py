@@ -9,12 +9,17 @@ API share one implementation.
 from __future__ import annotations
 
 import functools
+import re
 import types
 
 from numba import guvectorize, njit
 
-__all__ = ["jit", "parallel_jit", "gufunc", "batched", "borrowing_jit", "PARALLEL_MIN_ROWS",
-           "TABLE_PARALLEL_ROWS"]
+__all__ = ["jit", "parallel_jit", "gufunc", "batched", "borrowing_jit", "rebind_globals",
+           "PARALLEL_MIN_ROWS", "TABLE_PARALLEL_ROWS", "NUMBA_TESTED"]
+
+#: The numba releases this module's private uses were tested with (``pyproject.toml``
+#: pins the same range); ``tests/test_jit.py`` fails loudly when numba changes them.
+NUMBA_TESTED = (">=0.68", "<0.69")
 
 #: Batches of at least this many rows run the multi-threaded build.
 PARALLEL_MIN_ROWS = 512
@@ -37,6 +42,36 @@ parallel_jit = functools.partial(njit, cache=True, nogil=True, parallel=True)
 borrowing_jit = functools.partial(jit, _nrt=False)
 
 
+def _twin(fn, name_suffix: str, globals_: dict | None = None) -> types.FunctionType:
+    """A copy of ``fn`` named ``fn.__qualname__ + name_suffix``, with ``globals_``.
+
+    numba's on-disk cache is keyed by the function's qualified name and line
+    (not by its compile options or globals): a build that differs in either
+    needs a name of its own, or it would load another build's machine code.
+    """
+    twin = types.FunctionType(fn.__code__, fn.__globals__ if globals_ is None else globals_,
+                              fn.__name__ + name_suffix, fn.__defaults__, fn.__closure__)
+    twin.__qualname__ = fn.__qualname__ + name_suffix
+    twin.__module__ = fn.__module__
+    twin.__doc__ = fn.__doc__
+    return twin
+
+
+def rebind_globals(fn, **names):
+    """A copy of the plain function ``fn`` whose global ``names`` are bound anew.
+
+    numba freezes globals at compile time, so this is how one kernel source
+    serves several compiled helpers (e.g. one reference family's stream
+    emitter) and still caches each build under a name of its own.
+    """
+    parts = []
+    for key, value in sorted(names.items()):
+        target = getattr(value, "py_func", value)
+        label = f"{getattr(target, '__module__', '')}.{getattr(target, '__qualname__', '')}"
+        parts.append(key + "_" + re.sub(r"\W", "_", label))
+    return _twin(fn, "__" + "__".join(parts), {**fn.__globals__, **names})
+
+
 def gufunc(signatures: list[str], layout: str):
     """Return a cached ``numba.guvectorize`` decorator (broadcasts leading axes)."""
     return guvectorize(signatures, layout, cache=True, nopython=True)
@@ -55,15 +90,8 @@ class batched:  # noqa: N801 - used as a decorator
     def __init__(self, fn, min_rows: int = PARALLEL_MIN_ROWS, **options):
         self.min_rows = min_rows
         self.serial = jit(fn, **options)
-        # numba's on-disk cache is keyed by the function's qualified name and line, not by
-        # the ``parallel`` flag: the parallel build needs a name of its own, or it would
-        # load the serial machine code from the cache
-        twin = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + "_parallel",
-                                  fn.__defaults__, fn.__closure__)
-        twin.__qualname__ = fn.__qualname__ + "_parallel"
-        twin.__module__ = fn.__module__
-        twin.__doc__ = fn.__doc__
-        self.parallel = parallel_jit(twin, **options)
+        # the cache does not tell the parallel build from the serial one (see _twin)
+        self.parallel = parallel_jit(_twin(fn, "_parallel"), **options)
         self.__doc__ = fn.__doc__
         self.__name__ = fn.__name__
 

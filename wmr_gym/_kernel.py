@@ -36,7 +36,7 @@ import math
 import numpy as np
 from numba import prange
 
-from wmr_gym._jit import batched, borrowing_jit
+from wmr_gym._jit import batched, borrowing_jit, rebind_globals
 from wmr_gym._trig import sinc_cos_scalar
 from wmr_gym.actions import action_to_command_scalar, command_to_action_scalar
 from wmr_gym.kinematics import (
@@ -45,113 +45,104 @@ from wmr_gym.kinematics import (
     unicycle_step_cs_scalar,
     wrap_angle_scalar,
 )
-from wmr_gym.noise import normal_scalar
-from wmr_gym.random_reference import emit_sample
+from wmr_gym.noise import NOISE_CHANNELS, normal_scalar
 from wmr_gym.reference import TABLE_COLUMNS
 from wmr_gym.reward import reward_scalar
+from wmr_gym.state import O, P, S
 
-__all__ = ["PARAMS", "N_PARAMS", "REF_COLUMNS", "step_rows", "observe_rows", "reset_rows",
-           "kernel_table"]
+__all__ = ["REF_COLUMNS", "step_rows", "observe_rows", "reset_rows", "kernel_table",
+           "no_stream"]
 
 #: Columns of the kernel's reference samples: the table's, then the cosine and
 #: sine of ``theta_d`` (the reward's ``cos e3`` is a dot product with them).
 REF_COLUMNS = (*TABLE_COLUMNS, "cos_theta_d", "sin_theta_d")
 
-#: Index of each scalar in the kernel's parameter vector.
-PARAMS = {
-    name: i
-    for i, name in enumerate(
-        (
-            "dt", "substeps", "lag_alpha", "dv_max", "dw_max", "rim_speed_max", "track_width",
-            "v_max", "omega_max", "residual", "residual_scale", "noise_v", "noise_omega",
-            "noise_xy", "noise_theta", "max_position_error", "reward_scale", "reward_heading",
-            "reward_effort", "reward_smooth", "preview_steps", "preview_stride",
-            "previous_action", "error_bound", "v_d_bound", "omega_d_bound", "preview_bound",
-            "start_position_min", "start_position_max", "start_heading_max", "slip_v",
-            "slip_omega", "ref_last", "ref_mask",
-        )
-    )
-}
-N_PARAMS = len(PARAMS)
-
-_DT, _SUB, _ALPHA, _DV, _DW, _RIM, _TRACK, _VMAX, _WMAX, _RES, _RSCALE = range(11)
-_NV, _NW, _NXY, _NTH, _MAXERR, _RWS, _RWH, _RWE, _RWS2, _PREV, _STRIDE = range(11, 22)
-_PACT, _EBOUND, _VDB, _WDB, _PVB = 22, 23, 24, 25, 26
-_PMIN, _PMAX, _HMAX, _SLIPV, _SLIPW, _LAST, _MASK = range(27, 34)
+_CH_V, _CH_W, _CH_X, _CH_Y, _CH_TH = (NOISE_CHANNELS.index(c)
+                                      for c in ("v", "omega", "x", "y", "theta"))
 
 #: Rows per block of the step kernel: its streams and physics stay in cache in between.
 _BLOCK = 256
 
 
+@borrowing_jit
+def no_stream(state, i, t, out, r, n, first):  # pragma: no cover - compiled
+    """The stream emitter of references that are whole tables: nothing to emit."""
+
+
+#: The stream emitter that :func:`_step_rows` calls; :func:`step_kernel` binds it per family.
+emit_stream = no_stream
+
+
 @borrowing_jit(inline="always")  # numba-IR inlined into the row loops
-def _observe(i, k, c, s, pose, keys, ref, r, par, meas, obs, error, ref_now, pose_now, time):
+def _observe(i, k, c, s, st, ref, r, par, out):
     """Measured pose, true error and observation of row ``i`` at step ``k``;
-    ``(c, s)`` are the cosine and sine of the true heading. Returns the next
-    free column of ``obs[i]`` and ``cos e3`` (true). ``pose_now`` and ``time``
-    get the pose and ``k dt`` [s] for the info."""
-    last = int(par[_LAST])
-    mask = int(par[_MASK])
+    ``(c, s)`` are the cosine and sine of the true heading. Returns ``cos e3``
+    (true). ``out[O.pose_now]`` and ``out[O.time]`` get the pose and ``k dt`` [s]."""
+    last, mask = int(par[P.ref_last]), int(par[P.ref_mask])
     kk = min(k, last) & mask
     xd, yd, thd = ref[r, kk, 0], ref[r, kk, 1], ref[r, kk, 2]
     for col in range(5):
-        ref_now[i, col] = ref[r, kk, col]
-    x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
-    pose_now[i, 0], pose_now[i, 1], pose_now[i, 2] = x, y, th
-    time[i] = k * par[_DT]
+        out[O.ref_now][i, col] = ref[r, kk, col]
+    x, y, th = st[S.pose][i, 0], st[S.pose][i, 1], st[S.pose][i, 2]
+    out[O.pose_now][i, 0], out[O.pose_now][i, 1], out[O.pose_now][i, 2] = x, y, th
+    out[O.time][i] = k * par[P.dt]
     e1, e2, e3 = tracking_error_cs_scalar(x, y, c, s, th, xd, yd, thd)
     cos_e3 = c * ref[r, kk, 5] + s * ref[r, kk, 6]  # cos(theta_d - theta)
-    error[i, 0], error[i, 1], error[i, 2] = e1, e2, e3
+    out[O.error][i, 0], out[O.error][i, 1], out[O.error][i, 2] = e1, e2, e3
     mx, my, mth, mc, ms = x, y, th, c, s
-    if par[_NXY] > 0.0:
-        mx += par[_NXY] * normal_scalar(keys[i], k, 2)
-        my += par[_NXY] * normal_scalar(keys[i], k, 3)
-    if par[_NTH] > 0.0:
-        turn = par[_NTH] * normal_scalar(keys[i], k, 4)
+    key = st[S.keys][i]
+    if par[P.noise_xy] > 0.0:
+        mx += par[P.noise_xy] * normal_scalar(key, k, _CH_X)
+        my += par[P.noise_xy] * normal_scalar(key, k, _CH_Y)
+    if par[P.noise_theta] > 0.0:
+        turn = par[P.noise_theta] * normal_scalar(key, k, _CH_TH)
         sinc, ct = sinc_cos_scalar(turn)
-        st = turn * sinc
+        sn = turn * sinc
         mth += turn
-        mc, ms = c * ct - s * st, s * ct + c * st
-    meas[i, 0], meas[i, 1], meas[i, 2] = mx, my, mth
-    if par[_NXY] > 0.0 or par[_NTH] > 0.0:
+        mc, ms = c * ct - s * sn, s * ct + c * sn
+    out[O.meas][i, 0], out[O.meas][i, 1], out[O.meas][i, 2] = mx, my, mth
+    if par[P.noise_xy] > 0.0 or par[P.noise_theta] > 0.0:
         m1, m2, m3 = tracking_error_cs_scalar(mx, my, mc, ms, mth, xd, yd, thd)
     else:
         m1, m2, m3 = e1, e2, e3
-    bound = par[_EBOUND]
-    obs[i, 0] = min(bound, max(-bound, m1))
-    obs[i, 1] = min(bound, max(-bound, m2))
-    obs[i, 2] = m3
-    obs[i, 3] = min(par[_VDB], max(-par[_VDB], ref[r, kk, 3]))
-    obs[i, 4] = min(par[_WDB], max(-par[_WDB], ref[r, kk, 4]))
-    col = 5
-    stride = int(par[_STRIDE])
-    for j in range(1, int(par[_PREV]) + 1):
+    obs = out[O.obs]
+    bound = par[P.error_bound]
+    col = int(par[P.obs_error])
+    obs[i, col] = min(bound, max(-bound, m1))
+    obs[i, col + 1] = min(bound, max(-bound, m2))
+    obs[i, col + 2] = m3
+    col = int(par[P.obs_feedforward])
+    obs[i, col] = min(par[P.v_d_bound], max(-par[P.v_d_bound], ref[r, kk, 3]))
+    obs[i, col + 1] = min(par[P.omega_d_bound], max(-par[P.omega_d_bound], ref[r, kk, 4]))
+    col = int(par[P.obs_preview])
+    pb = par[P.preview_bound]
+    stride = int(par[P.preview_stride])
+    for j in range(1, int(par[P.preview_steps]) + 1):
         idx = min(k + j * stride, last) & mask
         p1, p2, p3 = tracking_error_cs_scalar(mx, my, mc, ms, mth, ref[r, idx, 0],
                                               ref[r, idx, 1], ref[r, idx, 2])
-        pb = par[_PVB]
         obs[i, col], obs[i, col + 1] = min(pb, max(-pb, p1)), min(pb, max(-pb, p2))
         obs[i, col + 2] = p3
         col += 3
-    return col, cos_e3
+    return cos_e3
 
 
 @borrowing_jit
-def observe_rows(rows, k, pose, heading, keys, prev_act, ref, par, meas, obs, error, ref_now,
-                 pose_now, time):
+def observe_rows(rows, st, ref, par, out):  # pragma: no cover - compiled
     """Fill observation, measured pose and true error for the given rows."""
     shared = ref.shape[0] == 1
     for n in range(rows.size):
         i = rows[n]
-        col, _ = _observe(i, k[i], heading[i, 0], heading[i, 1], pose, keys, ref,
-                          0 if shared else i, par, meas, obs, error, ref_now, pose_now, time)
-        if par[_PACT] > 0.0:
-            obs[i, col], obs[i, col + 1] = prev_act[i, 0], prev_act[i, 1]
+        heading = st[S.heading]
+        _observe(i, st[S.k][i], heading[i, 0], heading[i, 1], st, ref, 0 if shared else i, par,
+                 out)
+        if par[P.previous_action] > 0.0:
+            col = int(par[P.obs_previous_action])
+            out[O.obs][i, col], out[O.obs][i, col + 1] = st[S.prev_act][i, 0], st[S.prev_act][i, 1]
 
 
 @borrowing_jit
-def reset_rows(rows, u, poses, given, pose, heading, vel, delay, k, slip, keys, prev_cmd,
-               prev_act, ref, par, meas, obs, reward, terminated, truncated, command, executed,
-               error, terms, ref_now, pose_now, time):
+def reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover - compiled
     """Start new episodes in ``rows`` from the uniforms ``u`` ``(m, >= 6)``.
 
     ``u[:, 0:3]``: initial offset radius, direction and heading; ``u[:, 3:5]``:
@@ -161,59 +152,62 @@ def reset_rows(rows, u, poses, given, pose, heading, vel, delay, k, slip, keys, 
     saturated feedforward, the previous action at its normalized value.
     """
     shared = ref.shape[0] == 1
-    depth = delay.shape[1]
+    depth = st[S.delay].shape[1]
     for n in range(rows.size):
         i = rows[n]
         r = 0 if shared else i
-        keys[i] = np.uint64(u[n, 5] * 2.0**53)
+        st[S.keys][i] = np.uint64(u[n, 5] * 2.0**53)
         if given:
             x, y, th = poses[n, 0], poses[n, 1], poses[n, 2]
         else:
-            radius = par[_PMIN] + (par[_PMAX] - par[_PMIN]) * u[n, 0]
+            radius = par[P.start_position_min] + (par[P.start_position_max]
+                                               - par[P.start_position_min]) * u[n, 0]
             angle = 2.0 * math.pi * u[n, 1]
             x = ref[r, 0, 0] + radius * math.cos(angle)
             y = ref[r, 0, 1] + radius * math.sin(angle)
-            th = wrap_angle_scalar(ref[r, 0, 2] + par[_HMAX] * (2.0 * u[n, 2] - 1.0))
-        pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
-        heading[i, 0], heading[i, 1] = math.cos(th), math.sin(th)
-        slip[i, 0] = 1.0 + par[_SLIPV] * (2.0 * u[n, 3] - 1.0)
-        slip[i, 1] = 1.0 + par[_SLIPW] * (2.0 * u[n, 4] - 1.0)
+            th = wrap_angle_scalar(ref[r, 0, 2] + par[P.start_heading_max] * (2.0 * u[n, 2] - 1.0))
+        st[S.pose][i, 0], st[S.pose][i, 1], st[S.pose][i, 2] = x, y, th
+        st[S.heading][i, 0], st[S.heading][i, 1] = math.cos(th), math.sin(th)
+        st[S.slip][i, 0] = 1.0 + par[P.slip_v] * (2.0 * u[n, 3] - 1.0)
+        st[S.slip][i, 1] = 1.0 + par[P.slip_omega] * (2.0 * u[n, 4] - 1.0)
         vd, wd = ref[r, 0, 3], ref[r, 0, 4]
-        f = saturation_factor_scalar(vd, wd, par[_VMAX], par[_WMAX], par[_RIM], par[_TRACK])
+        f = saturation_factor_scalar(vd, wd, par[P.v_max], par[P.omega_max], par[P.rim_speed_max],
+                                     par[P.track_width])
         v0, w0 = f * vd, f * wd
-        vel[i, 0], vel[i, 1] = v0, w0
+        st[S.vel][i, 0], st[S.vel][i, 1] = v0, w0
         for j in range(depth):
-            delay[i, j, 0], delay[i, j, 1] = v0, w0
-        prev_cmd[i, 0], prev_cmd[i, 1] = v0, w0
-        command[i, 0], command[i, 1] = v0, w0
-        executed[i, 0], executed[i, 1] = v0, w0
-        a_v, a_w = command_to_action_scalar(v0, w0, vd, wd, par[_VMAX], par[_WMAX],
-                                            par[_RES] > 0.0, par[_RSCALE])
-        prev_act[i, 0], prev_act[i, 1] = np.float32(a_v), np.float32(a_w)
-        k[i] = 0
-        reward[i] = 0.0
-        terminated[i] = False
-        truncated[i] = False
-        for j in range(terms.shape[0]):
-            terms[j, i] = 0.0
-    observe_rows(rows, k, pose, heading, keys, prev_act, ref, par, meas, obs, error, ref_now,
-                 pose_now, time)
+            st[S.delay][i, j, 0], st[S.delay][i, j, 1] = v0, w0
+        st[S.prev_cmd][i, 0], st[S.prev_cmd][i, 1] = v0, w0
+        out[O.command][i, 0], out[O.command][i, 1] = v0, w0
+        out[O.executed][i, 0], out[O.executed][i, 1] = v0, w0
+        a_v, a_w = command_to_action_scalar(v0, w0, vd, wd, par[P.v_max], par[P.omega_max],
+                                            par[P.residual] > 0.0, par[P.residual_scale])
+        st[S.prev_act][i, 0], st[S.prev_act][i, 1] = np.float32(a_v), np.float32(a_w)
+        st[S.k][i] = 0
+        out[O.reward][i] = 0.0
+        out[O.terminated][i] = False
+        out[O.truncated][i] = False
+        for j in range(out[O.terms].shape[0]):
+            out[O.terms][j, i] = 0.0
+    observe_rows(rows, st, ref, par, out)
 
 
-@batched.borrowing
-def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd, prev_act, ref,
-               streams, n_steps, par, meas, obs, reward, terminated, truncated, command,
-               executed, error, terms, ref_now, pose_now, time):
+def _step_rows(rows, actions, st, ref, streams, n_steps, par, out):  # pragma: no cover
     """Advance the given rows by one control period (see the module docstring);
-    ``streams`` holds the rows' reference streams when ``ref`` is a ring."""
+    ``streams`` holds the rows' reference streams when ``ref`` is a ring, and
+    ``emit_stream`` (a global, bound per family by :func:`step_kernel`) emits
+    their samples."""
     shared = ref.shape[0] == 1
-    depth = delay.shape[1]
-    n_sub = int(par[_SUB])
-    h = par[_DT] / n_sub
-    vmax, wmax = par[_VMAX], par[_WMAX]
-    last = int(par[_LAST])
-    mask = int(par[_MASK])
-    horizon = int(par[_PREV]) * int(par[_STRIDE])
+    depth = st[S.delay].shape[1]
+    n_sub = int(par[P.substeps])
+    h = par[P.dt] / n_sub
+    vmax, wmax = par[P.v_max], par[P.omega_max]
+    last = int(par[P.ref_last])
+    mask = int(par[P.ref_mask])
+    horizon = int(par[P.preview_steps]) * int(par[P.preview_stride])
+    pose, heading, vel, delay, k = st[S.pose], st[S.heading], st[S.vel], st[S.delay], st[S.k]
+    slip, keys, prev_cmd, prev_act = st[S.slip], st[S.keys], st[S.prev_cmd], st[S.prev_act]
+    obs, error, terms = out[O.obs], out[O.error], out[O.terms]
     n_blocks = (rows.size + _BLOCK - 1) // _BLOCK
     for blk in prange(n_blocks):  # one parallel region; two short loops per block
         lo = blk * _BLOCK
@@ -223,7 +217,7 @@ def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd
                 i = rows[n]
                 ahead = k[i] + 1 + horizon
                 if ahead <= last:
-                    emit_sample(streams, i, ahead * par[_DT], ref, i, ahead & mask, False)
+                    emit_stream(streams, i, ahead * par[P.dt], ref, i, ahead & mask, False)
         for n in range(lo, hi):
             i = rows[n]
             r = 0 if shared else i
@@ -231,12 +225,12 @@ def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd
             vd, wd = ref[r, kk, 3], ref[r, kk, 4]
             a_v = float(actions[i, 0])
             a_w = float(actions[i, 1])
-            v, w = action_to_command_scalar(a_v, a_w, vd, wd, vmax, wmax, par[_RES] > 0.0,
-                                            par[_RSCALE])
-            f = saturation_factor_scalar(v, w, vmax, wmax, par[_RIM], par[_TRACK])
+            v, w = action_to_command_scalar(a_v, a_w, vd, wd, vmax, wmax, par[P.residual] > 0.0,
+                                            par[P.residual_scale])
+            f = saturation_factor_scalar(v, w, vmax, wmax, par[P.rim_speed_max], par[P.track_width])
             v *= f
             w *= f
-            command[i, 0], command[i, 1] = v, w
+            out[O.command][i, 0], out[O.command][i, 1] = v, w
             if depth > 0:  # a shift register, oldest first (no modulo on the hot path)
                 uv, uw = delay[i, 0, 0], delay[i, 0, 1]
                 for j in range(depth - 1):
@@ -246,17 +240,17 @@ def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd
                 uv, uw = v, w
             nv = 0.0
             nw = 0.0
-            if par[_NV] > 0.0 or par[_NW] > 0.0:
-                nv = par[_NV] * normal_scalar(keys[i], k[i], 0)
-                nw = par[_NW] * normal_scalar(keys[i], k[i], 1)
+            if par[P.noise_v] > 0.0 or par[P.noise_omega] > 0.0:
+                nv = par[P.noise_v] * normal_scalar(keys[i], k[i], _CH_V)
+                nw = par[P.noise_omega] * normal_scalar(keys[i], k[i], _CH_W)
             ev = 0.0
             ew = 0.0
             x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
             c, s = heading[i, 0], heading[i, 1]
             lv, lw = vel[i, 0], vel[i, 1]
             for _ in range(n_sub):
-                lv += min(par[_DV], max(-par[_DV], par[_ALPHA] * (uv - lv)))
-                lw += min(par[_DW], max(-par[_DW], par[_ALPHA] * (uw - lw)))
+                lv += min(par[P.dv_max], max(-par[P.dv_max], par[P.lag_alpha] * (uv - lv)))
+                lw += min(par[P.dw_max], max(-par[P.dw_max], par[P.lag_alpha] * (uw - lw)))
                 ev = lv * slip[i, 0] + nv
                 ew = lw * slip[i, 1] + nw
                 x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
@@ -266,26 +260,42 @@ def _step_rows(rows, actions, pose, heading, vel, delay, k, slip, keys, prev_cmd
             c *= norm
             s *= norm
             heading[i, 0], heading[i, 1] = c, s
-            executed[i, 0], executed[i, 1] = ev, ew
+            out[O.executed][i, 0], out[O.executed][i, 1] = ev, ew
             pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
             k[i] += 1
-            col, cos_e3 = _observe(i, k[i], c, s, pose, keys, ref, r, par, meas, obs, error,
-                                   ref_now, pose_now, time)
+            cos_e3 = _observe(i, k[i], c, s, st, ref, r, par, out)
             a_v = min(1.0, max(-1.0, a_v))
             a_w = min(1.0, max(-1.0, a_w))
-            if par[_PACT] > 0.0:
+            if par[P.previous_action] > 0.0:
+                col = int(par[P.obs_previous_action])
                 obs[i, col], obs[i, col + 1] = a_v, a_w
             e1, e2 = error[i, 0], error[i, 1]
             rw, t1, t2, t3, t4 = reward_scalar(
                 e1, e2, cos_e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
-                (w - prev_cmd[i, 1]) / wmax, par[_RWS], par[_RWH], par[_RWE], par[_RWS2])
-            reward[i] = rw
+                (w - prev_cmd[i, 1]) / wmax, par[P.reward_scale], par[P.reward_heading],
+                par[P.reward_effort], par[P.reward_smooth])
+            out[O.reward][i] = rw
             terms[0, i], terms[1, i], terms[2, i], terms[3, i] = t1, t2, t3, t4
             prev_cmd[i, 0], prev_cmd[i, 1] = v, w
             prev_act[i, 0], prev_act[i, 1] = a_v, a_w
-            lost = math.sqrt(e1 * e1 + e2 * e2) > par[_MAXERR]
-            terminated[i] = lost
-            truncated[i] = (not lost) and k[i] >= n_steps
+            lost = math.sqrt(e1 * e1 + e2 * e2) > par[P.max_position_error]
+            out[O.terminated][i] = lost
+            out[O.truncated][i] = (not lost) and k[i] >= n_steps
+
+
+#: The step kernels built so far, one per stream emitter.
+_STEP_KERNELS: dict[object, batched] = {}
+
+
+def step_kernel(emitter: object = no_stream) -> batched:
+    """The step kernel (serial and multi-threaded builds) whose streamed
+    references are emitted by ``emitter`` (a compiled
+    ``emit(state, i, t, out, r, n, first)``; :func:`no_stream` for tables)."""
+    kernel = _STEP_KERNELS.get(emitter)
+    if kernel is None:
+        kernel = batched.borrowing(rebind_globals(_step_rows, emit_stream=emitter))
+        _STEP_KERNELS[emitter] = kernel
+    return kernel
 
 
 def kernel_table(table: np.ndarray) -> np.ndarray:
@@ -295,11 +305,6 @@ def kernel_table(table: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate([table, np.cos(theta), np.sin(theta)], axis=-1))
 
 
-def step_rows(rows, *args):
-    """Run the kernel on ``rows``, multi-threaded when there are many."""
-    return _step_rows(rows.size, rows, *args)
-
-
-def new_params() -> np.ndarray:
-    """A zeroed parameter vector of the kernel."""
-    return np.zeros(N_PARAMS)
+def step_rows(rows, *args, emitter: object = no_stream):
+    """Run the step kernel of ``emitter`` on ``rows``, multi-threaded when there are many."""
+    return step_kernel(emitter)(rows.size, rows, *args)

@@ -15,10 +15,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym._jit import jit
 
-__all__ = ["gaussian", "normal_scalar", "N_CHANNELS"]
+__all__ = ["gaussian", "normal_scalar", "NOISE_CHANNELS", "N_CHANNELS"]
 
-#: Noise channels per step: process noise on (v, omega), localization on (x, y, theta).
-N_CHANNELS = 5
+#: Noise channels per step, by index: process noise on (v, omega), localization on
+#: (x, y, theta).
+NOISE_CHANNELS = ("v", "omega", "x", "y", "theta")
+N_CHANNELS = len(NOISE_CHANNELS)
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)

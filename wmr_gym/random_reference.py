@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, borrowing_jit, jit
 from wmr_gym._trig import atan2_small_scalar, sinc_cos_scalar
 from wmr_gym.kinematics import wrap_angle_scalar
-from wmr_gym.reference import STOP_SPEED, Reference, ReferenceDistribution, flat_sample_scalar
+from wmr_gym.reference import STOP_SPEED, Reference, StreamedDistribution, flat_sample_scalar
 
 __all__ = ["RandomSmoothReference", "RandomSmoothFamily", "STATE_SIZE", "emit_sample"]
 
@@ -313,7 +313,7 @@ class _StreamStarter:
         _start_streams(rows.size * self.n_samples, u, *self.head, rows, *self.tail)
 
 
-class RandomSmoothFamily(ReferenceDistribution):
+class RandomSmoothFamily(StreamedDistribution):
     """Draws :class:`RandomSmoothReference` s: the default training distribution.
 
     The mean speed is uniform in ``speed_range`` [m/s]; three harmonics per axis
@@ -352,6 +352,16 @@ class RandomSmoothFamily(ReferenceDistribution):
     def n_uniforms(self) -> int:
         """Uniform numbers that one reference takes from the generator."""
         return 3 + 6 * self.n_harmonics
+
+    @property
+    def stream_state_size(self) -> int:
+        """Numbers in one stream's state row (:data:`STATE_SIZE`)."""
+        return STATE_SIZE
+
+    @property
+    def stream_emitter(self) -> Any:
+        """:func:`emit_sample`."""
+        return emit_sample
 
     def _params(self, u: NDArray[np.float64]) -> tuple[NDArray[Any], ...]:
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)

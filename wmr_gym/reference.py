@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import abc
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, jit
 from wmr_gym.kinematics import wrap_angle_scalar
 
-__all__ = ["Reference", "ReferenceDistribution", "flatness", "STOP_SPEED", "TABLE_COLUMNS"]
+__all__ = ["Reference", "ReferenceDistribution", "StreamedDistribution", "flatness",
+           "STOP_SPEED", "TABLE_COLUMNS"]
 
 #: Speeds below this [m/s] count as a stop: heading is held from the last motion.
 STOP_SPEED = 1e-9
@@ -298,3 +299,40 @@ class ReferenceDistribution(abc.ABC):
         """Draw ``len(rngs)`` references (batch axis first), one per generator."""
         return self.from_uniforms(np.stack([rng.random(self.n_uniforms) for rng in rngs])
                                   if len(rngs) else np.zeros((0, self.n_uniforms)))
+
+
+class StreamedDistribution(ReferenceDistribution):
+    """A distribution whose references the kernel emits sample by sample.
+
+    Instead of a table of the whole episode per row, the simulator keeps
+    :attr:`stream_state_size` numbers per row and a ring of the few samples
+    the observation looks ahead; each step calls :attr:`stream_emitter` to
+    write the next sample. A family opts in by implementing this interface;
+    the simulator and the kernel know no particular family.
+    """
+
+    @property
+    @abc.abstractmethod
+    def stream_state_size(self) -> int:
+        """Numbers in one stream's state row."""
+
+    @property
+    @abc.abstractmethod
+    def stream_emitter(self) -> Any:
+        """The compiled ``emit(state, i, t, out, r, n, first)``: write the
+        reference at time ``t`` [s] (columns :data:`TABLE_COLUMNS` and then
+        ``cos theta_d, sin theta_d``) into ``out[r, n]`` from stream
+        ``state[i]``, and advance that stream by one grid step; ``first``
+        starts the heading (a ``numba`` function compiled with ``_nrt=False``
+        semantics: no allocation)."""
+
+    @abc.abstractmethod
+    def stream_starter(self, t: NDArray[np.float64], n_samples: int,
+                       state: NDArray[np.float64], out: NDArray[np.float64],
+                       keep: NDArray[np.float64] | None = None
+                       ) -> Callable[[NDArray[np.float64], NDArray[np.int64]], None]:
+        """A callable ``start(u, rows)`` that draws the references of ``u``
+        ``(m, n_uniforms)``, starts their streams in ``state[rows]`` and emits
+        the samples ``n < n_samples`` of the uniform grid ``t`` into
+        ``out[rows, n & (W - 1)]`` (a ring of ``W`` samples); ``u`` is kept in
+        ``keep[rows]`` when given."""

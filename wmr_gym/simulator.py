@@ -18,19 +18,39 @@ from numpy.typing import NDArray
 from wmr_gym import _kernel
 from wmr_gym._random import GeneratorBank, uniforms
 from wmr_gym.config import TrackingConfig
-from wmr_gym.random_reference import STATE_SIZE, RandomSmoothFamily
-from wmr_gym.reference import Reference
+from wmr_gym.reference import Reference, StreamedDistribution
 from wmr_gym.reward import REWARD_TERMS
+from wmr_gym.state import (
+    OUTPUT_SPECS,
+    STATE_SPECS,
+    ArraySpec,
+    Outputs,
+    State,
+    allocate,
+    batch_info,
+    make_params,
+    row_info,
+)
 
-__all__ = ["TrackingSimulator"]
+__all__ = ["TrackingSimulator", "MAX_ENVS"]
 
-#: ``sys.getrefcount`` of an output that only the simulator holds: its
-#: attribute and the call's own argument.
-_OWN_REFS = 2
+#: Most rows of one simulator (a bound with a sane use: 2^24 robots need GBs).
+MAX_ENVS = 1 << 24
+
+#: ``sys.getrefcount`` of an output that only the simulator holds, in the loop
+#: of ``new_outputs``: its tuple of outputs, the loop's variable and the call's
+#: own argument.
+_OWN_REFS = 3
 
 
 class TrackingSimulator:
     """State and physics of ``num_envs`` tracking robots.
+
+    The arrays are declared once in :mod:`wmr_gym.state`: :attr:`st` holds
+    the per-row state (:data:`~wmr_gym.state.STATE_SPECS`), :attr:`out` the
+    outputs of the last step or reset (:data:`~wmr_gym.state.OUTPUT_SPECS`),
+    and each array is also an attribute of the simulator (``sim.pose``,
+    ``sim.obs``, ...).
 
     Parameters
     ----------
@@ -41,18 +61,22 @@ class TrackingSimulator:
     """
 
     def __init__(self, config: TrackingConfig, num_envs: int = 1) -> None:
-        if not (isinstance(num_envs, int) and num_envs >= 1):
+        if not (isinstance(num_envs, int | np.integer) and not isinstance(num_envs, bool)
+                and num_envs >= 1):
             raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
+        n = int(num_envs)
+        if n > MAX_ENVS:
+            raise ValueError(f"num_envs: at most {MAX_ENVS}, got {n}")
         self.config = config
-        self.num_envs = n = num_envs
+        self.num_envs = n
         self.layout = config.layout
         obs_cfg = config.observation
         self.n_steps = config.n_steps
         self._horizon = obs_cfg.preview_steps * obs_cfg.preview_stride
         self._grid = config.dt * np.arange(self.n_steps + 1 + self._horizon)
         ref = config.reference
-        #: Whether each row streams its random reference (a ring of samples).
-        self.streamed = isinstance(ref, RandomSmoothFamily)
+        #: Whether each row streams its reference (a ring of samples).
+        self.streamed = isinstance(ref, StreamedDistribution)
         self.ref_mask = -1
         width = len(_kernel.REF_COLUMNS)
         if isinstance(ref, Reference):
@@ -62,70 +86,64 @@ class TrackingSimulator:
             self.ref_table = np.zeros((n, self.ref_mask + 1, width))
         else:
             self.ref_table = np.zeros((n, self._grid.size, width))
-        self.streams = np.zeros((n if self.streamed else 1, STATE_SIZE))
+        self.emitter = ref.stream_emitter if self.streamed else _kernel.no_stream
+        self.streams = np.zeros((n, ref.stream_state_size) if self.streamed else (1, 0))
         self.ref_u = np.zeros((n, 0 if isinstance(ref, Reference) else ref.n_uniforms))
         if self.streamed:
             self._start_streams = ref.stream_starter(self._grid, self._horizon + 1, self.streams,
                                                      self.ref_table, self.ref_u)
-        cond, robot = config.conditions, config.robot
-        self.pose = np.zeros((n, 3))
-        self.heading = np.zeros((n, 2))  # cos, sin of the true heading
-        self.vel = np.zeros((n, 2))
-        self.delay = np.zeros((n, cond.delay_steps, 2))
-        self.k = np.zeros(n, dtype=np.int64)
-        self.slip = np.ones((n, 2))
-        self.keys = np.zeros(n, dtype=np.uint64)
-        self.prev_cmd = np.zeros((n, 2))
-        self.prev_act = np.zeros((n, 2))
-        self._output_shapes = {
-            "obs": ((n, self.layout.size), np.float32), "reward": ((n,), np.float64),
-            "terminated": ((n,), np.bool_), "truncated": ((n,), np.bool_),
-            "meas": ((n, 3), np.float64), "command": ((n, 2), np.float64),
-            "executed": ((n, 2), np.float64), "error": ((n, 3), np.float64),
-            "terms": ((len(REWARD_TERMS), n), np.float64),  # one contiguous row per term
-            "ref_now": ((n, 5), np.float64), "pose_now": ((n, 3), np.float64),
-            "time": ((n,), np.float64),
-        }
+        self._sizes = {"delay_steps": config.conditions.delay_steps,
+                       "obs_size": self.layout.size, "n_terms": len(REWARD_TERMS)}
+        # the kernel's arguments are plain tuples (they dispatch faster than named ones)
+        self._st = tuple(allocate(State, STATE_SPECS, n, self._sizes))
+        self.slip[:] = 1.0
         self.new_outputs(zeros=True)
         self.all_rows = np.arange(n, dtype=np.int64)
-        self.rim_speed_max = robot.wheel_linear_speed_max if cond.wheel_limits else 0.0
-        self.params = self._kernel_params()
+        self.params = self.kernel_params()
 
     def new_outputs(self, zeros: bool = False) -> None:
         """Give the next steps and resets new output arrays to write.
 
-        The outputs (``obs``, ``reward``, ``terminated``, ``truncated``,
-        ``meas``, ``command``, ``executed``, ``error``, ``terms``, ``ref_now``,
-        ``pose_now``, ``time``) are overwritten by every step and reset, for
-        the rows that it steps or resets. After this call the arrays handed
-        out before are never written again, so they can be returned without
-        copies; rows that are neither stepped nor reset hold arbitrary values
-        (zeros with ``zeros=True``) until they are. Arrays that nothing but
-        the simulator refers to any more (no returned array, view or info
-        holds them) are kept instead of new ones.
+        The outputs (:data:`~wmr_gym.state.OUTPUT_SPECS`) are overwritten by
+        every step and reset, for the rows that it steps or resets. After this
+        call the arrays handed out before are never written again, so they can
+        be returned without copies; rows that are neither stepped nor reset
+        hold arbitrary values (zeros with ``zeros=True``) until they are.
+        Arrays that nothing but the simulator refers to any more (no returned
+        array, view or info holds them) are kept instead of new ones.
         """
-        if not zeros and all(sys.getrefcount(getattr(self, name)) <= _OWN_REFS
-                             for name in self._output_shapes):
+        if not zeros and all(sys.getrefcount(a) <= _OWN_REFS for a in self._out):
             return  # nobody else holds the current ones: writing them again is invisible
-        make = np.zeros if zeros else np.empty
-        for name, (shape, dtype) in self._output_shapes.items():
-            setattr(self, name, make(shape, dtype=dtype))
+        self._out = tuple(allocate(Outputs, OUTPUT_SPECS, self.num_envs, self._sizes,
+                                   np.zeros if zeros else np.empty))
 
-    def _kernel_params(self) -> NDArray[np.float64]:
+    @property
+    def st(self) -> State:
+        """The per-row state arrays (:data:`~wmr_gym.state.STATE_SPECS`)."""
+        return State(*self._st)
+
+    @property
+    def out(self) -> Outputs:
+        """The outputs of the last step or reset (:data:`~wmr_gym.state.OUTPUT_SPECS`)."""
+        return Outputs(*self._out)
+
+    def kernel_params(self) -> NDArray[np.float64]:
+        """The kernel's parameter vector of this task: every field of
+        :class:`~wmr_gym.state.KernelParams`, by name."""
         c = self.config
-        cond, robot, rw, ob = c.conditions, c.robot, c.reward, c.observation
+        cond, robot, rw, ob, layout = c.conditions, c.robot, c.reward, c.observation, self.layout
         h = c.dt / cond.substeps
-        values = {
+        return make_params({
             "dt": c.dt,
             "substeps": cond.substeps,
             "lag_alpha": 1.0 - math.exp(-h / cond.lag_tau) if cond.lag_tau > 0 else 1.0,
             "dv_max": robot.accel_max * h if cond.accel_limits else math.inf,
             "dw_max": robot.alpha_max * h if cond.accel_limits else math.inf,
-            "rim_speed_max": self.rim_speed_max,
+            "rim_speed_max": robot.wheel_linear_speed_max if cond.wheel_limits else 0.0,
             "track_width": robot.track_width,
             "v_max": robot.v_max,
             "omega_max": robot.omega_max,
-            "residual": float(c.action_mode == "residual"),
+            "residual": c.action_mode == "residual",
             "residual_scale": c.residual_scale,
             "noise_v": cond.process_noise_v,
             "noise_omega": cond.process_noise_omega,
@@ -138,7 +156,11 @@ class TrackingSimulator:
             "reward_smooth": rw.smoothness_weight,
             "preview_steps": ob.preview_steps,
             "preview_stride": ob.preview_stride,
-            "previous_action": float(ob.previous_action),
+            "previous_action": ob.previous_action,
+            "obs_error": layout.error.start,
+            "obs_feedforward": layout.feedforward.start,
+            "obs_preview": layout.preview.start,
+            "obs_previous_action": layout.previous_action.start,
             "error_bound": self.error_bound,
             **dict(zip(("v_d_bound", "omega_d_bound", "preview_bound"), self.observation_bounds,
                        strict=True)),
@@ -149,12 +171,7 @@ class TrackingSimulator:
             "slip_omega": cond.slip_omega,
             "ref_last": self._grid.size - 1,
             "ref_mask": self.ref_mask,
-        }
-        par = _kernel.new_params()
-        for name, value in values.items():
-            par[_kernel.PARAMS[name]] = value
-        return par
-
+        })
     @property
     def error_bound(self) -> float:
         """Bound [m] on the observed ``|e1|, |e2|``: ``2 max_position_error + 1``."""
@@ -204,11 +221,8 @@ class TrackingSimulator:
         elif not isinstance(ref, Reference):
             self.ref_table[rows] = _kernel.kernel_table(ref.table(u[:, 6:], self._grid))
             self.ref_u[rows] = u[:, 6:]
-        _kernel.reset_rows(rows, u, poses, given, self.pose, self.heading, self.vel, self.delay,
-                           self.k, self.slip, self.keys, self.prev_cmd, self.prev_act,
-                           self.ref_table, self.params, self.meas, self.obs, self.reward,
-                           self.terminated, self.truncated, self.command, self.executed,
-                           self.error, self.terms, self.ref_now, self.pose_now, self.time)
+        _kernel.reset_rows(rows, u, poses, given, self._st, self.ref_table, self.params,
+                           self._out)
 
     def step(self, actions: NDArray[Any], rows: NDArray[np.int64] | None = None) -> None:
         """Advance ``rows`` (all by default) by one control period.
@@ -217,15 +231,13 @@ class TrackingSimulator:
         Results are left in ``obs``, ``reward``, ``terminated``, ``truncated``,
         ``command``, ``executed``, ``error`` and ``terms``.
         """
-        _kernel.step_rows(self.all_rows if rows is None else rows, *self.kernel_arguments(actions))
+        _kernel.step_rows(self.all_rows if rows is None else rows, *self.kernel_arguments(actions),
+                          emitter=self.emitter)
 
     def kernel_arguments(self, actions: NDArray[Any]) -> tuple[Any, ...]:
         """The arguments of :func:`wmr_gym._kernel.step_rows` after ``rows``."""
-        return (actions, self.pose, self.heading, self.vel, self.delay, self.k, self.slip,
-                self.keys, self.prev_cmd, self.prev_act, self.ref_table, self.streams,
-                self.n_steps, self.params, self.meas, self.obs, self.reward, self.terminated,
-                self.truncated, self.command, self.executed, self.error, self.terms,
-                self.ref_now, self.pose_now, self.time)
+        return (actions, self._st, self.ref_table, self.streams, self.n_steps, self.params,
+                self._out)
 
     def reference_path(self, i: int = 0) -> NDArray[np.float64]:
         """Positions ``(n_steps + 1, 2)`` [m] of row ``i``'s reference over its episode."""
@@ -242,32 +254,28 @@ class TrackingSimulator:
         return self.ref_table[r, k, :5]
 
     def info(self, i: int) -> dict[str, Any]:
-        """The ``info`` dict of row ``i`` after its last step or reset (copies)."""
-        ref = self.ref_now[i]
-        terms = self.terms[:, i].tolist()
-        return {
-            "pose": self.pose_now[i].copy(),
-            "measured_pose": self.meas[i].copy(),
-            "reference_pose": ref[:3].copy(),
-            "reference_velocity": ref[3:5].copy(),
-            "command": self.command[i].copy(),
-            "velocity": self.executed[i].copy(),
-            "error": self.error[i].copy(),
-            "time": float(self.time[i]),
-            "reward_terms": dict(zip(REWARD_TERMS, terms, strict=True)),
-        }
+        """The ``info`` dict of row ``i`` after its last step or reset: row ``i``
+        of :meth:`batch_info` (copies)."""
+        return row_info(self._out, i)
 
     def batch_info(self) -> dict[str, Any]:
-        """The ``info`` arrays of all rows, keys as in :meth:`info`: the current
-        outputs themselves, not copies (see :meth:`new_outputs`)."""
-        return {
-            "pose": self.pose_now,
-            "measured_pose": self.meas,
-            "reference_pose": self.ref_now[:, :3],
-            "reference_velocity": self.ref_now[:, 3:5],
-            "command": self.command,
-            "velocity": self.executed,
-            "error": self.error,
-            "time": self.time,
-            "reward_terms": dict(zip(REWARD_TERMS, self.terms, strict=True)),
-        }
+        """The ``info`` arrays of all rows (:data:`~wmr_gym.state.INFO_SPECS`): the
+        current outputs themselves, not copies (see :meth:`new_outputs`)."""
+        return batch_info(self._out)
+
+
+def _array_property(group: str, index: int, spec: ArraySpec) -> property:
+    if group == "st":
+        def get(self: TrackingSimulator) -> NDArray[Any]:
+            return self._st[index]
+    else:
+        def get(self: TrackingSimulator) -> NDArray[Any]:
+            return self._out[index]
+
+    return property(get, doc=f"``{group}.{spec.name}``: {spec.doc}.")
+
+
+# each declared state and output array is an attribute too: sim.pose, sim.obs, ...
+for _group, _specs in (("st", STATE_SPECS), ("out", OUTPUT_SPECS)):
+    for _index, _spec in enumerate(_specs):
+        setattr(TrackingSimulator, _spec.name, _array_property(_group, _index, _spec))

@@ -1,0 +1,118 @@
+"""The one declaration of state, outputs, infos and kernel parameters reaches
+everything derived from it."""
+
+import copy
+import inspect
+import re
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wmr_gym
+from wmr_gym import _kernel, state
+from wmr_gym.state import INFO_SPECS, OUTPUT_SPECS, STATE_SPECS, KernelParams, make_params
+
+CONFIGS = [
+    {},
+    {"conditions": "harsh", "trajectory": "figure_eight", "action_mode": "residual",
+     "observation": {"preview_steps": 2, "previous_action": True}},
+]
+
+
+def test_every_parameter_reaches_the_kernel():
+    source = inspect.getsource(_kernel)
+    read = set(re.findall(r"par\[P\.(\w+)\]", source))
+    assert read == set(KernelParams._fields), (
+        f"declared but never read: {set(KernelParams._fields) - read}; "
+        f"read but not declared: {read - set(KernelParams._fields)}")
+
+
+def test_parameters_are_built_by_name_only():
+    env = gym.make(wmr_gym.ENV_ID)
+    values = {f: 1.0 for f in KernelParams._fields}
+    par = make_params(values)
+    assert par.shape == (len(KernelParams._fields),)
+    del values["lag_alpha"]
+    with pytest.raises(ValueError, match="missing \\['lag_alpha'\\]"):
+        make_params(values)
+    with pytest.raises(ValueError, match="unknown \\['typo'\\]"):
+        make_params({**{f: 1.0 for f in KernelParams._fields}, "typo": 0.0})
+    sim = env.unwrapped.sim
+    assert sim.params[state.P.dt] == sim.config.dt
+    assert sim.params[state.P.substeps] == sim.config.conditions.substeps
+    assert sim.params[state.P.obs_feedforward] == sim.layout.feedforward.start
+
+
+def _filled(sim, value):
+    """A copy of ``sim`` whose outputs all hold ``value`` (True/False for flags)."""
+    twin = copy.deepcopy(sim)
+    twin.new_outputs(zeros=True)
+    for a in twin._out:
+        a[...] = value
+    return twin
+
+
+@pytest.mark.parametrize("opts", CONFIGS)
+def test_every_output_is_written_by_step_and_reset(opts):
+    venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=6, **opts)
+    venv.reset(seed=0)
+    sim = venv.unwrapped.sim
+    actions = np.random.default_rng(1).uniform(-1, 1, (6, 2))
+    rows = np.array([1, 4])
+    for label, run in (("step", lambda s: s.step(actions)),
+                       ("reset", lambda s: s.reset(rows, [np.random.default_rng(7),
+                                                          np.random.default_rng(8)]))):
+        # two copies that differ only in what the outputs held: a written output ends equal
+        lo, hi = _filled(sim, 0), _filled(sim, 1)
+        run(lo)
+        run(hi)
+        touched = sim.all_rows if label == "step" else rows
+        for spec, a, b in zip(OUTPUT_SPECS, lo._out, hi._out, strict=True):
+            a_rows = a[..., touched] if spec.rows_last else a[touched]
+            b_rows = b[..., touched] if spec.rows_last else b[touched]
+            np.testing.assert_array_equal(a_rows, b_rows, f"{label} never writes {spec.name}")
+
+
+def test_every_state_array_is_set_by_a_reset():
+    venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=3, conditions="harsh")
+    sim = venv.unwrapped.sim
+    copies = []
+    for fill in (0, 7):
+        twin = copy.deepcopy(sim)
+        for a in twin._st:
+            a[...] = fill
+        twin.reset(twin.all_rows, [np.random.default_rng(5 + i) for i in range(3)])
+        copies.append(twin)
+    for spec, a, b in zip(STATE_SPECS, copies[0]._st, copies[1]._st, strict=True):
+        np.testing.assert_array_equal(a, b, f"reset leaves {spec.name} as it was")
+
+
+def test_declared_shapes_and_dtypes_are_allocated():
+    venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=5, conditions="harsh",
+                        observation={"preview_steps": 3})
+    sim = venv.unwrapped.sim
+    sizes = {"delay_steps": 3, "obs_size": sim.layout.size, "n_terms": 4}
+    for specs, arrays in ((STATE_SPECS, sim.st), (OUTPUT_SPECS, sim.out)):
+        for spec, a in zip(specs, arrays, strict=True):
+            assert a.shape == state.array_shape(spec, 5, sizes) and a.dtype == spec.dtype
+            assert getattr(sim, spec.name) is a  # sim.<name> is the declared array
+    assert sim.delay.shape == (5, 3, 2) and sim.obs.shape == (5, 14)
+
+
+@pytest.mark.parametrize("opts", CONFIGS)
+def test_single_info_is_the_row_of_the_batch_info(opts):
+    venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=3, **opts)
+    _, batch = venv.reset(seed=10)
+    keys = [s.key for s in INFO_SPECS]
+    assert [k for k in batch if not k.startswith("_")] == keys
+    for i in range(3):
+        env = gym.make(wmr_gym.ENV_ID, **opts)
+        _, info = env.reset(seed=10 + i)
+        assert list(info) == keys
+        for key in keys:
+            if key == "reward_terms":
+                assert info[key] == {t: float(v[i]) for t, v in batch[key].items()
+                                     if not t.startswith("_")}
+            else:
+                np.testing.assert_array_equal(info[key], batch[key][i], key)
