@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
-__all__ = ["require", "check_positive", "check_nonnegative", "from_mapping", "coerce"]
+import numpy as np
+
+__all__ = ["require", "is_real", "check_positive", "check_nonnegative", "check_integer",
+           "normalize_numbers", "from_mapping", "coerce"]
 
 T = TypeVar("T")
 
@@ -25,18 +29,42 @@ def _finite(value: Any) -> bool:
         return False
 
 
-def check_positive(owner: str, field: str, value: Any, *, allow_inf: bool = False) -> None:
-    """Require ``value > 0`` (finite unless ``allow_inf``)."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-    ok = ok and value > 0 and (allow_inf or _finite(value)) and not math.isnan(value)
+def is_real(value: Any) -> bool:
+    """Whether ``value`` is a real number: Python or numpy, not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def check_positive(owner: str, field: str, value: Any, *, allow_inf: bool = False,
+                   high: float = math.inf) -> None:
+    """Require a real ``value > 0`` (finite unless ``allow_inf``), at most ``high``."""
+    ok = is_real(value) and not math.isnan(value) and value > 0
+    ok = ok and (allow_inf or _finite(value))
     require(ok, owner, field, f"must be a positive number, got {value!r}")
+    require(value <= high, owner, field, f"must be at most {high}, got {value!r}")
 
 
-def check_nonnegative(owner: str, field: str, value: Any) -> None:
-    """Require a finite ``value >= 0``."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-    ok = ok and _finite(value) and value >= 0
+def check_nonnegative(owner: str, field: str, value: Any, high: float = math.inf) -> None:
+    """Require a finite real ``value >= 0``, at most ``high``."""
+    ok = is_real(value) and _finite(value) and value >= 0
     require(ok, owner, field, f"must be a finite number >= 0, got {value!r}")
+    require(value <= high, owner, field, f"must be at most {high}, got {value!r}")
+
+
+def check_integer(owner: str, field: str, value: Any, low: int, high: int) -> None:
+    """Require a whole number (Python or numpy, not a bool) in ``[low, high]``."""
+    ok = isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
+    require(ok and low <= value, owner, field, f"must be an integer >= {low}, got {value!r}")
+    require(value <= high, owner, field, f"must be at most {high}, got {value!r}")
+
+
+def normalize_numbers(obj: Any, floats: tuple[str, ...] = (), ints: tuple[str, ...] = ()
+                      ) -> None:
+    """Store the (validated) fields of the frozen dataclass ``obj`` as Python
+    ``float`` and ``int`` (numpy scalars are accepted as input)."""
+    for name in floats:
+        object.__setattr__(obj, name, float(getattr(obj, name)))
+    for name in ints:
+        object.__setattr__(obj, name, int(getattr(obj, name)))
 
 
 def from_mapping(cls: type[T], data: Mapping[str, Any], base: T | None = None) -> T:

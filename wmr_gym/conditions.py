@@ -11,7 +11,13 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from wmr_gym._validation import check_nonnegative, coerce, require
+from wmr_gym._validation import (
+    check_integer,
+    check_nonnegative,
+    coerce,
+    normalize_numbers,
+    require,
+)
 
 __all__ = [
     "Conditions",
@@ -20,7 +26,13 @@ __all__ = [
     "INITIAL_ERRORS",
     "get_conditions",
     "get_initial_error",
+    "MAX_DELAY_STEPS",
+    "MAX_SUBSTEPS",
 ]
+
+#: Bounds with a sane use: a delay of 1000 control periods, 1000 substeps a period.
+MAX_DELAY_STEPS = 1000
+MAX_SUBSTEPS = 1000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,16 +85,19 @@ class Conditions:
         for field in ("wheel_limits", "accel_limits"):
             require(isinstance(getattr(self, field), bool), "Conditions", field,
                     f"must be True or False, got {getattr(self, field)!r}")
-        for field in ("lag_tau", "process_noise_v", "process_noise_omega",
-                      "loc_noise_xy", "loc_noise_theta", "slip_v", "slip_omega"):
-            check_nonnegative("Conditions", field, getattr(self, field))
+        for field, high in (("lag_tau", 60.0), ("process_noise_v", 100.0),
+                            ("process_noise_omega", 100.0), ("loc_noise_xy", 100.0),
+                            ("loc_noise_theta", math.pi), ("slip_v", 1.0), ("slip_omega", 1.0)):
+            check_nonnegative("Conditions", field, getattr(self, field), high)
         for field in ("slip_v", "slip_omega"):
             require(getattr(self, field) < 1.0, "Conditions", field,
                     f"must be < 1 (a factor 1 - s must stay positive), got {getattr(self, field)}")
-        for field, low in (("delay_steps", 0), ("substeps", 1)):
-            value = getattr(self, field)
-            require(isinstance(value, int) and not isinstance(value, bool) and value >= low,
-                    "Conditions", field, f"must be an integer >= {low}, got {value!r}")
+        for field, low, high in (("delay_steps", 0, MAX_DELAY_STEPS),
+                                 ("substeps", 1, MAX_SUBSTEPS)):
+            check_integer("Conditions", field, getattr(self, field), low, high)
+        normalize_numbers(self, ("lag_tau", "slip_v", "slip_omega", "process_noise_v",
+                                 "process_noise_omega", "loc_noise_xy", "loc_noise_theta"),
+                          ("delay_steps", "substeps"))
 
 
 #: Named presets. ``"realistic"`` is the environment's default.
@@ -131,8 +146,10 @@ class InitialError:
     heading_max: float = 0.2
 
     def __post_init__(self) -> None:
-        for field in ("position_min", "position_max", "heading_max"):
-            check_nonnegative("InitialError", field, getattr(self, field))
+        for field, high in (("position_min", 1e3), ("position_max", 1e3),
+                            ("heading_max", math.pi)):
+            check_nonnegative("InitialError", field, getattr(self, field), high)
+        normalize_numbers(self, ("position_min", "position_max", "heading_max"))
         require(self.position_min <= self.position_max, "InitialError", "position_min",
                 f"must be <= position_max ({self.position_max}), got {self.position_min}")
         require(self.heading_max <= math.pi, "InitialError", "heading_max",

@@ -9,7 +9,7 @@ import warnings
 from collections.abc import Mapping
 from typing import Any
 
-from wmr_gym._validation import check_positive, require
+from wmr_gym._validation import check_positive, normalize_numbers, require
 from wmr_gym.actions import ACTION_MODES, ActionMap
 from wmr_gym.conditions import Conditions, InitialError, get_conditions, get_initial_error
 from wmr_gym.feasibility import check_feasibility
@@ -28,7 +28,10 @@ from wmr_gym.trajectories import (
     StopAndGoReference,
 )
 
-__all__ = ["TrackingConfig", "FAMILIES", "make_reference", "make_config"]
+__all__ = ["TrackingConfig", "FAMILIES", "MAX_STEPS", "make_reference", "make_config"]
+
+#: Most control periods in one episode (a week at 20 Hz is 1.2e7).
+MAX_STEPS = 10**7
 
 #: Reference families selectable by name; ``"random"`` draws a new one per episode.
 FAMILIES: Mapping[str, type] = {
@@ -135,6 +138,11 @@ class TrackingConfig:
         check_positive("env", "max_position_error", self.max_position_error)
         require(self.reference.duration >= self.dt, "env", "trajectory",
                 f"reference lasts {self.reference.duration} s, less than dt = {self.dt} s")
+        require(self.reference.duration / self.dt <= MAX_STEPS, "env", "dt",
+                f"an episode of {self.reference.duration} s at dt = {self.dt} s has "
+                f"{self.reference.duration / self.dt:.3g} control periods, more than "
+                f"{MAX_STEPS:.0e}")
+        normalize_numbers(self, ("dt", "residual_scale", "max_position_error"))
 
     @functools.cached_property
     def action_map(self) -> ActionMap:

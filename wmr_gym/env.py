@@ -2,73 +2,26 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym._jit import jit
 from wmr_gym.actions import ActionMap
 from wmr_gym.config import TrackingConfig, make_config
+from wmr_gym.front import (
+    action_space,
+    check_action,
+    check_env_options,
+    check_seed,
+    observation_space,
+    parse_reset_options,
+)
 from wmr_gym.observation import ObservationLayout
 from wmr_gym.simulator import TrackingSimulator
 
-__all__ = ["UnicycleTrackingEnv", "observation_space", "action_space", "check_action"]
-
-ENV_OPTIONS = ("trajectory", "conditions", "robot", "dt", "v_max", "omega_max", "action_mode",
-               "initial_error", "reward", "observation", "trajectory_kwargs", "residual_scale",
-               "max_position_error", "warn_infeasible")
-
-
-def observation_space(sim: TrackingSimulator) -> spaces.Box:
-    """The flat ``float32`` observation Box of a simulator (see the env docstring)."""
-    layout = sim.layout
-    v_b, w_b, p_b = sim.observation_bounds
-    high = np.zeros(layout.size, dtype=np.float64)
-    high[0:2] = sim.error_bound
-    high[2] = np.pi
-    high[layout.feedforward] = (v_b, w_b)
-    preview = high[layout.preview].reshape(-1, 3)
-    preview[:] = (p_b, p_b, np.pi)
-    high[layout.preview] = preview.ravel()
-    high[layout.previous_action] = 1.0
-    high = high.astype(np.float32)
-    return spaces.Box(-high, high, dtype=np.float32)
-
-
-def action_space() -> spaces.Box:
-    """The normalized action Box ``[-1, 1]^2`` (float32)."""
-    return spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-
-
-@jit
-def _finite_float64(a, out):  # pragma: no cover - compiled
-    """Copy ``a`` into ``out`` (float64) in one pass; whether all values are finite."""
-    finite = True
-    for j in range(a.size):
-        x = np.float64(a.flat[j])
-        out.flat[j] = x
-        finite &= math.isfinite(x)
-    return finite
-
-
-def check_action(action: ArrayLike, batch: tuple[int, ...] = ()) -> NDArray[np.float64]:
-    """Validate actions of shape ``(*batch, 2)``: ``ValueError`` if malformed or not finite."""
-    a = action if type(action) is np.ndarray else np.asarray(action)
-    if a.shape != (*batch, 2):
-        raise ValueError(f"action: expected shape {(*batch, 2)}, got {a.shape}")
-    if a.dtype in (np.float32, np.float64) and a.flags.c_contiguous:
-        out = np.empty(a.shape)  # one compiled pass instead of a conversion and a check
-        finite = _finite_float64(a, out)
-    else:
-        out = np.asarray(a, dtype=np.float64)
-        finite = bool(np.isfinite(out).all())
-    if not finite:
-        raise ValueError(f"action: must be finite, got {action!r}; the env state is unchanged")
-    return out
+__all__ = ["UnicycleTrackingEnv"]
 
 
 class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -168,10 +121,7 @@ class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
 
     def __init__(self, render_mode: str | None = None, **options: Any) -> None:
-        unknown = sorted(set(options) - set(ENV_OPTIONS))
-        if unknown:
-            raise ValueError(f"UnicycleTrackingEnv: unknown option(s) {unknown}; "
-                             f"valid options are {sorted(ENV_OPTIONS + ('render_mode',))}")
+        check_env_options("UnicycleTrackingEnv", options)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: must be one of {self.metadata['render_modes']} or "
                              f"None, got {render_mode!r}")
@@ -181,9 +131,10 @@ class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.sim = TrackingSimulator(self.config, 1)
         self.observation_space = observation_space(self.sim)
         self.action_space = action_space()
-        self._action = np.zeros((1, 2))
         self._row = np.zeros(1, dtype=np.int64)
         self._trail: list[NDArray[np.float64]] = []
+        self._started = False  # reset() has been called
+        self._ended = False  # the episode terminated or truncated
         self._renderer: Any = None
         #: Offset [m] of point B to draw, or ``None`` (set it to show point B).
         self.render_point_b: float | None = None
@@ -205,17 +156,11 @@ class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        seed = check_seed(seed)  # everything is checked before the generator is touched
+        pose = parse_reset_options(options)
         super().reset(seed=seed)
-        options = dict(options or {})
-        pose = options.pop("initial_pose", None)
-        if options:
-            raise ValueError(f"reset options: unknown key(s) {sorted(options)}; valid: "
-                             f"['initial_pose']")
-        if pose is not None:
-            pose = np.asarray(pose, dtype=np.float64)
-            if pose.shape != (3,):
-                raise ValueError(f"initial_pose: expected (x, y, theta), got shape {pose.shape}")
-        self.sim.reset(self._row, [self.np_random], None if pose is None else pose[None])
+        self.sim.reset(self._row, [self.np_random], pose)
+        self._started, self._ended = True, False
         self._trail = [self.sim.pose[0].copy()] if self.render_mode else []
         if self.render_mode == "human":
             self.render()
@@ -228,20 +173,25 @@ class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         Raises
         ------
         ValueError
-            If the action is not two finite numbers (the state is left untouched).
+            If the action is not two finite real numbers (the state is left untouched).
+        gymnasium.error.ResetNeeded
+            Before the first :meth:`reset`.
         """
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.size != 2 or not (math.isfinite(a[0]) and math.isfinite(a[1])):
-            check_action(action)  # raises with a precise message
-        self._action[0] = a
+        a = check_action(action)
+        if not self._started:
+            raise gym.error.ResetNeeded("step: call reset() before step()")
+        if self._ended:
+            gym.logger.warn("step() called after the episode ended (terminated or truncated); "
+                            "call reset(): the reference holds its last sample")
         sim = self.sim
-        sim.step(self._action, self._row)
+        sim.step(a.reshape(1, 2), self._row)
         if self.render_mode:
             self._trail.append(sim.pose[0].copy())
             if self.render_mode == "human":
                 self.render()
-        return (sim.obs[0].copy(), float(sim.reward[0]), bool(sim.terminated[0]),
-                bool(sim.truncated[0]), sim.info(0))
+        terminated, truncated = bool(sim.terminated[0]), bool(sim.truncated[0])
+        self._ended = terminated or truncated
+        return sim.obs[0].copy(), float(sim.reward[0]), terminated, truncated, sim.info(0)
 
     def action_to_command(self, action: ArrayLike) -> NDArray[np.float64]:
         """SI command ``(v, omega)`` that ``action`` maps to now (before saturation)."""

@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 
-from wmr_gym._validation import require
+from wmr_gym._validation import check_integer, normalize_numbers, require
 
-__all__ = ["ObservationConfig", "ObservationLayout"]
+__all__ = ["ObservationConfig", "ObservationLayout", "MAX_PREVIEW_STEPS", "MAX_PREVIEW_STRIDE"]
+
+#: Bounds with a sane use: 1000 preview poses (3000 numbers), 1000 periods apart.
+MAX_PREVIEW_STEPS = 1000
+MAX_PREVIEW_STRIDE = 1000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,10 +33,10 @@ class ObservationConfig:
     previous_action: bool = False
 
     def __post_init__(self) -> None:
-        for field, low in (("preview_steps", 0), ("preview_stride", 1)):
-            value = getattr(self, field)
-            require(isinstance(value, int) and not isinstance(value, bool) and value >= low,
-                    "ObservationConfig", field, f"must be an integer >= {low}, got {value!r}")
+        for field, low, high in (("preview_steps", 0, MAX_PREVIEW_STEPS),
+                                 ("preview_stride", 1, MAX_PREVIEW_STRIDE)):
+            check_integer("ObservationConfig", field, getattr(self, field), low, high)
+        normalize_numbers(self, ints=("preview_steps", "preview_stride"))
         require(isinstance(self.previous_action, bool), "ObservationConfig", "previous_action",
                 f"must be True or False, got {self.previous_action!r}")
 

@@ -22,7 +22,7 @@ import dataclasses
 import math
 
 from wmr_gym._jit import jit
-from wmr_gym._validation import check_positive, require
+from wmr_gym._validation import check_positive, is_real, normalize_numbers, require
 
 __all__ = ["RewardConfig", "reward_scalar", "REWARD_TERMS"]
 
@@ -53,10 +53,12 @@ class RewardConfig:
         check_positive("RewardConfig", "position_scale", self.position_scale)
         for field in ("heading_weight", "effort_weight", "smoothness_weight"):
             value = getattr(self, field)
-            require(isinstance(value, (int, float)) and 0 <= value <= 1, "RewardConfig", field,
+            require(is_real(value) and 0 <= value <= 1, "RewardConfig", field,
                     f"must be in [0, 1], got {value!r}")
         require(self.effort_weight + self.smoothness_weight <= 1, "RewardConfig",
                 "effort_weight", "effort_weight + smoothness_weight must be <= 1")
+        normalize_numbers(self, ("position_scale", "heading_weight", "effort_weight",
+                                 "smoothness_weight"))
 
 
 @jit

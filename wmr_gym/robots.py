@@ -13,9 +13,14 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from wmr_gym._validation import check_positive, coerce, require
+from wmr_gym._validation import check_positive, coerce, normalize_numbers, require
 
-__all__ = ["RobotProfile", "ROBOTS", "TURTLEBOT3_BURGER", "PIONEER_3DX", "get_robot"]
+__all__ = ["RobotProfile", "ROBOTS", "TURTLEBOT3_BURGER", "PIONEER_3DX", "PHYSICAL_FIELDS",
+           "get_robot"]
+
+#: Fields of a profile that a robot given as a mapping must name (or take from a preset).
+PHYSICAL_FIELDS = ("wheel_radius", "track_width", "wheel_speed_max", "v_max", "omega_max",
+                   "accel_max", "alpha_max")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,6 +72,7 @@ class RobotProfile:
             check_positive("RobotProfile", field, getattr(self, field), allow_inf=True)
         require(isinstance(self.name, str) and bool(self.name), "RobotProfile", "name",
                 "must be a non-empty string")
+        normalize_numbers(self, PHYSICAL_FIELDS)
 
     @property
     def wheel_linear_speed_max(self) -> float:
@@ -125,5 +131,15 @@ ROBOTS: Mapping[str, RobotProfile] = {
 
 
 def get_robot(robot: str | Mapping[str, Any] | RobotProfile) -> RobotProfile:
-    """Resolve a profile name, a mapping of fields or a :class:`RobotProfile`."""
+    """Resolve a profile name, a mapping of fields or a :class:`RobotProfile`.
+
+    A mapping gives every field of :data:`PHYSICAL_FIELDS`, or names a profile
+    under ``"preset"`` whose values fill the fields it leaves out: nothing is
+    taken silently from another robot.
+    """
+    if isinstance(robot, Mapping) and "preset" not in robot:
+        missing = [f for f in PHYSICAL_FIELDS if f not in robot]
+        if missing:
+            raise ValueError(f"robot: missing field(s) {missing}; give them all or start from "
+                             f"a profile with 'preset' (one of {sorted(ROBOTS)})")
     return coerce(RobotProfile, robot, ROBOTS, "robot")

@@ -32,10 +32,13 @@ from wmr_gym.state import (
     row_info,
 )
 
-__all__ = ["TrackingSimulator", "MAX_ENVS"]
+__all__ = ["TrackingSimulator", "MAX_ENVS", "MAX_TABLE_BYTES"]
 
 #: Most rows of one simulator (a bound with a sane use: 2^24 robots need GBs).
 MAX_ENVS = 1 << 24
+
+#: Most memory [bytes] for the reference tables of a distribution that is not streamed.
+MAX_TABLE_BYTES = 4 << 30
 
 #: ``sys.getrefcount`` of an output that only the simulator holds, in the loop
 #: of ``new_outputs``: its tuple of outputs, the loop's variable and the call's
@@ -79,6 +82,13 @@ class TrackingSimulator:
         self.streamed = isinstance(ref, StreamedDistribution)
         self.ref_mask = -1
         width = len(_kernel.REF_COLUMNS)
+        if not isinstance(ref, (Reference, StreamedDistribution)):  # a table per row
+            size = n * self._grid.size * width * 8
+            if size > MAX_TABLE_BYTES:
+                raise ValueError(
+                    f"num_envs: {n} rows of {type(ref).__name__} tables of {self._grid.size} "
+                    f"samples (duration / dt) need {size / 2**30:.1f} GiB, more than "
+                    f"{MAX_TABLE_BYTES / 2**30:.0f} GiB; use fewer rows or shorter episodes")
         if isinstance(ref, Reference):
             self.ref_table = _kernel.kernel_table(ref.sample(self._grid).reshape(1, -1, 5))
         elif self.streamed:  # the smallest power of two that holds k .. k + 1 + horizon

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import numbers
 from typing import Any
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -14,7 +16,14 @@ from wmr_gym._jit import jit
 from wmr_gym._random import GeneratorBank
 from wmr_gym.actions import ActionMap
 from wmr_gym.config import TrackingConfig, make_config
-from wmr_gym.env import ENV_OPTIONS, action_space, check_action, observation_space
+from wmr_gym.front import (
+    action_space,
+    check_action,
+    check_env_options,
+    check_seed,
+    observation_space,
+    parse_reset_options,
+)
 from wmr_gym.observation import ObservationLayout
 from wmr_gym.simulator import TrackingSimulator
 
@@ -66,10 +75,11 @@ class UnicycleTrackingVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, autoreset_mode: AutoresetMode | str =
                  AutoresetMode.NEXT_STEP, render_mode: str | None = None,
                  **options: Any) -> None:
-        unknown = sorted(set(options) - set(ENV_OPTIONS))
-        if unknown:
-            raise ValueError(f"UnicycleTrackingVectorEnv: unknown option(s) {unknown}; "
-                             f"valid options are {sorted(ENV_OPTIONS)}")
+        check_env_options("UnicycleTrackingVectorEnv", options)
+        if not (isinstance(num_envs, numbers.Integral) and not isinstance(num_envs, bool)
+                and num_envs >= 1):
+            raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
+        num_envs = int(num_envs)
         names = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
                  "disabled": AutoresetMode.DISABLED}
         mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else names.get(
@@ -94,6 +104,7 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._bank = GeneratorBank([seeding.np_random()[0] for _ in range(num_envs)])
         self._needs_reset = np.zeros(num_envs, dtype=bool)
+        self._started = False  # reset() has been called
         self._renderer: Any = None
 
     @property
@@ -124,22 +135,16 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         rows or ``(num_envs, 3)`` poses.
         """
         n = self.num_envs
-        if seed is not None:
-            seeds = [seed + i for i in range(n)] if isinstance(seed, int) else list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"seed: expected {n} seeds, got {len(seeds)}")
+        seeds = check_seed(seed, n)  # everything is checked before a generator changes
+        pose = parse_reset_options(options, n)
+        if seeds is not None:
+            seeds = [seeds + i for i in range(n)] if isinstance(seeds, int) else seeds
             self._bank = GeneratorBank([seeding.np_random(s)[0] for s in seeds])
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
-        options = dict(options or {})
-        pose = options.pop("initial_pose", None)
-        if options:
-            raise ValueError(f"reset options: unknown key(s) {sorted(options)}; valid: "
-                             f"['initial_pose']")
-        if pose is not None:
-            pose = np.broadcast_to(np.asarray(pose, dtype=np.float64), (n, 3))
         self.sim.new_outputs()
         self.sim.reset(self.sim.all_rows, self._bank, pose)
         self._needs_reset[:] = False
+        self._started = True
         return self.sim.obs, self._infos()
 
     def _infos(self) -> dict[str, Any]:
@@ -160,9 +165,13 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         Raises
         ------
         ValueError
-            If ``actions`` is not ``(num_envs, 2)`` finite numbers (nothing is stepped).
+            If ``actions`` is not ``(num_envs, 2)`` finite real numbers (nothing is stepped).
+        gymnasium.error.ResetNeeded
+            Before the first :meth:`reset`.
         """
         acts = check_action(actions, (self.num_envs,))
+        if not self._started:
+            raise ResetNeeded("step: call reset() before step()")
         sim = self.sim
         sim.new_outputs()  # the arrays returned below are not written again
         live, done_rows = (_partition(self._needs_reset)

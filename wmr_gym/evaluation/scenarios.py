@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from collections.abc import Mapping
 from typing import Any
 
-from wmr_gym._validation import from_mapping, require
+from wmr_gym._validation import check_integer, check_positive, from_mapping, require
+from wmr_gym.conditions import get_conditions, get_initial_error
 from wmr_gym.config import FAMILIES
+from wmr_gym.robots import get_robot
 
 __all__ = ["Scenario", "SUITES", "get_suite", "scenario_from_dict"]
 
@@ -59,11 +62,39 @@ class Scenario:
     omega_max: float | None = None
 
     def __post_init__(self) -> None:
-        require(self.trajectory in FAMILIES, "Scenario", "trajectory",
-                f"unknown family {self.trajectory!r}; choose from {sorted(FAMILIES)}")
-        require(isinstance(self.episodes, int) and self.episodes >= 1, "Scenario", "episodes",
-                f"must be an integer >= 1, got {self.episodes!r}")
-        require(self.duration > 0, "Scenario", "duration", f"must be > 0, got {self.duration}")
+        # everything a suite run would fail on later is checked here, at construction
+        require(isinstance(self.name, str) and bool(self.name), "Scenario", "name",
+                f"must be a non-empty string, got {self.name!r}")
+        require(isinstance(self.trajectory, str) and self.trajectory in FAMILIES, "Scenario",
+                "trajectory", f"unknown family {self.trajectory!r}; choose from "
+                f"{sorted(FAMILIES)}")
+        check_integer("Scenario", "episodes", self.episodes, 1, 1 << 20)
+        check_positive("Scenario", "duration", self.duration)
+        check_positive("Scenario", "dt", self.dt)
+        for field in ("v_max", "omega_max"):
+            if getattr(self, field) is not None:
+                check_positive("Scenario", field, getattr(self, field))
+        for field, resolve in (("conditions", get_conditions),
+                               ("initial_error", get_initial_error), ("robot", get_robot)):
+            try:
+                resolve(getattr(self, field))
+            except ValueError as exc:
+                raise ValueError(f"Scenario.{field}: {exc}") from None
+        require(isinstance(self.trajectory_kwargs, Mapping), "Scenario", "trajectory_kwargs",
+                f"must be a dict, got {type(self.trajectory_kwargs).__name__}")
+        require(isinstance(self.gains, Mapping), "Scenario", "gains",
+                f"must be a dict of policy name to gains, got {type(self.gains).__name__}")
+        from wmr_gym.controllers import BASELINES  # the controllers import the env, not this
+
+        for policy, gains in self.gains.items():
+            require(policy in BASELINES, "Scenario", "gains",
+                    f"unknown policy {policy!r}; choose from {sorted(BASELINES)}")
+            names = _gain_names(BASELINES[policy])
+            unknown = sorted(set(gains) - set(names))
+            require(not unknown, "Scenario", "gains",
+                    f"unknown gain(s) {unknown} of {policy!r}; valid: {sorted(names)}")
+        require(isinstance(self.point_b, bool), "Scenario", "point_b",
+                f"must be True or False, got {self.point_b!r}")
 
     def env_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of the env for this scenario.
@@ -78,6 +109,12 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+def _gain_names(cls: type) -> tuple[str, ...]:
+    """The gains of a controller class: its constructor's keyword arguments."""
+    params = inspect.signature(cls.__init__).parameters
+    return tuple(p for p in params if p not in ("self", "layout", "action_map"))
 
 
 def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:

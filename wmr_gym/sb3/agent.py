@@ -135,24 +135,42 @@ def load_agent(path: str | Path, model: str = "best_model", name: str | None = N
     FileNotFoundError
         If the directory, its ``config.json``, the model file or (for a model
         trained with ``VecNormalize``) its statistics are missing.
+    ValueError
+        If one of those files is damaged or truncated (the message names it).
     """
     path = Path(path)
     cfg_file = path / "config.json"
     if not cfg_file.is_file():
         raise FileNotFoundError(f"{cfg_file}: no agent config (train with agents/train.py)")
-    config = json.loads(cfg_file.read_text())
+    try:
+        config = json.loads(cfg_file.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{cfg_file}: not a readable agent config ({exc})") from None
+    if not isinstance(config, dict):
+        raise ValueError(f"{cfg_file}: expected a JSON object, got {type(config).__name__}")
     algo = config.get("algo")
     if algo not in ALGORITHMS:
         raise ValueError(f"{cfg_file}: algo must be one of {ALGORITHMS}, got {algo!r}")
     zip_file = path / f"{model}.zip"
     if not zip_file.is_file():
         raise FileNotFoundError(f"{zip_file}: no such model in {path}")
-    sb3_model = _algorithms()[algo].load(zip_file, device="cpu")
+    try:
+        sb3_model = _algorithms()[algo].load(zip_file, device="cpu")
+    except Exception as exc:  # a truncated or foreign zip fails deep inside SB3 and torch
+        raise ValueError(f"{zip_file}: not a loadable {algo} model, the file may be truncated "
+                         f"({type(exc).__name__}: {exc})") from exc
     stats = companion_path(zip_file)
     vec_normalize = None
     if stats.is_file():
-        with stats.open("rb") as fh:
-            vec_normalize = pickle.load(fh)
+        try:
+            with stats.open("rb") as fh:
+                vec_normalize = pickle.load(fh)
+        except Exception as exc:  # pickle raises many kinds for a damaged file
+            raise ValueError(f"{stats}: not loadable normalization statistics, the file may "
+                             f"be truncated ({type(exc).__name__}: {exc})") from exc
+        if not hasattr(vec_normalize, "normalize_obs"):
+            raise ValueError(f"{stats}: holds a {type(vec_normalize).__name__}, not VecNormalize "
+                             f"statistics")
         vec_normalize.training = False
     elif config.get("hyperparams", {}).get("normalize", False) not in (False, None):
         raise FileNotFoundError(f"{stats}: the agent was trained with VecNormalize but its "

@@ -19,6 +19,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
+from wmr_gym.front import check_action
 from wmr_gym.vector_env import UnicycleTrackingVectorEnv
 
 try:  # the rl extra
@@ -118,8 +119,9 @@ class SB3VecEnv(VecEnv):
         """Step all rows; finished rows are reset in the same call."""
         if self._actions is None:
             raise RuntimeError("step_wait called before step_async")
-        acts = self._actions.reshape(self.num_envs, -1)
-        self._actions = None
+        # every group's actions are checked before any group steps: a bad row leaves all as is
+        actions, self._actions = self._actions, None
+        acts = check_action(actions, (self.num_envs,))
         results = [g.step(acts[rows]) for g, rows in zip(self.groups, self._slices, strict=True)]
         obs = np.concatenate([r[0] for r in results])
         rewards = np.concatenate([r[1] for r in results]).astype(np.float32)
