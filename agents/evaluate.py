@@ -16,7 +16,8 @@ import sys
 from pathlib import Path
 
 from wmr_gym.controllers import BASELINES
-from wmr_gym.evaluation.report import generate_report, resolve_inputs
+from wmr_gym.evaluation.report import REPORT_KIND, generate_report, resolve_inputs
+from wmr_gym.outputs import check_output_dir
 
 HERE = Path(__file__).resolve().parent
 
@@ -30,10 +31,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policies", nargs="+", default=list(BASELINES),
                         help="baselines to compare with")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=HERE / "report")
+    parser.add_argument("--out", type=Path, default=HERE / "report",
+                        help="report folder: new, empty or a report written before (replaced "
+                             "atomically; a folder with other files is refused)")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     try:  # validate everything before any work starts
+        check_output_dir(args.out, REPORT_KIND)
         policies, suites = resolve_inputs(args.suites, args.policies, args.agents, args.model)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))

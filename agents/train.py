@@ -33,7 +33,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--algo", required=True, choices=ALGORITHMS)
     parser.add_argument("--conf", type=Path, help="YAML file (default agents/hyperparams/ALGO.yml)")
     parser.add_argument("--env", default=ENV_ID, help="entry of the file")
-    parser.add_argument("--out", type=Path, help="run directory (default agents/runs/ALGO)")
+    parser.add_argument("--out", type=Path, help="run directory (default agents/runs/ALGO): new "
+                        "or empty, or the run that --resume continues")
     parser.add_argument("--n-timesteps", type=int, help="override the file's n_timesteps")
     parser.add_argument("--n-envs", type=int, help="override the file's n_envs")
     parser.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
@@ -57,7 +58,13 @@ def main(argv: list[str] | None = None) -> int:
     import yaml
 
     from wmr_gym.sb3.hyperparams import parse_hyperparams, read_hyperparams
-    from wmr_gym.sb3.training import train
+    from wmr_gym.sb3.training import check_run_dir, train
+
+    out = args.out or HERE / "runs" / args.algo
+    try:  # before any work: an existing run is continued with --resume, never overwritten
+        check_run_dir(out, args.resume)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
 
     torch.set_num_threads(args.threads)
     numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
@@ -81,7 +88,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.n_envs:
         entry["n_envs"] = args.n_envs
     spec = parse_hyperparams(entry)
-    out = args.out or HERE / "runs" / args.algo
     command = "python " + " ".join(shlex.quote(a) for a in [sys.argv[0], *(argv or sys.argv[1:])])
     config = train(args.algo, spec, out, seed=args.seed, source=str(conf), resume=args.resume,
                    eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,

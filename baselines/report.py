@@ -18,7 +18,8 @@ import sys
 from pathlib import Path
 
 from wmr_gym.controllers import BASELINES
-from wmr_gym.evaluation.report import generate_report, resolve_inputs
+from wmr_gym.evaluation.report import REPORT_KIND, generate_report, resolve_inputs
+from wmr_gym.outputs import check_output_dir
 
 HERE = Path(__file__).resolve().parent
 PRETRAINED = HERE.parent / "agents" / "pretrained"
@@ -41,11 +42,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="agent directories (default: every one in agents/pretrained)")
     parser.add_argument("--no-agents", action="store_true", help="baselines only")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=HERE / "report")
+    parser.add_argument("--out", type=Path, default=HERE / "report",
+                        help="report folder: new, empty or a report written before (replaced "
+                             "atomically; a folder with other files is refused)")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     dirs = [] if args.no_agents else (args.agents or pretrained_agents())
     try:  # validate everything before any work starts
+        check_output_dir(args.out, REPORT_KIND)
         policies, suites = resolve_inputs(args.suites, args.policies, dirs)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))

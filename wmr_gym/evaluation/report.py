@@ -12,8 +12,6 @@ import csv
 import json
 import os
 import platform
-import shutil
-import tempfile
 import time
 from collections import defaultdict
 from collections.abc import Mapping, Sequence
@@ -35,8 +33,13 @@ from wmr_gym.evaluation.figures import (
 from wmr_gym.evaluation.harness import PolicyFactory, Trace, baseline_factories, run_suite
 from wmr_gym.evaluation.metrics import METRICS, median_ci
 from wmr_gym.evaluation.scenarios import Scenario, get_suite
+from wmr_gym.outputs import check_output_dir, replace_output_dir
 
-__all__ = ["agent_comparison", "generate_report", "mean_table", "resolve_inputs", "table"]
+__all__ = ["REPORT_KIND", "agent_comparison", "generate_report", "mean_table", "resolve_inputs",
+           "table"]
+
+#: The kind of output folder a report is (:mod:`wmr_gym.outputs`).
+REPORT_KIND = "report"
 
 Rows = Sequence[Mapping[str, Any]]
 
@@ -235,29 +238,25 @@ def generate_report(policies: Mapping[str, PolicyFactory], suites: Mapping[str, 
                     title: str = "Evaluation report", command: str = "") -> dict[str, float]:
     """Run every suite for every policy and write the report into ``out``.
 
+    ``out`` must be new, empty or a report that this function wrote (checked
+    before any work, see :func:`wmr_gym.outputs.check_output_dir`); the old
+    report is replaced atomically and survives any failure of the new run.
+
     Returns
     -------
     dict
         Wall time [s] of each suite.
     """
-    out = Path(out).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".report-", dir=out.parent))
-    try:
-        timings: dict[str, float] = {}
-        all_rows: list[dict[str, Any]] = []
-        traces: dict[tuple[str, str], Trace] = {}
-        for name, scenarios in suites.items():
-            t0 = time.perf_counter()
-            rows, tr = run_suite(policies, scenarios, seed, suite=name, progress=progress)
-            timings[name] = time.perf_counter() - t0
-            all_rows += rows
-            traces.update(tr)
-        write_report(tmp, all_rows, traces, policies, timings, suites, seed, title, command)
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+    out = check_output_dir(out, REPORT_KIND)  # before any work
+    timings: dict[str, float] = {}
+    all_rows: list[dict[str, Any]] = []
+    traces: dict[tuple[str, str], Trace] = {}
+    for name, scenarios in suites.items():
+        t0 = time.perf_counter()
+        rows, tr = run_suite(policies, scenarios, seed, suite=name, progress=progress)
+        timings[name] = time.perf_counter() - t0
+        all_rows += rows
+        traces.update(tr)
+    replace_output_dir(out, REPORT_KIND, lambda folder: write_report(
+        folder, all_rows, traces, policies, timings, suites, seed, title, command))
     return timings

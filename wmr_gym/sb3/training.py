@@ -26,6 +26,7 @@ import numpy as np
 from wmr_gym import ENV_ID
 from wmr_gym.evaluation.harness import run_episodes
 from wmr_gym.evaluation.scenarios import Scenario
+from wmr_gym.outputs import atomic_path, atomic_write_text
 from wmr_gym.sb3.agent import ALGORITHMS, Agent, _algorithms, companion_path
 from wmr_gym.sb3.hyperparams import TrainingSpec
 from wmr_gym.sb3.vec_env import make_sb3_vec_env
@@ -138,9 +139,9 @@ class HeldOutEvalCallback(BaseCallback):
             writer.writerow(row)
         if row["position_rmse_median"] < self.best:
             self.best = row["position_rmse_median"]
-            self.model.save(self.out_dir / "best_model.zip")
+            _save_model(self.model, self.out_dir / "best_model.zip")
             if vn is not None:
-                vn.save(str(companion_path(self.out_dir / "best_model.zip")))
+                _save_stats(vn, companion_path(self.out_dir / "best_model.zip"))
         if self.verbose:
             print(f"[eval] {row['timesteps']} steps: median position RMSE "
                   f"{row['position_rmse_median']:.4f} m (best {self.best:.4f}), "
@@ -166,6 +167,50 @@ def _versions() -> dict[str, str]:
             "gymnasium": gymnasium.__version__, "numpy": np.__version__}
 
 
+def _save_model(model: Any, path: Path) -> None:
+    """``model.save`` to ``path`` (a ``.zip``) atomically."""
+    with atomic_path(path, suffix=".zip") as tmp:
+        model.save(tmp)
+
+
+def _save_stats(vec_normalize: Any, path: Path) -> None:
+    """``VecNormalize.save`` to ``path`` atomically."""
+    with atomic_path(path, suffix=".pkl") as tmp:
+        vec_normalize.save(str(tmp))
+
+
+def check_run_dir(out_dir: str | Path, resume: str | Path | None = None) -> Path:
+    """Check the run directory of :func:`train` before any work.
+
+    A run goes into a new or empty directory; an existing run is continued
+    only by resuming one of its own checkpoints (``resume`` inside it). A
+    directory that holds anything else is refused: nothing is overwritten.
+
+    Raises
+    ------
+    ValueError
+        If ``out_dir`` is a file, or a non-empty directory that ``resume`` does
+        not continue.
+    FileNotFoundError
+        If ``resume`` is given and is not a file.
+    """
+    out = Path(out_dir).resolve()
+    if resume is not None and not Path(resume).is_file():
+        raise FileNotFoundError(f"resume: no checkpoint at {resume}")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out_dir: {out} is a file, not a run directory")
+    if out.is_dir() and any(out.iterdir()):
+        if resume is None:
+            raise ValueError(f"out_dir: {out} is not empty (it holds "
+                             f"{sorted(p.name for p in out.iterdir())[:3]}...); continue that "
+                             f"run with --resume CHECKPOINT or choose another directory")
+        if out not in Path(resume).resolve().parents:
+            raise ValueError(f"out_dir: {out} is not empty, and the checkpoint {resume} is not "
+                             f"one of its own; resume into the run directory that holds it or "
+                             f"into a new directory")
+    return out
+
+
 def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
           resume: str | Path | None = None, eval_freq: int | None = None,
           eval_episodes: int = 8, checkpoint_freq: int | None = None,
@@ -182,7 +227,8 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         ``env_kwargs["conditions"]`` trains on a mixture.
     out_dir : str or Path
         Run directory: ``model.zip``, ``vecnormalize.pkl``, ``best_model*``,
-        ``checkpoints/``, ``evaluations.csv``, ``config.json``, ``tb/``.
+        ``checkpoints/``, ``evaluations.csv``, ``config.json``, ``tb/``. New or
+        empty, or the run that ``resume`` continues (:func:`check_run_dir`).
     seed : int
         Seed of the algorithm and of the first reset.
     resume : path, optional
@@ -211,7 +257,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         raise ValueError(f"algo: must be one of {ALGORITHMS}, got {algo!r}")
     if algo == "ppo" and spec.noise is not None:
         raise ValueError("noise_type: action noise is for off-policy algorithms (sac, td3)")
-    out = Path(out_dir)
+    out = check_run_dir(out_dir, resume)  # before any work: never overwrite another run
     out.mkdir(parents=True, exist_ok=True)
     env_kwargs = dict(spec.env_kwargs)
     conditions = env_kwargs.pop("conditions", "realistic")
@@ -259,7 +305,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         "held_out_scenarios": [s.name for s in scenarios], "versions": _versions(),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores",
     }
-    (out / "config.json").write_text(json.dumps(config, indent=2, default=str))
+    atomic_write_text(out / "config.json", json.dumps(config, indent=2, default=str))
     evaluator = HeldOutEvalCallback(scenarios, eval_freq, out, config["env_kwargs"],
                                     verbose=verbose)
     budget = TimeBudgetCallback(max_seconds if max_seconds else float("inf"))
@@ -272,16 +318,16 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     seconds = time.perf_counter() - t0
     last = evaluator.history[-1] if evaluator.history else None
     final = last if last and last["timesteps"] == model.num_timesteps else evaluator.evaluate()
-    model.save(out / "model.zip")
+    _save_model(model, out / "model.zip")
     vn = model.get_vec_normalize_env()
     if vn is not None:
-        vn.save(str(companion_path(out / "model.zip")))
+        _save_stats(vn, companion_path(out / "model.zip"))
     config.update({
         "trained_timesteps": int(model.num_timesteps), "train_seconds": round(seconds, 1),
         "stopped_by_time_budget": budget.stopped,
         "steps_per_second": round((model.num_timesteps - done) / max(seconds, 1e-9), 1),
         "best_held_out_rmse_median": evaluator.best, "final_held_out": final,
     })
-    (out / "config.json").write_text(json.dumps(config, indent=2, default=str))
+    atomic_write_text(out / "config.json", json.dumps(config, indent=2, default=str))
     venv.close()
     return config

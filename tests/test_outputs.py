@@ -1,0 +1,145 @@
+"""Output folders: nothing a user owns is lost, and an old output survives any
+failure of the run that replaces it."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from wmr_gym import outputs
+from wmr_gym.outputs import MANIFEST, check_output_dir, replace_output_dir
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _write(folder, names=("report.md", "results.csv")):
+    for name in names:
+        (folder / name).write_text(name)
+
+
+def test_new_and_empty_folders_are_accepted(tmp_path):
+    assert check_output_dir(tmp_path / "new", "report") == (tmp_path / "new").resolve()
+    (tmp_path / "empty").mkdir()
+    check_output_dir(tmp_path / "empty", "report")
+
+
+def test_files_and_foreign_folders_are_refused(tmp_path):
+    (tmp_path / "file").write_text("mine")
+    with pytest.raises(ValueError, match="is a file"):
+        check_output_dir(tmp_path / "file", "report")
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("precious")
+    with pytest.raises(ValueError, match="did not write .*thesis.tex"):
+        replace_output_dir(mine, "report", _write)
+    assert (mine / "thesis.tex").read_text() == "precious"
+
+
+def test_an_output_is_replaced_but_files_added_to_it_are_refused(tmp_path):
+    out = tmp_path / "report"
+    replace_output_dir(out, "report", _write)
+    manifest = json.loads((out / MANIFEST).read_text())
+    assert manifest["kind"] == "report" and manifest["files"] == ["report.md", "results.csv"]
+    replace_output_dir(out, "report", lambda f: _write(f, ("report.md",)))
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "report.md"]
+    (out / "notes.txt").write_text("my notes")
+    with pytest.raises(ValueError, match="notes.txt"):
+        replace_output_dir(out, "report", _write)
+    assert (out / "notes.txt").read_text() == "my notes"
+    with pytest.raises(ValueError, match="did not write"):
+        check_output_dir(out, "evaluation")  # another kind
+
+
+def test_old_output_survives_a_failing_run_and_a_failing_swap(tmp_path, monkeypatch):
+    out = tmp_path / "report"
+    replace_output_dir(out, "report", _write)
+
+    def broken(folder):
+        (folder / "report.md").write_text("half")
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(OSError, match="No space"):
+        replace_output_dir(out, "report", broken)
+    assert (out / "report.md").read_text() == "report.md"
+    real = os.replace
+
+    def failing_replace(src, dst):  # the final move fails, as on a full disk
+        if Path(dst) == out and ".tmp-" in str(src):
+            raise OSError(28, "No space left on device")
+        return real(src, dst)
+
+    monkeypatch.setattr(outputs.os, "replace", failing_replace)
+    with pytest.raises(OSError, match="No space"):
+        replace_output_dir(out, "report", lambda f: _write(f, ("new.md",)))
+    assert (out / "report.md").read_text() == "report.md"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]  # no debris
+
+
+def test_a_killed_run_is_cleaned_up_by_the_next(tmp_path):
+    out = tmp_path / "report"
+    script = (f"import os, pathlib, signal; from wmr_gym.outputs import replace_output_dir\n"
+              f"def w(folder):\n"
+              f"    (folder / 'report.md').write_text('x')\n"
+              f"    os.kill(os.getpid(), signal.SIGKILL)\n"
+              f"replace_output_dir({str(out)!r}, 'report', w)\n")
+    proc = subprocess.run([sys.executable, "-c", script], cwd=ROOT)
+    assert proc.returncode == -9
+    left = [p.name for p in tmp_path.iterdir()]
+    assert len(left) == 1 and left[0].startswith(".report.tmp-")
+    replace_output_dir(out, "report", _write)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_a_run_killed_between_the_renames_gets_its_old_output_back(tmp_path):
+    out = tmp_path / "report"
+    replace_output_dir(out, "report", _write)
+    old = tmp_path / ".report.old-abc"
+    os.replace(out, old)  # what a kill right after the first rename leaves
+    replace_output_dir(out, "report", lambda f: _write(f, ("report.md",)))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_report_script_refuses_a_foreign_out_before_any_work(tmp_path):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "data.csv").write_text("1,2")
+    for script in ("baselines/report.py", "agents/evaluate.py"):
+        args = [sys.executable, script, "--out", str(mine), "--suites", "caveats"]
+        if script.startswith("agents"):
+            args.insert(2, "agents/pretrained/ppo")
+        proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, proc.stderr
+        assert "did not write" in proc.stderr and "Traceback" not in proc.stderr
+        assert (mine / "data.csv").read_text() == "1,2"
+    (tmp_path / "file.txt").write_text("x")
+    proc = subprocess.run([sys.executable, "baselines/report.py", "--out",
+                           str(tmp_path / "file.txt")], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2 and "is a file" in proc.stderr
+
+
+def test_training_refuses_an_existing_run_without_resume(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from wmr_gym.sb3.training import check_run_dir
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "model.zip").write_text("an earlier run")
+    with pytest.raises(ValueError, match="not empty.*--resume"):
+        check_run_dir(run)
+    other = tmp_path / "other.zip"
+    other.write_text("x")
+    with pytest.raises(ValueError, match="not one of its own"):
+        check_run_dir(run, other)
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        check_run_dir(tmp_path / "new", tmp_path / "missing.zip")
+    (run / "checkpoints").mkdir()
+    (run / "checkpoints" / "rl_model_8_steps.zip").write_text("x")
+    check_run_dir(run, run / "checkpoints" / "rl_model_8_steps.zip")
+    proc = subprocess.run([sys.executable, "agents/train.py", "--algo", "ppo", "--out",
+                           str(run)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "not empty" in proc.stderr
+    assert (run / "model.zip").read_text() == "an earlier run"

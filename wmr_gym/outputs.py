@@ -1,0 +1,183 @@
+"""Output folders that never lose a user's files.
+
+Every folder that a wmr-gym script writes as a whole (a report, an evaluation)
+holds a manifest, :data:`MANIFEST`, naming what kind of output it is and every
+file in it. The rules:
+
+* :func:`check_output_dir` runs before any work: the target is a new or empty
+  folder, or one of our outputs of the same kind that holds only the files
+  its manifest lists. Anything else (a file, a folder of the user's, an
+  output with files added by hand) is refused, naming the first such file.
+* :func:`replace_output_dir` builds the new output in a temporary folder
+  beside the target and swaps it in by two renames; if anything fails, the
+  old output is where it was. Temporary folders of runs that were killed
+  (``SIGKILL``) are recognised by their manifest and owner's process id and
+  removed by the next run for the same target.
+* :func:`atomic_write_text` replaces one file through a temporary file and
+  :func:`os.replace`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+__all__ = ["MANIFEST", "check_output_dir", "replace_output_dir", "atomic_write_text",
+           "atomic_path", "clean_stale_temporaries"]
+
+#: The manifest of an output folder (JSON: ``kind``, ``files``, ``pid``).
+MANIFEST = ".wmr-gym-output.json"
+
+_TMP = ".tmp-"
+_OLD = ".old-"
+
+
+def _read_manifest(folder: Path) -> dict[str, Any] | None:
+    try:
+        data = json.loads((folder / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and isinstance(data.get("files"), list) else None
+
+
+def _listing(folder: Path) -> list[str]:
+    """Files below ``folder``, relative, the manifest excluded."""
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
+                  if p.is_file() or p.is_symlink()
+                  if p.name != MANIFEST or p.parent != folder)
+
+
+def check_output_dir(path: str | Path, kind: str, what: str = "--out") -> Path:
+    """Check that ``path`` may receive an output of ``kind``; returns it resolved.
+
+    Raises
+    ------
+    ValueError
+        If ``path`` is a file, a folder that is not an output of ``kind``, or
+        one with files that its manifest does not list (named in the message).
+    """
+    out = Path(path).resolve()
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{what}: {out} is a file, not a folder")
+    if out.is_dir():
+        present = _listing(out)
+        if present:
+            manifest = _read_manifest(out)
+            if manifest is None or manifest.get("kind") != kind:
+                raise ValueError(f"{what}: {out} holds files that wmr-gym did not write "
+                                 f"(e.g. {present[0]!r}); choose a new or empty folder")
+            extra = sorted(set(present) - set(manifest["files"]))
+            if extra:
+                raise ValueError(f"{what}: {out} holds {extra[0]!r}, which is not part of the "
+                                 f"{kind} written there; move it away or choose another folder")
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK):
+        raise ValueError(f"{what}: {parent} is not writable")
+    return out
+
+
+def _alive(pid: Any) -> bool:
+    if not isinstance(pid, int) or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def clean_stale_temporaries(out: Path) -> list[Path]:
+    """Remove the temporary folders that killed runs left beside ``out``: ours
+    (they hold a manifest) whose owner process is gone. Returns them."""
+    removed = []
+    for tmp in out.parent.glob(f".{out.name}{_TMP}*"):
+        manifest = _read_manifest(tmp)
+        if tmp.is_dir() and manifest is not None and not _alive(manifest.get("pid")):
+            shutil.rmtree(tmp, ignore_errors=True)
+            removed.append(tmp)
+    for old in out.parent.glob(f".{out.name}{_OLD}*"):
+        if old.is_dir() and not any(old.iterdir()):  # an empty placeholder
+            old.rmdir()
+            removed.append(old)
+            continue
+        manifest = _read_manifest(old)
+        if old.is_dir() and manifest is not None and not _alive(manifest.get("pid")):
+            if out.exists():
+                shutil.rmtree(old, ignore_errors=True)
+            else:  # killed between the two renames: the old output goes back
+                os.replace(old, out)
+            removed.append(old)
+    return removed
+
+
+def _write_manifest(folder: Path, kind: str, pid: int) -> None:
+    data = {"kind": kind, "files": _listing(folder), "pid": pid,
+            "written_by": "wmr-gym (delete the folder as a whole)"}
+    (folder / MANIFEST).write_text(json.dumps(data, indent=1))
+
+
+def replace_output_dir(path: str | Path, kind: str, write: Callable[[Path], Any]) -> Any:
+    """Call ``write(folder)`` on a new temporary folder and swap it in for ``path``.
+
+    ``path`` must pass :func:`check_output_dir` (checked again here). The old
+    output survives any failure of ``write`` or of the swap. Returns what
+    ``write`` returns.
+    """
+    out = check_output_dir(path, kind)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    clean_stale_temporaries(out)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}{_TMP}", dir=out.parent))
+    try:
+        _write_manifest(tmp, kind, os.getpid())  # marks the temporary folder as ours
+        result = write(tmp)
+        _write_manifest(tmp, kind, 0)
+        check_output_dir(out, kind)  # nothing of the user's appeared meanwhile
+        old = None
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}{_OLD}", dir=out.parent))
+            os.replace(out, old)  # old is empty: the rename replaces it
+        try:
+            os.replace(tmp, out)
+        except BaseException:
+            if old is not None:
+                os.replace(old, out)
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return result
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path, suffix: str = "") -> Iterator[Path]:
+    """A temporary path beside ``path`` (ending in ``suffix``) that replaces
+    ``path`` when the block ends without an error, and is removed otherwise."""
+    target = Path(path)
+    fd, name = tempfile.mkstemp(prefix=f".{target.name}{_TMP}", suffix=suffix,
+                                dir=target.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Replace the file ``path`` by ``text`` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
