@@ -189,9 +189,9 @@ class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._trail.append(sim.pose[0].copy())
             if self.render_mode == "human":
                 self.render()
-        terminated, truncated = bool(sim.terminated[0]), bool(sim.truncated[0])
-        self._ended = terminated or truncated
-        return sim.obs[0].copy(), float(sim.reward[0]), terminated, truncated, sim.info(0)
+        result = sim.row_result(0)
+        self._ended = result[2] or result[3]
+        return result
 
     def action_to_command(self, action: ArrayLike) -> NDArray[np.float64]:
         """SI command ``(v, omega)`` that ``action`` maps to now (before saturation)."""

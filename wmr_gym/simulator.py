@@ -97,6 +97,7 @@ class TrackingSimulator:
         else:
             self.ref_table = np.zeros((n, self._grid.size, width))
         self.emitter = ref.stream_emitter if self.streamed else _kernel.no_stream
+        self._step_kernel = _kernel.step_kernel(self.emitter)
         self.streams = np.zeros((n, ref.stream_state_size) if self.streamed else (1, 0))
         self.ref_u = np.zeros((n, 0 if isinstance(ref, Reference) else ref.n_uniforms))
         if self.streamed:
@@ -241,8 +242,9 @@ class TrackingSimulator:
         Results are left in ``obs``, ``reward``, ``terminated``, ``truncated``,
         ``command``, ``executed``, ``error`` and ``terms``.
         """
-        _kernel.step_rows(self.all_rows if rows is None else rows, *self.kernel_arguments(actions),
-                          emitter=self.emitter)
+        rows = self.all_rows if rows is None else rows
+        self._step_kernel(rows.size, rows, actions, self._st, self.ref_table, self.streams,
+                          self.n_steps, self.params, self._out)
 
     def kernel_arguments(self, actions: NDArray[Any]) -> tuple[Any, ...]:
         """The arguments of :func:`wmr_gym._kernel.step_rows` after ``rows``."""
@@ -263,6 +265,14 @@ class TrackingSimulator:
         r = 0 if self.ref_table.shape[0] == 1 else self.all_rows[rows]
         return self.ref_table[r, k, :5]
 
+    def row_result(self, i: int) -> tuple[NDArray[np.float32], float, bool, bool,
+                                          dict[str, Any]]:
+        """Row ``i``'s ``(obs, reward, terminated, truncated, info)`` after its last
+        step, as Gymnasium's ``step`` returns them (copies)."""
+        out = self._out
+        return (out[_OBS][i].copy(), float(out[_REWARD][i]), bool(out[_TERMINATED][i]),
+                bool(out[_TRUNCATED][i]), row_info(out, i))
+
     def info(self, i: int) -> dict[str, Any]:
         """The ``info`` dict of row ``i`` after its last step or reset: row ``i``
         of :meth:`batch_info` (copies)."""
@@ -272,6 +282,10 @@ class TrackingSimulator:
         """The ``info`` arrays of all rows (:data:`~wmr_gym.state.INFO_SPECS`): the
         current outputs themselves, not copies (see :meth:`new_outputs`)."""
         return batch_info(self._out)
+
+
+_OBS, _REWARD, _TERMINATED, _TRUNCATED = (Outputs._fields.index(name) for name in
+                                          ("obs", "reward", "terminated", "truncated"))
 
 
 def _array_property(group: str, index: int, spec: ArraySpec) -> property:

@@ -178,8 +178,7 @@ _TERMS_KEY = "reward_terms"
 
 #: ``(key, output index, columns, scalar)`` of each info entry, derived once.
 _INFO_PLAN = tuple(
-    (spec.key, Outputs._fields.index(spec.output),
-     slice(None) if spec.columns is None else spec.columns,
+    (spec.key, Outputs._fields.index(spec.output), spec.columns,
      next(o for o in OUTPUT_SPECS if o.name == spec.output).shape == ())
     for spec in INFO_SPECS)
 
@@ -187,12 +186,12 @@ _INFO_PLAN = tuple(
 def batch_info(out: tuple[NDArray[Any], ...]) -> dict[str, Any]:
     """The batched info of :data:`INFO_SPECS`: views of the outputs ``out``, not copies."""
     info: dict[str, Any] = {}
-    for key, index, columns, scalar in _INFO_PLAN:
+    for key, index, columns, _ in _INFO_PLAN:
         value = out[index]
         if key == _TERMS_KEY:
             info[key] = dict(zip(REWARD_TERMS, value, strict=True))
         else:
-            info[key] = value if scalar or columns == slice(None) else value[:, columns]
+            info[key] = value if columns is None else value[:, columns]
     return info
 
 
@@ -201,12 +200,14 @@ def row_info(out: tuple[NDArray[Any], ...], i: int) -> dict[str, Any]:
     info: dict[str, Any] = {}
     for key, index, columns, scalar in _INFO_PLAN:
         value = out[index]
-        if key == _TERMS_KEY:
-            info[key] = dict(zip(REWARD_TERMS, value[:, i].tolist(), strict=True))
+        if columns is not None:
+            info[key] = value[i, columns].copy()
         elif scalar:
             info[key] = float(value[i])
+        elif key == _TERMS_KEY:
+            info[key] = dict(zip(REWARD_TERMS, value[:, i].tolist(), strict=True))
         else:
-            info[key] = value[i, columns].copy()
+            info[key] = value[i].copy()
     return info
 
 
