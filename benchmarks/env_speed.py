@@ -12,12 +12,20 @@ Shared machines are noisy, and the noise drifts over seconds: each
 comparison is measured in ``--rounds`` rounds that alternate the two envs
 (``--seconds`` each), and the ratio is reported per round, as the median and
 the range over the rounds.
+
+``--mode contended`` runs the same comparisons while a busy process (a Python
+loop, started and stopped by this script) occupies one core, as a learner or
+another job would in real use; ``--mode both`` (the default) runs the quiet
+comparisons and then the contended ones in the same run.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
+import subprocess
+import sys
 import time
 
 import gymnasium as gym
@@ -65,14 +73,32 @@ def summary(label: str, rates: list[float], refs: list[float], target: float) ->
             f"{len(ratios)} rounds (target >= {target})")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
-    parser.add_argument("--rounds", type=int, default=5, help="alternations per comparison")
-    parser.add_argument("--num-envs", type=int, default=4096)
-    args = parser.parse_args()
+@contextlib.contextmanager
+def busy_core(enabled: bool):
+    """A process that keeps one core busy while the block runs (when ``enabled``)."""
+    if not enabled:
+        yield
+        return
+    proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.3)  # let it start
+        yield
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def run(args: argparse.Namespace, contended: bool) -> None:
     rng = np.random.default_rng(0)
     n, sec = args.num_envs, args.seconds
+    print(f"=== {'contended: one core busy with another process' if contended else 'quiet'} ===")
+    with busy_core(contended):
+        measure(args, rng, n, sec, contended)
+
+
+def measure(args: argparse.Namespace, rng: np.random.Generator, n: int, sec: float,
+            contended: bool) -> None:
+    target = 0.5 if contended else 0.6
 
     ours = gym.make(wmr_gym.ENV_ID)
     pend = gym.make("Pendulum-v1")
@@ -95,8 +121,25 @@ def main() -> None:
         rates, refs = compare(lambda venv=venv, acts=acts: vector_rate(venv, acts, sec),
                               lambda: vector_rate(cart, cart_acts, sec), args.rounds)
         print(f"  CartPoleVectorEnv: {statistics.median(refs):12,.0f} env-steps/s (median)")
-        print(summary(f"vector env ({n}), {label:14s}", rates, refs, 0.5))
+        print(summary(f"vector env ({n}), {label:14s}", rates, refs,
+                      target if label == "default config" else 0.5))
         venv.close()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seconds", type=float, default=1.0,
+                        help="time per measurement [s] (default 1)")
+    parser.add_argument("--rounds", type=int, default=5,
+                        help="alternations per comparison (default 5)")
+    parser.add_argument("--num-envs", type=int, default=4096, help="rows (default 4096)")
+    parser.add_argument("--mode", choices=["quiet", "contended", "both"], default="both",
+                        help="quiet machine, one core busy, or both in one run (default)")
+    args = parser.parse_args()
+    if args.seconds <= 0 or args.rounds < 1 or args.num_envs < 1:
+        parser.error("--seconds must be > 0, --rounds and --num-envs >= 1")
+    for contended in {"quiet": [False], "contended": [True], "both": [False, True]}[args.mode]:
+        run(args, contended)
 
 
 if __name__ == "__main__":

@@ -69,6 +69,7 @@ def test_missing_agent_files_raise():
         load_agent(PRETRAINED / "ppo", model="missing")
 
 
+@pytest.mark.slow
 def test_evaluate_script_writes_the_comparison(tmp_path):
     import subprocess
     import sys

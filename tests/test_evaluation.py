@@ -100,6 +100,7 @@ def test_caveats_show_in_the_benchmark():
     assert med("feedforward", "far_start") > 1.0
 
 
+@pytest.mark.slow
 def test_report_script_rejects_bad_input_before_work(tmp_path):
     for args in (["--suites", "nope"], ["--policies", "pid"]):
         res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"), *args,
@@ -108,6 +109,7 @@ def test_report_script_rejects_bad_input_before_work(tmp_path):
         assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.slow
 def test_report_script_small_run(tmp_path):
     res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"), "--suites",
                           "caveats", "--no-progress", "--out", str(tmp_path / "r")],

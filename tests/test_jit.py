@@ -1,6 +1,7 @@
 """Compilation helpers: serial and parallel builds stay distinct, also in the disk cache."""
 
 import numpy as np
+import pytest
 from numba import prange
 
 from wmr_gym import _kernel
@@ -11,8 +12,9 @@ from wmr_gym.random_reference import _start_streams, emit_sample
 def test_parallel_build_has_its_own_cache_entry():
     # numba keys its disk cache by name and line only: with one name the parallel
     # dispatcher loaded the serial machine code and never used a second thread
-    for kernel in (_kernel.step_kernel(), _kernel.step_kernel(emit_sample), _start_streams):
-        serial, parallel = kernel.serial, kernel.parallel
+    kernels = [(k._serial, k._team) for k in (_kernel.step_kernel(),
+                                               _kernel.step_kernel(emit_sample))]
+    for serial, parallel in [*kernels, (_start_streams.serial, _start_streams.parallel)]:
         assert parallel.targetoptions.get("parallel") and not serial.targetoptions.get("parallel")
         assert (parallel._cache._cache_file._index_name
                 != serial._cache._cache_file._index_name)
@@ -33,6 +35,7 @@ def test_batched_picks_the_build_by_rows_and_both_agree():
     np.testing.assert_array_equal(b, 2 * x)
 
 
+@pytest.mark.slow
 def test_kernel_builds_agree_and_run_without_reference_counting():
     import copy
 
@@ -47,10 +50,10 @@ def test_kernel_builds_agree_and_run_without_reference_counting():
     acts = np.random.default_rng(0).uniform(-1, 1, (20, n, 2)).astype(np.float32)
     kernel = _kernel.step_kernel(sims[0].emitter)
     assert kernel is _kernel.step_kernel(emit_sample)  # one build per emitter
-    for sim, build in zip(sims, (kernel.serial, kernel.parallel), strict=True):
+    for sim, build in zip(sims, (kernel.serial, kernel.team), strict=True):
         for a in acts:
             build(sim.all_rows, *sim.kernel_arguments(a))
     for name in ("pose", "obs", "reward", "terminated", "error", "terms", "command"):
         np.testing.assert_array_equal(getattr(sims[0], name), getattr(sims[1], name), name)
-    for build in (kernel.serial, kernel.parallel, _kernel.reset_rows):
+    for build in (kernel._serial, kernel._team, _kernel.reset_rows):
         assert build.targetoptions.get("_nrt") is False

@@ -78,6 +78,7 @@ def test_old_output_survives_a_failing_run_and_a_failing_swap(tmp_path, monkeypa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]  # no debris
 
 
+@pytest.mark.slow
 def test_a_killed_run_is_cleaned_up_by_the_next(tmp_path):
     out = tmp_path / "report"
     script = (f"import os, pathlib, signal; from wmr_gym.outputs import replace_output_dir\n"
@@ -102,6 +103,7 @@ def test_a_run_killed_between_the_renames_gets_its_old_output_back(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
 
 
+@pytest.mark.slow
 def test_report_script_refuses_a_foreign_out_before_any_work(tmp_path):
     mine = tmp_path / "mine"
     mine.mkdir()
@@ -121,6 +123,7 @@ def test_report_script_refuses_a_foreign_out_before_any_work(tmp_path):
     assert proc.returncode == 2 and "is a file" in proc.stderr
 
 
+@pytest.mark.slow
 def test_training_refuses_an_existing_run_without_resume(tmp_path):
     pytest.importorskip("stable_baselines3")
     from wmr_gym.sb3.training import check_run_dir

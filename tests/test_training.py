@@ -10,6 +10,8 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
+pytestmark = pytest.mark.slow  # every test here trains or runs a script
+
 from wmr_gym.sb3 import load_agent  # noqa: E402
 from wmr_gym.sb3.hyperparams import linear_schedule, parse_hyperparams, read_hyperparams  # noqa: E402
 

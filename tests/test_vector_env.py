@@ -83,6 +83,7 @@ def test_vector_bad_input_and_initial_poses():
         UnicycleTrackingVectorEnv(2, colour="red")
 
 
+@pytest.mark.slow
 def test_large_batch_uses_the_same_physics():
     # the multi-threaded build (>= 512 rows) gives the serial build's results
     n = 600

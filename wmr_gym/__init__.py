@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
+from wmr_gym._schedule import set_threads, threads
 from wmr_gym.actions import ActionMap
 from wmr_gym.conditions import CONDITIONS, INITIAL_ERRORS, Conditions, InitialError
 from wmr_gym.config import FAMILIES, TrackingConfig, make_config, make_reference
@@ -46,6 +47,8 @@ __all__ = [
     "check_feasibility",
     "make_config",
     "make_reference",
+    "set_threads",
+    "threads",
     "tracking_error",
     "unicycle_step",
     "wrap_angle",

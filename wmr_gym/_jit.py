@@ -9,7 +9,7 @@ API share one implementation.
 from __future__ import annotations
 
 import functools
-import re
+import hashlib
 import types
 
 from numba import guvectorize, njit
@@ -64,12 +64,14 @@ def rebind_globals(fn, **names):
     serves several compiled helpers (e.g. one reference family's stream
     emitter) and still caches each build under a name of its own.
     """
-    parts = []
+    labels = []
     for key, value in sorted(names.items()):
         target = getattr(value, "py_func", value)
-        label = f"{getattr(target, '__module__', '')}.{getattr(target, '__qualname__', '')}"
-        parts.append(key + "_" + re.sub(r"\W", "_", label))
-    return _twin(fn, "__" + "__".join(parts), {**fn.__globals__, **names})
+        labels.append(f"{key}={getattr(target, '__module__', '')}."
+                      f"{getattr(target, '__qualname__', '')}")
+    # a short digest keeps the cache's file names short when rebound functions nest
+    digest = hashlib.sha1(";".join(labels).encode()).hexdigest()[:12]
+    return _twin(fn, f"__{digest}", {**fn.__globals__, **names})
 
 
 def gufunc(signatures: list[str], layout: str):

@@ -36,7 +36,8 @@ import math
 import numpy as np
 from numba import prange
 
-from wmr_gym._jit import batched, borrowing_jit, rebind_globals
+from wmr_gym._jit import PARALLEL_MIN_ROWS, borrowing_jit, parallel_jit, rebind_globals
+from wmr_gym._schedule import FastestOf, limit_to_usable_cores, threads
 from wmr_gym._trig import sinc_cos_scalar
 from wmr_gym.actions import action_to_command_scalar, command_to_action_scalar
 from wmr_gym.kinematics import (
@@ -192,11 +193,11 @@ def reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover - 
     observe_rows(rows, st, ref, par, out)
 
 
-def _step_rows(rows, actions, st, ref, streams, n_steps, par, out):  # pragma: no cover
-    """Advance the given rows by one control period (see the module docstring);
-    ``streams`` holds the rows' reference streams when ``ref`` is a ring, and
-    ``emit_stream`` (a global, bound per family by :func:`step_kernel`) emits
-    their samples."""
+def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, out):  # pragma: no cover
+    """Advance the rows ``rows[blk * _BLOCK : (blk + 1) * _BLOCK]`` by one control
+    period (see the module docstring); ``streams`` holds the rows' reference
+    streams when ``ref`` is a ring, and ``emit_stream`` (a global, bound per
+    family by :func:`step_kernel`) emits their samples."""
     shared = ref.shape[0] == 1
     depth = st[S.delay].shape[1]
     n_sub = int(par[P.substeps])
@@ -208,93 +209,148 @@ def _step_rows(rows, actions, st, ref, streams, n_steps, par, out):  # pragma: n
     pose, heading, vel, delay, k = st[S.pose], st[S.heading], st[S.vel], st[S.delay], st[S.k]
     slip, keys, prev_cmd, prev_act = st[S.slip], st[S.keys], st[S.prev_cmd], st[S.prev_act]
     obs, error, terms = out[O.obs], out[O.error], out[O.terms]
-    n_blocks = (rows.size + _BLOCK - 1) // _BLOCK
-    for blk in prange(n_blocks):  # one parallel region; two short loops per block
-        lo = blk * _BLOCK
-        hi = min(rows.size, lo + _BLOCK)
-        if mask >= 0:  # first the samples that the preview reaches after this step
-            for n in range(lo, hi):
-                i = rows[n]
-                ahead = k[i] + 1 + horizon
-                if ahead <= last:
-                    emit_stream(streams, i, ahead * par[P.dt], ref, i, ahead & mask, False)
+    lo = blk * _BLOCK  # two short loops: the processor overlaps more rows of each
+    hi = min(rows.size, lo + _BLOCK)
+    if mask >= 0:  # first the samples that the preview reaches after this step
         for n in range(lo, hi):
             i = rows[n]
-            r = 0 if shared else i
-            kk = min(k[i], last) & mask
-            vd, wd = ref[r, kk, 3], ref[r, kk, 4]
-            a_v = float(actions[i, 0])
-            a_w = float(actions[i, 1])
-            v, w = action_to_command_scalar(a_v, a_w, vd, wd, vmax, wmax, par[P.residual] > 0.0,
-                                            par[P.residual_scale])
-            f = saturation_factor_scalar(v, w, vmax, wmax, par[P.rim_speed_max], par[P.track_width])
-            v *= f
-            w *= f
-            out[O.command][i, 0], out[O.command][i, 1] = v, w
-            if depth > 0:  # a shift register, oldest first (no modulo on the hot path)
-                uv, uw = delay[i, 0, 0], delay[i, 0, 1]
-                for j in range(depth - 1):
-                    delay[i, j, 0], delay[i, j, 1] = delay[i, j + 1, 0], delay[i, j + 1, 1]
-                delay[i, depth - 1, 0], delay[i, depth - 1, 1] = v, w
-            else:
-                uv, uw = v, w
-            nv = 0.0
-            nw = 0.0
-            if par[P.noise_v] > 0.0 or par[P.noise_omega] > 0.0:
-                nv = par[P.noise_v] * normal_scalar(keys[i], k[i], _CH_V)
-                nw = par[P.noise_omega] * normal_scalar(keys[i], k[i], _CH_W)
-            ev = 0.0
-            ew = 0.0
-            x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
-            c, s = heading[i, 0], heading[i, 1]
-            lv, lw = vel[i, 0], vel[i, 1]
-            for _ in range(n_sub):
-                lv += min(par[P.dv_max], max(-par[P.dv_max], par[P.lag_alpha] * (uv - lv)))
-                lw += min(par[P.dw_max], max(-par[P.dw_max], par[P.lag_alpha] * (uw - lw)))
-                ev = lv * slip[i, 0] + nv
-                ew = lw * slip[i, 1] + nw
-                x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
-                th += ew * h
-            vel[i, 0], vel[i, 1] = lv, lw
-            norm = 1.5 - 0.5 * (c * c + s * s)  # one Newton step back to |(c, s)| = 1
-            c *= norm
-            s *= norm
-            heading[i, 0], heading[i, 1] = c, s
-            out[O.executed][i, 0], out[O.executed][i, 1] = ev, ew
-            pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
-            k[i] += 1
-            cos_e3 = _observe(i, k[i], c, s, st, ref, r, par, out)
-            a_v = min(1.0, max(-1.0, a_v))
-            a_w = min(1.0, max(-1.0, a_w))
-            if par[P.previous_action] > 0.0:
-                col = int(par[P.obs_previous_action])
-                obs[i, col], obs[i, col + 1] = a_v, a_w
-            e1, e2 = error[i, 0], error[i, 1]
-            rw, t1, t2, t3, t4 = reward_scalar(
-                e1, e2, cos_e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
-                (w - prev_cmd[i, 1]) / wmax, par[P.reward_scale], par[P.reward_heading],
-                par[P.reward_effort], par[P.reward_smooth])
-            out[O.reward][i] = rw
-            terms[0, i], terms[1, i], terms[2, i], terms[3, i] = t1, t2, t3, t4
-            prev_cmd[i, 0], prev_cmd[i, 1] = v, w
-            prev_act[i, 0], prev_act[i, 1] = a_v, a_w
-            lost = math.sqrt(e1 * e1 + e2 * e2) > par[P.max_position_error]
-            out[O.terminated][i] = lost
-            out[O.truncated][i] = (not lost) and k[i] >= n_steps
+            ahead = k[i] + 1 + horizon
+            if ahead <= last:
+                emit_stream(streams, i, ahead * par[P.dt], ref, i, ahead & mask, False)
+    for n in range(lo, hi):
+        i = rows[n]
+        r = 0 if shared else i
+        kk = min(k[i], last) & mask
+        vd, wd = ref[r, kk, 3], ref[r, kk, 4]
+        a_v = float(actions[i, 0])
+        a_w = float(actions[i, 1])
+        v, w = action_to_command_scalar(a_v, a_w, vd, wd, vmax, wmax, par[P.residual] > 0.0,
+                                        par[P.residual_scale])
+        f = saturation_factor_scalar(v, w, vmax, wmax, par[P.rim_speed_max], par[P.track_width])
+        v *= f
+        w *= f
+        out[O.command][i, 0], out[O.command][i, 1] = v, w
+        if depth > 0:  # a shift register, oldest first (no modulo on the hot path)
+            uv, uw = delay[i, 0, 0], delay[i, 0, 1]
+            for j in range(depth - 1):
+                delay[i, j, 0], delay[i, j, 1] = delay[i, j + 1, 0], delay[i, j + 1, 1]
+            delay[i, depth - 1, 0], delay[i, depth - 1, 1] = v, w
+        else:
+            uv, uw = v, w
+        nv = 0.0
+        nw = 0.0
+        if par[P.noise_v] > 0.0 or par[P.noise_omega] > 0.0:
+            nv = par[P.noise_v] * normal_scalar(keys[i], k[i], _CH_V)
+            nw = par[P.noise_omega] * normal_scalar(keys[i], k[i], _CH_W)
+        ev = 0.0
+        ew = 0.0
+        x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+        c, s = heading[i, 0], heading[i, 1]
+        lv, lw = vel[i, 0], vel[i, 1]
+        for _ in range(n_sub):
+            lv += min(par[P.dv_max], max(-par[P.dv_max], par[P.lag_alpha] * (uv - lv)))
+            lw += min(par[P.dw_max], max(-par[P.dw_max], par[P.lag_alpha] * (uw - lw)))
+            ev = lv * slip[i, 0] + nv
+            ew = lw * slip[i, 1] + nw
+            x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
+            th += ew * h
+        vel[i, 0], vel[i, 1] = lv, lw
+        norm = 1.5 - 0.5 * (c * c + s * s)  # one Newton step back to |(c, s)| = 1
+        c *= norm
+        s *= norm
+        heading[i, 0], heading[i, 1] = c, s
+        out[O.executed][i, 0], out[O.executed][i, 1] = ev, ew
+        pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
+        k[i] += 1
+        cos_e3 = _observe(i, k[i], c, s, st, ref, r, par, out)
+        a_v = min(1.0, max(-1.0, a_v))
+        a_w = min(1.0, max(-1.0, a_w))
+        if par[P.previous_action] > 0.0:
+            col = int(par[P.obs_previous_action])
+            obs[i, col], obs[i, col + 1] = a_v, a_w
+        e1, e2 = error[i, 0], error[i, 1]
+        rw, t1, t2, t3, t4 = reward_scalar(
+            e1, e2, cos_e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
+            (w - prev_cmd[i, 1]) / wmax, par[P.reward_scale], par[P.reward_heading],
+            par[P.reward_effort], par[P.reward_smooth])
+        out[O.reward][i] = rw
+        terms[0, i], terms[1, i], terms[2, i], terms[3, i] = t1, t2, t3, t4
+        prev_cmd[i, 0], prev_cmd[i, 1] = v, w
+        prev_act[i, 0], prev_act[i, 1] = a_v, a_w
+        lost = math.sqrt(e1 * e1 + e2 * e2) > par[P.max_position_error]
+        out[O.terminated][i] = lost
+        out[O.truncated][i] = (not lost) and k[i] >= n_steps
 
+
+def _step_rows_serial(rows, actions, st, ref, streams, n_steps, par, out):  # pragma: no cover
+    """Every block of ``rows`` on the calling thread."""
+    for blk in range(-(-rows.size // _BLOCK)):
+        step_block(blk, rows, actions, st, ref, streams, n_steps, par, out)  # noqa: F821
+
+
+def _step_rows_team(rows, actions, st, ref, streams, n_steps, par, out):  # pragma: no cover
+    """Every block of ``rows`` on numba's thread team (a static share per thread).
+
+    Its numba-IR inlined block indexes the state and outputs only by constant
+    positions (``st[S.pose]``): numba loses writes made through a named tuple's
+    attributes inside a parallel loop."""
+    for blk in prange(-(-rows.size // _BLOCK)):
+        step_block(blk, rows, actions, st, ref, streams, n_steps, par, out)  # noqa: F821
+
+
+class StepKernel:
+    """The step kernel of one stream emitter.
+
+    ``kernel(n_rows, rows, actions, st, ref, streams, n_steps, par, out)``
+    advances ``rows`` by one period. Small batches run on the calling thread
+    (:meth:`serial`); from :data:`PARALLEL_MIN_ROWS` rows on, the blocks run
+    on numba's thread team (:meth:`team`) or serially, whichever
+    :class:`~wmr_gym._schedule.FastestOf` has measured to be faster lately
+    (the team is, unless another process occupies a core). Both give the
+    same numbers, bit for bit (``tests/test_schedule.py``).
+    """
+
+    def __init__(self, emitter: object) -> None:
+        self.emitter = emitter
+        block = rebind_globals(_step_block, emit_stream=emitter)
+        self._serial = borrowing_jit(rebind_globals(_step_rows_serial, step_block=borrowing_jit(
+            block)))
+        # the team's block is inlined into its parallel loop at numba-IR level (a build of
+        # its own: the extra global gives it a cache name of its own)
+        inline = borrowing_jit(inline="always")(rebind_globals(
+            _step_block, emit_stream=emitter, _inlined=True))
+        self._team = parallel_jit(rebind_globals(_step_rows_team, step_block=inline),
+                                  _nrt=False)
+        self.choice = FastestOf((self.team, self.serial))
+
+    def serial(self, rows: np.ndarray, *args: object) -> None:
+        """Every block on the calling thread."""
+        self._serial(rows, *args)
+
+    def team(self, rows: np.ndarray, *args: object) -> None:
+        """The blocks on numba's thread team."""
+        self._team(rows, *args)
+
+    def __call__(self, n_rows: int, rows: np.ndarray, *args: object) -> None:
+        if n_rows >= PARALLEL_MIN_ROWS and threads() > 1:
+            self.choice(rows, *args)
+        else:
+            self._serial(rows, *args)
+
+
+limit_to_usable_cores()
 
 #: The step kernels built so far, one per stream emitter.
-_STEP_KERNELS: dict[object, batched] = {}
+_STEP_KERNELS: dict[object, StepKernel] = {}
 
 
-def step_kernel(emitter: object = no_stream) -> batched:
-    """The step kernel (serial and multi-threaded builds) whose streamed
-    references are emitted by ``emitter`` (a compiled
-    ``emit(state, i, t, out, r, n, first)``; :func:`no_stream` for tables)."""
+def step_kernel(emitter: object = no_stream) -> StepKernel:
+    """The step kernel whose streamed references are emitted by ``emitter`` (a
+    compiled ``emit(state, i, t, out, r, n, first)``; :func:`no_stream` for
+    tables)."""
     kernel = _STEP_KERNELS.get(emitter)
     if kernel is None:
-        kernel = batched.borrowing(rebind_globals(_step_rows, emit_stream=emitter))
-        _STEP_KERNELS[emitter] = kernel
+        kernel = _STEP_KERNELS[emitter] = StepKernel(emitter)
     return kernel
 
 

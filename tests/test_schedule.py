@@ -1,0 +1,104 @@
+"""How the step kernel runs: the choice between the serial loop and numba's
+thread team follows measured times, and both give the same numbers."""
+
+import copy
+
+import gymnasium as gym
+import numba
+import numpy as np
+import pytest
+
+import wmr_gym
+from wmr_gym import _kernel
+from wmr_gym._schedule import FastestOf, set_threads, threads, usable_cores
+
+
+class FakeClock:
+    """Each candidate advances the clock by its current cost."""
+
+    def __init__(self, **costs):
+        self.now, self.costs = 0.0, dict(costs)
+
+    def __call__(self):
+        return self.now
+
+    def candidate(self, name):
+        def run():
+            self.now += self.costs[name]
+            return name
+        return run
+
+
+def test_keeps_the_faster_and_probes_rarely_when_steady():
+    clock = FakeClock(team=1.0, serial=2.0)
+    choice = FastestOf((clock.candidate("team"), clock.candidate("serial")), clock=clock)
+    picks = [choice() for _ in range(10_000)]
+    assert picks[-1] == "team" and choice.best == 0
+    # a probe is 1 + probe_calls calls; the waits double up to last_probe
+    assert picks.count("serial") <= 12 * (1 + choice.probe_calls)
+    assert choice.interval == choice.last_probe
+
+
+def test_switches_when_the_choice_slows_and_back_when_it_recovers():
+    clock = FakeClock(team=1.0, serial=2.0)
+    choice = FastestOf((clock.candidate("team"), clock.candidate("serial")), clock=clock)
+    for _ in range(5000):
+        choice()
+    clock.costs["team"] = 8.0  # another process takes a core
+    picks = [choice() for _ in range(20)]
+    assert picks.count("team") <= 5 and picks[-1] == "serial"
+    clock.costs["team"] = 1.0  # it leaves
+    picks = [choice() for _ in range(200)]
+    assert picks[-1] == "team"
+
+
+def test_the_first_call_of_each_is_not_counted():
+    clock = FakeClock(team=1.0, serial=2.0)
+    first = [True]
+
+    def team():
+        clock.now += 1000.0 if first[0] else 1.0  # loading code, starting threads
+        first[0] = False
+
+    choice = FastestOf((team, clock.candidate("serial")), clock=clock)
+    for _ in range(100):
+        choice()
+    assert choice.best == 0 and choice.estimates[0] == 1.0
+
+
+def test_team_and_serial_steps_are_identical_and_the_env_uses_both():
+    n = _kernel.PARALLEL_MIN_ROWS + 40
+    venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=n, conditions="harsh",
+                        observation={"preview_steps": 2, "previous_action": True})
+    venv.reset(seed=2)
+    sim = venv.unwrapped.sim
+    twin = copy.deepcopy(sim)
+    kernel = _kernel.step_kernel(sim.emitter)
+    acts = np.random.default_rng(0).uniform(-1, 1, (30, n, 2))
+    for a in acts:
+        kernel.team(sim.all_rows, *sim.kernel_arguments(a))
+        kernel.serial(twin.all_rows, *twin.kernel_arguments(a))
+    for x, y in zip(sim._st + sim._out, twin._st + twin._out, strict=True):
+        np.testing.assert_array_equal(x, y)
+    kernel.choice.calls = 0
+    for a in acts:
+        venv.step(a.astype(np.float32))
+    assert kernel.choice.probes >= 1  # both ways ran inside the env
+
+
+def test_set_threads_validates_and_one_thread_runs_serially():
+    top = numba.config.NUMBA_NUM_THREADS
+    for bad in (0, top + 1, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="threads"):
+            set_threads(bad)
+    try:
+        assert set_threads(1) == 1 and threads() == 1
+        venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=_kernel.PARALLEL_MIN_ROWS)
+        venv.reset(seed=0)
+        kernel = _kernel.step_kernel(venv.unwrapped.sim.emitter)
+        calls = kernel.choice.calls
+        venv.step(np.zeros((_kernel.PARALLEL_MIN_ROWS, 2)))
+        assert kernel.choice.calls == calls  # no choice to make
+    finally:
+        set_threads(None)
+    assert threads() == min(top, usable_cores())

@@ -1,0 +1,152 @@
+"""Choosing how the step kernel runs: serial or on numba's thread team.
+
+numba's parallel loops give each thread a static share of the rows and join
+at a barrier. On a quiet machine that is the fastest way to step thousands of
+rows; but when another process occupies a core (a learner, another env, a
+second training seed), the thread that shares that core is descheduled for
+milliseconds and every step waits for it: on this project's 2-core machine a
+0.3 ms step then took several milliseconds, and the serial loop was 3 to 5
+times faster. :class:`FastestOf` times the two ways as they run and keeps the
+faster one, probing the other now and then, so the env follows the machine's
+load without a setting.
+
+:func:`set_threads` sets the team's size (``1``: always serial), and
+:func:`threads` reports it: by default numba's, at most the cores that this
+process may use (``os.sched_getaffinity``: a container's or ``taskset``'s
+limit).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import statistics
+import time
+from typing import Any
+
+import numba
+
+__all__ = ["FastestOf", "threads", "set_threads", "usable_cores", "limit_to_usable_cores"]
+
+
+def usable_cores() -> int:
+    """Cores this process may run on (its affinity mask where the OS has one)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+def threads() -> int:
+    """Threads of the step kernel's team (``1``: it runs serially)."""
+    return numba.get_num_threads()
+
+
+def set_threads(n: int | None = None) -> int:
+    """Set the threads of the step kernel's team; returns the number in use.
+
+    Parameters
+    ----------
+    n : int, optional
+        ``1`` runs every step serially on the calling thread (what one process
+        per core wants, e.g. parallel training seeds); ``None`` restores the
+        default: numba's thread count, at most :func:`usable_cores`.
+
+    Raises
+    ------
+    ValueError
+        If ``n`` is not an integer in ``[1, numba.config.NUMBA_NUM_THREADS]``.
+    """
+    top = numba.config.NUMBA_NUM_THREADS
+    if n is None:
+        n = min(top, usable_cores())
+    elif isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= top:
+        raise ValueError(f"threads: must be an integer in [1, {top}] (NUMBA_NUM_THREADS) or "
+                         f"None, got {n!r}")
+    numba.set_num_threads(n)
+    return n
+
+
+class FastestOf:
+    """Call whichever of several equivalent functions has been fastest lately.
+
+    The current choice's estimate is an exponential average of its call
+    times. Every other function is *probed* now and then: ``probe_calls``
+    consecutive calls (after one uncounted call that pays for waking threads
+    or loading code), whose median is its estimate. A probe that confirms the
+    choice doubles the wait until the next (from ``first_probe`` up to
+    ``last_probe`` calls); one that changes it starts again from
+    ``first_probe``. When the choice's own average rises above another's
+    estimate (a process has taken a core, say), the choice changes at once.
+
+    Parameters
+    ----------
+    candidates : sequence of callables
+        Functions that do the same work.
+    first_probe, last_probe : int
+        Shortest and longest wait between probes [calls].
+    probe_calls : int
+        Calls counted in one probe.
+    smoothing : float
+        Weight of the newest time in the choice's average, in (0, 1].
+    clock : callable
+        Time source [s] (``time.perf_counter``; tests pass their own).
+    """
+
+    def __init__(self, candidates: Any, first_probe: int = 32, last_probe: int = 2048,
+                 probe_calls: int = 5, smoothing: float = 0.25,
+                 clock: Any = time.perf_counter) -> None:
+        self.candidates = tuple(candidates)
+        self.first_probe, self.last_probe = first_probe, last_probe
+        self.probe_calls = probe_calls
+        self.smoothing = smoothing
+        self.clock = clock
+        self.estimates = [math.nan] * len(self.candidates)
+        self.best = 0
+        self.calls = 0
+        self.probes = 0
+        self.interval = first_probe
+        self.next_probe = 0  # probe everything at the start
+        self._queue: list[int] = []  # candidates still to probe in this round
+        self._samples: list[float] = []
+
+    def _start_round(self) -> None:
+        unknown = [j for j, e in enumerate(self.estimates) if math.isnan(e)]
+        self._queue = unknown or [j for j in range(len(self.candidates)) if j != self.best]
+        self._samples = []
+
+    def __call__(self, *args: Any) -> Any:
+        self.calls += 1
+        if not self._queue and self.calls >= self.next_probe:
+            self._start_round()
+        pick = self._queue[0] if self._queue else self.best
+        t0 = self.clock()
+        result = self.candidates[pick](*args)
+        elapsed = self.clock() - t0
+        if self._queue:
+            self._samples.append(elapsed)
+            if len(self._samples) > self.probe_calls:  # the first sample is not counted
+                self.estimates[pick] = statistics.median(self._samples[1:])
+                self._queue.pop(0)
+                self._samples = []
+                self.probes += 1
+                if not self._queue:
+                    self._decide()
+            return result
+        old = self.estimates[pick]
+        self.estimates[pick] = old + self.smoothing * (elapsed - old)
+        if min(self.estimates) < self.estimates[self.best]:  # the choice got slower
+            self._decide()
+        return result
+
+    def _decide(self) -> None:
+        best = min(range(len(self.estimates)), key=self.estimates.__getitem__)
+        self.interval = (self.first_probe if best != self.best
+                         else min(2 * self.interval, self.last_probe))
+        self.next_probe = self.calls + self.interval
+        self.best = best
+
+
+def limit_to_usable_cores() -> None:
+    """Keep numba's team within :func:`usable_cores` (called on import)."""
+    if numba.config.NUMBA_NUM_THREADS > usable_cores():
+        numba.set_num_threads(usable_cores())
