@@ -1,4 +1,4 @@
-"""The analytical trackers against theory (tracking-control.md §4–6)."""
+"""The analytical trackers against theory (docs/math.md §4–6)."""
 
 import numpy as np
 import pytest

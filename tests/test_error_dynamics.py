@@ -1,4 +1,4 @@
-"""Finite differences of e along a simulated motion match tracking-control.md §3."""
+"""Finite differences of e along a simulated motion match docs/math.md §3."""
 
 import numpy as np
 

@@ -36,7 +36,7 @@ def sinc_cos_scalar(a: float) -> tuple[float, float]:
     """``(sin(a) / a, cos(a))`` for one angle ``a`` [rad] (``sin(0) / 0 = 1``).
 
     Multiplying the first by ``a`` gives ``sin(a)``; the ratio itself is the
-    ``omega -> 0`` series of the exact unicycle step (tracking-control.md §1).
+    ``omega -> 0`` series of the exact unicycle step (docs/math.md §1).
     For ``|a| <= TINY_ANGLE`` the series stop after the ``a^8`` terms (the
     first omitted one is below ``3e-17``), up to ``SMALL_ANGLE`` after the
     ``a^12`` terms (below ``1e-17``); beyond, :mod:`math` evaluates them.

@@ -36,7 +36,7 @@ class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     Between the policy and the pose sit what real robots have: wheel-speed
     and acceleration limits, the low-level velocity loop (a first-order
     lag), an input delay, slip and process noise; the policy sees the pose
-    through localization noise. Math: ``shared/docs/tracking-control.md``.
+    through localization noise. Math: ``docs/math.md``.
 
     ## Action Space
 

@@ -88,12 +88,19 @@ def check_action(action: ArrayLike, batch: tuple[int, ...] = ()) -> NDArray[np.f
         except (TypeError, ValueError) as exc:  # ragged sequences
             raise ValueError(f"action: expected {(*batch, 2)} real numbers, got "
                              f"{type(action).__name__} {action!r} ({exc})") from None
+    shape = (*batch, 2)
     if a.dtype.kind not in "iuf":
-        raise ValueError(f"action: expected {(*batch, 2)} real numbers, got dtype {a.dtype} "
+        raise ValueError(f"action: expected {shape} real numbers, got dtype {a.dtype} "
                          f"({type(action).__name__}); the env state is unchanged")
-    if a.shape != (*batch, 2):
+    if a.shape != shape:
         raise ValueError(f"action: expected shape {(*batch, 2)}, got {a.shape}; the env "
                          f"state is unchanged")
+    if not batch:  # one action: two Python floats are checked faster than an array
+        v, w = float(a[0]), float(a[1])
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise ValueError(f"action: must be finite, got {action!r}; the env state is "
+                             f"unchanged")
+        return np.array((v, w))
     out = np.empty(a.shape)
     if a.dtype in (np.float32, np.float64) and a.flags.c_contiguous:
         finite = _finite_float64(a, out)  # one compiled pass instead of a conversion and a check

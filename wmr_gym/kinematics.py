@@ -1,6 +1,6 @@
 """Unicycle kinematics, the body-frame tracking error and velocity saturation.
 
-Equations: ``shared/docs/tracking-control.md`` §1, §3, §6 and §9.
+Equations: ``docs/math.md`` §1, §3, §6 and §8.
 
 Public functions broadcast over leading batch axes: poses are ``(..., 3)``
 arrays ``(x [m], y [m], theta [rad])``, velocities ``(...,)`` arrays in m/s
@@ -76,7 +76,7 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
 def unicycle_step_cs_scalar(
     x: float, y: float, c: float, s: float, v: float, omega: float, dt: float
 ) -> tuple[float, float, float, float]:
-    """Exact zero-order-hold step (tracking-control.md §1) with the heading given
+    """Exact zero-order-hold step (docs/math.md §1) with the heading given
     as ``(c, s) = (cos theta, sin theta)``; returns ``x, y`` and the new ``(c, s)``.
 
     The heading is turned by rotations (angle addition), so that a step needs
@@ -95,7 +95,7 @@ def unicycle_step_cs_scalar(
 def unicycle_step_scalar(
     x: float, y: float, theta: float, v: float, omega: float, dt: float
 ) -> tuple[float, float, float]:
-    """Exact zero-order-hold step of the unicycle (tracking-control.md §1)."""
+    """Exact zero-order-hold step of the unicycle (docs/math.md §1)."""
     x, y, _, _ = unicycle_step_cs_scalar(x, y, math.cos(theta), math.sin(theta), v, omega, dt)
     return x, y, theta + omega * dt
 
@@ -137,7 +137,7 @@ def tracking_error_cs_scalar(
     x: float, y: float, c: float, s: float, theta: float, x_d: float, y_d: float,
     theta_d: float,
 ) -> tuple[float, float, float]:
-    """Body-frame error of tracking-control.md §3 with ``(c, s) = (cos theta, sin theta)``."""
+    """Body-frame error of docs/math.md §3 with ``(c, s) = (cos theta, sin theta)``."""
     dx = x_d - x
     dy = y_d - y
     return c * dx + s * dy, -s * dx + c * dy, wrap_angle_scalar(theta_d - theta)
@@ -147,7 +147,7 @@ def tracking_error_cs_scalar(
 def tracking_error_scalar(
     x: float, y: float, theta: float, x_d: float, y_d: float, theta_d: float
 ) -> tuple[float, float, float]:
-    """Body-frame error ``(e1, e2, e3)`` of tracking-control.md §3."""
+    """Body-frame error ``(e1, e2, e3)`` of docs/math.md §3."""
     return tracking_error_cs_scalar(x, y, math.cos(theta), math.sin(theta), theta, x_d, y_d,
                                     theta_d)
 
@@ -184,7 +184,7 @@ def tracking_error(pose: ArrayLike, pose_d: ArrayLike) -> NDArray[np.float64]:
 
 def error_dynamics(e: ArrayLike, v: ArrayLike, omega: ArrayLike, v_d: ArrayLike,
                    omega_d: ArrayLike) -> NDArray[np.float64]:
-    """Time derivative of the body-frame error (tracking-control.md §3).
+    """Time derivative of the body-frame error (docs/math.md §3).
 
     ``de1 = v_d cos e3 - v + e2 omega``, ``de2 = v_d sin e3 - e1 omega``,
     ``de3 = omega_d - omega``.
@@ -294,7 +294,7 @@ def _saturation_factor_gu(v, omega, v_max, omega_max, rim, d, out):  # pragma: n
 def saturation_factor(v: ArrayLike, omega: ArrayLike, v_max: float, omega_max: float,
                       rim_speed_max: float = 0.0, track_width: float = 0.0
                       ) -> NDArray[np.float64]:
-    """Curvature-preserving saturation factor (tracking-control.md §9).
+    """Curvature-preserving saturation factor (docs/math.md §8).
 
     Parameters
     ----------

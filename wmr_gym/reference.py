@@ -1,4 +1,4 @@
-"""Reference trajectories and differential flatness (tracking-control.md §2).
+"""Reference trajectories and differential flatness (docs/math.md §2).
 
 A :class:`Reference` gives the flat outputs ``p_d(t)`` and their first two
 time derivatives analytically. :meth:`Reference.sample` turns them into the

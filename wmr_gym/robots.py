@@ -2,7 +2,7 @@
 
 A profile gives the geometry (wheel radius ``r``, track width ``d``) and the
 limits that shape the feasible velocity set: wheel-speed limits make the
-(v, omega) set a diamond (tracking-control.md §1), and the vendor's
+(v, omega) set a diamond (docs/math.md §1), and the vendor's
 velocity limits cut it to a box.
 """
 

@@ -1,4 +1,4 @@
-"""The tracking laws of tracking-control.md §4–6, plus open loop and Kanayama.
+"""The tracking laws of docs/math.md §4–6, plus open loop and Kanayama.
 
 Every law maps ``(e1, e2, e3, v_d, omega_d)`` to ``(v, omega)`` and returns
 exactly the feedforward ``(v_d, omega_d)`` at ``e = 0``.
