@@ -22,7 +22,11 @@ import gymnasium as gym
 import numpy as np
 
 import wmr_gym  # noqa: F401 (registers the env)
-from wmr_gym.splines import SplineReference, _natural_second_derivatives
+from wmr_gym.splines import (
+    SplineReference,
+    _natural_second_derivatives,
+    dense_second_derivatives,
+)
 
 
 def write_log(path: str, rows: int, rate: float = 20.0) -> None:
@@ -34,19 +38,6 @@ def write_log(path: str, rows: int, rate: float = 20.0) -> None:
     x = np.cumsum(speed * np.cos(heading)) / rate
     y = np.cumsum(speed * np.sin(heading)) / rate
     np.savetxt(path, np.column_stack([t, x, y]), delimiter=",", header="t,x,y", comments="")
-
-
-def dense_second_derivatives(t: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The former dense solve (reference only): an ``n x n`` matrix."""
-    n = t.size
-    h = np.diff(t)
-    m = np.zeros((n, n))
-    rhs = np.zeros((n, y.shape[1]))
-    m[0, 0] = m[-1, -1] = 1.0
-    for i in range(1, n - 1):
-        m[i, i - 1], m[i, i], m[i, i + 1] = h[i - 1], 2 * (h[i - 1] + h[i]), h[i]
-        rhs[i] = 6 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1])
-    return np.linalg.solve(m, rhs)
 
 
 def measure(fn):

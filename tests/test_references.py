@@ -197,3 +197,17 @@ def test_user_distribution_is_tabulated_at_each_reset():
         np.testing.assert_allclose(sim.ref_table[0, :, 5], np.cos(table[:, 2]), atol=1e-15)
         np.testing.assert_array_equal(sim.reference_path(0), table[: sim.n_steps + 1, :2])
     assert drawn[0] != drawn[1]  # a new reference per episode
+
+
+def test_feasibility_and_make_reference_take_the_names_the_env_takes():
+    from wmr_gym import check_feasibility, make_reference
+
+    assert check_feasibility("figure_eight", "pioneer3dx").ok
+    slow_robot = check_feasibility("figure_eight", "turtlebot3_burger",
+                                   trajectory_kwargs={"speed": 0.5})
+    assert not slow_robot.ok and "|v_d|" in str(slow_robot)
+    assert type(make_reference("circle", "turtlebot3_burger")).__name__ == "CircleReference"
+    with pytest.raises(ValueError, match="per episode"):
+        check_feasibility("random", "pioneer3dx")
+    with pytest.raises(ValueError, match="robot"):
+        check_feasibility("circle", "r2d2")

@@ -6,20 +6,11 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from wmr_gym.splines import SplineReference, _natural_second_derivatives
-
-
-def _dense(t, y):
-    """The textbook system of the natural spline, solved densely (small n only)."""
-    n = t.size
-    h = np.diff(t)
-    m = np.zeros((n, n))
-    rhs = np.zeros((n, y.shape[1]))
-    m[0, 0] = m[-1, -1] = 1.0
-    for i in range(1, n - 1):
-        m[i, i - 1], m[i, i], m[i, i + 1] = h[i - 1], 2 * (h[i - 1] + h[i]), h[i]
-        rhs[i] = 6 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1])
-    return np.linalg.solve(m, rhs)
+from wmr_gym.splines import (
+    SplineReference,
+    _natural_second_derivatives,
+    dense_second_derivatives,
+)
 
 
 @pytest.mark.parametrize("n", [2, 3, 7, 200])
@@ -27,7 +18,8 @@ def test_tridiagonal_solve_equals_the_dense_system(n):
     rng = np.random.default_rng(n)
     t = np.cumsum(rng.uniform(0.01, 1.0, n))
     y = rng.normal(size=(n, 2))
-    np.testing.assert_allclose(_natural_second_derivatives(t, y), _dense(t, y), atol=1e-9)
+    np.testing.assert_allclose(_natural_second_derivatives(t, y), dense_second_derivatives(t, y),
+                               atol=1e-9)
 
 
 def test_spline_is_natural_c2_and_interpolates():

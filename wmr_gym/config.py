@@ -50,7 +50,7 @@ DEFAULT_WAYPOINTS = ((0.0, 0.0), (2.0, 1.0), (4.0, -0.5), (6.0, 1.5), (7.0, 4.0)
                      (2.5, 4.5), (1.0, 6.0))
 
 
-def make_reference(trajectory: Any, robot: RobotProfile,
+def make_reference(trajectory: Any, robot: Any = "pioneer3dx",
                    trajectory_kwargs: Mapping[str, Any] | None = None
                    ) -> Reference | ReferenceDistribution:
     """Resolve the env's ``trajectory`` argument.
@@ -61,12 +61,14 @@ def make_reference(trajectory: Any, robot: RobotProfile,
         A family name of :data:`FAMILIES`, a :class:`Reference` or
         :class:`ReferenceDistribution`, or the path of a CSV file ``t, x, y``.
     robot
-        Sets the default speed of named families: ``min(0.5, 0.45 v_max)``
-        m/s (``"random"``: uniform in ``[0.2, 0.45] v_max``).
+        A profile name, dict or :class:`RobotProfile`; sets the default speed
+        of named families: ``min(0.5, 0.45 v_max)`` m/s (``"random"``:
+        uniform in ``[0.2, 0.45] v_max``).
     trajectory_kwargs
         Keyword arguments of the family's constructor (``speed``, ``radius``,
         ``start``, ``reverse``, ``duration``, ...).
     """
+    robot = get_robot(robot)
     kwargs = dict(trajectory_kwargs or {})
     if isinstance(trajectory, (Reference, ReferenceDistribution)):
         require(not kwargs, "env", "trajectory_kwargs",

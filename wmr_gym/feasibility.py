@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
 from wmr_gym.reference import Reference
-from wmr_gym.robots import RobotProfile
+from wmr_gym.robots import RobotProfile, get_robot
 
 __all__ = ["FeasibilityIssue", "FeasibilityReport", "check_feasibility"]
 
@@ -61,15 +62,30 @@ class FeasibilityReport:
         return "infeasible reference: " + "; ".join(str(i) for i in self.issues)
 
 
-def check_feasibility(reference: Reference, robot: RobotProfile, dt: float = 0.01,
-                      stop_speed: float = 1e-3) -> FeasibilityReport:
+def check_feasibility(reference: Reference | str, robot: RobotProfile | str | Any,
+                      dt: float = 0.01, stop_speed: float = 1e-3,
+                      trajectory_kwargs: Any = None) -> FeasibilityReport:
     """Check a reference against a robot's limits, on a grid of step ``dt`` [s].
 
     Reports, for each quantity, the worst violation: ``|v_d| > v_max``,
     ``|omega_d| > omega_max``, a wheel speed above ``wheel_speed_max`` (the
     diamond), and ``|v_d| < stop_speed`` [m/s] (a stop). Batched references
     are checked over every member.
+
+    ``reference`` and ``robot`` take what the env takes: a family name or CSV
+    path (with ``trajectory_kwargs``) and a profile name or dict, e.g.
+    ``check_feasibility("figure_eight", "pioneer3dx")``.
     """
+    from wmr_gym.config import make_reference  # config imports this module
+
+    robot = get_robot(robot)
+    if not isinstance(reference, Reference):
+        reference = make_reference(reference, robot, trajectory_kwargs)
+        if not isinstance(reference, Reference):
+            raise ValueError(f"reference: {type(reference).__name__} draws a reference per "
+                             f"episode; check one of its draws (a Reference)")
+    elif trajectory_kwargs:
+        raise ValueError("trajectory_kwargs: only applies to a family name")
     t = reference.time_grid(dt)
     tab = reference.sample(t).reshape(-1, t.size, 5)
     v, w = tab[..., 3], tab[..., 4]

@@ -62,6 +62,22 @@ def _natural_second_derivatives(t: Arr, y: Arr) -> Arr:
     return _solve_tridiagonal(lower, diag, upper, rhs)
 
 
+def dense_second_derivatives(t: Arr, y: Arr) -> Arr:
+    """The same knot system written out as the textbook's dense ``n x n`` matrix
+    and solved by LU: O(n^2) memory, O(n^3) time. The reference that
+    ``tests/test_splines.py`` and ``benchmarks/csv_reference.py`` compare the
+    tridiagonal solve with; small ``n`` only."""
+    n = t.size
+    h = np.diff(t)
+    m = np.zeros((n, n))
+    rhs = np.zeros((n, y.shape[1]))
+    m[0, 0] = m[-1, -1] = 1.0
+    for i in range(1, n - 1):
+        m[i, i - 1], m[i, i], m[i, i + 1] = h[i - 1], 2 * (h[i - 1] + h[i]), h[i]
+        rhs[i] = 6 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1])
+    return np.linalg.solve(m, rhs)
+
+
 class SplineReference(Reference):
     """Natural cubic spline through timed points ``p_d(t_i) = points_i``.
 

@@ -167,6 +167,13 @@ def _versions() -> dict[str, str]:
             "gymnasium": gymnasium.__version__, "numpy": np.__version__}
 
 
+def portable_path(path: str | Path) -> str:
+    """``path`` relative to the working directory when it lies below it (what a
+    committed file may hold), else as given."""
+    rel = os.path.relpath(os.path.abspath(path))
+    return str(path) if rel.startswith("..") else rel
+
+
 def _save_model(model: Any, path: Path) -> None:
     """``model.save`` to ``path`` (a ``.zip``) atomically."""
     with atomic_path(path, suffix=".zip") as tmp:
@@ -299,9 +306,9 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     config: dict[str, Any] = {
         "algo": algo, "env_id": ENV_ID,
         "env_kwargs": {**env_kwargs, "conditions": conditions},
-        "hyperparams": spec.raw, "hyperparams_file": source,
+        "hyperparams": spec.raw, "hyperparams_file": portable_path(source) if source else "",
         "n_timesteps": spec.n_timesteps, "seed": seed,
-        "resumed_from": str(resume) if resume else None, "command": command,
+        "resumed_from": portable_path(resume) if resume else None, "command": command,
         "held_out_scenarios": [s.name for s in scenarios], "versions": _versions(),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores",
     }
