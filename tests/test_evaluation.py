@@ -105,8 +105,9 @@ def test_report_script_rejects_bad_input_before_work(tmp_path):
     for args in (["--suites", "nope"], ["--policies", "pid"]):
         res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"), *args,
                               "--out", str(tmp_path / "r")], capture_output=True, text=True)
-        assert res.returncode == 2 and "unknown" in res.stderr
-        assert not (tmp_path / "r").exists()
+        assert res.returncode == 2 and ("unknown" in res.stderr
+                                        or "invalid choice: 'nope'" in res.stderr)
+        assert "Traceback" not in res.stderr and not (tmp_path / "r").exists()
 
 
 @pytest.mark.slow

@@ -82,7 +82,9 @@ def test_resume_continues_from_a_checkpoint(tmp_path, algo):
     _run([*args[:-4], "--n-timesteps", "800", "--resume", str(checkpoint), "--hyperparams",
           *FAST[algo]], tmp_path)
     config = json.loads((out / "config.json").read_text())
-    assert config["resumed_from"] == str(checkpoint)
+    # recorded relative to the working directory of the run (tmp_path): no absolute paths
+    assert not Path(config["resumed_from"]).is_absolute()
+    assert (tmp_path / config["resumed_from"]).resolve() == checkpoint.resolve()
     assert config["trained_timesteps"] >= 800 > done
 
 

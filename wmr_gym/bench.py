@@ -1,0 +1,125 @@
+"""Env throughput against Gymnasium's own envs, measured in the same run.
+
+``wmr-gym bench`` (or ``python benchmarks/env_speed.py``) prints steps/s of
+the single env (default config, through ``gym.make``) against
+``Pendulum-v1``, and env-steps/s of the native vector env at ``num_envs``
+rows against ``CartPoleVectorEnv`` of the same size, both with uniformly
+random actions and autoreset included. Numba compilation is warmed up first
+and not timed.
+
+Shared machines are noisy, and the noise drifts over seconds: each
+comparison is measured in ``rounds`` rounds that alternate the two envs
+(``seconds`` each), and the ratio is reported per round, as the median and
+the range over the rounds. With ``contended=True`` the same comparisons run
+while a busy process (a Python loop, started and stopped here) occupies one
+core, as a learner or another job would in real use.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import statistics
+import subprocess
+import sys
+import time
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
+
+import wmr_gym
+
+__all__ = ["run", "busy_core"]
+
+
+def single_rate(env: gym.Env, actions: np.ndarray, seconds: float) -> float:
+    env.reset(seed=0)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for a in actions:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        n += len(actions)
+    return n / (time.perf_counter() - t0)
+
+
+def vector_rate(env, actions: np.ndarray, seconds: float) -> float:
+    env.reset(seed=0)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for a in actions:
+            env.step(a)
+        n += len(actions) * actions.shape[1]
+    return n / (time.perf_counter() - t0)
+
+
+def compare(ours, theirs, rounds: int) -> tuple[list[float], list[float]]:
+    """Alternate the two measurements ``rounds`` times; returns both rates."""
+    a, b = [], []
+    for _ in range(rounds):
+        a.append(ours())
+        b.append(theirs())
+    return a, b
+
+
+def summary(label: str, rates: list[float], refs: list[float], target: float) -> str:
+    ratios = sorted(r / q for r, q in zip(rates, refs, strict=True))
+    return (f"{label}: {statistics.median(rates):12,.0f} /s (median), ratio median "
+            f"{statistics.median(ratios):.2f}, range {ratios[0]:.2f}-{ratios[-1]:.2f} over "
+            f"{len(ratios)} rounds (target >= {target})")
+
+
+@contextlib.contextmanager
+def busy_core(enabled: bool):
+    """A process that keeps one core busy while the block runs (when ``enabled``)."""
+    if not enabled:
+        yield
+        return
+    proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.3)  # let it start
+        yield
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def run(num_envs: int = 4096, seconds: float = 1.0, rounds: int = 5,
+        contended: bool = False) -> None:
+    """Print the comparisons (see the module docstring), quiet or with one core busy."""
+    rng = np.random.default_rng(0)
+    print(f"=== {'contended: one core busy with another process' if contended else 'quiet'} ===",
+          flush=True)
+    with busy_core(contended):
+        _measure(rng, num_envs, seconds, rounds, contended)
+
+
+def _measure(rng: np.random.Generator, n: int, sec: float, rounds: int,
+             contended: bool) -> None:
+    target = 0.5 if contended else 0.6
+
+    ours = gym.make(wmr_gym.ENV_ID)
+    pend = gym.make("Pendulum-v1")
+    single_actions = rng.uniform(-1, 1, (512, 2)).astype(np.float32)
+    pend_actions = rng.uniform(-2, 2, (512, 1)).astype(np.float32)
+    single_rate(ours, single_actions, 0.5)  # warm-up (numba cache)
+    r_ours, r_pend = compare(lambda: single_rate(ours, single_actions, sec),
+                             lambda: single_rate(pend, pend_actions, sec), rounds)
+    print(f"Pendulum-v1 (single env): {statistics.median(r_pend):12,.0f} steps/s (median)")
+    print(summary("single env, default config      ", r_ours, r_pend, 1.0))
+
+    cart = CartPoleVectorEnv(num_envs=n)
+    cart_acts = rng.integers(0, 2, (64, n))
+    print(f"CartPoleVectorEnv(num_envs={n}) is the reference of each vector comparison")
+    for label, opts in (("default config", {}),
+                        ("ideal, circle", {"conditions": "ideal", "trajectory": "circle"})):
+        venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=n, **opts)
+        acts = rng.uniform(-1, 1, (64, n, 2)).astype(np.float32)
+        vector_rate(venv, acts[:8], 1.0)  # warm-up
+        rates, refs = compare(lambda venv=venv, acts=acts: vector_rate(venv, acts, sec),
+                              lambda: vector_rate(cart, cart_acts, sec), rounds)
+        print(f"  CartPoleVectorEnv: {statistics.median(refs):12,.0f} env-steps/s (median)")
+        print(summary(f"vector env ({n}), {label:14s}", rates, refs,
+                      target if label == "default config" else 0.5))
+        venv.close()

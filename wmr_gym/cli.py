@@ -1,0 +1,256 @@
+"""The ``wmr-gym`` command: the project's main jobs from one place.
+
+    wmr-gym report    [--suites ...] [--policies ...] [--agents DIR ...] [--out DIR]
+    wmr-gym evaluate  AGENT_DIR ... [--suites ...] [--out DIR]
+    wmr-gym train     --algo ppo|sac|td3 [--conf FILE] [--out DIR] [--max-minutes M] ...
+    wmr-gym bench     [--mode quiet|contended|both] [--rounds N] [--seconds S]
+
+``wmr-gym COMMAND --help`` explains every option with its unit and default.
+Errors are one line naming the bad option, before any work starts (exit
+status 2). The scripts ``baselines/report.py``, ``agents/evaluate.py`` and
+``agents/train.py`` are thin wrappers of these commands with the defaults of
+a clone of the repository.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+__all__ = ["main", "build_parser"]
+
+SUITE_NAMES = ("standard", "caveats", "robustness")
+
+
+def _add_report_options(p: argparse.ArgumentParser, default_suites: Sequence[str]) -> None:
+    from wmr_gym.controllers import BASELINES
+
+    p.add_argument("--suites", nargs="+", default=list(default_suites), choices=SUITE_NAMES,
+                   metavar="SUITE", help=f"suites to run, of {', '.join(SUITE_NAMES)} "
+                   f"(default: {' '.join(default_suites)})")
+    p.add_argument("--policies", nargs="+", default=list(BASELINES), metavar="LAW",
+                   help=f"analytical baselines, of {', '.join(BASELINES)} (default: all)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="first seed; every policy sees the same seeds (default 0)")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="report folder (default: wmr-gym-report): new, empty or a report "
+                        "written before (replaced atomically); a folder with other files is "
+                        "refused")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``wmr-gym`` parser with its subcommands."""
+    from wmr_gym.sb3.agent import ALGORITHMS
+
+    parser = argparse.ArgumentParser(prog="wmr-gym", description="The project's main jobs: "
+                                     "benchmark reports, agent evaluation, training, speed.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    rep = sub.add_parser("report", help="run the benchmark suites and write a report",
+                         description="Run the benchmark suites for the analytical baselines "
+                         "(and SB3 agents) and write report.md, results.csv, config.json "
+                         "and figures into --out.")
+    _add_report_options(rep, SUITE_NAMES)
+    rep.add_argument("--agents", nargs="+", type=Path, metavar="DIR",
+                     help="agent directories (default: every one in --pretrained)")
+    rep.add_argument("--pretrained", type=Path, default=Path("agents/pretrained"),
+                     metavar="DIR", help="where the default agents are "
+                     "(default: agents/pretrained; none without the rl extra)")
+    rep.add_argument("--no-agents", action="store_true", help="baselines only")
+
+    ev = sub.add_parser("evaluate", help="evaluate agents next to the baselines",
+                        description="Run trained agents through the same suites, seeds and "
+                        "metrics as the baselines and write the same report, with a table "
+                        "of each agent against the best baseline.")
+    ev.add_argument("agents", nargs="+", type=Path, metavar="AGENT_DIR",
+                    help="agent directories written by `wmr-gym train`")
+    ev.add_argument("--model", default="best_model",
+                    help="best_model (default), model (final) or a checkpoint stem")
+    _add_report_options(ev, ("standard",))
+
+    tr = sub.add_parser("train", help="train a PPO, SAC or TD3 agent",
+                        description="Train on the native vector env with rl-zoo3-format "
+                        "hyperparameters; writes model.zip, best_model.zip, checkpoints/, "
+                        "evaluations.csv and config.json into --out.")
+    tr.add_argument("--algo", required=True, choices=ALGORITHMS)
+    tr.add_argument("--conf", type=Path, metavar="FILE",
+                    help="YAML file (default: agents/hyperparams/ALGO.yml)")
+    tr.add_argument("--env", default=None, metavar="ID", help="entry of the file "
+                    "(default: wmr_gym/UnicycleTracking-v0)")
+    tr.add_argument("--out", type=Path, metavar="DIR", help="run directory (default "
+                    "agents/runs/ALGO): new or empty, or the run that --resume continues")
+    tr.add_argument("--n-timesteps", type=int, metavar="N", help="override the file's "
+                    "n_timesteps [env steps]")
+    tr.add_argument("--n-envs", type=int, metavar="N", help="override the file's n_envs")
+    tr.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
+                    help="override entries of the file, e.g. learning_starts:100")
+    tr.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    tr.add_argument("--action-mode", choices=["absolute", "residual"])
+    tr.add_argument("--conditions", nargs="+", metavar="PRESET",
+                    help="preset(s); several train on a mixture, e.g. realistic harsh")
+    tr.add_argument("--resume", type=Path, metavar="CKPT", help="checkpoint .zip to "
+                    "continue from (its run directory is --out)")
+    tr.add_argument("--eval-freq", type=int, metavar="N",
+                    help="env steps between held-out evaluations (default: 1/20 of the budget)")
+    tr.add_argument("--eval-episodes", type=int, default=8, metavar="N",
+                    help="episodes per held-out scenario (default 8)")
+    tr.add_argument("--checkpoint-freq", type=int, metavar="N",
+                    help="env steps between checkpoints (default: 1/5 of the budget)")
+    tr.add_argument("--max-minutes", type=float, metavar="M",
+                    help="wall-clock budget of training [min]")
+    tr.add_argument("--threads", type=int, default=1, metavar="N",
+                    help="torch and numba threads (default 1)")
+    tr.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    tr.add_argument("--no-tensorboard", action="store_true")
+
+    be = sub.add_parser("bench", help="env throughput against Gymnasium's own envs",
+                        description="Steps/s of the single env against Pendulum-v1 and of "
+                        "the vector env against CartPoleVectorEnv, measured in the same run, "
+                        "on a quiet machine and with one core busy.")
+    be.add_argument("--seconds", type=float, default=1.0, metavar="S",
+                    help="time per measurement [s] (default 1)")
+    be.add_argument("--rounds", type=int, default=5, metavar="N",
+                    help="alternations per comparison (default 5)")
+    be.add_argument("--num-envs", type=int, default=4096, metavar="N",
+                    help="rows of the vector envs (default 4096)")
+    be.add_argument("--mode", choices=["quiet", "contended", "both"], default="both",
+                    help="quiet machine, one core busy, or both in one run (default)")
+    parser.subcommands = sub.choices  # type: ignore[attr-defined]
+    return parser
+
+
+def _command_line(argv: Sequence[str], prog: str) -> str:
+    return (prog + " " + " ".join(shlex.quote(a) for a in argv)).strip()
+
+
+def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
+            prog: str) -> int:
+    from wmr_gym.evaluation.report import REPORT_KIND, generate_report, resolve_inputs
+    from wmr_gym.outputs import check_output_dir
+
+    args.out = args.out or Path("wmr-gym-report")
+    if args.command == "report":
+        dirs = [] if args.no_agents else (args.agents or _pretrained(args.pretrained))
+        title = "Evaluation report: analytical baselines" + (" and SB3 agents" if dirs else "")
+        model = "best_model"
+    else:
+        dirs, model = args.agents, args.model
+        title = "Agents against the analytical baselines"
+    try:  # everything is checked before any work starts
+        check_output_dir(args.out, REPORT_KIND)
+        policies, suites = resolve_inputs(args.suites, args.policies, dirs, model)
+    except (ValueError, FileNotFoundError, ImportError) as exc:
+        parser.error(str(exc))
+    timings = generate_report(policies, suites, args.out, args.seed, not args.no_progress,
+                              title, _command_line(argv, prog))
+    print(f"report written to {args.out}/report.md ({sum(timings.values()):.1f} s of suites)")
+    return 0
+
+
+def _pretrained(folder: Path) -> list[Path]:
+    """Agent directories in ``folder`` (none without the rl extra)."""
+    try:
+        import stable_baselines3  # noqa: F401
+    except ImportError:
+        return []
+    return sorted(p for p in folder.glob("*") if (p / "config.json").is_file())
+
+
+def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
+           prog: str) -> int:
+    try:
+        import numba
+        import torch
+        import yaml
+
+        from wmr_gym.sb3.hyperparams import parse_hyperparams, read_hyperparams
+        from wmr_gym.sb3.training import check_run_dir, portable_path, train
+    except ImportError as exc:
+        parser.error(f"train needs the rl extra (pip install 'wmr-gym[rl]'): {exc}")
+    from wmr_gym import ENV_ID
+
+    root = getattr(args, "agents_dir", None) or Path("agents")  # a clone's agents/ folder
+    out = args.out or root / "runs" / args.algo
+    conf = args.conf or root / "hyperparams" / f"{args.algo}.yml"
+    try:  # before any work: an existing run is continued with --resume, never overwritten
+        if not conf.is_file():
+            raise ValueError(f"--conf: no hyperparameter file at {conf}")
+        check_run_dir(out, args.resume)
+        if args.threads < 1:
+            raise ValueError(f"--threads: must be >= 1, got {args.threads}")
+        spec = read_hyperparams(conf, args.env or ENV_ID)
+        entry = dict(spec.raw)
+        for item in args.hyperparams:
+            key, sep, value = item.partition(":")
+            if not sep:
+                raise ValueError(f"--hyperparams: expected KEY:VALUE, got {item!r}")
+            entry[key] = yaml.safe_load(value)
+        env_kwargs = dict(entry.get("env_kwargs") or {})
+        if args.action_mode:
+            env_kwargs["action_mode"] = args.action_mode
+        if args.conditions:
+            env_kwargs["conditions"] = (args.conditions[0] if len(args.conditions) == 1
+                                        else list(args.conditions))
+        entry["env_kwargs"] = env_kwargs
+        if args.n_timesteps:
+            entry["n_timesteps"] = args.n_timesteps
+        if args.n_envs:
+            entry["n_envs"] = args.n_envs
+        spec = parse_hyperparams(entry)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
+    torch.set_num_threads(args.threads)
+    numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+    config = train(args.algo, spec, out, seed=args.seed, source=portable_path(conf),
+                   resume=args.resume, eval_freq=args.eval_freq,
+                   eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
+                   max_seconds=60 * args.max_minutes if args.max_minutes else None,
+                   progress_bar=not args.no_progress,
+                   tensorboard=False if args.no_tensorboard else None,
+                   command=_command_line(argv, prog))
+    print(f"trained {config['trained_timesteps']} steps in {config['train_seconds']} s "
+          f"({config['steps_per_second']} steps/s); best held-out median position RMSE "
+          f"{config['best_held_out_rmse_median']:.4f} m; saved to {out}")
+    return 0
+
+
+def _bench(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    if args.seconds <= 0 or args.rounds < 1 or args.num_envs < 1:
+        parser.error("--seconds must be > 0, --rounds and --num-envs >= 1")
+    from wmr_gym.bench import run
+
+    for contended in {"quiet": [False], "contended": [True], "both": [False, True]}[args.mode]:
+        run(args.num_envs, args.seconds, args.rounds, contended)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None, prog: str = "wmr-gym",
+         defaults: dict[str, object] | None = None) -> int:
+    """Run ``wmr-gym`` with ``argv`` (default: the process's arguments).
+
+    ``prog`` names the command in messages and in the reports' recorded
+    command line; ``defaults`` overrides option defaults of the subcommand
+    (the wrapper scripts pass the folders of a clone).
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    if argv and argv[0] in parser.subcommands:
+        sub = parser.subcommands[argv[0]]
+        sub.prog = prog if prog != "wmr-gym" else f"wmr-gym {argv[0]}"
+        sub.set_defaults(**(defaults or {}))
+    args = parser.parse_args(argv)
+    sub = parser.subcommands[args.command]
+    shown = argv[1:] if prog != "wmr-gym" else argv
+    if args.command in ("report", "evaluate"):
+        return _report(args, sub, shown, prog)
+    if args.command == "train":
+        return _train(args, sub, shown, prog)
+    return _bench(args, sub)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
