@@ -8,7 +8,7 @@ PY := $(VENV)/bin/python
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl]"
+	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl,onnx]"
 	touch $@
 
 .PHONY: install test report bench

@@ -3,6 +3,7 @@
     wmr-gym report    [--suites ...] [--policies ...] [--agents DIR ...] [--out DIR]
     wmr-gym evaluate  AGENT_DIR ... [--suites ...] [--out DIR]
     wmr-gym train     --algo ppo|sac|td3 [--conf FILE] [--out DIR] [--max-minutes M] ...
+    wmr-gym export    AGENT_DIR [--model best_model] [--out FILE.onnx]
     wmr-gym bench     [--mode quiet|contended|both] [--rounds N] [--seconds S]
 
 ``wmr-gym COMMAND --help`` explains every option with its unit and default.
@@ -19,6 +20,8 @@ import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+
+import numpy as np
 
 __all__ = ["main", "build_parser"]
 
@@ -106,6 +109,20 @@ def build_parser() -> argparse.ArgumentParser:
                     help="torch and numba threads (default 1)")
     tr.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     tr.add_argument("--no-tensorboard", action="store_true")
+
+    ex = sub.add_parser("export", help="export an agent to ONNX (normalization inside)",
+                        description="Write a trained agent as one ONNX graph from the raw "
+                        "observation to the action, its VecNormalize statistics inside; run "
+                        "it with wmr_gym.onnx_policy.OnnxPolicy (onnxruntime, no torch). "
+                        "Checks that its actions equal the SB3 model's on observations of "
+                        "the agent's own env.")
+    ex.add_argument("agent", type=Path, metavar="AGENT_DIR", help="agent directory")
+    ex.add_argument("--model", default="best_model",
+                    help="best_model (default), model (final) or a checkpoint stem")
+    ex.add_argument("--out", type=Path, metavar="FILE",
+                    help="the .onnx file to write (default: AGENT_DIR/MODEL.onnx)")
+    ex.add_argument("--tolerance", type=float, default=1e-5, metavar="TOL",
+                    help="largest allowed difference of the actions (default 1e-5)")
 
     be = sub.add_parser("bench", help="env throughput against Gymnasium's own envs",
                         description="Steps/s of the single env against Pendulum-v1 and of "
@@ -218,6 +235,44 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
     return 0
 
 
+def _export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    try:
+        import onnxruntime  # noqa: F401
+
+        from wmr_gym.onnx_policy import OnnxPolicy
+        from wmr_gym.sb3 import load_agent
+        from wmr_gym.sb3.export import export_onnx
+    except ImportError as exc:
+        parser.error(f"export needs the rl and onnx extras (pip install 'wmr-gym[rl,onnx]'): "
+                     f"{exc}")
+    out = args.out or args.agent / f"{args.model}.onnx"
+    try:
+        if out.exists() and not out.is_file():
+            raise ValueError(f"--out: {out} is not a file")
+        if out.suffix != ".onnx":
+            raise ValueError(f"--out: must end in .onnx, got {out}")
+        if not args.tolerance > 0:
+            raise ValueError(f"--tolerance: must be > 0, got {args.tolerance}")
+        agent = load_agent(args.agent, args.model)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
+    from wmr_gym.sb3.vec_env import make_sb3_vec_env
+
+    env = make_sb3_vec_env(64, seed=0, **agent.env_kwargs)
+    obs = np.concatenate([env.reset(), *(env.step(np.random.default_rng(k).uniform(
+        -1, 1, (64, 2)).astype(np.float32))[0] for k in range(3))])
+    export_onnx(agent, out)
+    diff = float(np.max(np.abs(OnnxPolicy(out).predict(obs)[0] - agent.predict(obs)[0])))
+    if diff > args.tolerance:
+        out.unlink()
+        print(f"{parser.prog}: error: exported actions differ from the model's by {diff:.2e} "
+              f"> {args.tolerance:g}; nothing written", file=sys.stderr)
+        return 1
+    print(f"wrote {out}: actions equal the SB3 model's to {diff:.1e} on {len(obs)} "
+          f"observations of its env")
+    return 0
+
+
 def _bench(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.seconds <= 0 or args.rounds < 1 or args.num_envs < 1:
         parser.error("--seconds must be > 0, --rounds and --num-envs >= 1")
@@ -249,6 +304,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "wmr-gym",
         return _report(args, sub, shown, prog)
     if args.command == "train":
         return _train(args, sub, shown, prog)
+    if args.command == "export":
+        return _export(args, sub)
     return _bench(args, sub)
 
 

@@ -1,0 +1,95 @@
+"""Exported agents: ONNX actions equal the SB3 model's, without torch at run time."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("onnxruntime")
+pytest.importorskip("onnx")
+
+from wmr_gym.evaluation import Scenario, run_episodes  # noqa: E402
+from wmr_gym.onnx_policy import OnnxPolicy  # noqa: E402
+from wmr_gym.sb3 import load_agent, make_sb3_vec_env  # noqa: E402
+from wmr_gym.sb3.export import export_onnx  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _observations(agent, n=128):
+    env = make_sb3_vec_env(n, conditions="harsh", seed=5, **agent.env_kwargs)
+    rng = np.random.default_rng(0)
+    obs = [env.reset()]
+    for _ in range(4):
+        obs.append(env.step(rng.uniform(-1, 1, (n, 2)).astype(np.float32))[0])
+    return np.concatenate(obs)
+
+
+@pytest.mark.parametrize("name", ["ppo", "sac"])
+def test_onnx_actions_equal_the_sb3_model(tmp_path, name):
+    agent = load_agent(ROOT / "agents" / "pretrained" / name)
+    policy = OnnxPolicy(export_onnx(agent, tmp_path / f"{name}.onnx"))
+    obs = _observations(agent)
+    np.testing.assert_allclose(policy.predict(obs)[0], agent.predict(obs)[0], atol=1e-5)
+    single, _ = policy.predict(obs[0])
+    assert single.shape == (2,) and np.all(np.abs(single) <= 1)
+    assert policy.name == name and policy.env_kwargs == agent.env_kwargs
+
+
+def test_onnx_policy_runs_in_the_harness_like_the_agent(tmp_path):
+    agent = load_agent(ROOT / "agents" / "pretrained" / "ppo")
+    policy = OnnxPolicy(export_onnx(agent, tmp_path / "ppo.onnx"))
+    sc = Scenario("fig8", "figure_eight", "realistic", "small", episodes=4, duration=5.0)
+    ours, _ = run_episodes(policy, sc)
+    theirs, _ = run_episodes(agent, sc)
+    # closed loop: float32 differences of 1e-7 in the actions may grow, but not much here
+    np.testing.assert_allclose([m["position_rmse"] for m in ours],
+                               [m["position_rmse"] for m in theirs], rtol=1e-3)
+
+
+def test_runs_without_torch(tmp_path):
+    agent = load_agent(ROOT / "agents" / "pretrained" / "ppo")
+    path = export_onnx(agent, tmp_path / "ppo.onnx")
+    obs = _observations(agent, 8)
+    np.save(tmp_path / "obs.npy", obs)
+    np.save(tmp_path / "ref.npy", agent.predict(obs)[0])
+    script = (
+        "import sys, numpy as np\n"
+        "sys.modules['torch'] = None  # any import of torch fails\n"
+        "sys.modules['stable_baselines3'] = None\n"
+        "from wmr_gym.onnx_policy import OnnxPolicy\n"
+        f"p = OnnxPolicy({str(path)!r})\n"
+        f"a = p.predict(np.load({str(tmp_path / 'obs.npy')!r}))[0]\n"
+        f"assert np.allclose(a, np.load({str(tmp_path / 'ref.npy')!r}), atol=1e-5)\n"
+        "print('ok')\n")
+    res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr[-2000:]
+
+
+def test_bad_files_and_observations_are_named(tmp_path):
+    bad = tmp_path / "bad.onnx"
+    bad.write_bytes(b"not a model")
+    with pytest.raises(ValueError, match="bad.onnx: not a loadable ONNX model"):
+        OnnxPolicy(bad)
+    with pytest.raises(FileNotFoundError, match="no ONNX file"):
+        OnnxPolicy(tmp_path / "missing.onnx")
+    agent = load_agent(ROOT / "agents" / "pretrained" / "sac")
+    policy = OnnxPolicy(export_onnx(agent, tmp_path / "sac.onnx"))
+    with pytest.raises(ValueError, match="observation: expected"):
+        policy.predict(np.zeros(3, dtype=np.float32))
+    with pytest.raises(ValueError, match=".onnx"):
+        export_onnx(agent, tmp_path / "sac.zip")
+
+
+@pytest.mark.slow
+def test_export_command_checks_the_actions(tmp_path):
+    out = tmp_path / "ppo.onnx"
+    res = subprocess.run([sys.executable, "-m", "wmr_gym.cli", "export",
+                          str(ROOT / "agents" / "pretrained" / "ppo"), "--out", str(out)],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "actions equal the SB3 model's" in res.stdout and out.is_file()
