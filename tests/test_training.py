@@ -97,6 +97,18 @@ def test_time_budget_stops_training(tmp_path):
     assert config["stopped_by_time_budget"] and config["trained_timesteps"] < 10_000_000
 
 
+def test_time_budget_shows_a_bar_of_seconds_not_of_unreached_steps(tmp_path):
+    out = tmp_path / "ppo"
+    args = [str(TRAIN), "--algo", "ppo", "--out", str(out), "--no-tensorboard", "--n-timesteps",
+            "10000000", "--max-minutes", "0.05", "--eval-episodes", "1", "--hyperparams",
+            *FAST["ppo"]]
+    proc = subprocess.run([sys.executable, *args], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "time budget" in proc.stderr and "/3 s" in proc.stderr
+    assert "10,000,000" not in proc.stderr and "10000000" not in proc.stderr
+
+
 def test_rl_zoo3_command_runs_with_the_same_file(tmp_path):
     _run(["-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV_ID, "--gym-packages", "wmr_gym",
           "-conf", str(ROOT / "agents" / "hyperparams" / "ppo.yml"), "-n", "2048",

@@ -55,22 +55,45 @@ def held_out_scenarios(conditions: Any, episodes: int = 8, duration: float = 20.
 
 
 class TimeBudgetCallback(BaseCallback):
-    """Stop training once ``seconds`` of wall time have passed."""
+    """Stop training once ``seconds`` of wall time have passed.
 
-    def __init__(self, seconds: float) -> None:
+    With ``progress``, a progress bar counts the budget's seconds (and shows
+    the env steps done): SB3's own bar would count towards ``n_timesteps``,
+    which a time budget rarely reaches.
+    """
+
+    def __init__(self, seconds: float, progress: bool = False) -> None:
         super().__init__()
         self.seconds = seconds
         self.start = time.perf_counter()
         self.stopped = False
+        self.progress = progress
+        self._bar: Any = None
+        self._shown = 0
 
     def _on_training_start(self) -> None:
         self.start = time.perf_counter()
+        if self.progress:
+            from tqdm.auto import tqdm
+
+            self._bar = tqdm(total=round(self.seconds), unit="s", desc="time budget",
+                             bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} s {postfix}")
 
     def _on_step(self) -> bool:
-        if time.perf_counter() - self.start > self.seconds:
+        elapsed = time.perf_counter() - self.start
+        if self._bar is not None and int(elapsed) > self._shown:
+            step = min(int(elapsed), self._bar.total) - self._shown
+            self._shown += step
+            self._bar.update(step)
+            self._bar.set_postfix_str(f"{self.num_timesteps:,} env steps")
+        if elapsed > self.seconds:
             self.stopped = True
             return False
         return True
+
+    def _on_training_end(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
 
 
 class HeldOutEvalCallback(BaseCallback):
@@ -315,12 +338,15 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     atomic_write_text(out / "config.json", json.dumps(config, indent=2, default=str))
     evaluator = HeldOutEvalCallback(scenarios, eval_freq, out, config["env_kwargs"],
                                     verbose=verbose)
-    budget = TimeBudgetCallback(max_seconds if max_seconds else float("inf"))
+    # a time budget gets a bar of its own: SB3's counts towards n_timesteps
+    budget = TimeBudgetCallback(max_seconds if max_seconds else float("inf"),
+                                progress=progress_bar and bool(max_seconds))
     checkpoints = CheckpointCallback(max(1, checkpoint_freq // spec.n_envs),
                                      str(out / "checkpoints"), save_vecnormalize=True,
                                      save_replay_buffer=algo != "ppo")
     t0 = time.perf_counter()
-    model.learn(remaining, callback=[checkpoints, evaluator, budget], progress_bar=progress_bar,
+    model.learn(remaining, callback=[checkpoints, evaluator, budget],
+                progress_bar=progress_bar and not max_seconds,
                 reset_num_timesteps=resume is None, tb_log_name="run")
     seconds = time.perf_counter() - t0
     last = evaluator.history[-1] if evaluator.history else None
