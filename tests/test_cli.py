@@ -69,3 +69,40 @@ def test_bench_prints_ratios_in_the_same_run():
                "--num-envs", "64")
     assert res.returncode == 0, res.stderr[-2000:]
     assert "=== quiet ===" in res.stdout and res.stdout.count("ratio median") == 3
+
+
+def test_a_bad_policy_is_named_before_any_work(tmp_path):
+    for spec, message in (("no_such_module:X", "cannot import 'no_such_module'"),
+                          ("wmr_gym.controllers:Nope", "has no attribute 'Nope'"),
+                          ("justaname", "expected module:attr"),
+                          ("wmr_gym:ENV_ID", "neither a class")):
+        res = _run("evaluate", "--policy", spec, "--out", str(tmp_path / "e"), timeout=120)
+        assert res.returncode == 2 and message in res.stderr, (spec, res.stderr)
+        assert not (tmp_path / "e").exists()
+    res = _run("evaluate", "--policy", "wmr_gym.controllers:NonlinearController",
+               "--reference", str(tmp_path / "none.csv"), timeout=120)
+    assert res.returncode == 2 and "no results table" in res.stderr
+
+
+@pytest.mark.slow
+def test_evaluate_your_own_policy_against_the_committed_results(tmp_path):
+    out = tmp_path / "e"
+    res = _run("evaluate", "--policy", "wmr_gym.controllers:NonlinearController",
+               "--suites", "caveats", "--no-progress", "--out", str(out))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "NonlinearController / best baseline" in res.stdout
+    assert "nonlinear (reference)" in res.stdout
+    from wmr_gym.evaluation.compare import read_results
+
+    ours = read_results(out / "results.csv")
+    ref = {(r["scenario"], r["seed"]): r for r in
+           read_results(ROOT / "baselines" / "report" / "results.csv")
+           if r["suite"] == "caveats" and r["policy"] == "nonlinear"}
+    assert len(ours) == len(ref) > 0
+    for row in ours:  # the law with default gains reproduces the committed rows exactly
+        theirs = ref[(row["scenario"], row["seed"])]
+        for key in ("position_rmse", "heading_rmse", "max_error", "final_error", "iae",
+                    "effort", "smoothness", "success"):
+            assert row[key] == theirs[key], (row["scenario"], key)
+    config = __import__("json").loads((out / "config.json").read_text())
+    assert {"python", "numpy", "numba", "gymnasium", "cpu"} <= set(config["versions"])

@@ -65,12 +65,21 @@ def build_parser() -> argparse.ArgumentParser:
                      "(default: agents/pretrained; none without the rl extra)")
     rep.add_argument("--no-agents", action="store_true", help="baselines only")
 
-    ev = sub.add_parser("evaluate", help="evaluate agents next to the baselines",
-                        description="Run trained agents through the same suites, seeds and "
-                        "metrics as the baselines and write the same report, with a table "
-                        "of each agent against the best baseline.")
-    ev.add_argument("agents", nargs="+", type=Path, metavar="AGENT_DIR",
+    ev = sub.add_parser("evaluate", help="evaluate your tracker or agents against the "
+                        "baselines", description="With --policy: run your policies on the "
+                        "same scenarios and seeds as the committed baselines and print the "
+                        "comparison with their results (--reference), without running them "
+                        "again; results.csv and config.json go to --out. Without --policy: "
+                        "run the agents and the baselines through the suites and write the "
+                        "full report.")
+    ev.add_argument("agents", nargs="*", type=Path, metavar="AGENT_DIR",
                     help="agent directories written by `wmr-gym train`")
+    ev.add_argument("--policy", nargs="+", default=[], metavar="SPEC",
+                    help="module:attr (a class with for_env(env) or predict(obs), an object "
+                    "with predict, or a factory f(env)), an agent directory or an .onnx file")
+    ev.add_argument("--reference", type=Path, default=Path("baselines/report/results.csv"),
+                    metavar="CSV", help="committed results to compare with "
+                    "(default: baselines/report/results.csv)")
     ev.add_argument("--model", default="best_model",
                     help="best_model (default), model (final) or a checkpoint stem")
     _add_report_options(ev, ("standard",))
@@ -149,6 +158,10 @@ def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Seq
     from wmr_gym.evaluation.report import REPORT_KIND, generate_report, resolve_inputs
     from wmr_gym.outputs import check_output_dir
 
+    if args.command == "evaluate" and args.policy:
+        return _compare(args, parser, argv, prog)
+    if args.command == "evaluate" and not args.agents:
+        parser.error("give agent directories or --policy SPEC")
     args.out = args.out or Path("wmr-gym-report")
     if args.command == "report":
         dirs = [] if args.no_agents else (args.agents or _pretrained(args.pretrained))
@@ -165,6 +178,54 @@ def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Seq
     timings = generate_report(policies, suites, args.out, args.seed, not args.no_progress,
                               title, _command_line(argv, prog))
     print(f"report written to {args.out}/report.md ({sum(timings.values()):.1f} s of suites)")
+    return 0
+
+
+def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
+             prog: str) -> int:
+    from wmr_gym.evaluation.compare import (
+        EVALUATION_KIND,
+        check_reference,
+        comparison_table,
+        load_policy,
+        read_results,
+        write_results,
+    )
+    from wmr_gym.evaluation.harness import run_suite
+    from wmr_gym.evaluation.scenarios import get_suite
+    from wmr_gym.outputs import check_output_dir, replace_output_dir
+
+    out = args.out or Path("wmr-gym-evaluation")
+    try:  # everything is checked before any work starts
+        check_output_dir(out, EVALUATION_KIND)
+        policies = {}
+        for spec in [*args.policy, *map(str, args.agents)]:
+            name, factory = load_policy(spec)
+            if name in policies or name in args.policies:
+                raise ValueError(f"--policy {spec}: the name {name!r} is taken")
+            policies[name] = factory
+        suites = {s: get_suite(s) for s in args.suites}
+        reference = read_results(args.reference)
+        baselines = [b for b in check_reference(reference, suites, args.seed)
+                     if b in args.policies]
+    except (ValueError, FileNotFoundError, ImportError) as exc:
+        parser.error(str(exc))
+    rows = []
+    for suite, scenarios in suites.items():
+        suite_rows, _ = run_suite(policies, scenarios, args.seed, suite=suite,
+                                  progress=not args.no_progress)
+        rows += suite_rows
+        print(f"\n## {suite} suite: median position RMSE [m] (95% CI); reference: "
+              f"{args.reference}\n")
+        print(comparison_table(suite_rows, reference, list(policies), baselines))
+    config = {"command": _command_line(argv, prog), "seed": args.seed,
+              "policies": {n: s for n, s in zip(policies, [*args.policy,
+                                                           *map(str, args.agents)],
+                                                strict=True)},
+              "suites": {s: [sc.to_dict() for sc in scs] for s, scs in suites.items()},
+              "reference": str(args.reference), "baselines": baselines}
+    replace_output_dir(out, EVALUATION_KIND, lambda folder: write_results(folder, rows, config))
+    print(f"\nresults written to {out}/results.csv and {out}/config.json")
     return 0
 
 

@@ -1,0 +1,46 @@
+"""Naming a policy for the evaluation: the accepted forms and their errors."""
+
+import numpy as np
+import pytest
+
+import wmr_gym
+from wmr_gym.controllers import NonlinearController
+from wmr_gym.evaluation import Scenario
+from wmr_gym.evaluation.compare import check_reference, comparison_table, load_policy
+
+
+class Straight:
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros(np.shape(obs)[:-1] + (2,), np.float32), None
+
+
+def make_straight(env):
+    return Straight()
+
+
+INSTANCE = Straight()
+
+
+@pytest.mark.parametrize("attr", ["Straight", "make_straight", "INSTANCE"])
+def test_classes_objects_and_factories_are_policies(attr):
+    name, factory = load_policy(f"{__name__}:{attr}")
+    env = wmr_gym.UnicycleTrackingEnv()
+    assert name == attr and hasattr(factory(env, None), "predict")
+
+
+def test_a_controller_class_is_built_for_the_env():
+    name, factory = load_policy("wmr_gym.controllers:NonlinearController")
+    assert isinstance(factory(wmr_gym.UnicycleTrackingEnv(), None), NonlinearController)
+
+
+def test_reference_must_cover_the_scenarios_and_seeds():
+    sc = Scenario("line/ideal/small", "line", "ideal", "small", episodes=2)
+    rows = [{"suite": "standard", "scenario": sc.name, "seed": s, "policy": p,
+             "conditions": "ideal", "position_rmse": v}
+            for s in (0, 1) for p, v in (("nonlinear", 0.2), ("point_b", 0.1))]
+    assert check_reference(rows, {"standard": [sc]}, 0) == ["nonlinear", "point_b"]
+    with pytest.raises(ValueError, match="seed 2"):
+        check_reference(rows, {"standard": [sc]}, 1)
+    mine = [{**r, "policy": "mine", "position_rmse": 0.05} for r in rows[:2]]
+    text = comparison_table(mine, rows, ["mine"], ["nonlinear", "point_b"])
+    assert "| mine / best baseline | 0.50 vs point_b |" in text

@@ -1,0 +1,227 @@
+"""Evaluate your own tracker against the committed baseline results.
+
+``wmr-gym evaluate --policy my_pkg.my_module:MyTracker --suites standard``
+runs a policy on the same scenarios and seeds as the committed baselines and
+compares it with their results (``baselines/report/results.csv``) without
+running the baselines again.
+
+A policy is named by one of:
+
+* ``module:attr``: a class with ``for_env(env)`` (like the controllers of
+  :mod:`wmr_gym.controllers`), a class or object with ``predict(obs)``
+  (returning ``(action, state)`` as in SB3), or a function ``f(env)`` that
+  returns such an object;
+* a directory written by ``wmr-gym train`` (an SB3 agent);
+* an ``.onnx`` file written by ``wmr-gym export``.
+
+The results format (what :func:`write_results` writes and a user can send to
+compare with someone else's): ``results.csv``, one row per episode (columns
+``suite, policy, scenario, trajectory, conditions, initial_error, episode,
+seed`` and the metrics of :data:`~wmr_gym.evaluation.metrics.METRICS`), and
+``config.json`` (the policies, suites, seed, reference, command and the
+versions of Python, numpy, numba, gymnasium, torch, SB3 and the CPU model).
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import inspect
+import json
+import platform
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wmr_gym.controllers import BASELINES
+from wmr_gym.evaluation.harness import PolicyFactory
+from wmr_gym.evaluation.metrics import METRICS, median_ci
+from wmr_gym.evaluation.scenarios import Scenario
+
+__all__ = ["load_policy", "read_results", "check_reference", "comparison_table",
+           "write_results", "versions", "EVALUATION_KIND"]
+
+#: The kind of output folder an evaluation is (:mod:`wmr_gym.outputs`).
+EVALUATION_KIND = "evaluation"
+
+#: Columns of the results table before the metrics.
+KEY_COLUMNS = ("suite", "policy", "scenario", "trajectory", "conditions", "initial_error",
+               "episode", "seed")
+
+
+def _from_object(obj: Any, spec: str) -> PolicyFactory:
+    if inspect.isclass(obj):
+        if hasattr(obj, "for_env"):
+            return lambda env, sc: obj.for_env(env)
+        if hasattr(obj, "predict"):
+            try:
+                instance = obj()
+            except TypeError as exc:
+                raise ValueError(f"--policy {spec}: {obj.__name__}() needs arguments; give "
+                                 f"it a for_env(env) classmethod or name a factory ({exc})"
+                                 ) from None
+            return lambda env, sc: instance
+    elif hasattr(obj, "predict"):
+        return lambda env, sc: obj
+    elif callable(obj):
+        def factory(env: Any, sc: Any) -> Any:
+            policy = obj(env)
+            if not hasattr(policy, "predict"):
+                raise ValueError(f"--policy {spec}: {obj.__name__}(env) returned a "
+                                 f"{type(policy).__name__} with no predict")
+            return policy
+        return factory
+    raise ValueError(f"--policy {spec}: a {type(obj).__name__} is neither a class with "
+                     f"for_env or predict, an object with predict, nor a factory f(env)")
+
+
+def load_policy(spec: str) -> tuple[str, PolicyFactory]:
+    """``(name, factory)`` of a policy named as the module docstring says.
+
+    Raises
+    ------
+    ValueError
+        If the module, attribute or file cannot be loaded (the message names it).
+    """
+    path = Path(spec)
+    if path.suffix == ".onnx":
+        from wmr_gym.onnx_policy import OnnxPolicy
+
+        policy = OnnxPolicy(path)
+        return policy.name, policy
+    if path.is_dir():
+        from wmr_gym.sb3 import load_agent
+
+        agent = load_agent(path)
+        return agent.name, agent
+    module_name, sep, attr = spec.partition(":")
+    if not sep or not module_name or not attr:
+        raise ValueError(f"--policy {spec}: expected module:attr, an agent directory or an "
+                         f".onnx file")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ValueError(f"--policy {spec}: cannot import {module_name!r} ({exc})") from None
+    obj = module
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ValueError(f"--policy {spec}: {module_name!r} has no attribute {attr!r}")
+        obj = getattr(obj, part)
+    return attr.split(".")[-1], _from_object(obj, spec)
+
+
+def read_results(path: str | Path) -> list[dict[str, Any]]:
+    """The rows of a ``results.csv`` (metrics and numbers as floats and ints)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no results table")
+    with path.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        missing = [c for c in (*KEY_COLUMNS, "position_rmse") if c not in (reader.fieldnames
+                                                                              or [])]
+        if missing:
+            raise ValueError(f"{path}: not a wmr-gym results table (no {missing})")
+        rows = []
+        for row in reader:
+            for key in METRICS:
+                if key in row:
+                    row[key] = float(row[key])
+            row["episode"], row["seed"] = int(row["episode"]), int(row["seed"])
+            rows.append(row)
+    return rows
+
+
+def check_reference(reference: Sequence[Mapping[str, Any]],
+                    suites: Mapping[str, Sequence[Scenario]], seed: int) -> list[str]:
+    """The baselines that the reference holds for every scenario and seed of
+    ``suites``; ``ValueError`` naming the first scenario it lacks."""
+    have: dict[tuple[str, str, int], set[str]] = {}
+    for r in reference:
+        have.setdefault((r["suite"], r["scenario"], int(r["seed"])), set()).add(r["policy"])
+    baselines: set[str] | None = None
+    for suite, scenarios in suites.items():
+        for sc in scenarios:
+            for k in range(sc.episodes):
+                got = {p for p in have.get((suite, sc.name, seed + k), set()) if p in BASELINES}
+                if not got:
+                    raise ValueError(f"--reference: no baseline results for {suite}/{sc.name} "
+                                     f"with seed {seed + k}; run the baselines on these suites "
+                                     f"and seed, or choose another reference")
+                baselines = got if baselines is None else baselines & got
+    return sorted(baselines or ())
+
+
+def comparison_table(rows: Sequence[Mapping[str, Any]], reference: Sequence[Mapping[str, Any]],
+                     policies: Sequence[str], baselines: Sequence[str],
+                     metric: str = "position_rmse") -> str:
+    """Markdown table: median ``metric`` (95% CI) of each policy and baseline per
+    conditions preset, and each policy's ratio to the best baseline there."""
+    scen = {(r["suite"], r["scenario"], r["seed"]) for r in rows}
+    ref = [r for r in reference
+           if r["policy"] in baselines and (r["suite"], r["scenario"], r["seed"]) in scen]
+    everything = [*rows, *ref]
+    conditions = [c for c in ("ideal", "realistic", "harsh")
+                  if any(r["conditions"] == c for r in everything)]
+    conditions += sorted({r["conditions"] for r in everything} - set(conditions))
+    lines = [f"| policy | {' | '.join(conditions)} |", "|---" * (len(conditions) + 1) + "|"]
+    med: dict[tuple[str, str], float] = {}
+    for p in [*policies, *baselines]:
+        cells = []
+        for c in conditions:
+            values = [r[metric] for r in everything if r["policy"] == p and r["conditions"] == c]
+            if values:
+                m, lo, hi = median_ci(values)
+                med[(p, c)] = m
+                cells.append(f"{m:.3f} [{lo:.3f}, {hi:.3f}]")
+            else:
+                cells.append("–")
+        lines.append(f"| {p}{'' if p in policies else ' (reference)'} | {' | '.join(cells)} |")
+    for p in policies:
+        cells = []
+        for c in conditions:
+            best = min((b for b in baselines if (b, c) in med), key=lambda b: med[(b, c)],
+                       default=None)
+            cells.append("–" if best is None or (p, c) not in med else
+                         f"{med[(p, c)] / med[(best, c)]:.2f} vs {best}")
+        lines.append(f"| {p} / best baseline | {' | '.join(cells)} |")
+    return "\n".join(lines)
+
+
+def versions() -> dict[str, str]:
+    """Versions of the software that makes the numbers, and the CPU model."""
+    import gymnasium
+    import numba
+
+    import wmr_gym
+
+    out = {"wmr_gym": wmr_gym.__version__, "python": platform.python_version(),
+           "numpy": np.__version__, "numba": numba.__version__,
+           "gymnasium": gymnasium.__version__}
+    for name in ("torch", "stable_baselines3", "onnxruntime"):
+        try:
+            out[name] = importlib.import_module(name).__version__
+        except ImportError:
+            pass
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    out["cpu"] = cpu
+    return out
+
+
+def write_results(folder: Path, rows: Sequence[Mapping[str, Any]],
+                  config: Mapping[str, Any]) -> None:
+    """Write ``results.csv`` and ``config.json`` (the results format) into ``folder``."""
+    with (folder / "results.csv").open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    (folder / "config.json").write_text(json.dumps({**config, "versions": versions()},
+                                                   indent=1, default=str))
