@@ -106,3 +106,19 @@ def test_evaluate_your_own_policy_against_the_committed_results(tmp_path):
             assert row[key] == theirs[key], (row["scenario"], key)
     config = __import__("json").loads((out / "config.json").read_text())
     assert {"python", "numpy", "numba", "gymnasium", "cpu"} <= set(config["versions"])
+
+
+def test_leaderboard_is_generated_from_committed_results(tmp_path):
+    out = tmp_path / "board.md"
+    res = _run("leaderboard", "--out", str(out), timeout=120)
+    assert res.returncode == 0, res.stderr
+    text = out.read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| ") and line[2].isdigit()]
+    assert len(rows) >= 6 and "`nonlinear`" in text and "`python baselines/report.py`" in text
+    harsh = [float(r.split("|")[5].split()[0]) for r in rows]
+    assert harsh == sorted(harsh)  # ranked by the harsh median
+    mine = tmp_path / "notes.md"
+    mine.write_text("my notes")
+    res = _run("leaderboard", "--out", str(mine), timeout=120)
+    assert res.returncode == 2 and "not overwritten" in res.stderr
+    assert mine.read_text() == "my notes"

@@ -4,6 +4,7 @@
     wmr-gym evaluate  AGENT_DIR ... [--suites ...] [--out DIR]
     wmr-gym train     --algo ppo|sac|td3 [--conf FILE] [--out DIR] [--max-minutes M] ...
     wmr-gym export    AGENT_DIR [--model best_model] [--out FILE.onnx]
+    wmr-gym leaderboard [REPORT_DIR ...] [--out LEADERBOARD.md]
     wmr-gym bench     [--mode quiet|contended|both] [--rounds N] [--seconds S]
 
 ``wmr-gym COMMAND --help`` explains every option with its unit and default.
@@ -132,6 +133,15 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the .onnx file to write (default: AGENT_DIR/MODEL.onnx)")
     ex.add_argument("--tolerance", type=float, default=1e-5, metavar="TOL",
                     help="largest allowed difference of the actions (default 1e-5)")
+
+    lb = sub.add_parser("leaderboard", help="write the leaderboard page from committed "
+                        "results", description="A Markdown table of policies x conditions "
+                        "presets (median position RMSE, CI, success) from report folders, "
+                        "with the commit and the command of each row.")
+    lb.add_argument("reports", nargs="*", type=Path, metavar="REPORT_DIR",
+                    help="report folders (default: baselines/report agents/report)")
+    lb.add_argument("--out", type=Path, metavar="FILE", default=Path("LEADERBOARD.md"),
+                    help="the page to write (default: LEADERBOARD.md)")
 
     be = sub.add_parser("bench", help="env throughput against Gymnasium's own envs",
                         description="Steps/s of the single env against Pendulum-v1 and of "
@@ -334,6 +344,25 @@ def _export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     return 0
 
 
+def _leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from wmr_gym.evaluation.leaderboard import DEFAULT_REPORTS, leaderboard_markdown
+    from wmr_gym.outputs import atomic_write_text
+
+    reports = args.reports or [Path(r) for r in DEFAULT_REPORTS]
+    try:
+        if args.out.exists() and not args.out.is_file():
+            raise ValueError(f"--out: {args.out} is not a file")
+        if args.out.is_file() and not args.out.read_text().startswith("# Leaderboard"):
+            raise ValueError(f"--out: {args.out} is not a leaderboard page; not overwritten")
+        text = leaderboard_markdown(reports)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
+    atomic_write_text(args.out, text)
+    ranked = sum(1 for line in text.splitlines() if line[:3].strip("| ").isdigit())
+    print(f"wrote {args.out} ({ranked} policies)")
+    return 0
+
+
 def _bench(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.seconds <= 0 or args.rounds < 1 or args.num_envs < 1:
         parser.error("--seconds must be > 0, --rounds and --num-envs >= 1")
@@ -367,6 +396,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "wmr-gym",
         return _train(args, sub, shown, prog)
     if args.command == "export":
         return _export(args, sub)
+    if args.command == "leaderboard":
+        return _leaderboard(args, sub)
     return _bench(args, sub)
 
 
