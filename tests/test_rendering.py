@@ -44,3 +44,20 @@ def test_record_video_writes_an_episode(tmp_path):
     env.close()
     videos = list((tmp_path / "videos").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+def test_frame_shows_both_axis_labels_whole():
+    import gymnasium as gym
+
+    import wmr_gym
+
+    env = gym.make(wmr_gym.ENV_ID, render_mode="rgb_array", trajectory="figure_eight")
+    env.reset(seed=0)
+    env.render()
+    renderer = env.unwrapped._renderer
+    fig, ax = renderer.fig, renderer.ax
+    canvas_renderer = fig.canvas.get_renderer()
+    for label in (ax.xaxis.label, ax.yaxis.label):
+        box = label.get_window_extent(canvas_renderer)
+        assert box.x0 >= 0 and box.y0 >= 0, label.get_text()
+        assert box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height, label.get_text()

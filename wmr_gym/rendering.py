@@ -24,7 +24,7 @@ class TrackingRenderer:
 
         self.size = size
         self.fig = Figure(figsize=(size / 100, size / 100), dpi=100)
-        self.ax = self.fig.add_axes((0.08, 0.08, 0.9, 0.9))
+        self.ax = self.fig.add_axes((0.13, 0.11, 0.84, 0.86))  # room for both axis labels
         self._window = None
 
     def draw(self, reference_xy: NDArray[np.float64], trail: Sequence[NDArray[np.float64]],
