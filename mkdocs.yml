@@ -1,0 +1,19 @@
+site_name: wmr-gym
+site_description: A Gymnasium benchmark for trajectory tracking with wheeled mobile robots
+docs_dir: docs
+site_dir: site
+strict: true
+nav:
+  - Math: math.md
+  - Architecture: architecture.md
+  - API: api.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          options:
+            docstring_style: numpy
+            show_source: false
+            members_order: source
+            show_root_heading: true
