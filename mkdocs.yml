@@ -6,6 +6,7 @@ strict: true
 nav:
   - Math: math.md
   - Architecture: architecture.md
+  - The loop a robot runs: robot_loop.md
   - API: api.md
 plugins:
   - search

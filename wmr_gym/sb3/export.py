@@ -72,12 +72,20 @@ def export_onnx(agent: Agent, path: str | Path) -> Path:
     if not path.parent.is_dir():
         raise ValueError(f"path: no folder {path.parent}")
     module, n_obs = _graph(agent)
+    validate = torch.distributions.Distribution._validate_args
     with atomic_path(path, suffix=".onnx") as tmp:
-        with warnings.catch_warnings(), torch.no_grad():
-            warnings.simplefilter("ignore", (DeprecationWarning, FutureWarning, UserWarning))
-            torch.onnx.export(module, (torch.zeros(1, n_obs),), str(tmp), dynamo=False,
-                              input_names=["obs"], output_names=["action"],
-                              dynamic_axes={"obs": {0: "batch"}, "action": {0: "batch"}})
+        # the graph is the deterministic action: the distributions' argument checks
+        # (data-dependent branches) are not part of it
+        torch.distributions.Distribution.set_default_validate_args(False)
+        try:
+            with warnings.catch_warnings(), torch.no_grad():
+                warnings.simplefilter("ignore", (DeprecationWarning, FutureWarning, UserWarning,
+                                                 torch.jit.TracerWarning))
+                torch.onnx.export(module, (torch.zeros(1, n_obs),), str(tmp), dynamo=False,
+                                  input_names=["obs"], output_names=["action"],
+                                  dynamic_axes={"obs": {0: "batch"}, "action": {0: "batch"}})
+        finally:
+            torch.distributions.Distribution.set_default_validate_args(validate)
         model = onnx.load(str(tmp))
         entry = model.metadata_props.add()
         entry.key = METADATA_KEY
