@@ -102,3 +102,12 @@ def test_set_threads_validates_and_one_thread_runs_serially():
     finally:
         set_threads(None)
     assert threads() == min(top, usable_cores())
+
+
+def test_jitter_within_the_margin_does_not_switch():
+    clock = FakeClock(team=1.0, serial=1.1)
+    choice = FastestOf((clock.candidate("team"), clock.candidate("serial")), clock=clock)
+    for k in range(3000):
+        clock.costs["team"] = 1.2 if k % 2 else 0.9  # noisy, but not slower than serial * margin
+        choice()
+    assert choice.best == 0 and choice.interval == choice.last_probe

@@ -75,8 +75,11 @@ class FastestOf:
     or loading code), whose median is its estimate. A probe that confirms the
     choice doubles the wait until the next (from ``first_probe`` up to
     ``last_probe`` calls); one that changes it starts again from
-    ``first_probe``. When the choice's own average rises above another's
-    estimate (a process has taken a core, say), the choice changes at once.
+    ``first_probe``. When the choice's own average rises ``margin`` times
+    above another's estimate (a process has taken a core, say), the choice
+    changes at once; the margin keeps ordinary jitter from switching back and
+    forth (contention makes the thread team several times slower, not a few
+    percent).
 
     Parameters
     ----------
@@ -88,17 +91,20 @@ class FastestOf:
         Calls counted in one probe.
     smoothing : float
         Weight of the newest time in the choice's average, in (0, 1].
+    margin : float
+        How many times slower the choice must be before another replaces it.
     clock : callable
         Time source [s] (``time.perf_counter``; tests pass their own).
     """
 
     def __init__(self, candidates: Any, first_probe: int = 32, last_probe: int = 2048,
-                 probe_calls: int = 5, smoothing: float = 0.25,
+                 probe_calls: int = 5, smoothing: float = 0.25, margin: float = 1.25,
                  clock: Any = time.perf_counter) -> None:
         self.candidates = tuple(candidates)
         self.first_probe, self.last_probe = first_probe, last_probe
         self.probe_calls = probe_calls
         self.smoothing = smoothing
+        self.margin = margin
         self.clock = clock
         self.estimates = [math.nan] * len(self.candidates)
         self.best = 0
@@ -134,12 +140,16 @@ class FastestOf:
             return result
         old = self.estimates[pick]
         self.estimates[pick] = old + self.smoothing * (elapsed - old)
-        if min(self.estimates) < self.estimates[self.best]:  # the choice got slower
+        if self.margin * min(self.estimates) < self.estimates[self.best]:  # it got slower
             self._decide()
         return result
 
     def _decide(self) -> None:
         best = min(range(len(self.estimates)), key=self.estimates.__getitem__)
+        if math.isnan(self.estimates[self.best]):
+            pass  # the first round decides without a margin
+        elif self.margin * self.estimates[best] >= self.estimates[self.best]:
+            best = self.best  # not faster by the margin: keep the choice
         self.interval = (self.first_probe if best != self.best
                          else min(2 * self.interval, self.last_probe))
         self.next_probe = self.calls + self.interval
