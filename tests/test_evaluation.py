@@ -123,3 +123,15 @@ def test_report_script_small_run(tmp_path):
     assert "square_corners" in text
     assert "| ppo |" in text and "| sac |" in text  # the pretrained agents are extra rows
     assert not list(tmp_path.glob(".report-*"))
+
+
+def test_robustness_sweeps_have_physical_axes():
+    from wmr_gym.evaluation.scenarios import robustness_axis
+
+    axes = {sc.name: robustness_axis(sc) for sc in get_suite("robustness")}
+    assert axes["delay/4"][1:] == ("input delay [ms]", pytest.approx(300.0))  # 6 x 50 ms
+    assert axes["loc_noise/2"][2] == pytest.approx(0.03)
+    assert axes["lag/4"][2] == pytest.approx(0.4)
+    assert axes["slip/3"][2] == pytest.approx(20.0)
+    assert axes["initial_error/4"][2] == pytest.approx(3.0)
+    assert len({v[0] for v in axes.values()}) == 5

@@ -16,7 +16,7 @@ from wmr_gym.evaluation.harness import Trace  # noqa: E402
 from wmr_gym.evaluation.metrics import median_ci  # noqa: E402
 
 __all__ = ["CONDITIONS_ORDER", "animation", "fig_bars", "fig_error_log", "fig_overlays",
-           "fig_robustness"]
+           "fig_robustness", "policy_styles"]
 
 #: Column order of the conditions presets in figures and tables.
 CONDITIONS_ORDER = ("ideal", "realistic", "harsh")
@@ -25,72 +25,117 @@ Rows = Sequence[Mapping[str, Any]]
 Traces = Mapping[tuple[str, str], Trace]
 
 
-def _finish(fig: Any, axes: Any, ylabel: str, legend_size: int, path: Path) -> None:
-    """Label the first panel, add its legend, save the figure and close it."""
-    first = np.atleast_1d(axes)[0]
-    first.set_ylabel(ylabel)
-    first.legend(fontsize=legend_size)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
+def policy_styles(policies: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """A colour and line style per policy that stay distinct: the analytical laws
+    solid, the agents dashed, each with a colour of its own (tab10, then tab20)."""
+    from wmr_gym.controllers import BASELINES
+
+    colours = [*plt.get_cmap("tab10").colors, *plt.get_cmap("tab20").colors[1::2]]
+    return {p: {"color": colours[k % len(colours)],
+                "linestyle": "-" if p in BASELINES else "--"}
+            for k, p in enumerate(policies)}
+
+
+def _save(fig: Any, path: Path) -> None:
+    fig.savefig(path, dpi=90, bbox_inches="tight")
     plt.close(fig)
 
 
+def _legend_below(fig: Any, axes: Any, ncol: int) -> None:
+    """One legend for the figure, below the panels, where it hides no curve."""
+    handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False,
+               bbox_to_anchor=(0.5, -0.02))
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+
+
 def fig_overlays(traces: Traces, scenarios: Sequence[str], policies: Sequence[str],
-                 path: Path) -> None:
-    """x-y paths of every policy over the reference, one panel per scenario."""
-    fig, axes = plt.subplots(1, len(scenarios), figsize=(4 * len(scenarios), 4))
+                 path: Path, seed: int = 0) -> None:
+    """x-y paths of every policy with the reference on top, one panel per
+    scenario: the first episode (seed ``seed``), its start marked."""
+    styles = policy_styles(policies)
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(4 * len(scenarios), 4.3))
     for ax, sc in zip(np.atleast_1d(axes), scenarios, strict=True):
-        ref = traces[(policies[0], sc)].reference
-        ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.5, label="reference")
         for p in policies:
             tr = traces[(p, sc)]
-            ax.plot(tr.pose[:, 0], tr.pose[:, 1], lw=1, label=p)
-        ax.set_title(sc)
+            ax.plot(tr.pose[:, 0], tr.pose[:, 1], lw=1.2, label=p, **styles[p])
+        ref = traces[(policies[0], sc)].reference
+        ax.plot(ref[:, 0], ref[:, 1], color="k", ls=":", lw=1.6, label="reference", zorder=5)
+        start = traces[(policies[0], sc)].pose[0]
+        ax.plot(start[0], start[1], "o", color="k", ms=6, mfc="white", zorder=6,
+                label="robot start")
+        ax.plot(ref[0, 0], ref[0, 1], "s", color="k", ms=5, zorder=6, label="reference start")
+        ax.set_title(f"{sc} (episode 0, seed {seed})", fontsize=9)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x [m]")
-    _finish(fig, axes, "y [m]", 7, path)
+    np.atleast_1d(axes)[0].set_ylabel("y [m]")
+    _legend_below(fig, axes, min(len(policies) + 3, 8))
+    _save(fig, path)
 
 
 def fig_error_log(traces: Traces, scenario: str, policies: Sequence[str], path: Path) -> None:
     """Position error over time (log scale) of the first episode of ``scenario``."""
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    styles = policy_styles(policies)
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
     for p in policies:
         tr = traces[(p, scenario)]
         ax.semilogy(tr.dt * np.arange(len(tr.position_error)),
-                    np.maximum(tr.position_error, 1e-6), label=p)
+                    np.maximum(tr.position_error, 1e-6), label=p, lw=1.2, **styles[p])
     ax.set_xlabel("t [s]")
-    ax.set_title(scenario)
-    _finish(fig, ax, "position error [m]", 7, path)
+    ax.set_ylabel("position error [m]")
+    ax.set_title(f"{scenario} (episode 0)", fontsize=9)
+    _legend_below(fig, ax, min(len(policies), 6))
+    _save(fig, path)
 
 
 def fig_bars(rows: Rows, policies: Sequence[str], path: Path) -> None:
-    """Median position RMSE per policy and conditions preset (log scale)."""
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    width = 0.8 / len(policies)
+    """Median position RMSE per policy and conditions preset with its 95%
+    bootstrap CI, as dots and whiskers (a log axis: dots, not bars)."""
+    styles = policy_styles(policies)
+    fig, ax = plt.subplots(figsize=(7.5, 4))
     n = len(CONDITIONS_ORDER)
+    width = 0.8 / len(policies)
     for j, p in enumerate(policies):
-        meds = [median_ci([r["position_rmse"] for r in rows if r["policy"] == p
-                           and r["conditions"] == c])[0] for c in CONDITIONS_ORDER]
-        ax.bar(np.arange(n) + j * width, meds, width, label=p)
-    ax.set_xticks(np.arange(n) + 0.4 - width / 2, CONDITIONS_ORDER)
+        stats = [median_ci([r["position_rmse"] for r in rows if r["policy"] == p
+                            and r["conditions"] == c]) for c in CONDITIONS_ORDER]
+        med = np.array([st[0] for st in stats])
+        err = np.array([[st[0] - st[1] for st in stats], [st[2] - st[0] for st in stats]])
+        x = np.arange(n) - 0.4 + (j + 0.5) * width
+        ax.errorbar(x, med, yerr=err, fmt="o", ms=5, capsize=3, color=styles[p]["color"],
+                    mfc="white" if styles[p]["linestyle"] == "--" else styles[p]["color"],
+                    label=p)
+    ax.set_xticks(np.arange(n), CONDITIONS_ORDER)
+    for k in range(1, n):
+        ax.axvline(k - 0.5, color="0.85", lw=0.8)
     ax.set_yscale("log")
-    _finish(fig, ax, "median position RMSE [m]", 7, path)
+    ax.set_ylabel("median position RMSE [m]\n(95% bootstrap CI)")
+    ax.grid(axis="y", which="both", color="0.93")
+    _legend_below(fig, ax, min(len(policies), 6))
+    _save(fig, path)
 
 
-def fig_robustness(rows: Rows, policies: Sequence[str], path: Path) -> None:
-    """Median position RMSE against the level of each robustness sweep."""
-    sweeps = list(dict.fromkeys(r["scenario"].split("/")[0] for r in rows))
-    fig, axes = plt.subplots(1, len(sweeps), figsize=(3.2 * len(sweeps), 3), sharey=True)
+def fig_robustness(rows: Rows, policies: Sequence[str], path: Path,
+                   scenarios: Sequence[Any]) -> None:
+    """Median position RMSE against the physical value of each robustness sweep
+    (noise in m and rad, delay in ms, lag in s, slip in %, initial error in m)."""
+    from wmr_gym.evaluation.scenarios import robustness_axis
+
+    styles = policy_styles(policies)
+    axes_of = {sc.name: robustness_axis(sc) for sc in scenarios}
+    sweeps = list(dict.fromkeys(v[0] for v in axes_of.values()))
+    fig, axes = plt.subplots(1, len(sweeps), figsize=(3.3 * len(sweeps), 3.4), sharey=True)
     for ax, sw in zip(np.atleast_1d(axes), sweeps, strict=True):
-        levels = sorted({int(r["scenario"].split("/")[1]) for r in rows
-                         if r["scenario"].startswith(sw + "/")})
+        names = [n for n, v in axes_of.items() if v[0] == sw]
+        xs = [axes_of[n][2] for n in names]
         for p in policies:
             meds = [median_ci([r["position_rmse"] for r in rows if r["policy"] == p
-                               and r["scenario"] == f"{sw}/{lv}"])[0] for lv in levels]
-            ax.semilogy(levels, meds, "o-", label=p)
-        ax.set_title(sw)
-        ax.set_xlabel("level (0 = none)")
-    _finish(fig, axes, "median position RMSE [m]", 6, path)
+                               and r["scenario"] == n])[0] for n in names]
+            ax.semilogy(xs, meds, marker="o", ms=4, label=p, lw=1.2, **styles[p])
+        ax.set_xlabel(axes_of[names[0]][1], fontsize=8)
+        ax.grid(which="both", color="0.93")
+    np.atleast_1d(axes)[0].set_ylabel("median position RMSE [m]")
+    _legend_below(fig, axes, min(len(policies), 8))
+    _save(fig, path)
 
 
 def animation(path: Path, policy: Any, env_kwargs: Mapping[str, Any] | None = None,

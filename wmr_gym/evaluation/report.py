@@ -190,14 +190,14 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
                table(cav, "policy", "scenario", "position_rmse"), "",
                mean_table(cav, "policy", "scenario", "success"), ""]
         fig_overlays(traces, [sc.name for sc in suites["caveats"]], names,
-                     folder / "caveats.png")
+                     folder / "caveats.png", seed)
         md += ["![caveat overlays](caveats.png)", ""]
     rob = [r for r in rows if r["suite"] == "robustness"]
     if rob:
         md += ["## Robustness sweeps (random references), median position RMSE [m]", "",
                table(rob, "policy", "scenario", "position_rmse", ci=False), "",
                "![robustness](robustness.png)", ""]
-        fig_robustness(rob, names, folder / "robustness.png")
+        fig_robustness(rob, names, folder / "robustness.png", suites["robustness"])
     shown = agents[0] if agents else ("nonlinear" if "nonlinear" in names else names[0])
     animation(folder / "episode.gif", policies[shown],
               getattr(policies[shown], "env_kwargs", None))

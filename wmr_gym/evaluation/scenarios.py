@@ -12,7 +12,8 @@ from wmr_gym.conditions import get_conditions, get_initial_error
 from wmr_gym.config import FAMILIES
 from wmr_gym.robots import get_robot
 
-__all__ = ["Scenario", "SUITES", "get_suite", "scenario_from_dict"]
+__all__ = ["Scenario", "SUITES", "ROBUSTNESS_AXES", "get_suite", "robustness_axis",
+           "scenario_from_dict"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,6 +165,25 @@ def _robustness() -> list[Scenario]:
         out.append(Scenario(f"initial_error/{level}", "random", "ideal",
                             {"position_min": r, "position_max": r, "heading_max": min(3.0, r)}))
     return out
+
+
+#: The physical axis of each robustness sweep: its label and the value of a scenario.
+ROBUSTNESS_AXES: Mapping[str, tuple[str, Any]] = {
+    "loc_noise": ("localization noise σ [m] (and [rad])",
+                  lambda sc: float(sc.conditions["loc_noise_xy"])),
+    "delay": ("input delay [ms]", lambda sc: 1000.0 * sc.dt * sc.conditions["delay_steps"]),
+    "lag": ("velocity-loop lag τ [s]", lambda sc: float(sc.conditions["lag_tau"])),
+    "slip": ("slip on v [%] (on ω: twice)", lambda sc: 100.0 * sc.conditions["slip_v"]),
+    "initial_error": ("initial position error [m]",
+                      lambda sc: float(sc.initial_error["position_max"])),
+}
+
+
+def robustness_axis(scenario: Scenario) -> tuple[str, str, float]:
+    """``(sweep, axis label, physical value)`` of a robustness scenario."""
+    sweep = scenario.name.split("/")[0]
+    label, value = ROBUSTNESS_AXES[sweep]
+    return sweep, label, value(scenario)
 
 
 #: Suites by name.
