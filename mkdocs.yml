@@ -7,6 +7,7 @@ nav:
   - Math: math.md
   - Architecture: architecture.md
   - The loop a robot runs: robot_loop.md
+  - Benchmark protocol: protocol.md
   - API: api.md
 plugins:
   - search
