@@ -107,6 +107,11 @@ def test_time_budget_shows_a_bar_of_seconds_not_of_unreached_steps(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "time budget" in proc.stderr and "/3 s" in proc.stderr
     assert "10,000,000" not in proc.stderr and "10000000" not in proc.stderr
+    config = json.loads((out / "config.json").read_text())
+    # the schedules followed the time budget, not the 10 M steps it never reached
+    assert config["trained_timesteps"] < 1_000_000
+    assert config["final_progress_remaining"] < 0.2
+    assert config["schedules_follow"].startswith("the first budget")
 
 
 def test_rl_zoo3_command_runs_with_the_same_file(tmp_path):

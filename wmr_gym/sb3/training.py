@@ -95,6 +95,31 @@ class TimeBudgetCallback(BaseCallback):
         if self._bar is not None:
             self._bar.close()
 
+    def progress_remaining(self) -> float:
+        """The share of the time budget still left, in [0, 1]."""
+        if not np.isfinite(self.seconds):
+            return 1.0
+        return max(0.0, 1.0 - (time.perf_counter() - self.start) / self.seconds)
+
+
+def _schedules_follow(model: Any, budget: TimeBudgetCallback) -> type:
+    """Make ``model``'s schedules (learning rate, clip range, ...) follow whichever
+    budget runs out first, steps or time: SB3's progress counts steps only, so a
+    time budget that stops at 2 M of 12 M steps would leave the schedules at 83 %.
+    Returns the model's own class, to restore after training."""
+    base = type(model)
+
+    class FirstBudget(base):  # type: ignore[misc, valid-type]
+        def _update_current_progress_remaining(self, num_timesteps: int,
+                                               total_timesteps: int) -> None:
+            super()._update_current_progress_remaining(num_timesteps, total_timesteps)
+            self._current_progress_remaining = min(self._current_progress_remaining,
+                                                   budget.progress_remaining())
+
+    FirstBudget.__name__, FirstBudget.__qualname__ = base.__name__, base.__qualname__
+    model.__class__ = FirstBudget
+    return base
+
 
 class HeldOutEvalCallback(BaseCallback):
     """Evaluate on held-out references every ``eval_freq`` env steps; keep the best.
@@ -269,7 +294,10 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         Env steps between held-out evaluations / checkpoints (default: a
         twentieth / a fifth of the budget).
     max_seconds : float, optional
-        Wall-clock budget; training stops when it is spent.
+        Wall-clock budget; training stops when it is spent, and the schedules
+        (learning rate, clip range, ...) follow whichever budget runs out first,
+        steps or time. A run with a time budget therefore depends on the
+        machine's speed; give ``n_timesteps`` alone for a reproducible run.
     tensorboard : bool, optional
         Log to ``out_dir/tb`` (default: when tensorboard is installed).
     command, source : str
@@ -345,9 +373,13 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
                                      str(out / "checkpoints"), save_vecnormalize=True,
                                      save_replay_buffer=algo != "ppo")
     t0 = time.perf_counter()
-    model.learn(remaining, callback=[checkpoints, evaluator, budget],
-                progress_bar=progress_bar and not max_seconds,
-                reset_num_timesteps=resume is None, tb_log_name="run")
+    own_class = _schedules_follow(model, budget) if max_seconds else type(model)
+    try:
+        model.learn(remaining, callback=[checkpoints, evaluator, budget],
+                    progress_bar=progress_bar and not max_seconds,
+                    reset_num_timesteps=resume is None, tb_log_name="run")
+    finally:
+        model.__class__ = own_class
     seconds = time.perf_counter() - t0
     last = evaluator.history[-1] if evaluator.history else None
     final = last if last and last["timesteps"] == model.num_timesteps else evaluator.evaluate()
@@ -358,6 +390,9 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     config.update({
         "trained_timesteps": int(model.num_timesteps), "train_seconds": round(seconds, 1),
         "stopped_by_time_budget": budget.stopped,
+        "schedules_follow": "the first budget to run out (steps or time)" if max_seconds
+        else "steps",
+        "final_progress_remaining": round(float(model._current_progress_remaining), 4),
         "steps_per_second": round((model.num_timesteps - done) / max(seconds, 1e-9), 1),
         "best_held_out_rmse_median": evaluator.best, "final_held_out": final,
     })
