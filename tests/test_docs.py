@@ -35,11 +35,16 @@ def test_every_docs_reference_in_the_repository_exists():
         assert (ROOT / "docs" / page).is_file(), page
 
 
+#: What a pointer outside the repository looks like: the notes folder beside a
+#: checkout, and the name of the math page that lived there (built, so that this
+#: file does not cite them itself).
+OUTSIDE = ("/".join(("..", "shared")), "/".join(("shared", "docs")),
+           "-".join(("tracking", "control.md")))
+
+
 def test_nothing_points_outside_the_repository():
     for f in [*ROOT.glob("wmr_gym/**/*.py"), *ROOT.glob("tests/*.py"), ROOT / "README.md",
               *ROOT.glob("docs/*.md"), *ROOT.glob("baselines/**/*.md"),
               *ROOT.glob("agents/**/*.md")]:
-        if f == Path(__file__):
-            continue
         text = f.read_text()
-        assert "shared/docs" not in text and "tracking-control.md" not in text, f
+        assert not any(pointer in text for pointer in OUTSIDE), f
