@@ -256,10 +256,11 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         import yaml
 
         from wmr_gym.sb3.hyperparams import parse_hyperparams, read_hyperparams
-        from wmr_gym.sb3.training import check_run_dir, portable_path, train
+        from wmr_gym.sb3.training import check_run_dir, train
     except ImportError as exc:
         parser.error(f"train needs the rl extra (pip install 'wmr-gym[rl]'): {exc}")
     from wmr_gym import ENV_ID
+    from wmr_gym.outputs import portable_path
 
     root = getattr(args, "agents_dir", None) or Path("agents")  # a clone's agents/ folder
     out = args.out or root / "runs" / args.algo

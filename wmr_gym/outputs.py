@@ -15,13 +15,19 @@ file in it. The rules:
   removed by the next run for the same target.
 * :func:`atomic_write_text` replaces one file through a temporary file and
   :func:`os.replace`.
+
+What an output records of where it came from: :func:`portable_path` (paths
+relative to the working directory, never this machine's absolute ones) and
+:func:`software_versions`.
 """
 
 from __future__ import annotations
 
 import contextlib
+import importlib
 import json
 import os
+import platform
 import shutil
 import tempfile
 from collections.abc import Callable, Iterator
@@ -29,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["MANIFEST", "check_output_dir", "replace_output_dir", "atomic_write_text",
-           "atomic_path", "clean_stale_temporaries"]
+           "atomic_path", "clean_stale_temporaries", "portable_path", "software_versions"]
 
 #: The manifest of an output folder (JSON: ``kind``, ``files``, ``pid``).
 MANIFEST = ".wmr-gym-output.json"
@@ -181,3 +187,39 @@ def atomic_write_text(path: str | Path, text: str) -> None:
     """Replace the file ``path`` by ``text`` atomically."""
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+
+
+def portable_path(path: str | Path) -> str:
+    """``path`` relative to the working directory when it lies below it (what a
+    committed file may hold), else as given."""
+    rel = os.path.relpath(os.path.abspath(path))
+    return str(path) if rel.startswith("..") else rel
+
+
+def software_versions() -> dict[str, str]:
+    """Versions of the software that makes the numbers (torch, SB3 and
+    onnxruntime where installed) and the CPU model."""
+    import gymnasium
+    import numba
+    import numpy as np
+
+    import wmr_gym
+
+    out = {"wmr_gym": wmr_gym.__version__, "python": platform.python_version(),
+           "numpy": np.__version__, "numba": numba.__version__,
+           "gymnasium": gymnasium.__version__}
+    for name in ("torch", "stable_baselines3", "onnxruntime"):
+        try:
+            out[name] = importlib.import_module(name).__version__
+        except ImportError:
+            pass
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    out["cpu"] = cpu
+    return out

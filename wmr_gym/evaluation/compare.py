@@ -28,20 +28,18 @@ import csv
 import importlib
 import inspect
 import json
-import platform
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from wmr_gym.controllers import BASELINES
 from wmr_gym.evaluation.harness import PolicyFactory
 from wmr_gym.evaluation.metrics import METRICS, median_ci
 from wmr_gym.evaluation.scenarios import Scenario
+from wmr_gym.outputs import software_versions
 
 __all__ = ["load_policy", "read_results", "check_reference", "comparison_table",
-           "write_results", "versions", "EVALUATION_KIND"]
+           "write_results", "EVALUATION_KIND"]
 
 #: The kind of output folder an evaluation is (:mod:`wmr_gym.outputs`).
 EVALUATION_KIND = "evaluation"
@@ -189,33 +187,6 @@ def comparison_table(rows: Sequence[Mapping[str, Any]], reference: Sequence[Mapp
     return "\n".join(lines)
 
 
-def versions() -> dict[str, str]:
-    """Versions of the software that makes the numbers, and the CPU model."""
-    import gymnasium
-    import numba
-
-    import wmr_gym
-
-    out = {"wmr_gym": wmr_gym.__version__, "python": platform.python_version(),
-           "numpy": np.__version__, "numba": numba.__version__,
-           "gymnasium": gymnasium.__version__}
-    for name in ("torch", "stable_baselines3", "onnxruntime"):
-        try:
-            out[name] = importlib.import_module(name).__version__
-        except ImportError:
-            pass
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    out["cpu"] = cpu
-    return out
-
-
 def write_results(folder: Path, rows: Sequence[Mapping[str, Any]],
                   config: Mapping[str, Any]) -> None:
     """Write ``results.csv`` and ``config.json`` (the results format) into ``folder``."""
@@ -223,5 +194,5 @@ def write_results(folder: Path, rows: Sequence[Mapping[str, Any]],
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    (folder / "config.json").write_text(json.dumps({**config, "versions": versions()},
+    (folder / "config.json").write_text(json.dumps({**config, "versions": software_versions()},
                                                    indent=1, default=str))

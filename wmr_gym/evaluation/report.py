@@ -20,7 +20,6 @@ from typing import Any
 
 import numpy as np
 
-import wmr_gym
 from wmr_gym.controllers import BASELINES
 from wmr_gym.evaluation.figures import (
     CONDITIONS_ORDER,
@@ -33,7 +32,12 @@ from wmr_gym.evaluation.figures import (
 from wmr_gym.evaluation.harness import PolicyFactory, Trace, baseline_factories, run_suite
 from wmr_gym.evaluation.metrics import METRICS, median_ci
 from wmr_gym.evaluation.scenarios import Scenario, get_suite
-from wmr_gym.outputs import check_output_dir, replace_output_dir
+from wmr_gym.outputs import (
+    check_output_dir,
+    portable_path,
+    replace_output_dir,
+    software_versions,
+)
 
 __all__ = ["REPORT_KIND", "agent_comparison", "generate_report", "mean_table", "resolve_inputs",
            "table"]
@@ -118,10 +122,7 @@ def _comparison_md(rows: Rows, agents: Sequence[str], baselines: Sequence[str]) 
 def _describe(name: str, factory: Any) -> Any:
     if name in BASELINES:
         return BASELINES[name].__name__
-    source = str(getattr(factory, "source", name))
-    if os.path.isabs(source):  # relative to the working directory when below it
-        rel = os.path.relpath(source)
-        source = source if rel.startswith("..") else rel
+    source = portable_path(str(getattr(factory, "source", name)))
     return {"agent": source, "env_kwargs": getattr(factory, "env_kwargs", {})}
 
 
@@ -141,8 +142,7 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
         "seed": seed, "command": command,
         "policies": {n: _describe(n, f) for n, f in policies.items()},
         "suites": {s: [sc.to_dict() for sc in scs] for s, scs in suites.items()},
-        "versions": {"wmr_gym": wmr_gym.__version__, "python": platform.python_version(),
-                     "numpy": np.__version__},
+        "versions": software_versions(),
         "metrics": METRICS, "timings_s": dict(timings),
     }
     (folder / "config.json").write_text(json.dumps(config, indent=1, default=str))

@@ -19,9 +19,8 @@ from typing import Any
 import numpy as np
 
 from wmr_gym.onnx_policy import METADATA_KEY
-from wmr_gym.outputs import atomic_path
+from wmr_gym.outputs import atomic_path, portable_path
 from wmr_gym.sb3.agent import Agent
-from wmr_gym.sb3.training import portable_path
 
 __all__ = ["export_onnx"]
 

@@ -26,7 +26,7 @@ import numpy as np
 from wmr_gym import ENV_ID
 from wmr_gym.evaluation.harness import run_episodes
 from wmr_gym.evaluation.scenarios import Scenario
-from wmr_gym.outputs import atomic_path, atomic_write_text
+from wmr_gym.outputs import atomic_path, atomic_write_text, portable_path, software_versions
 from wmr_gym.sb3.agent import ALGORITHMS, Agent, _algorithms, companion_path
 from wmr_gym.sb3.hyperparams import TrainingSpec
 from wmr_gym.sb3.vec_env import make_sb3_vec_env
@@ -203,25 +203,6 @@ class HeldOutEvalCallback(BaseCallback):
         return True
 
 
-def _versions() -> dict[str, str]:
-    import gymnasium
-    import stable_baselines3
-    import torch
-
-    import wmr_gym
-
-    return {"python": platform.python_version(), "wmr_gym": wmr_gym.__version__,
-            "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
-            "gymnasium": gymnasium.__version__, "numpy": np.__version__}
-
-
-def portable_path(path: str | Path) -> str:
-    """``path`` relative to the working directory when it lies below it (what a
-    committed file may hold), else as given."""
-    rel = os.path.relpath(os.path.abspath(path))
-    return str(path) if rel.startswith("..") else rel
-
-
 def _save_model(model: Any, path: Path) -> None:
     """``model.save`` to ``path`` (a ``.zip``) atomically."""
     with atomic_path(path, suffix=".zip") as tmp:
@@ -360,7 +341,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         "hyperparams": spec.raw, "hyperparams_file": portable_path(source) if source else "",
         "n_timesteps": spec.n_timesteps, "seed": seed,
         "resumed_from": portable_path(resume) if resume else None, "command": command,
-        "held_out_scenarios": [s.name for s in scenarios], "versions": _versions(),
+        "held_out_scenarios": [s.name for s in scenarios], "versions": software_versions(),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores",
     }
     atomic_write_text(out / "config.json", json.dumps(config, indent=2, default=str))
