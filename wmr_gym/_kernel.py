@@ -51,7 +51,7 @@ from wmr_gym.reference import TABLE_COLUMNS
 from wmr_gym.reward import reward_scalar
 from wmr_gym.state import O, P, S
 
-__all__ = ["REF_COLUMNS", "step_rows", "observe_rows", "reset_rows", "kernel_table",
+__all__ = ["REF_COLUMNS", "StepKernel", "step_kernel", "observe_rows", "reset_rows", "kernel_table",
            "no_stream"]
 
 #: Columns of the kernel's reference samples: the table's, then the cosine and
@@ -70,7 +70,7 @@ def no_stream(state, i, t, out, r, n, first):  # pragma: no cover - compiled
     """The stream emitter of references that are whole tables: nothing to emit."""
 
 
-#: The stream emitter that :func:`_step_rows` calls; :func:`step_kernel` binds it per family.
+#: The stream emitter that :func:`_step_block` calls; :func:`step_kernel` binds it per family.
 emit_stream = no_stream
 
 
@@ -359,8 +359,3 @@ def kernel_table(table: np.ndarray) -> np.ndarray:
     ``(..., L, 5)`` of :meth:`~wmr_gym.reference.Reference.sample`."""
     theta = table[..., 2:3]
     return np.ascontiguousarray(np.concatenate([table, np.cos(theta), np.sin(theta)], axis=-1))
-
-
-def step_rows(rows, *args, emitter: object = no_stream):
-    """Run the step kernel of ``emitter`` on ``rows``, multi-threaded when there are many."""
-    return step_kernel(emitter)(rows.size, rows, *args)

@@ -8,6 +8,7 @@ row, and advances rows with the compiled kernel of :mod:`wmr_gym._kernel`.
 from __future__ import annotations
 
 import math
+import numbers
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -64,7 +65,7 @@ class TrackingSimulator:
     """
 
     def __init__(self, config: TrackingConfig, num_envs: int = 1) -> None:
-        if not (isinstance(num_envs, int | np.integer) and not isinstance(num_envs, bool)
+        if not (isinstance(num_envs, numbers.Integral) and not isinstance(num_envs, bool)
                 and num_envs >= 1):
             raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
         n = int(num_envs)
@@ -183,6 +184,7 @@ class TrackingSimulator:
             "ref_last": self._grid.size - 1,
             "ref_mask": self.ref_mask,
         })
+
     @property
     def error_bound(self) -> float:
         """Bound [m] on the observed ``|e1|, |e2|``: ``2 max_position_error + 1``."""
@@ -243,11 +245,10 @@ class TrackingSimulator:
         ``command``, ``executed``, ``error`` and ``terms``.
         """
         rows = self.all_rows if rows is None else rows
-        self._step_kernel(rows.size, rows, actions, self._st, self.ref_table, self.streams,
-                          self.n_steps, self.params, self._out)
+        self._step_kernel(rows.size, rows, *self.kernel_arguments(actions))
 
     def kernel_arguments(self, actions: NDArray[Any]) -> tuple[Any, ...]:
-        """The arguments of :func:`wmr_gym._kernel.step_rows` after ``rows``."""
+        """The arguments of the :class:`~wmr_gym._kernel.StepKernel` after ``rows``."""
         return (actions, self._st, self.ref_table, self.streams, self.n_steps, self.params,
                 self._out)
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numbers
 from typing import Any
 
 import numpy as np
@@ -76,10 +75,6 @@ class UnicycleTrackingVectorEnv(VectorEnv):
                  AutoresetMode.NEXT_STEP, render_mode: str | None = None,
                  **options: Any) -> None:
         check_env_options("UnicycleTrackingVectorEnv", options)
-        if not (isinstance(num_envs, numbers.Integral) and not isinstance(num_envs, bool)
-                and num_envs >= 1):
-            raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
-        num_envs = int(num_envs)
         names = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
                  "disabled": AutoresetMode.DISABLED}
         mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else names.get(
@@ -92,8 +87,8 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode: must be 'rgb_array' or None, got {render_mode!r}")
         self.config: TrackingConfig = make_config(**options)
-        self.num_envs = num_envs
-        self.sim = TrackingSimulator(self.config, num_envs)
+        self.sim = TrackingSimulator(self.config, num_envs)  # checks num_envs
+        self.num_envs = num_envs = self.sim.num_envs
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "autoreset_mode": mode,
                          "render_fps": round(1.0 / self.config.dt)}
