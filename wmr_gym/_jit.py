@@ -15,11 +15,11 @@ import types
 from numba import guvectorize, njit
 
 __all__ = ["jit", "parallel_jit", "gufunc", "batched", "borrowing_jit", "rebind_globals",
-           "PARALLEL_MIN_ROWS", "TABLE_PARALLEL_ROWS", "NUMBA_TESTED"]
+           "PARALLEL_MIN_ROWS", "TABLE_PARALLEL_ROWS"]
 
-#: The numba releases this module's private uses were tested with (``pyproject.toml``
-#: pins the same range); ``tests/test_jit.py`` fails loudly when numba changes them.
-NUMBA_TESTED = (">=0.68", "<0.69")
+# The numba releases this module's private uses (``_nrt``, the disk cache's names)
+# were tested with are pinned in pyproject.toml; tests/test_jit.py fails loudly
+# when numba changes them.
 
 #: Batches of at least this many rows run the multi-threaded build.
 PARALLEL_MIN_ROWS = 512

@@ -146,9 +146,7 @@ class FastestOf:
 
     def _decide(self) -> None:
         best = min(range(len(self.estimates)), key=self.estimates.__getitem__)
-        if math.isnan(self.estimates[self.best]):
-            pass  # the first round decides without a margin
-        elif self.margin * self.estimates[best] >= self.estimates[self.best]:
+        if self.margin * self.estimates[best] >= self.estimates[self.best]:
             best = self.best  # not faster by the margin: keep the choice
         self.interval = (self.first_probe if best != self.best
                          else min(2 * self.interval, self.last_probe))
