@@ -92,7 +92,7 @@ def test_declared_shapes_and_dtypes_are_allocated():
     venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=5, conditions="harsh",
                         observation={"preview_steps": 3})
     sim = venv.unwrapped.sim
-    sizes = {"delay_steps": 3, "obs_size": sim.layout.size, "n_terms": 4}
+    sizes = {"delay_steps": 3, "obs_size": sim.layout.size}
     for specs, arrays in ((STATE_SPECS, sim.st), (OUTPUT_SPECS, sim.out)):
         for spec, a in zip(specs, arrays, strict=True):
             assert a.shape == state.array_shape(spec, 5, sizes) and a.dtype == spec.dtype

@@ -20,7 +20,6 @@ from wmr_gym import _kernel
 from wmr_gym._random import GeneratorBank, uniforms
 from wmr_gym.config import TrackingConfig
 from wmr_gym.reference import Reference, StreamedDistribution
-from wmr_gym.reward import REWARD_TERMS
 from wmr_gym.state import (
     OUTPUT_SPECS,
     STATE_SPECS,
@@ -105,7 +104,7 @@ class TrackingSimulator:
             self._start_streams = ref.stream_starter(self._grid, self._horizon + 1, self.streams,
                                                      self.ref_table, self.ref_u)
         self._sizes = {"delay_steps": config.conditions.delay_steps,
-                       "obs_size": self.layout.size, "n_terms": len(REWARD_TERMS)}
+                       "obs_size": self.layout.size}
         # the kernel's arguments are plain tuples (they dispatch faster than named ones)
         self._st = tuple(allocate(State, STATE_SPECS, n, self._sizes))
         self.slip[:] = 1.0

@@ -60,6 +60,9 @@ class ArraySpec:
     rows_last : bool
         Lay out as ``(*shape, num_envs)`` (one contiguous row per entry)
         instead of ``(num_envs, *shape)``.
+    names : tuple of str
+        Names of the entries of a 1-d per-row shape (an info of it is a dict
+        by these names).
     """
 
     name: str
@@ -67,6 +70,7 @@ class ArraySpec:
     dtype: type
     doc: str
     rows_last: bool = False
+    names: tuple[str, ...] = ()
 
 
 #: State carried from step to step, one entry per row.
@@ -93,7 +97,8 @@ OUTPUT_SPECS: tuple[ArraySpec, ...] = (
     ArraySpec("command", (2,), np.float64, "applied command, saturated (v [m/s], omega [rad/s])"),
     ArraySpec("executed", (2,), np.float64, "executed velocity (v [m/s], omega [rad/s])"),
     ArraySpec("error", (3,), np.float64, "true tracking error (e1 [m], e2 [m], e3 [rad])"),
-    ArraySpec("terms", ("n_terms",), np.float64, "reward terms (REWARD_TERMS)", rows_last=True),
+    ArraySpec("terms", (len(REWARD_TERMS),), np.float64, "reward terms", rows_last=True,
+              names=REWARD_TERMS),
     ArraySpec("ref_now", (5,), np.float64, "reference (x_d, y_d, theta_d, v_d, omega_d)"),
     ArraySpec("pose_now", (3,), np.float64, "true pose at the output's time"),
     ArraySpec("time", (), np.float64, "time since the reset [s]"),
@@ -173,23 +178,22 @@ INFO_SPECS: tuple[InfoSpec, ...] = (
 )
 
 
-#: The key whose output is a table of named rows (``rows_last``) rather than an array.
-_TERMS_KEY = "reward_terms"
+_OUTPUTS = {o.name: o for o in OUTPUT_SPECS}
 
-#: ``(key, output index, columns, scalar)`` of each info entry, derived once.
+#: ``(key, output index, columns, scalar, entry names)`` of each info entry, derived once.
 _INFO_PLAN = tuple(
     (spec.key, Outputs._fields.index(spec.output), spec.columns,
-     next(o for o in OUTPUT_SPECS if o.name == spec.output).shape == ())
+     _OUTPUTS[spec.output].shape == (), _OUTPUTS[spec.output].names)
     for spec in INFO_SPECS)
 
 
 def batch_info(out: tuple[NDArray[Any], ...]) -> dict[str, Any]:
     """The batched info of :data:`INFO_SPECS`: views of the outputs ``out``, not copies."""
     info: dict[str, Any] = {}
-    for key, index, columns, _ in _INFO_PLAN:
+    for key, index, columns, _, names in _INFO_PLAN:
         value = out[index]
-        if key == _TERMS_KEY:
-            info[key] = dict(zip(REWARD_TERMS, value, strict=True))
+        if names:  # one contiguous row per named entry
+            info[key] = dict(zip(names, value, strict=True))
         else:
             info[key] = value if columns is None else value[:, columns]
     return info
@@ -198,14 +202,14 @@ def batch_info(out: tuple[NDArray[Any], ...]) -> dict[str, Any]:
 def row_info(out: tuple[NDArray[Any], ...], i: int) -> dict[str, Any]:
     """Row ``i`` of :func:`batch_info`: copies, scalars as Python floats."""
     info: dict[str, Any] = {}
-    for key, index, columns, scalar in _INFO_PLAN:
+    for key, index, columns, scalar, names in _INFO_PLAN:
         value = out[index]
         if columns is not None:
             info[key] = value[i, columns].copy()
         elif scalar:
             info[key] = float(value[i])
-        elif key == _TERMS_KEY:
-            info[key] = dict(zip(REWARD_TERMS, value[:, i].tolist(), strict=True))
+        elif names:
+            info[key] = dict(zip(names, value[:, i].tolist(), strict=True))
         else:
             info[key] = value[i].copy()
     return info
