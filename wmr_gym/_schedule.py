@@ -5,7 +5,7 @@ at a barrier. On a quiet machine that is the fastest way to step thousands of
 rows; but when another process occupies a core (a learner, another env, a
 second training seed), the thread that shares that core is descheduled for
 milliseconds and every step waits for it: on this project's 2-core machine a
-0.3 ms step then took several milliseconds, and the serial loop was 3 to 5
+0.3 ms step then took several milliseconds, and the serial loop was 2 to 5
 times faster. :class:`FastestOf` times the two ways as they run and keeps the
 faster one, probing the other now and then, so the env follows the machine's
 load without a setting.
