@@ -55,5 +55,5 @@ def test_kernel_builds_agree_and_run_without_reference_counting():
             build(sim.all_rows, *sim.kernel_arguments(a))
     for name in ("pose", "obs", "reward", "terminated", "error", "terms", "command"):
         np.testing.assert_array_equal(getattr(sims[0], name), getattr(sims[1], name), name)
-    for build in (kernel._serial, kernel._team, _kernel.reset_rows):
+    for build in (kernel._serial, kernel._team, kernel._reset):
         assert build.targetoptions.get("_nrt") is False

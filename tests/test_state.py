@@ -18,10 +18,19 @@ CONFIGS = [
     {"conditions": "harsh", "trajectory": "figure_eight", "action_mode": "residual",
      "observation": {"preview_steps": 2, "previous_action": True}},
 ]
+#: (env id, options): both tasks run on the one declaration.
+CASES = [(wmr_gym.ENV_ID, opts) for opts in CONFIGS] + [
+    (wmr_gym.POSTURE_ENV_ID, {}),
+    (wmr_gym.POSTURE_ENV_ID, {"conditions": "harsh", "goals": "behind",
+                              "observation": {"previous_action": True}}),
+]
 
 
 def test_every_parameter_reaches_the_kernel():
-    source = inspect.getsource(_kernel)
+    from wmr_gym.posture import stage
+
+    # the tracking and posture stages together read every parameter
+    source = inspect.getsource(_kernel) + inspect.getsource(stage)
     read = set(re.findall(r"par\[P\.(\w+)\]", source))
     assert read == set(KernelParams._fields), (
         f"declared but never read: {set(KernelParams._fields) - read}; "
@@ -53,9 +62,9 @@ def _filled(sim, value):
     return twin
 
 
-@pytest.mark.parametrize("opts", CONFIGS)
-def test_every_output_is_written_by_step_and_reset(opts):
-    venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=6, **opts)
+@pytest.mark.parametrize(("env_id", "opts"), CASES)
+def test_every_output_is_written_by_step_and_reset(env_id, opts):
+    venv = gym.make_vec(env_id, num_envs=6, **opts)
     venv.reset(seed=0)
     sim = venv.unwrapped.sim
     actions = np.random.default_rng(1).uniform(-1, 1, (6, 2))
@@ -74,8 +83,9 @@ def test_every_output_is_written_by_step_and_reset(opts):
             np.testing.assert_array_equal(a_rows, b_rows, f"{label} never writes {spec.name}")
 
 
-def test_every_state_array_is_set_by_a_reset():
-    venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=3, conditions="harsh")
+@pytest.mark.parametrize("env_id", [wmr_gym.ENV_ID, wmr_gym.POSTURE_ENV_ID])
+def test_every_state_array_is_set_by_a_reset(env_id):
+    venv = gym.make_vec(env_id, num_envs=3, conditions="harsh")
     sim = venv.unwrapped.sim
     copies = []
     for fill in (0, 7):
@@ -92,7 +102,7 @@ def test_declared_shapes_and_dtypes_are_allocated():
     venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=5, conditions="harsh",
                         observation={"preview_steps": 3})
     sim = venv.unwrapped.sim
-    sizes = {"delay_steps": 3, "obs_size": sim.layout.size}
+    sizes = {"delay_steps": 3, "obs_size": sim.layout.size, "n_terms": 4}
     for specs, arrays in ((STATE_SPECS, sim.st), (OUTPUT_SPECS, sim.out)):
         for spec, a in zip(specs, arrays, strict=True):
             assert a.shape == state.array_shape(spec, 5, sizes) and a.dtype == spec.dtype
@@ -100,14 +110,16 @@ def test_declared_shapes_and_dtypes_are_allocated():
     assert sim.delay.shape == (5, 3, 2) and sim.obs.shape == (5, 14)
 
 
-@pytest.mark.parametrize("opts", CONFIGS)
-def test_single_info_is_the_row_of_the_batch_info(opts):
-    venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=3, **opts)
+@pytest.mark.parametrize(("env_id", "opts"), CASES)
+def test_single_info_is_the_row_of_the_batch_info(env_id, opts):
+    venv = gym.make_vec(env_id, num_envs=3, **opts)
     _, batch = venv.reset(seed=10)
-    keys = [s.key for s in INFO_SPECS]
+    task = venv.unwrapped.sim.task
+    keys = [s.key for s in INFO_SPECS if s.tasks is None or task.name in s.tasks]
     assert [k for k in batch if not k.startswith("_")] == keys
+    assert list(batch["reward_terms"])[: len(task.terms)] == list(task.terms)
     for i in range(3):
-        env = gym.make(wmr_gym.ENV_ID, **opts)
+        env = gym.make(env_id, **opts)
         _, info = env.reset(seed=10 + i)
         assert list(info) == keys
         for key in keys:

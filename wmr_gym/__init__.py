@@ -1,7 +1,8 @@
 """wmr-gym: a Gymnasium benchmark for wheeled-mobile-robot trajectory tracking.
 
-``import wmr_gym`` registers ``wmr_gym/UnicycleTracking-v0`` (with a native
-vector entry point for ``gym.make_vec``).
+``import wmr_gym`` registers ``wmr_gym/UnicycleTracking-v0`` and
+``wmr_gym/UnicyclePosture-v0`` (each with a native vector entry point for
+``gym.make_vec``).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from wmr_gym.env import UnicycleTrackingEnv
 from wmr_gym.feasibility import FeasibilityReport, check_feasibility
 from wmr_gym.kinematics import tracking_error, unicycle_step, wrap_angle
 from wmr_gym.observation import ObservationConfig, ObservationLayout
+from wmr_gym.posture import UnicyclePostureEnv, UnicyclePostureVectorEnv
 from wmr_gym.reference import Reference, ReferenceDistribution
 from wmr_gym.reward import RewardConfig
 from wmr_gym.robots import ROBOTS, RobotProfile
@@ -26,6 +28,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ENV_ID",
+    "POSTURE_ENV_ID",
     "ActionMap",
     "CONDITIONS",
     "Conditions",
@@ -42,6 +45,8 @@ __all__ = [
     "RobotProfile",
     "SplineReference",
     "TrackingConfig",
+    "UnicyclePostureEnv",
+    "UnicyclePostureVectorEnv",
     "UnicycleTrackingEnv",
     "UnicycleTrackingVectorEnv",
     "check_feasibility",
@@ -54,12 +59,15 @@ __all__ = [
     "wrap_angle",
 ]
 
-#: The registered id.
+#: The registered id of the tracking task.
 ENV_ID = "wmr_gym/UnicycleTracking-v0"
+#: The registered id of the posture-regulation task.
+POSTURE_ENV_ID = "wmr_gym/UnicyclePosture-v0"
 
-if ENV_ID not in registry:
-    register(
-        id=ENV_ID,
-        entry_point="wmr_gym.env:UnicycleTrackingEnv",
-        vector_entry_point="wmr_gym.vector_env:UnicycleTrackingVectorEnv",
-    )
+for _id, _single, _vector in (
+        (ENV_ID, "wmr_gym.env:UnicycleTrackingEnv",
+         "wmr_gym.vector_env:UnicycleTrackingVectorEnv"),
+        (POSTURE_ENV_ID, "wmr_gym.posture.env:UnicyclePostureEnv",
+         "wmr_gym.posture.env:UnicyclePostureVectorEnv")):
+    if _id not in registry:
+        register(id=_id, entry_point=_single, vector_entry_point=_vector)

@@ -32,6 +32,7 @@ overlaps more rows of each.
 from __future__ import annotations
 
 import math
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import prange
@@ -51,8 +52,8 @@ from wmr_gym.reference import TABLE_COLUMNS
 from wmr_gym.reward import reward_scalar
 from wmr_gym.state import O, P, S
 
-__all__ = ["REF_COLUMNS", "StepKernel", "step_kernel", "observe_rows", "reset_rows", "kernel_table",
-           "no_stream"]
+__all__ = ["REF_COLUMNS", "TRACKING_STAGE", "StepKernel", "TaskStage", "step_kernel", "measure",
+           "kernel_table", "no_stream"]
 
 #: Columns of the kernel's reference samples: the table's, then the cosine and
 #: sine of ``theta_d`` (the reward's ``cos e3`` is a dot product with them).
@@ -75,10 +76,14 @@ emit_stream = no_stream
 
 
 @borrowing_jit(inline="always")  # numba-IR inlined into the row loops
-def _observe(i, k, c, s, st, ref, r, par, out):
-    """Measured pose, true error and observation of row ``i`` at step ``k``;
-    ``(c, s)`` are the cosine and sine of the true heading. Returns ``cos e3``
-    (true). ``out[O.pose_now]`` and ``out[O.time]`` get the pose and ``k dt`` [s]."""
+def measure(i, k, c, s, st, ref, r, par, out):
+    """Measured pose and true error of row ``i`` at step ``k``, for every task;
+    ``(c, s)`` are the cosine and sine of the true heading.
+
+    Writes ``out[O.ref_now]``, ``out[O.pose_now]``, ``out[O.time]`` (``k dt``
+    [s]), ``out[O.error]`` (true) and ``out[O.meas]``. Returns ``cos e3``
+    (true), the measured error ``(m1, m2, m3)`` and the measured pose
+    ``(mx, my, mth)`` with its heading's cosine and sine ``(mc, ms)``."""
     last, mask = int(par[P.ref_last]), int(par[P.ref_mask])
     kk = min(k, last) & mask
     xd, yd, thd = ref[r, kk, 0], ref[r, kk, 1], ref[r, kk, 2]
@@ -106,6 +111,16 @@ def _observe(i, k, c, s, st, ref, r, par, out):
         m1, m2, m3 = tracking_error_cs_scalar(mx, my, mc, ms, mth, xd, yd, thd)
     else:
         m1, m2, m3 = e1, e2, e3
+    return cos_e3, m1, m2, m3, mx, my, mth, mc, ms
+
+
+@borrowing_jit(inline="always")
+def _observe(i, k, c, s, st, ref, r, par, out):
+    """The tracking task's observation of row ``i`` at step ``k`` (see
+    :func:`measure`); returns ``cos e3`` (true)."""
+    cos_e3, m1, m2, m3, mx, my, mth, mc, ms = measure(i, k, c, s, st, ref, r, par, out)
+    last, mask = int(par[P.ref_last]), int(par[P.ref_mask])
+    kk = min(k, last) & mask
     obs = out[O.obs]
     bound = par[P.error_bound]
     col = int(par[P.obs_error])
@@ -128,29 +143,81 @@ def _observe(i, k, c, s, st, ref, r, par, out):
     return cos_e3
 
 
+@borrowing_jit(inline="always")
+def _outcome(i, k, v, w, vd, wd, cos_e3, n_steps, st, par, out):
+    """The tracking task's reward, terms and episode end of row ``i`` after step
+    ``k``: ``(v, w)`` is the applied command, ``(vd, wd)`` the feedforward."""
+    e1, e2 = out[O.error][i, 0], out[O.error][i, 1]
+    vmax, wmax = par[P.v_max], par[P.omega_max]
+    prev_cmd, terms = st[S.prev_cmd], out[O.terms]
+    rw, t1, t2, t3, t4 = reward_scalar(
+        e1, e2, cos_e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
+        (w - prev_cmd[i, 1]) / wmax, par[P.reward_scale], par[P.reward_heading],
+        par[P.reward_effort], par[P.reward_smooth])
+    out[O.reward][i] = rw
+    terms[0, i], terms[1, i], terms[2, i], terms[3, i] = t1, t2, t3, t4
+    lost = math.sqrt(e1 * e1 + e2 * e2) > par[P.max_position_error]
+    out[O.terminated][i] = lost
+    out[O.truncated][i] = (not lost) and k >= n_steps
+    out[O.success][i] = False
+
+
 @borrowing_jit
-def observe_rows(rows, st, ref, par, out):  # pragma: no cover - compiled
-    """Fill observation, measured pose and true error for the given rows."""
+def _start(i, st, ref, r, par, out):  # pragma: no cover - compiled
+    """The tracking task has nothing to start beyond :func:`_reset_rows`."""
+
+
+class TaskStage(NamedTuple):
+    """The compiled functions of a task, bound into the kernel by :class:`StepKernel`.
+
+    Attributes
+    ----------
+    observe : compiled ``(i, k, c, s, st, ref, r, par, out) -> aux``
+        Observation of row ``i`` after step ``k`` (or at a reset), from
+        :func:`measure`; ``aux`` (a float) is handed to ``outcome``.
+    outcome : compiled ``(i, k, v, w, vd, wd, aux, n_steps, st, par, out)``
+        Reward, reward terms, termination, truncation and success of row
+        ``i`` after step ``k``; ``st[S.prev_cmd]`` still holds the previous command.
+    start : compiled ``(i, st, ref, r, par, out)``
+        Task state of a row that a reset has just observed.
+    """
+
+    observe: Any
+    outcome: Any
+    start: Any
+
+
+#: The trajectory-tracking task's stage.
+TRACKING_STAGE = TaskStage(_observe, _outcome, _start)
+
+#: The stage that :func:`_step_block` calls; :class:`StepKernel` binds it per task.
+task_observe, task_outcome, task_start = TRACKING_STAGE
+
+
+def _observe_rows(rows, st, ref, par, out):  # pragma: no cover - compiled per task
+    """Fill observation, measured pose and true error for the given rows (the
+    task's ``task_observe``, bound by :class:`StepKernel`)."""
     shared = ref.shape[0] == 1
     for n in range(rows.size):
         i = rows[n]
         heading = st[S.heading]
-        _observe(i, st[S.k][i], heading[i, 0], heading[i, 1], st, ref, 0 if shared else i, par,
-                 out)
+        task_observe(i, st[S.k][i], heading[i, 0], heading[i, 1], st, ref,  # noqa: F821
+                     0 if shared else i, par, out)
         if par[P.previous_action] > 0.0:
             col = int(par[P.obs_previous_action])
             out[O.obs][i, col], out[O.obs][i, col + 1] = st[S.prev_act][i, 0], st[S.prev_act][i, 1]
 
 
-@borrowing_jit
-def reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover - compiled
+def _reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover - compiled
     """Start new episodes in ``rows`` from the uniforms ``u`` ``(m, >= 6)``.
 
     ``u[:, 0:3]``: initial offset radius, direction and heading; ``u[:, 3:5]``:
     slip on v and omega; ``u[:, 5]``: the 53-bit noise key. With ``given``
     the start poses are ``poses`` ``(m, 3)`` instead of the random offset.
     The velocity loop, the delay line and the previous command start at the
-    saturated feedforward, the previous action at its normalized value.
+    saturated feedforward, the previous action at its normalized value. The
+    task's ``task_start`` (bound by :class:`StepKernel`) runs last, on the
+    first observation.
     """
     shared = ref.shape[0] == 1
     depth = st[S.delay].shape[1]
@@ -185,12 +252,17 @@ def reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover - 
                                             par[P.residual] > 0.0, par[P.residual_scale])
         st[S.prev_act][i, 0], st[S.prev_act][i, 1] = np.float32(a_v), np.float32(a_w)
         st[S.k][i] = 0
+        st[S.held][i] = 0
+        st[S.potential][i] = 0.0
         out[O.reward][i] = 0.0
         out[O.terminated][i] = False
         out[O.truncated][i] = False
+        out[O.success][i] = False
         for j in range(out[O.terms].shape[0]):
             out[O.terms][j, i] = 0.0
-    observe_rows(rows, st, ref, par, out)
+    observe_rows(rows, st, ref, par, out)  # noqa: F821
+    for n in range(rows.size):
+        task_start(rows[n], st, ref, 0 if shared else rows[n], par, out)  # noqa: F821
 
 
 def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, out):  # pragma: no cover
@@ -208,7 +280,7 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, out):  # pra
     horizon = int(par[P.preview_steps]) * int(par[P.preview_stride])
     pose, heading, vel, delay, k = st[S.pose], st[S.heading], st[S.vel], st[S.delay], st[S.k]
     slip, keys, prev_cmd, prev_act = st[S.slip], st[S.keys], st[S.prev_cmd], st[S.prev_act]
-    obs, error, terms = out[O.obs], out[O.error], out[O.terms]
+    obs = out[O.obs]
     lo = blk * _BLOCK  # two short loops: the processor overlaps more rows of each
     hi = min(rows.size, lo + _BLOCK)
     if mask >= 0:  # first the samples that the preview reaches after this step
@@ -262,24 +334,15 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, out):  # pra
         out[O.executed][i, 0], out[O.executed][i, 1] = ev, ew
         pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
         k[i] += 1
-        cos_e3 = _observe(i, k[i], c, s, st, ref, r, par, out)
+        aux = task_observe(i, k[i], c, s, st, ref, r, par, out)  # noqa: F821
         a_v = min(1.0, max(-1.0, a_v))
         a_w = min(1.0, max(-1.0, a_w))
         if par[P.previous_action] > 0.0:
             col = int(par[P.obs_previous_action])
             obs[i, col], obs[i, col + 1] = a_v, a_w
-        e1, e2 = error[i, 0], error[i, 1]
-        rw, t1, t2, t3, t4 = reward_scalar(
-            e1, e2, cos_e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
-            (w - prev_cmd[i, 1]) / wmax, par[P.reward_scale], par[P.reward_heading],
-            par[P.reward_effort], par[P.reward_smooth])
-        out[O.reward][i] = rw
-        terms[0, i], terms[1, i], terms[2, i], terms[3, i] = t1, t2, t3, t4
+        task_outcome(i, k[i], v, w, vd, wd, aux, n_steps, st, par, out)  # noqa: F821
         prev_cmd[i, 0], prev_cmd[i, 1] = v, w
         prev_act[i, 0], prev_act[i, 1] = a_v, a_w
-        lost = math.sqrt(e1 * e1 + e2 * e2) > par[P.max_position_error]
-        out[O.terminated][i] = lost
-        out[O.truncated][i] = (not lost) and k[i] >= n_steps
 
 
 def _step_rows_serial(rows, actions, st, ref, streams, n_steps, par, out):  # pragma: no cover
@@ -299,7 +362,7 @@ def _step_rows_team(rows, actions, st, ref, streams, n_steps, par, out):  # prag
 
 
 class StepKernel:
-    """The step kernel of one stream emitter.
+    """The step and reset kernels of one stream emitter and one task stage.
 
     ``kernel(n_rows, rows, actions, st, ref, streams, n_steps, par, out)``
     advances ``rows`` by one period. Small batches run on the calling thread
@@ -308,20 +371,27 @@ class StepKernel:
     :class:`~wmr_gym._schedule.FastestOf` has measured to be faster lately
     (the team is, unless another process occupies a core). Both give the
     same numbers, bit for bit (``tests/test_schedule.py``).
+    :meth:`reset_rows` starts episodes (see :func:`_reset_rows`).
     """
 
-    def __init__(self, emitter: object) -> None:
+    def __init__(self, emitter: object, stage: TaskStage = TRACKING_STAGE) -> None:
         self.emitter = emitter
-        block = rebind_globals(_step_block, emit_stream=emitter)
+        self.stage = stage
+        names = {"emit_stream": emitter, "task_observe": stage.observe,
+                 "task_outcome": stage.outcome}
+        block = rebind_globals(_step_block, **names)
         self._serial = borrowing_jit(rebind_globals(_step_rows_serial, step_block=borrowing_jit(
             block)))
         # the team's block is inlined into its parallel loop at numba-IR level (a build of
         # its own: the extra global gives it a cache name of its own)
-        inline = borrowing_jit(inline="always")(rebind_globals(
-            _step_block, emit_stream=emitter, _inlined=True))
+        inline = borrowing_jit(inline="always")(rebind_globals(_step_block, **names,
+                                                               _inlined=True))
         self._team = parallel_jit(rebind_globals(_step_rows_team, step_block=inline),
                                   _nrt=False)
         self.choice = FastestOf((self.team, self.serial))
+        observe = borrowing_jit(rebind_globals(_observe_rows, task_observe=stage.observe))
+        self._reset = borrowing_jit(rebind_globals(_reset_rows, observe_rows=observe,
+                                                   task_start=stage.start))
 
     def serial(self, rows: np.ndarray, *args: object) -> None:
         """Every block on the calling thread."""
@@ -330,6 +400,10 @@ class StepKernel:
     def team(self, rows: np.ndarray, *args: object) -> None:
         """The blocks on numba's thread team."""
         self._team(rows, *args)
+
+    def reset_rows(self, rows: np.ndarray, *args: object) -> None:
+        """Start new episodes in ``rows`` (:func:`_reset_rows`'s arguments)."""
+        self._reset(rows, *args)
 
     def __call__(self, n_rows: int, rows: np.ndarray, *args: object) -> None:
         if n_rows >= PARALLEL_MIN_ROWS and threads() > 1:
@@ -340,17 +414,18 @@ class StepKernel:
 
 limit_to_usable_cores()
 
-#: The step kernels built so far, one per stream emitter.
-_STEP_KERNELS: dict[object, StepKernel] = {}
+#: The step kernels built so far, one per stream emitter and task stage.
+_STEP_KERNELS: dict[tuple[object, TaskStage], StepKernel] = {}
 
 
-def step_kernel(emitter: object = no_stream) -> StepKernel:
+def step_kernel(emitter: object = no_stream, stage: TaskStage = TRACKING_STAGE) -> StepKernel:
     """The step kernel whose streamed references are emitted by ``emitter`` (a
     compiled ``emit(state, i, t, out, r, n, first)``; :func:`no_stream` for
-    tables)."""
-    kernel = _STEP_KERNELS.get(emitter)
+    tables) and whose task stage is ``stage``."""
+    key = (emitter, stage)
+    kernel = _STEP_KERNELS.get(key)
     if kernel is None:
-        kernel = _STEP_KERNELS[emitter] = StepKernel(emitter)
+        kernel = _STEP_KERNELS[key] = StepKernel(emitter, stage)
     return kernel
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -9,22 +10,146 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym.actions import ActionMap
-from wmr_gym.config import TrackingConfig, make_config
+from wmr_gym.config import make_config
 from wmr_gym.front import (
+    ENV_OPTIONS,
+    RESET_OPTIONS,
     action_space,
     check_action,
     check_env_options,
     check_seed,
     observation_space,
-    parse_reset_options,
+    parse_pose_options,
 )
 from wmr_gym.observation import ObservationLayout
 from wmr_gym.simulator import TrackingSimulator
 
-__all__ = ["UnicycleTrackingEnv"]
+__all__ = ["UnicycleEnv", "UnicycleTrackingEnv"]
 
 
-class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+class UnicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """One robot of a task's simulator: the methods that every task's single env
+    shares (:class:`UnicycleTrackingEnv`,
+    :class:`~wmr_gym.posture.UnicyclePostureEnv`); a task's env sets the class
+    attributes below and its docstring."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
+
+    #: The task's env options and ``reset`` options, configuration, simulator and
+    #: observation space (set by each task's env).
+    env_options: tuple[str, ...] = ENV_OPTIONS
+    reset_options: tuple[str, ...] = RESET_OPTIONS
+    config_factory: Callable[..., Any] = staticmethod(make_config)
+    simulator_class: type[TrackingSimulator] = TrackingSimulator
+    observation_space_of: Callable[[Any], Any] = staticmethod(observation_space)
+
+    def __init__(self, render_mode: str | None = None, **options: Any) -> None:
+        check_env_options(type(self).__name__, options, self.env_options)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: must be one of {self.metadata['render_modes']} or "
+                             f"None, got {render_mode!r}")
+        self.config: Any = self.config_factory(**options)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.dt)}
+        self.sim = self.simulator_class(self.config, 1)
+        self.observation_space = self.observation_space_of(self.sim)
+        self.action_space = action_space()
+        self._row = np.zeros(1, dtype=np.int64)
+        self._trail: list[NDArray[np.float64]] = []
+        self._started = False  # reset() has been called
+        self._ended = False  # the episode terminated or truncated
+        self._renderer: Any = None
+        #: Offset [m] of point B to draw, or ``None`` (set it to show point B).
+        self.render_point_b: float | None = None
+
+    @property
+    def layout(self) -> ObservationLayout:
+        """Named slices of the observation vector."""
+        return self.sim.layout
+
+    @property
+    def action_map(self) -> ActionMap:
+        """The action-to-command conversion (limits and mode)."""
+        return self.config.action_map
+
+    @property
+    def dt(self) -> float:
+        """Control period [s]."""
+        return self.config.dt
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        seed = check_seed(seed)  # everything is checked before the generator is touched
+        poses = parse_pose_options(options, None, self.reset_options)
+        self.sim.check_reset(**poses)
+        super().reset(seed=seed)
+        self.sim.reset(self._row, [self.np_random], **poses)
+        self._started, self._ended = True, False
+        self._trail = [self.sim.pose[0].copy()] if self.render_mode else []
+        if self.render_mode == "human":
+            self.render()
+        return self.sim.obs[0].copy(), self.sim.info(0)
+
+    def step(self, action: ArrayLike) -> tuple[NDArray[np.float32], float, bool, bool,
+                                                dict[str, Any]]:
+        """Advance one control period; see the class docstring for the pipeline.
+
+        Raises
+        ------
+        ValueError
+            If the action is not two finite real numbers (the state is left untouched).
+        gymnasium.error.ResetNeeded
+            Before the first :meth:`reset`.
+        """
+        a = check_action(action)
+        if not self._started:
+            raise gym.error.ResetNeeded("step: call reset() before step()")
+        if self._ended:
+            gym.logger.warn("step() called after the episode ended (terminated or truncated); "
+                            "call reset(): the reference holds its last sample")
+        sim = self.sim
+        sim.step(a.reshape(1, 2), self._row)
+        if self.render_mode:
+            self._trail.append(sim.pose[0].copy())
+            if self.render_mode == "human":
+                self.render()
+        result = sim.row_result(0)
+        self._ended = result[2] or result[3]
+        return result
+
+    def action_to_command(self, action: ArrayLike) -> NDArray[np.float64]:
+        """SI command ``(v, omega)`` that ``action`` maps to now (before saturation)."""
+        ff = self.sim.reference_rows(slice(0, 1))[0, 3:5]
+        return self.action_map.to_command(action, ff)
+
+    def command_to_action(self, command: ArrayLike) -> NDArray[np.float32]:
+        """Normalized action for the SI command ``(v, omega)`` now."""
+        ff = self.sim.reference_rows(slice(0, 1))[0, 3:5]
+        return self.action_map.to_action(command, ff)
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
+            return None
+        from wmr_gym.rendering import TrackingRenderer
+
+        if self._renderer is None:
+            self._renderer = TrackingRenderer()
+        sim = self.sim
+        frame = self._renderer.draw(sim.reference_path(0), self._trail, sim.pose[0],
+                                    sim.reference_rows(slice(0, 1))[0], self.render_point_b)
+        if self.render_mode == "human":
+            self._renderer.show(frame, self.metadata["render_fps"])
+            return None
+        return frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+class UnicycleTrackingEnv(UnicycleEnv):
     r"""Track a reference trajectory with a kinematic unicycle.
 
     ## Description
@@ -117,109 +242,3 @@ class UnicycleTrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     * v0: initial version.
     """
-
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
-
-    def __init__(self, render_mode: str | None = None, **options: Any) -> None:
-        check_env_options("UnicycleTrackingEnv", options)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: must be one of {self.metadata['render_modes']} or "
-                             f"None, got {render_mode!r}")
-        self.config: TrackingConfig = make_config(**options)
-        self.render_mode = render_mode
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.dt)}
-        self.sim = TrackingSimulator(self.config, 1)
-        self.observation_space = observation_space(self.sim)
-        self.action_space = action_space()
-        self._row = np.zeros(1, dtype=np.int64)
-        self._trail: list[NDArray[np.float64]] = []
-        self._started = False  # reset() has been called
-        self._ended = False  # the episode terminated or truncated
-        self._renderer: Any = None
-        #: Offset [m] of point B to draw, or ``None`` (set it to show point B).
-        self.render_point_b: float | None = None
-
-    @property
-    def layout(self) -> ObservationLayout:
-        """Named slices of the observation vector."""
-        return self.sim.layout
-
-    @property
-    def action_map(self) -> ActionMap:
-        """The action-to-command conversion (limits and mode)."""
-        return self.config.action_map
-
-    @property
-    def dt(self) -> float:
-        """Control period [s]."""
-        return self.config.dt
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        seed = check_seed(seed)  # everything is checked before the generator is touched
-        pose = parse_reset_options(options)
-        super().reset(seed=seed)
-        self.sim.reset(self._row, [self.np_random], pose)
-        self._started, self._ended = True, False
-        self._trail = [self.sim.pose[0].copy()] if self.render_mode else []
-        if self.render_mode == "human":
-            self.render()
-        return self.sim.obs[0].copy(), self.sim.info(0)
-
-    def step(self, action: ArrayLike) -> tuple[NDArray[np.float32], float, bool, bool,
-                                                dict[str, Any]]:
-        """Advance one control period; see the class docstring for the pipeline.
-
-        Raises
-        ------
-        ValueError
-            If the action is not two finite real numbers (the state is left untouched).
-        gymnasium.error.ResetNeeded
-            Before the first :meth:`reset`.
-        """
-        a = check_action(action)
-        if not self._started:
-            raise gym.error.ResetNeeded("step: call reset() before step()")
-        if self._ended:
-            gym.logger.warn("step() called after the episode ended (terminated or truncated); "
-                            "call reset(): the reference holds its last sample")
-        sim = self.sim
-        sim.step(a.reshape(1, 2), self._row)
-        if self.render_mode:
-            self._trail.append(sim.pose[0].copy())
-            if self.render_mode == "human":
-                self.render()
-        result = sim.row_result(0)
-        self._ended = result[2] or result[3]
-        return result
-
-    def action_to_command(self, action: ArrayLike) -> NDArray[np.float64]:
-        """SI command ``(v, omega)`` that ``action`` maps to now (before saturation)."""
-        ff = self.sim.reference_rows(slice(0, 1))[0, 3:5]
-        return self.action_map.to_command(action, ff)
-
-    def command_to_action(self, command: ArrayLike) -> NDArray[np.float32]:
-        """Normalized action for the SI command ``(v, omega)`` now."""
-        ff = self.sim.reference_rows(slice(0, 1))[0, 3:5]
-        return self.action_map.to_action(command, ff)
-
-    def render(self) -> NDArray[np.uint8] | None:
-        if self.render_mode is None:
-            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
-            return None
-        from wmr_gym.rendering import TrackingRenderer
-
-        if self._renderer is None:
-            self._renderer = TrackingRenderer()
-        sim = self.sim
-        frame = self._renderer.draw(sim.reference_path(0), self._trail, sim.pose[0],
-                                    sim.reference_rows(slice(0, 1))[0], self.render_point_b)
-        if self.render_mode == "human":
-            self._renderer.show(frame, self.metadata["render_fps"])
-            return None
-        return frame
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None

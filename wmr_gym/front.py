@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 from wmr_gym._jit import jit
 
 __all__ = ["ENV_OPTIONS", "RESET_OPTIONS", "check_env_options", "observation_space",
-           "action_space", "check_action", "check_seed", "parse_reset_options"]
+           "action_space", "check_action", "check_seed",
+           "parse_pose_options", "parse_reset_options"]
 
 #: Keyword arguments of both envs (besides ``render_mode``; the vector env adds
 #: ``num_envs`` and ``autoreset_mode``).
@@ -32,12 +33,13 @@ ENV_OPTIONS = ("trajectory", "conditions", "robot", "dt", "v_max", "omega_max", 
 RESET_OPTIONS = ("initial_pose",)
 
 
-def check_env_options(owner: str, options: Mapping[str, Any]) -> None:
-    """Reject keyword arguments that are not :data:`ENV_OPTIONS`."""
-    unknown = sorted(set(options) - set(ENV_OPTIONS))
+def check_env_options(owner: str, options: Mapping[str, Any],
+                      valid: tuple[str, ...] = ENV_OPTIONS) -> None:
+    """Reject keyword arguments that are not ``valid`` (the task's options)."""
+    unknown = sorted(set(options) - set(valid))
     if unknown:
         raise ValueError(f"{owner}: unknown option(s) {unknown}; valid options are "
-                         f"{sorted((*ENV_OPTIONS, 'render_mode'))}")
+                         f"{sorted((*valid, 'render_mode'))}")
 
 
 def observation_space(sim: Any) -> spaces.Box:
@@ -131,34 +133,46 @@ def check_seed(seed: Any, n: int | None = None) -> list[int | None] | int | None
     return [one(s) for s in seed]
 
 
-def parse_reset_options(options: Mapping[str, Any] | None, n: int | None = None
-                        ) -> NDArray[np.float64] | None:
-    """The start poses of ``reset(options=...)``, or ``None`` for random ones.
+def parse_pose_options(options: Mapping[str, Any] | None, n: int | None = None,
+                       keys: tuple[str, ...] = RESET_OPTIONS
+                       ) -> dict[str, NDArray[np.float64] | None]:
+    """The poses of ``reset(options=...)``: ``{"<key>s": poses or None}`` for each
+    of ``keys`` (``"initial_pose"`` -> ``"initial_poses"``), the simulator's
+    ``reset`` arguments.
 
-    ``options["initial_pose"]`` is ``(x, y, theta)`` [m, m, rad], finite; the
-    vector env (``n`` rows) also takes ``(n, 3)``. Returns ``(1, 3)`` (single
-    env) or ``(n, 3)`` poses.
+    Each option is ``(x, y, theta)`` [m, m, rad], finite; the vector env
+    (``n`` rows) also takes ``(n, 3)``. Poses come back as ``(1, 3)``
+    (single env) or ``(n, 3)``.
     """
+    out: dict[str, NDArray[np.float64] | None] = {f"{k}s": None for k in keys}
     if options is None:
-        return None
+        return out
     if not isinstance(options, Mapping):
         raise ValueError(f"reset options: expected a dict, got {type(options).__name__}")
-    unknown = sorted(set(options) - set(RESET_OPTIONS))
+    unknown = sorted(set(options) - set(keys))
     if unknown:
-        raise ValueError(f"reset options: unknown key(s) {unknown}; valid: "
-                         f"{list(RESET_OPTIONS)}")
-    pose = options.get("initial_pose")
-    if pose is None:
-        return None
-    try:
-        p = np.asarray(pose)
-    except (TypeError, ValueError):
-        p = np.asarray(None)
-    shapes = [(3,)] if n is None else [(3,), (n, 3)]
-    if p.dtype.kind not in "iuf" or p.shape not in shapes:
-        raise ValueError(f"initial_pose: expected (x, y, theta) real numbers"
-                         f"{'' if n is None else f' or ({n}, 3)'}, got {pose!r}")
-    p = np.array(np.broadcast_to(p.astype(np.float64), (1 if n is None else n, 3)))
-    if not np.all(np.isfinite(p)):
-        raise ValueError(f"initial_pose: must be finite (x, y, theta), got {pose!r}")
-    return p
+        raise ValueError(f"reset options: unknown key(s) {unknown}; valid: {list(keys)}")
+    for key in keys:
+        pose = options.get(key)
+        if pose is None:
+            continue
+        try:
+            p = np.asarray(pose)
+        except (TypeError, ValueError):
+            p = np.asarray(None)
+        shapes = [(3,)] if n is None else [(3,), (n, 3)]
+        if p.dtype.kind not in "iuf" or p.shape not in shapes:
+            raise ValueError(f"{key}: expected (x, y, theta) real numbers"
+                             f"{'' if n is None else f' or ({n}, 3)'}, got {pose!r}")
+        p = np.array(np.broadcast_to(p.astype(np.float64), (1 if n is None else n, 3)))
+        if not np.all(np.isfinite(p)):
+            raise ValueError(f"{key}: must be finite (x, y, theta), got {pose!r}")
+        out[f"{key}s"] = p
+    return out
+
+
+def parse_reset_options(options: Mapping[str, Any] | None, n: int | None = None
+                        ) -> NDArray[np.float64] | None:
+    """The tracking env's start poses of ``reset(options=...)`` (``(1, 3)`` or
+    ``(n, 3)``), or ``None`` for random ones (see :func:`parse_pose_options`)."""
+    return parse_pose_options(options, n)["initial_poses"]

@@ -23,16 +23,23 @@ from wmr_gym.reference import Reference, StreamedDistribution
 from wmr_gym.state import (
     OUTPUT_SPECS,
     STATE_SPECS,
+    TRACKING,
     ArraySpec,
     Outputs,
     State,
+    TaskSpec,
     allocate,
     batch_info,
+    info_plan,
     make_params,
     row_info,
 )
 
-__all__ = ["TrackingSimulator", "MAX_ENVS", "MAX_TABLE_BYTES"]
+__all__ = ["TrackingSimulator", "MAX_ENVS", "MAX_TABLE_BYTES", "POSTURE_PARAMS"]
+
+#: The kernel parameters that only the posture task's stage reads.
+POSTURE_PARAMS = ("goal_tolerance_xy", "goal_tolerance_theta", "dwell_steps", "time_cost",
+                  "success_bonus", "obs_polar", "obs_trig")
 
 #: Most rows of one simulator (a bound with a sane use: 2^24 robots need GBs).
 MAX_ENVS = 1 << 24
@@ -49,6 +56,10 @@ _OWN_REFS = 3
 class TrackingSimulator:
     """State and physics of ``num_envs`` tracking robots.
 
+    The posture task's simulator (:class:`wmr_gym.posture.PostureSimulator`)
+    is a subclass: the same arrays, robot and kernel, another reference (the
+    goal), task stage and parameters.
+
     The arrays are declared once in :mod:`wmr_gym.state`: :attr:`st` holds
     the per-row state (:data:`~wmr_gym.state.STATE_SPECS`), :attr:`out` the
     outputs of the last step or reset (:data:`~wmr_gym.state.OUTPUT_SPECS`),
@@ -63,6 +74,11 @@ class TrackingSimulator:
         Number of robots (rows).
     """
 
+    #: The task's declaration (reward terms, info keys).
+    task: TaskSpec = TRACKING
+    #: The task's compiled stage of the kernel.
+    stage: _kernel.TaskStage = _kernel.TRACKING_STAGE
+
     def __init__(self, config: TrackingConfig, num_envs: int = 1) -> None:
         if not (isinstance(num_envs, numbers.Integral) and not isinstance(num_envs, bool)
                 and num_envs >= 1):
@@ -73,8 +89,23 @@ class TrackingSimulator:
         self.config = config
         self.num_envs = n
         self.layout = config.layout
-        obs_cfg = config.observation
         self.n_steps = config.n_steps
+        self._init_reference(n)
+        self._step_kernel = _kernel.step_kernel(self.emitter, self.stage)
+        self._plan = info_plan(self.task)
+        self._sizes = {"delay_steps": config.conditions.delay_steps,
+                       "obs_size": self.layout.size, "n_terms": len(self.task.terms)}
+        # the kernel's arguments are plain tuples (they dispatch faster than named ones)
+        self._st = tuple(allocate(State, STATE_SPECS, n, self._sizes))
+        self.slip[:] = 1.0
+        self.new_outputs(zeros=True)
+        self.all_rows = np.arange(n, dtype=np.int64)
+        self.params = self.kernel_params()
+
+    def _init_reference(self, n: int) -> None:
+        """The reference tables (or streams) of ``n`` rows and their emitter."""
+        config = self.config
+        obs_cfg = config.observation
         self._horizon = obs_cfg.preview_steps * obs_cfg.preview_stride
         self._grid = config.dt * np.arange(self.n_steps + 1 + self._horizon)
         ref = config.reference
@@ -97,20 +128,11 @@ class TrackingSimulator:
         else:
             self.ref_table = np.zeros((n, self._grid.size, width))
         self.emitter = ref.stream_emitter if self.streamed else _kernel.no_stream
-        self._step_kernel = _kernel.step_kernel(self.emitter)
         self.streams = np.zeros((n, ref.stream_state_size) if self.streamed else (1, 0))
         self.ref_u = np.zeros((n, 0 if isinstance(ref, Reference) else ref.n_uniforms))
         if self.streamed:
             self._start_streams = ref.stream_starter(self._grid, self._horizon + 1, self.streams,
                                                      self.ref_table, self.ref_u)
-        self._sizes = {"delay_steps": config.conditions.delay_steps,
-                       "obs_size": self.layout.size}
-        # the kernel's arguments are plain tuples (they dispatch faster than named ones)
-        self._st = tuple(allocate(State, STATE_SPECS, n, self._sizes))
-        self.slip[:] = 1.0
-        self.new_outputs(zeros=True)
-        self.all_rows = np.arange(n, dtype=np.int64)
-        self.params = self.kernel_params()
 
     def new_outputs(self, zeros: bool = False) -> None:
         """Give the next steps and resets new output arrays to write.
@@ -140,26 +162,14 @@ class TrackingSimulator:
 
     def kernel_params(self) -> NDArray[np.float64]:
         """The kernel's parameter vector of this task: every field of
-        :class:`~wmr_gym.state.KernelParams`, by name."""
+        :class:`~wmr_gym.state.KernelParams`, by name (the robot's, from
+        :meth:`robot_params`, and the task's)."""
         c = self.config
-        cond, robot, rw, ob, layout = c.conditions, c.robot, c.reward, c.observation, self.layout
-        h = c.dt / cond.substeps
+        rw, ob, layout = c.reward, c.observation, self.layout
         return make_params({
-            "dt": c.dt,
-            "substeps": cond.substeps,
-            "lag_alpha": 1.0 - math.exp(-h / cond.lag_tau) if cond.lag_tau > 0 else 1.0,
-            "dv_max": robot.accel_max * h if cond.accel_limits else math.inf,
-            "dw_max": robot.alpha_max * h if cond.accel_limits else math.inf,
-            "rim_speed_max": robot.wheel_linear_speed_max if cond.wheel_limits else 0.0,
-            "track_width": robot.track_width,
-            "v_max": robot.v_max,
-            "omega_max": robot.omega_max,
+            **self.robot_params(),
             "residual": c.action_mode == "residual",
             "residual_scale": c.residual_scale,
-            "noise_v": cond.process_noise_v,
-            "noise_omega": cond.process_noise_omega,
-            "noise_xy": cond.loc_noise_xy,
-            "noise_theta": cond.loc_noise_theta,
             "max_position_error": c.max_position_error,
             "reward_scale": rw.position_scale,
             "reward_heading": rw.heading_weight,
@@ -178,11 +188,33 @@ class TrackingSimulator:
             "start_position_min": c.initial_error.position_min,
             "start_position_max": c.initial_error.position_max,
             "start_heading_max": c.initial_error.heading_max,
-            "slip_v": cond.slip_v,
-            "slip_omega": cond.slip_omega,
             "ref_last": self._grid.size - 1,
             "ref_mask": self.ref_mask,
-        })
+        }, unused=POSTURE_PARAMS)
+
+    def robot_params(self) -> dict[str, Any]:
+        """The kernel parameters of the robot, its actuators and the conditions
+        (the same for every task)."""
+        c = self.config
+        cond, robot = c.conditions, c.robot
+        h = c.dt / cond.substeps
+        return {
+            "dt": c.dt,
+            "substeps": cond.substeps,
+            "lag_alpha": 1.0 - math.exp(-h / cond.lag_tau) if cond.lag_tau > 0 else 1.0,
+            "dv_max": robot.accel_max * h if cond.accel_limits else math.inf,
+            "dw_max": robot.alpha_max * h if cond.accel_limits else math.inf,
+            "rim_speed_max": robot.wheel_linear_speed_max if cond.wheel_limits else 0.0,
+            "track_width": robot.track_width,
+            "v_max": robot.v_max,
+            "omega_max": robot.omega_max,
+            "noise_v": cond.process_noise_v,
+            "noise_omega": cond.process_noise_omega,
+            "noise_xy": cond.loc_noise_xy,
+            "noise_theta": cond.loc_noise_theta,
+            "slip_v": cond.slip_v,
+            "slip_omega": cond.slip_omega,
+        }
 
     @property
     def error_bound(self) -> float:
@@ -197,6 +229,11 @@ class TrackingSimulator:
         horizon = c.observation.preview_steps * c.observation.preview_stride * c.dt
         return (10.0 * c.robot.v_max, 10.0 * c.robot.omega_max,
                 self.error_bound + 10.0 * c.robot.v_max * horizon)
+
+    def check_reset(self, initial_poses: NDArray[np.float64] | None = None) -> None:
+        """Raise ``ValueError`` where :meth:`reset` would refuse these poses (an
+        env calls it before it touches its generators); tracking refuses none
+        that :func:`~wmr_gym.front.parse_pose_options` accepts."""
 
     def reset(self, rows: NDArray[np.int64], rngs: Sequence[np.random.Generator] | GeneratorBank,
               initial_poses: NDArray[np.float64] | None = None) -> None:
@@ -233,8 +270,8 @@ class TrackingSimulator:
         elif not isinstance(ref, Reference):
             self.ref_table[rows] = _kernel.kernel_table(ref.table(u[:, 6:], self._grid))
             self.ref_u[rows] = u[:, 6:]
-        _kernel.reset_rows(rows, u, poses, given, self._st, self.ref_table, self.params,
-                           self._out)
+        self._step_kernel.reset_rows(rows, u, poses, given, self._st, self.ref_table,
+                                     self.params, self._out)
 
     def step(self, actions: NDArray[Any], rows: NDArray[np.int64] | None = None) -> None:
         """Advance ``rows`` (all by default) by one control period.
@@ -271,17 +308,17 @@ class TrackingSimulator:
         step, as Gymnasium's ``step`` returns them (copies)."""
         out = self._out
         return (out[_OBS][i].copy(), float(out[_REWARD][i]), bool(out[_TERMINATED][i]),
-                bool(out[_TRUNCATED][i]), row_info(out, i))
+                bool(out[_TRUNCATED][i]), row_info(out, i, self._plan))
 
     def info(self, i: int) -> dict[str, Any]:
         """The ``info`` dict of row ``i`` after its last step or reset: row ``i``
         of :meth:`batch_info` (copies)."""
-        return row_info(self._out, i)
+        return row_info(self._out, i, self._plan)
 
     def batch_info(self) -> dict[str, Any]:
         """The ``info`` arrays of all rows (:data:`~wmr_gym.state.INFO_SPECS`): the
         current outputs themselves, not copies (see :meth:`new_outputs`)."""
-        return batch_info(self._out)
+        return batch_info(self._out, self._plan)
 
 
 _OBS, _REWARD, _TERMINATED, _TRUNCATED = (Outputs._fields.index(name) for name in

@@ -37,9 +37,9 @@ from numpy.typing import NDArray
 
 from wmr_gym.reward import REWARD_TERMS
 
-__all__ = ["ArraySpec", "InfoSpec", "STATE_SPECS", "OUTPUT_SPECS", "INFO_SPECS", "State",
-           "Outputs", "KernelParams", "S", "O", "P", "allocate", "array_shape", "batch_info",
-           "row_info", "make_params"]
+__all__ = ["ArraySpec", "TaskSpec", "TRACKING", "InfoSpec", "InfoPlan", "info_plan",
+           "STATE_SPECS", "OUTPUT_SPECS", "INFO_SPECS", "State", "Outputs", "KernelParams", "S",
+           "O", "P", "allocate", "array_shape", "batch_info", "row_info", "make_params"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,9 +60,10 @@ class ArraySpec:
     rows_last : bool
         Lay out as ``(*shape, num_envs)`` (one contiguous row per entry)
         instead of ``(num_envs, *shape)``.
-    names : tuple of str
+    names : tuple of str, or str
         Names of the entries of a 1-d per-row shape (an info of it is a dict
-        by these names).
+        by these names); a ``str`` names the :class:`TaskSpec` field that
+        holds them (the reward terms differ by task).
     """
 
     name: str
@@ -70,7 +71,33 @@ class ArraySpec:
     dtype: type
     doc: str
     rows_last: bool = False
-    names: tuple[str, ...] = ()
+    names: tuple[str, ...] | str = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskSpec:
+    """What a task declares on the shared simulator: its name and reward terms.
+
+    The robot, the actuators and the integration are the same for every task;
+    a task's compiled stage (:class:`wmr_gym._kernel.TaskStage`) turns the
+    pose into observation, reward and episode end.
+
+    Parameters
+    ----------
+    name : str
+        ``"tracking"`` or ``"posture"``; :data:`INFO_SPECS` entries may be
+        limited to some tasks by it.
+    terms : tuple of str
+        Names of the reward terms (``info["reward_terms"]`` keys, the rows of
+        the ``terms`` output).
+    """
+
+    name: str
+    terms: tuple[str, ...]
+
+
+#: The trajectory-tracking task.
+TRACKING = TaskSpec("tracking", REWARD_TERMS)
 
 
 #: State carried from step to step, one entry per row.
@@ -85,6 +112,10 @@ STATE_SPECS: tuple[ArraySpec, ...] = (
     ArraySpec("keys", (), np.uint64, "this episode's noise key (wmr_gym.noise)"),
     ArraySpec("prev_cmd", (2,), np.float64, "previous applied command (v [m/s], omega [rad/s])"),
     ArraySpec("prev_act", (2,), np.float64, "previous normalized action, clipped"),
+    ArraySpec("held", (), np.int64, "posture: control periods the goal tolerance has held "
+              "(tracking: 0)"),
+    ArraySpec("potential", (), np.float64, "posture: the reward's potential after the last "
+              "step or reset (tracking: 0)"),
 )
 
 #: Outputs of a step or reset, overwritten for the rows it touches.
@@ -97,11 +128,13 @@ OUTPUT_SPECS: tuple[ArraySpec, ...] = (
     ArraySpec("command", (2,), np.float64, "applied command, saturated (v [m/s], omega [rad/s])"),
     ArraySpec("executed", (2,), np.float64, "executed velocity (v [m/s], omega [rad/s])"),
     ArraySpec("error", (3,), np.float64, "true tracking error (e1 [m], e2 [m], e3 [rad])"),
-    ArraySpec("terms", (len(REWARD_TERMS),), np.float64, "reward terms", rows_last=True,
-              names=REWARD_TERMS),
+    ArraySpec("terms", ("n_terms",), np.float64, "reward terms (the task's TaskSpec.terms)",
+              rows_last=True, names="terms"),
     ArraySpec("ref_now", (5,), np.float64, "reference (x_d, y_d, theta_d, v_d, omega_d)"),
     ArraySpec("pose_now", (3,), np.float64, "true pose at the output's time"),
     ArraySpec("time", (), np.float64, "time since the reset [s]"),
+    ArraySpec("success", (), np.bool_, "posture: the goal tolerance held for the dwell time "
+              "(tracking: False)"),
 )
 
 State = namedtuple("State", [s.name for s in STATE_SPECS])  # type: ignore[misc]
@@ -156,15 +189,18 @@ class InfoSpec:
         Columns of the output (all when ``None``).
     doc : str
         Meaning and units.
+    tasks : tuple of str, optional
+        The tasks whose info has this key (all when ``None``).
     """
 
     key: str
     output: str
     columns: slice | None
     doc: str
+    tasks: tuple[str, ...] | None = None
 
 
-#: The info keys of both envs; ``reward_terms`` maps :data:`REWARD_TERMS` to floats.
+#: The info keys of the envs; ``reward_terms`` maps the task's reward terms to floats.
 INFO_SPECS: tuple[InfoSpec, ...] = (
     InfoSpec("pose", "pose_now", None, "true pose (x [m], y [m], theta [rad])"),
     InfoSpec("measured_pose", "meas", None, "pose the observation was computed from"),
@@ -174,23 +210,39 @@ INFO_SPECS: tuple[InfoSpec, ...] = (
     InfoSpec("velocity", "executed", None, "executed velocity (v [m/s], omega [rad/s])"),
     InfoSpec("error", "error", None, "true tracking error (e1 [m], e2 [m], e3 [rad])"),
     InfoSpec("time", "time", None, "time since the reset [s]"),
-    InfoSpec("reward_terms", "terms", None, "reward terms by name (REWARD_TERMS)"),
+    InfoSpec("reward_terms", "terms", None, "reward terms by name (TaskSpec.terms)"),
+    InfoSpec("is_success", "success", None, "the goal was reached and held (SB3 reads it)",
+             tasks=("posture",)),
 )
 
 
 _OUTPUTS = {o.name: o for o in OUTPUT_SPECS}
 
-#: ``(key, output index, columns, scalar, entry names)`` of each info entry, derived once.
-_INFO_PLAN = tuple(
-    (spec.key, Outputs._fields.index(spec.output), spec.columns,
-     _OUTPUTS[spec.output].shape == (), _OUTPUTS[spec.output].names)
-    for spec in INFO_SPECS)
+#: ``(key, output index, columns, scalar, entry names)`` of each info entry of a task.
+InfoPlan = tuple[tuple[str, int, "slice | None", bool, tuple[str, ...]], ...]
 
 
-def batch_info(out: tuple[NDArray[Any], ...]) -> dict[str, Any]:
-    """The batched info of :data:`INFO_SPECS`: views of the outputs ``out``, not copies."""
+def info_plan(task: TaskSpec = TRACKING) -> InfoPlan:
+    """The info entries of ``task``, derived once per simulator from :data:`INFO_SPECS`."""
+    plan = []
+    for spec in INFO_SPECS:
+        if spec.tasks is not None and task.name not in spec.tasks:
+            continue
+        output = _OUTPUTS[spec.output]
+        names = getattr(task, output.names) if isinstance(output.names, str) else output.names
+        plan.append((spec.key, Outputs._fields.index(spec.output), spec.columns,
+                     output.shape == (), tuple(names)))
+    return tuple(plan)
+
+
+_TRACKING_PLAN = info_plan(TRACKING)
+
+
+def batch_info(out: tuple[NDArray[Any], ...], plan: InfoPlan = _TRACKING_PLAN) -> dict[str, Any]:
+    """The batched info of :data:`INFO_SPECS` (the entries of ``plan``): views of the
+    outputs ``out``, not copies."""
     info: dict[str, Any] = {}
-    for key, index, columns, _, names in _INFO_PLAN:
+    for key, index, columns, _, names in plan:
         value = out[index]
         if names:  # one contiguous row per named entry
             info[key] = dict(zip(names, value, strict=True))
@@ -199,15 +251,16 @@ def batch_info(out: tuple[NDArray[Any], ...]) -> dict[str, Any]:
     return info
 
 
-def row_info(out: tuple[NDArray[Any], ...], i: int) -> dict[str, Any]:
-    """Row ``i`` of :func:`batch_info`: copies, scalars as Python floats."""
+def row_info(out: tuple[NDArray[Any], ...], i: int, plan: InfoPlan = _TRACKING_PLAN
+             ) -> dict[str, Any]:
+    """Row ``i`` of :func:`batch_info`: copies, scalars as Python floats (flags as bools)."""
     info: dict[str, Any] = {}
-    for key, index, columns, scalar, names in _INFO_PLAN:
+    for key, index, columns, scalar, names in plan:
         value = out[index]
         if columns is not None:
             info[key] = value[i, columns].copy()
         elif scalar:
-            info[key] = float(value[i])
+            info[key] = value[i].item()
         elif names:
             info[key] = dict(zip(names, value[:, i].tolist(), strict=True))
         else:
@@ -217,6 +270,8 @@ def row_info(out: tuple[NDArray[Any], ...], i: int) -> dict[str, Any]:
 
 class KernelParams(NamedTuple):
     """The scalars of a task that the kernel reads (``par[P.<name>]``), SI units.
+
+    One vector serves every task; the fields of another task's stage are 0.
 
     :func:`make_params` builds the kernel's vector from a mapping that must
     name every field; :data:`P` holds each field's index.
@@ -260,27 +315,39 @@ class KernelParams(NamedTuple):
     slip_omega: float  #: slip on omega
     ref_last: int  #: index of the reference's last sample
     ref_mask: int  #: ring mask of streamed references (-1: whole tables)
+    goal_tolerance_xy: float  #: posture: largest position error of success [m]
+    goal_tolerance_theta: float  #: posture: largest heading error of success [rad]
+    dwell_steps: int  #: posture: periods the tolerance must hold for success
+    time_cost: float  #: posture: reward paid per period
+    success_bonus: float  #: posture: reward of the period that reaches success
+    obs_polar: int  #: posture: first column of (rho, gamma, delta)
+    obs_trig: int  #: posture: first column of (cos, sin) of gamma, delta and e3
 
 
 #: Index of each parameter in the kernel's parameter vector (``par[P.dt]``).
 P = _indices("P", KernelParams._fields)
 
 
-def make_params(values: Mapping[str, Any]) -> NDArray[np.float64]:
+def make_params(values: Mapping[str, Any], unused: tuple[str, ...] = ()
+                ) -> NDArray[np.float64]:
     """The kernel's parameter vector: ``values[name]`` cast to the declared type of
-    ``name`` (then to float) at index ``P.<name>``.
+    ``name`` (then to float) at index ``P.<name>``; the fields in ``unused``
+    (another task's) are 0.
 
     Raises
     ------
     ValueError
-        If a field is missing or unknown (no parameter silently stays 0).
+        If a field is missing, unknown, or both given and unused (no parameter
+        silently stays 0).
     """
     fields = KernelParams._fields
-    missing = [f for f in fields if f not in values]
-    unknown = sorted(set(values) - set(fields))
-    if missing or unknown:
-        raise ValueError(f"KernelParams: missing {missing}, unknown {unknown}")
-    return np.array([float(_FIELD_TYPES[f](values[f])) for f in fields])
+    missing = [f for f in fields if f not in values and f not in unused]
+    unknown = sorted((set(values) | set(unused)) - set(fields))
+    both = sorted(set(values) & set(unused))
+    if missing or unknown or both:
+        raise ValueError(f"KernelParams: missing {missing}, unknown {unknown}, given but "
+                         f"unused {both}")
+    return np.array([float(_FIELD_TYPES[f](values[f])) if f in values else 0.0 for f in fields])
 
 
 #: The declared type (float, int or bool) of each field of :class:`KernelParams`.

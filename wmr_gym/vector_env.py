@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -14,19 +15,21 @@ from numpy.typing import ArrayLike, NDArray
 from wmr_gym._jit import jit
 from wmr_gym._random import GeneratorBank
 from wmr_gym.actions import ActionMap
-from wmr_gym.config import TrackingConfig, make_config
+from wmr_gym.config import make_config
 from wmr_gym.front import (
+    ENV_OPTIONS,
+    RESET_OPTIONS,
     action_space,
     check_action,
     check_env_options,
     check_seed,
     observation_space,
-    parse_reset_options,
+    parse_pose_options,
 )
 from wmr_gym.observation import ObservationLayout
 from wmr_gym.simulator import TrackingSimulator
 
-__all__ = ["UnicycleTrackingVectorEnv"]
+__all__ = ["UnicycleVectorEnv", "UnicycleTrackingVectorEnv"]
 
 
 @jit
@@ -43,38 +46,26 @@ def _partition(flags: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.
     return false[:a], true[:b]
 
 
-class UnicycleTrackingVectorEnv(VectorEnv):
-    """``num_envs`` copies of :class:`~wmr_gym.env.UnicycleTrackingEnv`, batched.
-
-    It runs the same :class:`~wmr_gym.simulator.TrackingSimulator` kernel as
-    the single env: with ``reset(seed=s)``, row ``i`` follows exactly the
-    trajectory of a single env reset with ``seed=s + i`` and given the same
-    actions. The arrays that ``reset`` and ``step`` return (observations,
-    rewards, flags, every info array) are the ones the kernel wrote, not
-    copies; later steps never write them again.
-
-    Parameters
-    ----------
-    num_envs : int
-        Number of robots.
-    autoreset_mode : AutoresetMode or str
-        ``"next_step"`` (Gymnasium's default) or ``"same_step"`` (what SB3
-        needs: the returned observation of a finished row is already the
-        first of its next episode; the last one is in ``info["final_obs"]``
-        and its info in ``info["final_info"]``).
-    render_mode : str, optional
-        ``"rgb_array"`` renders row 0.
-    **options
-        The single env's arguments (``trajectory``, ``conditions``, ...).
-    """
+class UnicycleVectorEnv(VectorEnv):
+    """``num_envs`` robots of a task's simulator: the methods that every task's
+    vector env shares (:class:`UnicycleTrackingVectorEnv`,
+    :class:`~wmr_gym.posture.UnicyclePostureVectorEnv`)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20,
                 "autoreset_mode": AutoresetMode.NEXT_STEP}
 
+    #: The task's env options and ``reset`` options, configuration, simulator and
+    #: observation space (set by each task's vector env, as in its single env).
+    env_options: tuple[str, ...] = ENV_OPTIONS
+    reset_options: tuple[str, ...] = RESET_OPTIONS
+    config_factory: Callable[..., Any] = staticmethod(make_config)
+    simulator_class: type[TrackingSimulator] = TrackingSimulator
+    observation_space_of: Callable[[Any], Any] = staticmethod(observation_space)
+
     def __init__(self, num_envs: int = 1, autoreset_mode: AutoresetMode | str =
                  AutoresetMode.NEXT_STEP, render_mode: str | None = None,
                  **options: Any) -> None:
-        check_env_options("UnicycleTrackingVectorEnv", options)
+        check_env_options(type(self).__name__, options, self.env_options)
         names = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
                  "disabled": AutoresetMode.DISABLED}
         mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else names.get(
@@ -86,14 +77,14 @@ class UnicycleTrackingVectorEnv(VectorEnv):
             raise ValueError("autoreset_mode: 'disabled' is not supported")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode: must be 'rgb_array' or None, got {render_mode!r}")
-        self.config: TrackingConfig = make_config(**options)
-        self.sim = TrackingSimulator(self.config, num_envs)  # checks num_envs
+        self.config: Any = self.config_factory(**options)
+        self.sim = self.simulator_class(self.config, num_envs)  # checks num_envs
         self.num_envs = num_envs = self.sim.num_envs
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "autoreset_mode": mode,
                          "render_fps": round(1.0 / self.config.dt)}
         self.autoreset_mode = mode
-        self.single_observation_space = observation_space(self.sim)
+        self.single_observation_space = self.observation_space_of(self.sim)
         self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
@@ -131,13 +122,14 @@ class UnicycleTrackingVectorEnv(VectorEnv):
         """
         n = self.num_envs
         seeds = check_seed(seed, n)  # everything is checked before a generator changes
-        pose = parse_reset_options(options, n)
+        poses = parse_pose_options(options, n, self.reset_options)
+        self.sim.check_reset(**poses)
         if seeds is not None:
             seeds = [seeds + i for i in range(n)] if isinstance(seeds, int) else seeds
             self._bank = GeneratorBank([seeding.np_random(s)[0] for s in seeds])
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
         self.sim.new_outputs()
-        self.sim.reset(self.sim.all_rows, self._bank, pose)
+        self.sim.reset(self.sim.all_rows, self._bank, **poses)
         self._needs_reset[:] = False
         self._started = True
         return self.sim.obs, self._infos()
@@ -208,3 +200,29 @@ class UnicycleTrackingVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         self._renderer = None
+
+
+class UnicycleTrackingVectorEnv(UnicycleVectorEnv):
+    """``num_envs`` copies of :class:`~wmr_gym.env.UnicycleTrackingEnv`, batched.
+
+    It runs the same :class:`~wmr_gym.simulator.TrackingSimulator` kernel as
+    the single env: with ``reset(seed=s)``, row ``i`` follows exactly the
+    trajectory of a single env reset with ``seed=s + i`` and given the same
+    actions. The arrays that ``reset`` and ``step`` return (observations,
+    rewards, flags, every info array) are the ones the kernel wrote, not
+    copies; later steps never write them again.
+
+    Parameters
+    ----------
+    num_envs : int
+        Number of robots.
+    autoreset_mode : AutoresetMode or str
+        ``"next_step"`` (Gymnasium's default) or ``"same_step"`` (what SB3
+        needs: the returned observation of a finished row is already the
+        first of its next episode; the last one is in ``info["final_obs"]``
+        and its info in ``info["final_info"]``).
+    render_mode : str, optional
+        ``"rgb_array"`` renders row 0.
+    **options
+        The single env's arguments (``trajectory``, ``conditions``, ...).
+    """

@@ -20,7 +20,7 @@ from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 from wmr_gym.front import check_action
-from wmr_gym.vector_env import UnicycleTrackingVectorEnv
+from wmr_gym.vector_env import UnicycleTrackingVectorEnv, UnicycleVectorEnv
 
 try:  # the rl extra
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
@@ -36,7 +36,8 @@ class SB3VecEnv(VecEnv):
 
     Parameters
     ----------
-    venvs : UnicycleTrackingVectorEnv or sequence of them
+    venvs : UnicycleVectorEnv or sequence of them
+        (tracking or posture)
         Groups of robots (e.g. one per conditions preset for a mixture); each
         must use ``autoreset_mode="same_step"`` and all must share the
         observation and action spaces. Row ``j`` of group ``g`` is row
@@ -56,9 +57,9 @@ class SB3VecEnv(VecEnv):
     ``set_attr`` and ``env_method`` act on the group that holds each row.
     """
 
-    def __init__(self, venvs: UnicycleTrackingVectorEnv | Sequence[UnicycleTrackingVectorEnv],
+    def __init__(self, venvs: UnicycleVectorEnv | Sequence[UnicycleVectorEnv],
                  info_keys: Sequence[str] = ()) -> None:
-        groups = [venvs] if isinstance(venvs, UnicycleTrackingVectorEnv) else list(venvs)
+        groups = [venvs] if isinstance(venvs, UnicycleVectorEnv) else list(venvs)
         if not groups:
             raise ValueError("venvs: need at least one vector env")
         first = groups[0]
@@ -82,7 +83,7 @@ class SB3VecEnv(VecEnv):
         self._actions: NDArray[np.float32] | None = None
 
     # -- helpers ----------------------------------------------------------------------------
-    def _group_of(self, indices: VecEnvIndices) -> list[tuple[int, UnicycleTrackingVectorEnv]]:
+    def _group_of(self, indices: VecEnvIndices) -> list[tuple[int, UnicycleVectorEnv]]:
         rows = list(self._get_indices(indices))
         return [(i, self.groups[int(np.searchsorted(self._bounds, i, side="right")) - 1])
                 for i in rows]
