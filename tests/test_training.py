@@ -50,7 +50,8 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     assert config["env_kwargs"]["action_mode"] == mode
     assert config["hyperparams"]["n_envs"] == 4 and config["train_seconds"] > 0
     evals = (out / "evaluations.csv").read_text().splitlines()
-    assert evals[0].startswith("timesteps,position_rmse_median") and len(evals) >= 3
+    assert set(evals[0].split(",")) >= {"timesteps", "position_rmse_median", "score"}
+    assert len(evals) >= 3
     agent = load_agent(out)
     assert agent.env_kwargs["action_mode"] == mode
     obs = np.zeros((3, agent.model.observation_space.shape[0]), np.float32)

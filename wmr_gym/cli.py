@@ -92,8 +92,11 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--algo", required=True, choices=ALGORITHMS)
     tr.add_argument("--conf", type=Path, metavar="FILE",
                     help="YAML file (default: agents/hyperparams/ALGO.yml)")
+    tr.add_argument("--task", choices=["tracking", "posture"], default="tracking",
+                    help="the env: wmr_gym/UnicycleTracking-v0 (default) or "
+                    "wmr_gym/UnicyclePosture-v0; the file's entry of that id is used")
     tr.add_argument("--env", default=None, metavar="ID", help="entry of the file "
-                    "(default: wmr_gym/UnicycleTracking-v0)")
+                    "(default: the --task's id)")
     tr.add_argument("--out", type=Path, metavar="DIR", help="run directory (default "
                     "agents/runs/ALGO): new or empty, or the run that --resume continues")
     tr.add_argument("--n-timesteps", type=int, metavar="N", help="override the file's "
@@ -259,9 +262,10 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         from wmr_gym.sb3.training import check_run_dir, train
     except ImportError as exc:
         parser.error(f"train needs the rl extra (pip install 'wmr-gym[rl]'): {exc}")
-    from wmr_gym import ENV_ID
+    from wmr_gym import ENV_ID, POSTURE_ENV_ID
     from wmr_gym.outputs import portable_path
 
+    env_id = args.env or (POSTURE_ENV_ID if args.task == "posture" else ENV_ID)
     root = getattr(args, "agents_dir", None) or Path("agents")  # a clone's agents/ folder
     out = args.out or root / "runs" / args.algo
     conf = args.conf or root / "hyperparams" / f"{args.algo}.yml"
@@ -271,7 +275,9 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         check_run_dir(out, args.resume)
         if args.threads < 1:
             raise ValueError(f"--threads: must be >= 1, got {args.threads}")
-        spec = read_hyperparams(conf, args.env or ENV_ID)
+        if args.env and args.task != "tracking":
+            raise ValueError("--env and --task: give one of them")
+        spec = read_hyperparams(conf, env_id)
         entry = dict(spec.raw)
         for item in args.hyperparams:
             key, sep, value = item.partition(":")
@@ -280,6 +286,8 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
             entry[key] = yaml.safe_load(value)
         env_kwargs = dict(entry.get("env_kwargs") or {})
         if args.action_mode:
+            if env_id == POSTURE_ENV_ID:
+                raise ValueError("--action-mode: the posture task's actions are absolute")
             env_kwargs["action_mode"] = args.action_mode
         if args.conditions:
             env_kwargs["conditions"] = (args.conditions[0] if len(args.conditions) == 1
@@ -300,10 +308,12 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
                    max_seconds=60 * args.max_minutes if args.max_minutes else None,
                    progress_bar=not args.no_progress,
                    tensorboard=False if args.no_tensorboard else None,
-                   command=_command_line(argv, prog))
+                   command=_command_line(argv, prog), env_id=env_id)
+    what = ("mean time to success (failures count twice the time limit)"
+            if env_id == POSTURE_ENV_ID else "median position RMSE")
     print(f"trained {config['trained_timesteps']} steps in {config['train_seconds']} s "
-          f"({config['steps_per_second']} steps/s); best held-out median position RMSE "
-          f"{config['best_held_out_rmse_median']:.4f} m; saved to {out}")
+          f"({config['steps_per_second']} steps/s); best held-out {what} "
+          f"{config['best_held_out_score']:.4f}; saved to {out}")
     return 0
 
 

@@ -22,3 +22,25 @@ wmr_gym/UnicycleTracking-v0:
     initial_error: large
     action_mode: residual
     observation: {preview_steps: 3, preview_stride: 5, previous_action: true}
+
+# PPO on the posture task (absolute actions): the observation adds the previous
+# action; goals anywhere within 0.5-2 m, any heading (the "any" distribution).
+wmr_gym/UnicyclePosture-v0:
+  n_envs: 64
+  n_timesteps: !!float 1.2e7
+  policy: MlpPolicy
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  n_steps: 256
+  batch_size: 4096
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  learning_rate: lin_3e-4
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+  env_kwargs:
+    goals: any
+    conditions: realistic
+    observation: {previous_action: true}

@@ -1,4 +1,6 @@
-"""Analytical trajectory trackers usable as policies (SB3's ``predict``)."""
+"""Analytical controllers usable as policies (SB3's ``predict``): the trajectory
+trackers (:data:`BASELINES`) and the posture-regulation laws
+(:mod:`wmr_gym.controllers.posture`)."""
 
 from wmr_gym.controllers.base import Controller
 from wmr_gym.controllers.laws import (
@@ -9,15 +11,25 @@ from wmr_gym.controllers.laws import (
     PointBController,
     sinc,
 )
+from wmr_gym.controllers.posture import (
+    CartesianRegulator,
+    MoveToPoseController,
+    PolarRegulator,
+    PostureController,
+)
 
 __all__ = [
     "BASELINES",
+    "CartesianRegulator",
     "Controller",
     "FeedforwardController",
     "KanayamaController",
     "LinearizedController",
+    "MoveToPoseController",
     "NonlinearController",
     "PointBController",
+    "PolarRegulator",
+    "PostureController",
     "sinc",
 ]
 

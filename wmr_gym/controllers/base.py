@@ -55,8 +55,16 @@ class Controller(abc.ABC):
             raise ValueError(f"{type(self).__name__}: observation has {obs.shape[-1]} entries, "
                              f"the layout expects {self.layout.size}")
         e = obs[..., self.layout.error]
-        ff = obs[..., self.layout.feedforward]
+        ff = self.feedforward(obs)
         return e[..., 0], e[..., 1], e[..., 2], ff[..., 0], ff[..., 1]
+
+    def feedforward(self, obs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(v_d, omega_d)`` ``(..., 2)`` of observations; zeros for a layout without
+        a feedforward (the posture task: its reference, the goal, is at rest)."""
+        columns = getattr(self.layout, "feedforward", None)
+        if columns is None:
+            return np.zeros((*obs.shape[:-1], 2))
+        return obs[..., columns]
 
     @abc.abstractmethod
     def command(self, observation: ArrayLike) -> NDArray[np.float64]:
@@ -66,8 +74,7 @@ class Controller(abc.ABC):
                 deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
         """SB3-style ``predict``: normalized actions ``(..., 2)`` and no state."""
         obs = np.asarray(observation, dtype=np.float64)
-        ff = obs[..., self.layout.feedforward]
-        return self.action_map.to_action(self.command(obs), ff), None
+        return self.action_map.to_action(self.command(obs), self.feedforward(obs)), None
 
     def __repr__(self) -> str:
         gains = ", ".join(f"{k}={v!r}" for k, v in self.gains.items())

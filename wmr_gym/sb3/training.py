@@ -23,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from wmr_gym import ENV_ID
+from wmr_gym import ENV_ID, POSTURE_ENV_ID
 from wmr_gym.evaluation.harness import run_episodes
+from wmr_gym.evaluation.posture import PostureScenario, run_posture_episodes
 from wmr_gym.evaluation.scenarios import Scenario
 from wmr_gym.outputs import atomic_path, atomic_write_text, portable_path, software_versions
 from wmr_gym.sb3.agent import ALGORITHMS, Agent, _algorithms, companion_path
@@ -37,21 +38,52 @@ except ImportError as exc:  # pragma: no cover
     raise ImportError("wmr_gym.sb3 needs the 'rl' extra") from exc
 
 __all__ = ["HELD_OUT_FAMILIES", "HeldOutEvalCallback", "TimeBudgetCallback", "held_out_scenarios",
-           "train"]
+           "held_out_score", "train"]
 
 #: Reference families of the held-out evaluation (training draws from ``"random"``).
 HELD_OUT_FAMILIES = ("figure_eight", "square", "spline", "stop_and_go")
 
 
-def held_out_scenarios(conditions: Any, episodes: int = 8, duration: float = 20.0
-                       ) -> list[Scenario]:
-    """Held-out evaluation scenarios: the fixed families, small and large initial errors.
+def held_out_scenarios(conditions: Any, episodes: int = 8, duration: float = 20.0,
+                       env_id: str = ENV_ID) -> list[Any]:
+    """Held-out evaluation scenarios.
 
-    ``conditions`` may be a list (a training mixture): every entry is evaluated.
+    Tracking: the fixed families (training draws random references), small
+    and large initial errors. Posture: each goal distribution of the suite
+    (:func:`~wmr_gym.evaluation.posture.posture_suite`), run with seeds
+    disjoint from the report's. ``conditions`` may be a list (a training
+    mixture): every entry is evaluated.
     """
     mix = list(conditions) if isinstance(conditions, (list, tuple)) else [conditions]
+    if env_id == POSTURE_ENV_ID:
+        return [PostureScenario(f"{goals}/{c}", goals, c, episodes=episodes)
+                for goals in ("any", "behind", "lateral", "rotation") for c in mix]
     return [Scenario(f"{fam}/{c}/{init}", fam, c, init, episodes=episodes, duration=duration)
             for fam in HELD_OUT_FAMILIES for c in mix for init in ("small", "large")]
+
+
+def held_out_score(scenarios: Sequence[Any], metrics: Sequence[Sequence[dict[str, float]]],
+                   timesteps: int) -> dict[str, float]:
+    """One row of ``evaluations.csv``; its ``score`` (lower is better) selects ``best_model``.
+
+    Tracking: the median position RMSE [m]. Posture: the mean time to success
+    [s], an episode without success counted as twice its time limit.
+    """
+    row: dict[str, float] = {"timesteps": int(timesteps)}
+    flat = [m for ms in metrics for m in ms]
+    row["success_fraction"] = float(np.mean([m["success"] for m in flat]))
+    if scenarios and isinstance(scenarios[0], PostureScenario):
+        cost = [m["time_to_success"] if m["success"] else 2.0 * sc.duration
+                for sc, ms in zip(scenarios, metrics, strict=True) for m in ms]
+        times = [m["time_to_success"] for m in flat]
+        row["time_to_success_median"] = float(np.median(times))
+        row["score"] = float(np.mean(cost))
+    else:
+        rmse = [m["position_rmse"] for m in flat]
+        row["position_rmse_median"] = float(np.median(rmse))
+        row["position_rmse_mean"] = float(np.mean(rmse))
+        row["score"] = row["position_rmse_median"]
+    return row
 
 
 class TimeBudgetCallback(BaseCallback):
@@ -153,7 +185,8 @@ class HeldOutEvalCallback(BaseCallback):
         previous = out_dir / "evaluations.csv"
         if previous.exists():  # a resumed run keeps its best score
             with previous.open() as fh:
-                scores = [float(r["position_rmse_median"]) for r in csv.DictReader(fh)]
+                scores = [float(r.get("score") or r["position_rmse_median"])
+                          for r in csv.DictReader(fh)]
             self.best = min(scores, default=self.best)
         self.last_eval = 0
         self.history: list[dict[str, float]] = []
@@ -168,32 +201,27 @@ class HeldOutEvalCallback(BaseCallback):
             stats.venv = None
             stats.training = False
         agent = Agent(self.model, stats, self.env_kwargs, name="eval")
-        rmse, success = [], []
-        for sc in self.scenarios:
-            metrics, _ = run_episodes(agent, sc, seed=self.seed)
-            rmse += [m["position_rmse"] for m in metrics]
-            success += [m["success"] for m in metrics]
-        row = {"timesteps": int(self.num_timesteps), "position_rmse_median": float(
-            np.median(rmse)), "position_rmse_mean": float(np.mean(rmse)),
-            "success_fraction": float(np.mean(success))}
+        metrics = [(run_posture_episodes if isinstance(sc, PostureScenario) else run_episodes)(
+            agent, sc, seed=self.seed)[0] for sc in self.scenarios]
+        row = held_out_score(self.scenarios, metrics, self.num_timesteps)
         self.history.append(row)
-        self.logger.record("eval/position_rmse_median", row["position_rmse_median"])
-        self.logger.record("eval/success_fraction", row["success_fraction"])
+        for key, value in row.items():
+            if key != "timesteps":
+                self.logger.record(f"eval/{key}", value)
         new_file = not (self.out_dir / "evaluations.csv").exists()
         with (self.out_dir / "evaluations.csv").open("a", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=list(row))
             if new_file:
                 writer.writeheader()
             writer.writerow(row)
-        if row["position_rmse_median"] < self.best:
-            self.best = row["position_rmse_median"]
+        if row["score"] < self.best:
+            self.best = row["score"]
             _save_model(self.model, self.out_dir / "best_model.zip")
             if vn is not None:
                 _save_stats(vn, companion_path(self.out_dir / "best_model.zip"))
         if self.verbose:
-            print(f"[eval] {row['timesteps']} steps: median position RMSE "
-                  f"{row['position_rmse_median']:.4f} m (best {self.best:.4f}), "
-                  f"success {row['success_fraction']:.2f}")
+            print(f"[eval] {row['timesteps']} steps: score {row['score']:.4f} (best "
+                  f"{self.best:.4f}), success {row['success_fraction']:.2f}")
         return row
 
     def _on_step(self) -> bool:
@@ -252,7 +280,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
           eval_episodes: int = 8, checkpoint_freq: int | None = None,
           max_seconds: float | None = None, progress_bar: bool = True,
           tensorboard: bool | None = None, verbose: int = 1,
-          command: str = "", source: str = "") -> dict[str, Any]:
+          command: str = "", source: str = "", env_id: str = ENV_ID) -> dict[str, Any]:
     """Train ``algo`` as ``spec`` says and save everything under ``out_dir``.
 
     Parameters
@@ -283,6 +311,8 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         Log to ``out_dir/tb`` (default: when tensorboard is installed).
     command, source : str
         The command line and the hyperparameter file, recorded in ``config.json``.
+    env_id : str
+        The task: ``wmr_gym/UnicycleTracking-v0`` or ``wmr_gym/UnicyclePosture-v0``.
 
     Returns
     -------
@@ -300,7 +330,8 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     out.mkdir(parents=True, exist_ok=True)
     env_kwargs = dict(spec.env_kwargs)
     conditions = env_kwargs.pop("conditions", "realistic")
-    venv: Any = VecMonitor(make_sb3_vec_env(spec.n_envs, conditions, seed=seed, **env_kwargs))
+    venv: Any = VecMonitor(make_sb3_vec_env(spec.n_envs, conditions, seed=seed, env_id=env_id,
+                                            **env_kwargs))
     cls = _algorithms()[algo]
     if tensorboard is None:
         tensorboard = importlib.util.find_spec("tensorboard") is not None
@@ -334,9 +365,9 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     remaining = max(0, spec.n_timesteps - done)
     eval_freq = eval_freq or max(1, spec.n_timesteps // 20)
     checkpoint_freq = checkpoint_freq or max(1, spec.n_timesteps // 5)
-    scenarios = held_out_scenarios(conditions, episodes=eval_episodes)
+    scenarios = held_out_scenarios(conditions, episodes=eval_episodes, env_id=env_id)
     config: dict[str, Any] = {
-        "algo": algo, "env_id": ENV_ID,
+        "algo": algo, "env_id": env_id,
         "env_kwargs": {**env_kwargs, "conditions": conditions},
         "hyperparams": spec.raw, "hyperparams_file": portable_path(source) if source else "",
         "n_timesteps": spec.n_timesteps, "seed": seed,
@@ -375,7 +406,8 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         else "steps",
         "final_progress_remaining": round(float(model._current_progress_remaining), 4),
         "steps_per_second": round((model.num_timesteps - done) / max(seconds, 1e-9), 1),
-        "best_held_out_rmse_median": evaluator.best, "final_held_out": final,
+        "best_held_out_score": evaluator.best, "final_held_out": final,
+        **({"best_held_out_rmse_median": evaluator.best} if env_id == ENV_ID else {}),
     })
     atomic_write_text(out / "config.json", json.dumps(config, indent=2, default=str))
     venv.close()

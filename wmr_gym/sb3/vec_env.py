@@ -20,7 +20,7 @@ from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 from wmr_gym.front import check_action
-from wmr_gym.vector_env import UnicycleTrackingVectorEnv, UnicycleVectorEnv
+from wmr_gym.vector_env import UnicycleVectorEnv
 
 try:  # the rl extra
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
@@ -28,7 +28,28 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
     raise ImportError("wmr_gym.sb3 needs the 'rl' extra: pip install 'wmr-gym[rl]' "
                       "-c constraints.txt") from exc
 
-__all__ = ["SB3VecEnv", "make_sb3_vec_env"]
+__all__ = ["SB3VecEnv", "make_sb3_vec_env", "vector_env_class"]
+
+
+def vector_env_class(env_id: str) -> type[UnicycleVectorEnv]:
+    """The native vector env class registered for ``env_id`` (a wmr_gym task).
+
+    Raises
+    ------
+    ValueError
+        If ``env_id`` is not registered or its vector entry point is no wmr_gym vector env.
+    """
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    try:
+        entry = gym.spec(env_id).vector_entry_point
+    except gym.error.Error as exc:
+        raise ValueError(f"env_id: {exc}") from None
+    cls = load_env_creator(entry) if isinstance(entry, str) else entry
+    if not (isinstance(cls, type) and issubclass(cls, UnicycleVectorEnv)):
+        raise ValueError(f"env_id: {env_id!r} has no wmr_gym native vector env")
+    return cls
 
 
 class SB3VecEnv(VecEnv):
@@ -194,7 +215,8 @@ class SB3VecEnv(VecEnv):
 
 def make_sb3_vec_env(n_envs: int, conditions: Any = "realistic",
                      info_keys: Sequence[str] = (), seed: int | None = None,
-                     **env_kwargs: Any) -> SB3VecEnv:
+                     env_id: str = "wmr_gym/UnicycleTracking-v0", **env_kwargs: Any
+                     ) -> SB3VecEnv:
     """Build an :class:`SB3VecEnv` of ``n_envs`` robots.
 
     Parameters
@@ -208,6 +230,9 @@ def make_sb3_vec_env(n_envs: int, conditions: Any = "realistic",
         See :class:`SB3VecEnv`.
     seed : int, optional
         Seed of the first reset (row ``i`` gets ``seed + i``).
+    env_id : str
+        The registered task (``wmr_gym/UnicycleTracking-v0`` or
+        ``wmr_gym/UnicyclePosture-v0``); its native vector env is used.
     **env_kwargs
         The env's other arguments (``trajectory``, ``action_mode``, ...).
     """
@@ -216,8 +241,9 @@ def make_sb3_vec_env(n_envs: int, conditions: Any = "realistic",
         raise ValueError(f"n_envs: must be an integer >= {len(mix)} (one robot per "
                          f"conditions group), got {n_envs!r}")
     sizes = [n_envs // len(mix) + (1 if g < n_envs % len(mix) else 0) for g in range(len(mix))]
-    venvs = [UnicycleTrackingVectorEnv(size, autoreset_mode="same_step", conditions=c,
-                                       **env_kwargs) for size, c in zip(sizes, mix, strict=True)]
+    vector_env = vector_env_class(env_id)
+    venvs = [vector_env(size, autoreset_mode="same_step", conditions=c, **env_kwargs)
+             for size, c in zip(sizes, mix, strict=True)]
     env = SB3VecEnv(venvs, info_keys=info_keys)
     if seed is not None:
         env.seed(seed)

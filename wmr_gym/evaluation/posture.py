@@ -1,0 +1,278 @@
+"""The posture-regulation suite: scenarios, per-episode metrics and the batched runner.
+
+Every policy sees the same seeds, so the same start poses, goals, slip
+factors and noise. Episodes of a scenario run as one batch of the native
+vector env (:class:`~wmr_gym.posture.UnicyclePostureVectorEnv`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wmr_gym._validation import check_integer, check_positive, require
+from wmr_gym.conditions import get_conditions
+from wmr_gym.controllers import (
+    BASELINES,
+    CartesianRegulator,
+    MoveToPoseController,
+    PolarRegulator,
+)
+from wmr_gym.posture.env import UnicyclePostureVectorEnv
+from wmr_gym.posture.goals import get_goals
+from wmr_gym.robots import get_robot
+
+__all__ = ["POSTURE_BASELINES", "POSTURE_METRICS", "POSTURE_POLICY_ENV_KEYS", "PostureScenario",
+           "PostureTrace", "TRACKING_CAVEAT_LAWS", "posture_baseline_factories",
+           "posture_episode_metrics", "posture_suite", "run_posture_episodes"]
+
+#: The posture laws of the report, by name: ``(class, fixed gains)``.
+POSTURE_BASELINES: Mapping[str, tuple[type, dict[str, Any]]] = {
+    "cartesian": (CartesianRegulator, {}),
+    "cartesian_2dir": (CartesianRegulator, {"both_directions": True}),
+    "polar": (PolarRegulator, {}),
+    "polar_2dir": (PolarRegulator, {"both_directions": True}),
+    "move_to_pose": (MoveToPoseController, {}),
+}
+
+#: The tracking laws run on the posture task as the caveat (``v_d = omega_d = 0``).
+TRACKING_CAVEAT_LAWS = ("linearized", "nonlinear", "point_b")
+
+#: Env options a posture policy may set; the scenario owns all others.
+POSTURE_POLICY_ENV_KEYS = ("observation", "reward")
+
+#: Metric names, units in brackets.
+POSTURE_METRICS = {
+    "success": "-", "time_to_success": "s", "final_position_error": "m",
+    "final_heading_error": "rad", "path_length": "m", "reversals": "-", "effort": "-",
+    "smoothness": "1/s^2", "saturated_fraction": "-", "compute_us": "us",
+}
+
+#: Share of ``v_max`` below which a command counts as standing (not a direction).
+REVERSAL_DEADBAND = 0.05
+
+
+@dataclasses.dataclass(frozen=True)
+class PostureScenario:
+    """One cell of the posture protocol: a goal distribution under given conditions.
+
+    Parameters
+    ----------
+    name
+        Unique label.
+    goals
+        Preset name of :data:`~wmr_gym.posture.GOALS` or a dict of
+        :class:`~wmr_gym.posture.GoalDistribution` fields.
+    conditions
+        Preset name or dict of :class:`~wmr_gym.conditions.Conditions` fields.
+    robot
+        Robot profile name.
+    duration
+        Time limit [s].
+    episodes
+        Episodes (seeds ``seed .. seed + episodes - 1``), run as one batch.
+    dt
+        Control period [s].
+    gains
+        Per-policy gain overrides, e.g. ``{"polar": {"k1": 0.5}}``.
+    """
+
+    name: str
+    goals: Any = "any"
+    conditions: Any = "realistic"
+    robot: str = "pioneer3dx"
+    duration: float = 20.0
+    episodes: int = 16
+    dt: float = 0.05
+    gains: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        require(isinstance(self.name, str) and bool(self.name), "PostureScenario", "name",
+                f"must be a non-empty string, got {self.name!r}")
+        check_integer("PostureScenario", "episodes", self.episodes, 1, 1 << 20)
+        check_positive("PostureScenario", "duration", self.duration)
+        check_positive("PostureScenario", "dt", self.dt)
+        for field, resolve in (("goals", get_goals), ("conditions", get_conditions),
+                               ("robot", get_robot)):
+            try:
+                resolve(getattr(self, field))
+            except ValueError as exc:
+                raise ValueError(f"PostureScenario.{field}: {exc}") from None
+        require(isinstance(self.gains, Mapping), "PostureScenario", "gains",
+                f"must be a dict of policy name to gains, got {type(self.gains).__name__}")
+        known = {*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS}
+        for policy in self.gains:
+            require(policy in known, "PostureScenario", "gains",
+                    f"unknown policy {policy!r}; choose from {sorted(known)}")
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of the posture env for this scenario."""
+        return {"goals": self.goals, "conditions": self.conditions, "robot": self.robot,
+                "dt": self.dt, "duration": self.duration}
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def posture_suite(episodes: int = 16) -> list[PostureScenario]:
+    """The posture suite: ideal/realistic/harsh x the goal distributions
+    ``any``, ``behind``, ``lateral`` (parallel parking) and ``rotation``."""
+    return [PostureScenario(f"{goals}/{cond}", goals, cond, episodes=episodes)
+            for goals in ("any", "behind", "lateral", "rotation")
+            for cond in ("ideal", "realistic", "harsh")]
+
+
+def posture_baseline_factories(names: Sequence[str] | None = None) -> dict[str, Any]:
+    """Factories of the posture laws (:data:`POSTURE_BASELINES`) and of the
+    tracking laws on the posture task (:data:`TRACKING_CAVEAT_LAWS`)."""
+    names = [*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS] if names is None else list(names)
+    known = {*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS}
+    unknown = sorted(set(names) - known)
+    if unknown:
+        raise ValueError(f"unknown posture policy {unknown}; choose from {sorted(known)}")
+
+    def make(name: str) -> Any:
+        cls, fixed = POSTURE_BASELINES.get(name, (BASELINES.get(name), {}))
+
+        def factory(env: Any, sc: PostureScenario | None) -> Any:
+            gains = {**fixed, **(dict(sc.gains.get(name, {})) if sc is not None else {})}
+            return cls.for_env(env, **gains)
+
+        factory.posture_law = name in POSTURE_BASELINES  # type: ignore[attr-defined]
+        return factory
+
+    return {name: make(name) for name in names}
+
+
+def posture_episode_metrics(pose: NDArray[np.float64], error: NDArray[np.float64],
+                            command: NDArray[np.float64], saturated: NDArray[np.bool_],
+                            limits: tuple[float, float], dt: float, success: bool,
+                            compute_us: float) -> dict[str, float]:
+    """Metrics of one posture episode.
+
+    Parameters
+    ----------
+    pose : ndarray, shape (T + 1, 3)
+        True poses from the start on.
+    error : ndarray, shape (T + 1, 3)
+        True goal errors ``(e1, e2, e3)``.
+    command : ndarray, shape (T, 2)
+        Applied ``(v, omega)`` [m/s, rad/s].
+    saturated : ndarray of bool, shape (T,)
+        Whether the command was clipped or scaled by the limits.
+    limits : (v_max, omega_max)
+    dt : float
+        Control period [s].
+    success : bool
+        The episode ended in success (after ``T`` periods).
+    compute_us : float
+        Policy compute time per step and robot [us].
+
+    Notes
+    -----
+    ``time_to_success`` is ``T dt`` (``inf`` without success); ``reversals``
+    counts the changes of driving direction, with commands below
+    :data:`REVERSAL_DEADBAND` ``v_max`` counting as standing.
+    """
+    u = np.asarray(command) / np.asarray(limits)
+    du = np.diff(u, axis=0) / dt if len(u) > 1 else np.zeros((1, 2))
+    moving = np.sign(u[:, 0])[np.abs(u[:, 0]) >= REVERSAL_DEADBAND]
+    return {
+        "success": float(success),
+        "time_to_success": float(len(u) * dt) if success else np.inf,
+        "final_position_error": float(np.hypot(error[-1, 0], error[-1, 1])),
+        "final_heading_error": float(abs(error[-1, 2])),
+        "path_length": float(np.sum(np.linalg.norm(np.diff(pose[:, :2], axis=0), axis=1))),
+        "reversals": float(np.count_nonzero(np.diff(moving))),
+        "effort": float(np.mean(np.sum(u**2, axis=1))) if len(u) else 0.0,
+        "smoothness": float(np.mean(np.sum(du**2, axis=1))),
+        "saturated_fraction": float(np.mean(saturated)) if len(saturated) else 0.0,
+        "compute_us": float(compute_us),
+    }
+
+
+@dataclasses.dataclass
+class PostureTrace:
+    """Time series of one posture episode (for figures)."""
+
+    pose: NDArray[np.float64]
+    goal: NDArray[np.float64]
+    error: NDArray[np.float64]
+    dt: float
+
+    @property
+    def rho(self) -> NDArray[np.float64]:
+        """Distance to the goal [m] over time."""
+        return np.hypot(self.error[:, 0], self.error[:, 1])
+
+
+def run_posture_episodes(factory: Any, scenario: PostureScenario, seed: int = 0,
+                         options: Mapping[str, Any] | None = None
+                         ) -> tuple[list[dict[str, float]], list[PostureTrace]]:
+    """Run ``scenario.episodes`` posture episodes as one vector-env batch.
+
+    ``options`` are handed to ``reset`` (``initial_pose``, ``goal_pose``,
+    e.g. a ring of starts around one goal).
+
+    Returns
+    -------
+    metrics : list of dict
+        One dict of :data:`POSTURE_METRICS` per episode.
+    traces : list of PostureTrace
+        One per episode.
+    """
+    extra = dict(getattr(factory, "env_kwargs", None) or {})
+    owned = sorted(set(extra) - set(POSTURE_POLICY_ENV_KEYS))
+    if owned:
+        raise ValueError(f"env_kwargs: a posture policy may only set "
+                         f"{list(POSTURE_POLICY_ENV_KEYS)}; {owned} belong to the scenario")
+    n = scenario.episodes
+    venv = UnicyclePostureVectorEnv(n, **{**scenario.env_kwargs(), **extra})
+    policy = factory(venv, scenario)
+    obs, info = venv.reset(seed=seed, options=options)
+    steps, amap = venv.sim.n_steps, venv.action_map
+    pose = np.zeros((steps + 1, n, 3))
+    err = np.zeros((steps + 1, n, 3))
+    cmd = np.zeros((steps, n, 2))
+    sat = np.zeros((steps, n), dtype=bool)
+    pose[0], err[0] = info["pose"], info["error"]
+    length = np.zeros(n, dtype=np.int64)
+    success = np.zeros(n, dtype=bool)
+    alive = np.ones(n, dtype=bool)
+    goals = venv.goal_poses()
+    compute = 0.0
+    zero_ff = np.zeros((n, 2))
+    for k in range(steps):
+        t0 = time.perf_counter()
+        action, _ = policy.predict(obs, deterministic=True)
+        action = np.asarray(action, dtype=np.float64).reshape(n, 2)
+        compute += (time.perf_counter() - t0) * alive.sum() / n
+        obs, _, term, trunc, info = venv.step(action.astype(np.float32))
+        wanted = amap.to_command(action, zero_ff)
+        applied = info["command"]
+        rows = alive.copy()
+        cmd[k, rows] = applied[rows]
+        sat[k, rows] = (np.any(np.abs(action) > 1.0, axis=1) | (np.linalg.norm(
+            wanted - applied, axis=1) > 1e-9 * (1 + np.linalg.norm(wanted, axis=1))))[rows]
+        pose[k + 1, rows], err[k + 1, rows] = info["pose"][rows], info["error"][rows]
+        length[rows] = k + 1
+        success |= rows & info["is_success"]
+        alive &= ~(term | trunc)
+        if not alive.any():
+            break
+    per_step = 1e6 * compute / max(1, int(length.sum()))
+    metrics, traces = [], []
+    limits = (amap.v_max, amap.omega_max)
+    for i in range(n):
+        m = length[i]
+        metrics.append(posture_episode_metrics(pose[: m + 1, i], err[: m + 1, i], cmd[:m, i],
+                                               sat[:m, i], limits, venv.dt, bool(success[i]),
+                                               per_step))
+        traces.append(PostureTrace(pose[: m + 1, i].copy(), goals[i].copy(),
+                                   err[: m + 1, i].copy(), venv.dt))
+    return metrics, traces
