@@ -26,7 +26,7 @@ import numpy as np
 
 __all__ = ["main", "build_parser"]
 
-SUITE_NAMES = ("standard", "caveats", "robustness")
+SUITE_NAMES = ("standard", "caveats", "robustness", "posture")
 
 
 def _add_report_options(p: argparse.ArgumentParser, default_suites: Sequence[str]) -> None:

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from wmr_gym import ENV_ID, POSTURE_ENV_ID
 from wmr_gym.controllers import BASELINES
 from wmr_gym.evaluation.figures import (
     CONDITIONS_ORDER,
@@ -31,6 +32,8 @@ from wmr_gym.evaluation.figures import (
 )
 from wmr_gym.evaluation.harness import PolicyFactory, Trace, baseline_factories, run_suite
 from wmr_gym.evaluation.metrics import METRICS, median_ci
+from wmr_gym.evaluation.posture import POSTURE_BASELINES, posture_baseline_factories
+from wmr_gym.evaluation.posture_report import posture_section, run_posture_suite
 from wmr_gym.evaluation.scenarios import Scenario, get_suite
 from wmr_gym.outputs import (
     check_output_dir,
@@ -122,25 +125,33 @@ def _comparison_md(rows: Rows, agents: Sequence[str], baselines: Sequence[str]) 
 def _describe(name: str, factory: Any) -> Any:
     if name in BASELINES:
         return BASELINES[name].__name__
+    if name in POSTURE_BASELINES:
+        cls, fixed = POSTURE_BASELINES[name]
+        return {"law": cls.__name__, "gains": fixed}
     source = portable_path(str(getattr(factory, "source", name)))
     return {"agent": source, "env_kwargs": getattr(factory, "env_kwargs", {})}
 
 
 def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trace],
                  policies: Mapping[str, PolicyFactory], timings: Mapping[str, float],
-                 suites: Mapping[str, Sequence[Scenario]], seed: int, title: str,
-                 command: str) -> None:
-    """Write ``report.md``, figures, ``results.csv`` and ``config.json`` into ``folder``."""
+                 suites: Mapping[str, Sequence[Any]], seed: int, title: str,
+                 command: str, posture_rows: Rows = (),
+                 posture_policies: Mapping[str, Any] | None = None) -> None:
+    """Write ``report.md``, figures, ``results.csv`` (tracking), ``posture_results.csv``
+    and ``config.json`` into ``folder``."""
     names = list(policies)
     agents = [n for n in names if n not in BASELINES]
     baselines = [n for n in names if n in BASELINES]
-    with open(folder / "results.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    if rows:
+        with open(folder / "results.csv", "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    posture_policies = dict(posture_policies or {})
     config = {
         "seed": seed, "command": command,
         "policies": {n: _describe(n, f) for n, f in policies.items()},
+        "posture_policies": {n: _describe(n, f) for n, f in posture_policies.items()},
         "suites": {s: [sc.to_dict() for sc in scs] for s, scs in suites.items()},
         "versions": software_versions(),
         "metrics": METRICS, "timings_s": dict(timings),
@@ -198,6 +209,8 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
                table(rob, "policy", "scenario", "position_rmse", ci=False), "",
                "![robustness](robustness.png)", ""]
         fig_robustness(rob, names, folder / "robustness.png", suites["robustness"])
+    if posture_rows:
+        md += posture_section(folder, posture_rows, posture_policies, suites["posture"], seed)
     shown = agents[0] if agents else ("nonlinear" if "nonlinear" in names else names[0])
     animation(folder / "episode.gif", policies[shown],
               getattr(policies[shown], "env_kwargs", None))
@@ -248,15 +261,30 @@ def generate_report(policies: Mapping[str, PolicyFactory], suites: Mapping[str, 
         Wall time [s] of each suite.
     """
     out = check_output_dir(out, REPORT_KIND)  # before any work
+    tracking = {n: f for n, f in policies.items() if _env_id(f) == ENV_ID}
+    posture: dict[str, Any] = {}
+    if "posture" in suites:  # the posture laws, the tracking caveat laws, the posture agents
+        posture = {**posture_baseline_factories(),
+                   **{n: f for n, f in policies.items() if _env_id(f) == POSTURE_ENV_ID}}
     timings: dict[str, float] = {}
     all_rows: list[dict[str, Any]] = []
+    posture_rows: list[dict[str, Any]] = []
     traces: dict[tuple[str, str], Trace] = {}
     for name, scenarios in suites.items():
         t0 = time.perf_counter()
-        rows, tr = run_suite(policies, scenarios, seed, suite=name, progress=progress)
+        if name == "posture":
+            posture_rows = run_posture_suite(posture, scenarios, seed, progress)
+        else:
+            rows, tr = run_suite(tracking, scenarios, seed, suite=name, progress=progress)
+            all_rows += rows
+            traces.update(tr)
         timings[name] = time.perf_counter() - t0
-        all_rows += rows
-        traces.update(tr)
     replace_output_dir(out, REPORT_KIND, lambda folder: write_report(
-        folder, all_rows, traces, policies, timings, suites, seed, title, command))
+        folder, all_rows, traces, tracking, timings, suites, seed, title, command,
+        posture_rows, posture))
     return timings
+
+
+def _env_id(factory: Any) -> str:
+    """The task a policy acts on: an agent's ``env_id``, tracking for the baselines."""
+    return str(getattr(factory, "env_id", ENV_ID))

@@ -186,13 +186,20 @@ def robustness_axis(scenario: Scenario) -> tuple[str, str, float]:
     return sweep, label, value(scenario)
 
 
-#: Suites by name.
+def _posture() -> list[Any]:
+    from wmr_gym.evaluation.posture import posture_suite
+
+    return posture_suite()
+
+
+#: Suites by name; ``"posture"`` holds :class:`~wmr_gym.evaluation.posture.PostureScenario`\ s.
 SUITES: Mapping[str, Any] = {"standard": _standard, "caveats": _caveats,
-                             "robustness": _robustness}
+                             "robustness": _robustness, "posture": _posture}
 
 
-def get_suite(name: str) -> list[Scenario]:
-    """The scenarios of a suite (``"standard"``, ``"caveats"``, ``"robustness"``)."""
+def get_suite(name: str) -> list[Any]:
+    """The scenarios of a suite (``"standard"``, ``"caveats"``, ``"robustness"``,
+    ``"posture"``)."""
     if name not in SUITES:
         raise ValueError(f"unknown suite {name!r}; choose from {sorted(SUITES)}")
     return SUITES[name]()

@@ -86,6 +86,8 @@ class Agent:
         self.train_env_kwargs = dict(env_kwargs or {})
         self.env_kwargs = {k: v for k, v in self.train_env_kwargs.items() if k in POLICY_ENV_KEYS}
         self.tracked_point_offset = 0.0
+        #: The task it was trained on (``config.json``'s ``env_id``).
+        self.env_id = "wmr_gym/UnicycleTracking-v0"
 
     def normalize(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """Raw observation(s) ``(..., n_obs)`` to what the network was trained on."""
@@ -175,5 +177,7 @@ def load_agent(path: str | Path, model: str = "best_model", name: str | None = N
     elif config.get("hyperparams", {}).get("normalize", False) not in (False, None):
         raise FileNotFoundError(f"{stats}: the agent was trained with VecNormalize but its "
                                 f"statistics are missing")
-    return Agent(sb3_model, vec_normalize, config.get("env_kwargs", {}), name or path.name,
-                 source=str(zip_file))
+    agent = Agent(sb3_model, vec_normalize, config.get("env_kwargs", {}), name or path.name,
+                  source=str(zip_file))
+    agent.env_id = str(config.get("env_id", agent.env_id))
+    return agent
