@@ -1,6 +1,6 @@
 """Unicycle kinematics, the body-frame tracking error and velocity saturation.
 
-Equations: ``docs/math.md`` §1, §3, §6 and §8.
+Equations: ``docs/math.md`` §1, §3, §6 and §9.
 
 Public functions broadcast over leading batch axes: poses are ``(..., 3)``
 arrays ``(x [m], y [m], theta [rad])``, velocities ``(...,)`` arrays in m/s

@@ -8,10 +8,19 @@ from wmr_gym.evaluation.harness import (
     run_suite,
 )
 from wmr_gym.evaluation.metrics import METRICS, episode_metrics, median_ci
+from wmr_gym.evaluation.posture import (
+    POSTURE_METRICS,
+    PostureScenario,
+    posture_baseline_factories,
+    posture_suite,
+    run_posture_episodes,
+)
 from wmr_gym.evaluation.scenarios import SUITES, Scenario, get_suite, scenario_from_dict
 
 __all__ = [
     "METRICS",
+    "POSTURE_METRICS",
+    "PostureScenario",
     "SUITES",
     "Scenario",
     "Trace",
@@ -19,8 +28,11 @@ __all__ = [
     "episode_metrics",
     "get_suite",
     "median_ci",
+    "posture_baseline_factories",
+    "posture_suite",
     "run_episodes",
     "run_episodes_loop",
+    "run_posture_episodes",
     "run_suite",
     "scenario_from_dict",
 ]
