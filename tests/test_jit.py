@@ -57,3 +57,29 @@ def test_kernel_builds_agree_and_run_without_reference_counting():
         np.testing.assert_array_equal(getattr(sims[0], name), getattr(sims[1], name), name)
     for build in (kernel._serial, kernel._team, kernel._reset):
         assert build.targetoptions.get("_nrt") is False
+
+
+def test_rebound_builds_are_named_by_their_helpers_source_and_layout(tmp_path, monkeypatch):
+    # numba's disk cache checks only the compiled function's own file: a build that
+    # inlines a helper from another file, or indexes a layout declared elsewhere, must
+    # get a new cache name when either changes, or it would load stale machine code
+    import importlib
+    import sys
+
+    from wmr_gym._jit import rebind_globals
+
+    def kernel():  # pragma: no cover - never called
+        return helper()  # noqa: F821
+
+    monkeypatch.syspath_prepend(str(tmp_path))
+    names = []
+    for body in ("return 1", "return 2"):
+        (tmp_path / "helper_mod.py").write_text(f"def helper():\n    {body}\n")
+        sys.modules.pop("helper_mod", None)
+        helper = importlib.import_module("helper_mod").helper
+        names.append(rebind_globals(kernel, helper=helper).__qualname__)
+    assert names[0] != names[1]
+    assert (rebind_globals(kernel, helper=helper, _layout="a").__qualname__
+            != rebind_globals(kernel, helper=helper, _layout="b").__qualname__)
+    assert (rebind_globals(kernel, helper=helper, _layout="a").__qualname__
+            == rebind_globals(kernel, helper=helper, _layout="a").__qualname__)

@@ -260,3 +260,27 @@ def test_rgb_array_rendering_shows_the_goal():
     env.step(np.array([0.5, 0.2], np.float32))
     frame = env.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.std() > 0
+
+
+def test_near_field_columns_and_precision_potential():
+    env = UnicyclePostureEnv(conditions="ideal", observation={"near_field": True,
+                                                              "previous_action": True},
+                             reward={"precision_weight": 0.2, "effort_weight": 0.0,
+                                     "smoothness_weight": 0.0})
+    obs, _ = env.reset(seed=0, options={"initial_pose": (0, 0, 0), "goal_pose": (0.3, 0.4, -1.0)})
+    lay = env.layout
+    assert lay.names[12:] == ("near_rho", "near_e3", "prev_action_v", "prev_action_omega")
+    np.testing.assert_allclose(obs[lay.near], (math.log1p(0.5 / 0.02),
+                                               -math.log1p(1.0 / 0.05)), rtol=1e-6)
+    assert obs in env.observation_space
+    # one step: the progress is the change of the closed-form potential
+    def phi(e):
+        rho, turn = math.hypot(e[0], e[1]), abs(e[2])
+        return -(rho + 0.5 * turn + 0.2 * (math.log1p(rho / 0.02) + math.log1p(turn / 0.05)))
+
+    _, info0 = env.reset(seed=0, options={"initial_pose": (0, 0, 0),
+                                          "goal_pose": (0.3, 0.4, -1.0)})
+    _, reward, _, _, info1 = env.step(np.array([0.4, -0.3], np.float32))
+    assert info1["reward_terms"]["progress"] == pytest.approx(
+        phi(info1["error"]) - phi(info0["error"]), rel=1e-9)
+    assert reward == pytest.approx(info1["reward_terms"]["progress"] - 0.01)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
+import sys
 import types
 
 from numba import guvectorize, njit
@@ -57,18 +59,35 @@ def _twin(fn, name_suffix: str, globals_: dict | None = None) -> types.FunctionT
     return twin
 
 
+def _label(key: str, value: object) -> str:
+    """What identifies a bound global in a build's cache name: a function by its
+    module, name and the text of its module's file (numba's cache checks only the
+    file of the function it compiles, so an edit of an inlined helper elsewhere
+    must change the name); any other value by its ``repr``."""
+    target = getattr(value, "py_func", value)
+    if not callable(target):
+        return f"{key}={value!r}"
+    module = sys.modules.get(getattr(target, "__module__", ""), None)
+    source = getattr(module, "__file__", None)
+    text = b""
+    if source and os.path.isfile(source):
+        with open(source, "rb") as fh:
+            text = fh.read()
+    return (f"{key}={getattr(target, '__module__', '')}.{getattr(target, '__qualname__', '')}:"
+            f"{hashlib.sha1(text).hexdigest()}")
+
+
 def rebind_globals(fn, **names):
     """A copy of the plain function ``fn`` whose global ``names`` are bound anew.
 
     numba freezes globals at compile time, so this is how one kernel source
     serves several compiled helpers (e.g. one reference family's stream
-    emitter) and still caches each build under a name of its own.
+    emitter) and still caches each build under a name of its own. The name
+    changes with the bound functions' source files and with any plain value
+    bound (e.g. a digest of the array layout the build indexes), so an edit
+    never loads a stale build from the disk cache.
     """
-    labels = []
-    for key, value in sorted(names.items()):
-        target = getattr(value, "py_func", value)
-        labels.append(f"{key}={getattr(target, '__module__', '')}."
-                      f"{getattr(target, '__qualname__', '')}")
+    labels = [_label(key, value) for key, value in sorted(names.items())]
     # a short digest keeps the cache's file names short when rebound functions nest
     digest = hashlib.sha1(";".join(labels).encode()).hexdigest()[:12]
     return _twin(fn, f"__{digest}", {**fn.__globals__, **names})

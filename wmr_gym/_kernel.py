@@ -50,7 +50,7 @@ from wmr_gym.kinematics import (
 from wmr_gym.noise import NOISE_CHANNELS, normal_scalar
 from wmr_gym.reference import TABLE_COLUMNS
 from wmr_gym.reward import reward_scalar
-from wmr_gym.state import O, P, S
+from wmr_gym.state import LAYOUT_DIGEST, O, P, S
 
 __all__ = ["REF_COLUMNS", "TRACKING_STAGE", "StepKernel", "TaskStage", "step_kernel", "measure",
            "kernel_table", "no_stream"]
@@ -162,7 +162,7 @@ def _outcome(i, k, v, w, vd, wd, cos_e3, n_steps, st, par, out):
     out[O.success][i] = False
 
 
-@borrowing_jit
+@borrowing_jit(inline="always")
 def _start(i, st, ref, r, par, out):  # pragma: no cover - compiled
     """The tracking task has nothing to start beyond :func:`_reset_rows`."""
 
@@ -378,7 +378,7 @@ class StepKernel:
         self.emitter = emitter
         self.stage = stage
         names = {"emit_stream": emitter, "task_observe": stage.observe,
-                 "task_outcome": stage.outcome}
+                 "task_outcome": stage.outcome, "_layout": LAYOUT_DIGEST}
         block = rebind_globals(_step_block, **names)
         self._serial = borrowing_jit(rebind_globals(_step_rows_serial, step_block=borrowing_jit(
             block)))
@@ -389,9 +389,11 @@ class StepKernel:
         self._team = parallel_jit(rebind_globals(_step_rows_team, step_block=inline),
                                   _nrt=False)
         self.choice = FastestOf((self.team, self.serial))
-        observe = borrowing_jit(rebind_globals(_observe_rows, task_observe=stage.observe))
+        observe = borrowing_jit(rebind_globals(_observe_rows, task_observe=stage.observe,
+                                               _layout=LAYOUT_DIGEST))
         self._reset = borrowing_jit(rebind_globals(_reset_rows, observe_rows=observe,
-                                                   task_start=stage.start))
+                                                   task_start=stage.start,
+                                                   _layout=LAYOUT_DIGEST))
 
     def serial(self, rows: np.ndarray, *args: object) -> None:
         """Every block on the calling thread."""

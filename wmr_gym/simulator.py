@@ -39,7 +39,7 @@ __all__ = ["TrackingSimulator", "MAX_ENVS", "MAX_TABLE_BYTES", "POSTURE_PARAMS"]
 
 #: The kernel parameters that only the posture task's stage reads.
 POSTURE_PARAMS = ("goal_tolerance_xy", "goal_tolerance_theta", "dwell_steps", "time_cost",
-                  "success_bonus", "obs_polar", "obs_trig")
+                  "success_bonus", "precision_weight", "obs_near", "obs_polar", "obs_trig")
 
 #: Most rows of one simulator (a bound with a sane use: 2^24 robots need GBs).
 MAX_ENVS = 1 << 24

@@ -39,7 +39,8 @@ from wmr_gym.reward import REWARD_TERMS
 
 __all__ = ["ArraySpec", "TaskSpec", "TRACKING", "InfoSpec", "InfoPlan", "info_plan",
            "STATE_SPECS", "OUTPUT_SPECS", "INFO_SPECS", "State", "Outputs", "KernelParams", "S",
-           "O", "P", "allocate", "array_shape", "batch_info", "row_info", "make_params"]
+           "O", "P", "LAYOUT_DIGEST", "allocate", "array_shape", "batch_info", "row_info",
+           "make_params"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -320,12 +321,21 @@ class KernelParams(NamedTuple):
     dwell_steps: int  #: posture: periods the tolerance must hold for success
     time_cost: float  #: posture: reward paid per period
     success_bonus: float  #: posture: reward of the period that reaches success
+    precision_weight: float  #: posture: weight of the potential's logarithmic terms
+    obs_near: int  #: posture: first column of the near-field features (-1: none)
     obs_polar: int  #: posture: first column of (rho, gamma, delta)
     obs_trig: int  #: posture: first column of (cos, sin) of gamma, delta and e3
 
 
 #: Index of each parameter in the kernel's parameter vector (``par[P.dt]``).
 P = _indices("P", KernelParams._fields)
+
+
+#: A digest of the layout that compiled code indexes (the fields of :class:`State`,
+#: :class:`Outputs` and :class:`KernelParams`, in order): bound into every kernel
+#: build's cache name, so a build compiled for another layout is never loaded.
+LAYOUT_DIGEST = __import__("hashlib").sha1(repr((State._fields, Outputs._fields,
+                                                 KernelParams._fields)).encode()).hexdigest()
 
 
 def make_params(values: Mapping[str, Any], unused: tuple[str, ...] = ()

@@ -72,7 +72,8 @@ class PostureReward:
 
     ``r = progress - time_cost - w_e effort - w_s smoothness + success_bonus [success]``
     with ``progress = Phi(after) - Phi(before)``,
-    ``Phi = -(rho / progress_scale + heading_weight |e3|)``.
+    ``Phi = -(rho / progress_scale + heading_weight |e3| + precision_weight
+    (ln(1 + rho / tol_xy) + ln(1 + |e3| / tol_theta)))`` (``tol``: the goal tolerance).
 
     Parameters
     ----------
@@ -87,6 +88,9 @@ class PostureReward:
         Reward of the period in which the goal is reached (and held).
     effort_weight, smoothness_weight
         Weights of the squared normalized command and of its squared change.
+    precision_weight
+        Weight of the potential's logarithmic terms, whose slope near the goal
+        is ``precision_weight / tol`` (the last centimetres pay).
     """
 
     progress_scale: float = 1.0
@@ -95,11 +99,12 @@ class PostureReward:
     success_bonus: float = 5.0
     effort_weight: float = 0.005
     smoothness_weight: float = 0.01
+    precision_weight: float = 0.0
 
     def __post_init__(self) -> None:
         check_positive("PostureReward", "progress_scale", self.progress_scale)
         fields = ("heading_weight", "time_cost", "success_bonus", "effort_weight",
-                  "smoothness_weight")
+                  "smoothness_weight", "precision_weight")
         for field in fields:
             check_nonnegative("PostureReward", field, getattr(self, field), high=1e6)
         normalize_numbers(self, ("progress_scale", *fields))

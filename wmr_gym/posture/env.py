@@ -25,6 +25,11 @@ def posture_observation_space(sim: PostureSimulator) -> spaces.Box:
     low[layout.error], high[layout.error] = (-bound, -bound, -np.pi), (bound, bound, np.pi)
     low[layout.polar], high[layout.polar] = (0.0, -np.pi, -np.pi), (bound, np.pi, np.pi)
     low[layout.trig], high[layout.trig] = -1.0, 1.0
+    if layout.has_near_field:
+        tol = sim.config.tolerance
+        turn = np.log1p(np.pi / tol.heading)
+        low[layout.near], high[layout.near] = (0.0, -turn), (np.log1p(bound / tol.position),
+                                                             turn)
     low[layout.previous_action], high[layout.previous_action] = -1.0, 1.0
     return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
@@ -63,15 +68,18 @@ class UnicyclePostureEnv(UnicycleEnv):
     | 4     | ``gamma = atan2(e2, e1)``: bearing of the goal [rad]           | ``-pi`` | ``pi`` |
     | 5     | ``delta = wrap(gamma - e3)``: bearing in the goal frame [rad]  | ``-pi`` | ``pi`` |
     | 6–11  | ``cos, sin`` of ``gamma``, ``delta``, ``e3``                   | ``-1``  | ``1``  |
-    | 12–13 | previous normalized action (``observation={"previous_action": True}``) | ``-1`` | ``1`` |
+    | 12–13 | ``observation={"near_field": True}``: ``ln(1 + rho / tol_xy)``, ``sign(e3) ln(1 + |e3| / tol_theta)`` | ``0``, ``-L`` | ``ln(1 + B / tol_xy)``, ``L`` |
+    | next 2 | previous normalized action (``observation={"previous_action": True}``) | ``-1`` | ``1`` |
 
-    ``B = 2 max_distance + 1``. ``info["error"]`` holds the true ``e``.
+    ``B = 2 max_distance + 1``, ``L = ln(1 + pi / tol_theta)``; ``tol``: the goal
+    tolerance. ``info["error"]`` holds the true ``e``.
 
     ## Rewards
 
     ``r = progress - time_cost - w_e effort - w_s smoothness + success_bonus [success]``,
     ``progress = Phi(after) - Phi(before)``, ``Phi = -(rho / progress_scale +
-    heading_weight |e3|)`` from the *true* error. The progress is a potential
+    heading_weight |e3| + precision_weight (ln(1 + rho / tol_xy) + ln(1 + |e3| /
+    tol_theta)))`` from the *true* error. The progress is a potential
     difference, so driving back and forth near the goal or spinning in
     place earns nothing and every period costs ``time_cost``: only reaching
     the goal pays. Terms in ``info["reward_terms"]``.
@@ -105,7 +113,7 @@ class UnicyclePostureEnv(UnicycleEnv):
     | ``duration``   | ``20.0``         | time limit [s]                                           |
     | ``tolerance``  | ``None``         | dict/``GoalTolerance``: ``position`` [m], ``heading`` [rad], ``dwell`` [s] |
     | ``reward``     | ``None``         | dict/``PostureReward``                                   |
-    | ``observation``| ``None``         | dict: ``previous_action``                                |
+    | ``observation``| ``None``         | dict: ``previous_action``, ``near_field``                |
     | ``max_distance``| ``10.0``        | lost bound [m]                                           |
     | ``render_mode``| ``None``         | ``"rgb_array"`` or ``"human"``                           |
 

@@ -37,13 +37,20 @@ class PostureObservationConfig:
     ----------
     previous_action
         Append the previous normalized action (2 values).
+    near_field
+        Append ``ln(1 + rho / tol_xy)`` and ``sign(e3) ln(1 + |e3| / tol_theta)``
+        (``tol``: the goal tolerance): the last centimetres and degrees on a
+        scale a network resolves.
     """
 
     previous_action: bool = False
+    near_field: bool = False
 
     def __post_init__(self) -> None:
-        require(isinstance(self.previous_action, bool), "PostureObservationConfig",
-                "previous_action", f"must be True or False, got {self.previous_action!r}")
+        for field in ("previous_action", "near_field"):
+            value = getattr(self, field)
+            require(isinstance(value, bool), "PostureObservationConfig", field,
+                    f"must be True or False, got {value!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,10 +62,11 @@ class PostureLayout:
     """
 
     has_previous_action: bool = False
+    has_near_field: bool = False
 
     @classmethod
     def from_config(cls, config: PostureObservationConfig) -> PostureLayout:
-        return cls(config.previous_action)
+        return cls(config.previous_action, config.near_field)
 
     @property
     def error(self) -> slice:
@@ -76,8 +84,14 @@ class PostureLayout:
         return _group("trig")
 
     @property
-    def previous_action(self) -> slice:
+    def near(self) -> slice:
+        """``(ln(1 + rho / tol_xy), sign(e3) ln(1 + |e3| / tol_theta))`` (empty when off)."""
         start = len(COLUMNS)
+        return slice(start, start + 2 * int(self.has_near_field))
+
+    @property
+    def previous_action(self) -> slice:
+        start = self.near.stop
         return slice(start, start + 2 * int(self.has_previous_action))
 
     @property
@@ -88,5 +102,6 @@ class PostureLayout:
     @property
     def names(self) -> tuple[str, ...]:
         """One name per entry: ``("e1", "e2", "e3", "rho", "gamma", ...)``."""
+        near = ("near_rho", "near_e3") if self.has_near_field else ()
         extra = ("prev_action_v", "prev_action_omega") if self.has_previous_action else ()
-        return (*(name for _, name, _ in COLUMNS), *extra)
+        return (*(name for _, name, _ in COLUMNS), *near, *extra)

@@ -8,7 +8,8 @@ tracking error against it. This module adds what differs:
 * the observation: ``e``, the polar coordinates ``(rho, gamma, delta)`` and
   their cosines and sines (:data:`~wmr_gym.posture.observation.COLUMNS`);
 * the reward, from the *true* error: the change of the potential
-  ``Phi = -(rho / progress_scale + heading_weight |e3|)`` (a potential
+  ``Phi = -(rho / progress_scale + heading_weight |e3| + precision_weight
+  (ln(1 + rho / tol_xy) + ln(1 + |e3| / tol_theta)))`` (a potential
   difference: going back and forth, or spinning round, earns nothing), minus
   a cost per period and the effort and smoothness penalties, plus a bonus on
   success;
@@ -59,8 +60,14 @@ def polar_coordinates(error: ArrayLike) -> NDArray[np.float64]:
 
 @borrowing_jit(inline="always")
 def _potential(e1, e2, e3, par):
-    """``Phi = -(rho / progress_scale + heading_weight |e3|)`` of a true error."""
-    return -(math.hypot(e1, e2) / par[P.reward_scale] + par[P.reward_heading] * abs(e3))
+    """``Phi = -(rho / progress_scale + heading_weight |e3| + precision_weight
+    (ln(1 + rho / tol_xy) + ln(1 + |e3| / tol_theta)))`` of a true error: linear far
+    from the goal, steep within a few tolerances of it."""
+    rho, turn = math.hypot(e1, e2), abs(e3)
+    near = math.log1p(rho / par[P.goal_tolerance_xy]) + math.log1p(
+        turn / par[P.goal_tolerance_theta])
+    return -(rho / par[P.reward_scale] + par[P.reward_heading] * turn
+             + par[P.precision_weight] * near)
 
 
 @borrowing_jit(inline="always")
@@ -80,6 +87,10 @@ def _observe(i, k, c, s, st, ref, r, par, out):
     obs[i, col], obs[i, col + 1] = math.cos(gamma), math.sin(gamma)
     obs[i, col + 2], obs[i, col + 3] = math.cos(delta), math.sin(delta)
     obs[i, col + 4], obs[i, col + 5] = math.cos(m3), math.sin(m3)
+    col = int(par[P.obs_near])
+    if col >= 0:  # the distance and heading error on a log scale of the tolerance
+        obs[i, col] = math.log1p(min(bound, rho) / par[P.goal_tolerance_xy])
+        obs[i, col + 1] = math.copysign(math.log1p(abs(m3) / par[P.goal_tolerance_theta]), m3)
     return cos_e3
 
 
@@ -114,7 +125,7 @@ def _outcome(i, k, v, w, vd, wd, cos_e3, n_steps, st, par, out):
     out[O.truncated][i] = not (success or lost) and k >= n_steps
 
 
-@borrowing_jit
+@borrowing_jit(inline="always")
 def _start(i, st, ref, r, par, out):  # pragma: no cover - compiled
     """The potential of the start pose (the first step's progress is measured from it)."""
     st[S.potential][i] = _potential(out[O.error][i, 0], out[O.error][i, 1], out[O.error][i, 2],
