@@ -210,6 +210,11 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
 
     out = args.out or Path("wmr-gym-evaluation")
     try:  # everything is checked before any work starts
+        if "posture" in args.suites:
+            raise ValueError("--suites posture: --policy compares tracking policies with the "
+                             "committed tracking results; run a posture policy with "
+                             "wmr_gym.evaluation.run_posture_episodes or `wmr-gym report "
+                             "--suites posture`")
         check_output_dir(out, EVALUATION_KIND)
         policies = {}
         for spec in [*args.policy, *map(str, args.agents)]:
