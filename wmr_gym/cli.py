@@ -345,7 +345,7 @@ def _export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error(str(exc))
     from wmr_gym.sb3.vec_env import make_sb3_vec_env
 
-    env = make_sb3_vec_env(64, seed=0, **agent.env_kwargs)
+    env = make_sb3_vec_env(64, seed=0, env_id=agent.env_id, **agent.env_kwargs)
     obs = np.concatenate([env.reset(), *(env.step(np.random.default_rng(k).uniform(
         -1, 1, (64, 2)).astype(np.float32))[0] for k in range(3))])
     export_onnx(agent, out)

@@ -65,6 +65,8 @@ class OnnxPolicy:
         info = json.loads(meta) if meta else {}
         self.name: str = info.get("name", path.stem)
         self.env_kwargs: dict[str, Any] = info.get("env_kwargs", {})
+        #: The task it was trained on (tracking for files written before tasks existed).
+        self.env_id: str = info.get("env_id", "wmr_gym/UnicycleTracking-v0")
         self.source = str(path)
         self.tracked_point_offset = 0.0
         (inp,) = self.session.get_inputs()

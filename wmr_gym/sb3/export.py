@@ -89,6 +89,7 @@ def export_onnx(agent: Agent, path: str | Path) -> Path:
         entry = model.metadata_props.add()
         entry.key = METADATA_KEY
         entry.value = json.dumps({"name": agent.name, "env_kwargs": agent.env_kwargs,
+                                  "env_id": agent.env_id,
                                   "source": portable_path(agent.source)})
         onnx.save(model, str(tmp))
     return path
