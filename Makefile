@@ -1,6 +1,7 @@
 # Two entry points, each installing what it needs into .venv:
-#   make report   - run the baseline benchmark suites and write baselines/report/
-#   make test     - lint and run the test suite
+#   make report    - run the benchmark suites, write wmr-gym-report/ (untracked)
+#   make test      - lint and run the test suite
+#   make reference - refresh the committed reference report baselines/report/
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -11,7 +12,7 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl,onnx]"
 	touch $@
 
-.PHONY: install test report bench
+.PHONY: install test report reference bench
 install: $(VENV)/.installed
 
 test: $(VENV)/.installed
@@ -19,7 +20,10 @@ test: $(VENV)/.installed
 	$(PY) -m pytest -q
 
 report: $(VENV)/.installed
-	$(PY) baselines/report.py
+	$(PY) baselines/report.py --out wmr-gym-report
+
+reference: $(VENV)/.installed
+	$(PY) baselines/report.py --out baselines/report
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/env_speed.py

@@ -204,6 +204,7 @@ class PostureTrace:
     goal: NDArray[np.float64]
     error: NDArray[np.float64]
     dt: float
+    success: bool = False
 
     @property
     def rho(self) -> NDArray[np.float64]:
@@ -274,5 +275,5 @@ def run_posture_episodes(factory: Any, scenario: PostureScenario, seed: int = 0,
                                                sat[:m, i], limits, venv.dt, bool(success[i]),
                                                per_step))
         traces.append(PostureTrace(pose[: m + 1, i].copy(), goals[i].copy(),
-                                   err[: m + 1, i].copy(), venv.dt))
+                                   err[: m + 1, i].copy(), venv.dt, bool(success[i])))
     return metrics, traces

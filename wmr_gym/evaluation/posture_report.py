@@ -86,8 +86,12 @@ def _median_finite(values: Sequence[float]) -> str:
 
 def posture_comparison(rows: Rows, agents: Sequence[str], laws: Sequence[str]
                        ) -> list[dict[str, Any]]:
-    """Each agent against the best law, per conditions preset: success rates, and the
-    median time to success [s] over the successful episodes with their ratio."""
+    """Each agent against the best law, per conditions preset.
+
+    The best law has the highest success rate (ties: the shortest median time
+    to success). Times are medians over the successful episodes [s]; ``ratio``
+    is the agent's over the best law's.
+    """
     out = []
     for cond in CONDITIONS_ORDER:
         sub = [r for r in rows if r["conditions"] == cond]
@@ -97,16 +101,15 @@ def posture_comparison(rows: Rows, agents: Sequence[str], laws: Sequence[str]
                    for p in [*laws, *agents]}
         times = {p: [r["time_to_success"] for r in sub if r["policy"] == p and r["success"]]
                  for p in [*laws, *agents]}
-        best = max(laws, key=lambda p: (success[p], -np.median(times[p] or [np.inf])))
-        fastest = min(laws, key=lambda p: np.median(times[p]) if times[p] else np.inf)
+        median = {p: float(np.median(t)) if t else np.inf for p, t in times.items()}
+        best = max(laws, key=lambda p: (success[p], -median[p]))
         for a in agents:
-            t_a = float(np.median(times[a])) if times[a] else np.inf
-            t_f = float(np.median(times[fastest])) if times[fastest] else np.inf
             out.append({"conditions": cond, "agent": a, "agent_success": success[a],
                         "best_law": best, "best_law_success": success[best],
                         "beats_every_law": all(success[a] > success[law] for law in laws),
-                        "agent_time": t_a, "fastest_law": fastest, "fastest_law_time": t_f,
-                        "time_ratio": t_a / t_f if np.isfinite(t_f) else np.nan})
+                        "agent_time": median[a], "best_law_time": median[best],
+                        "time_ratio": median[a] / median[best] if np.isfinite(median[best])
+                        else np.nan})
     return out
 
 
@@ -118,8 +121,8 @@ def fig_ring(traces: Mapping[str, list[PostureTrace]], path: Path, title: str) -
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.2 * rows), squeeze=False)
     for ax, name in zip(axes.ravel(), names, strict=False):
         for tr in traces[name]:
-            ok = tr.rho[-1] <= 0.02 and abs(tr.error[-1, 2]) <= 0.05
-            ax.plot(tr.pose[:, 0], tr.pose[:, 1], lw=0.9, color="tab:blue" if ok else "tab:red")
+            ax.plot(tr.pose[:, 0], tr.pose[:, 1], lw=0.9,
+                    color="tab:blue" if tr.success else "tab:red")
             ax.plot(*tr.pose[0, :2], "o", ms=3, color="0.3")
         ax.annotate("", xy=(0.35, 0), xytext=(0, 0),
                     arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.5})
@@ -216,22 +219,22 @@ def posture_section(folder: Path, rows: Rows, policies: Mapping[str, Any],
         md.append(f"| {p} | " + " | ".join(f"{v:.3g}" for v in vals) + " |")
     if agents and laws:
         md += ["", "### Agents against the posture laws", "",
+               "The best law: the highest success rate (ties: the shortest median time). "
                "Targets: harsh: the agent's success rate above every law's; realistic: its "
-               "median time to success within 1.2x of the fastest law's.", "",
+               "median time to success within 1.2x of the best law's.", "",
                "| conditions | agent | success | best law | its success | beats every law | "
-               "agent time [s] | fastest law | its time [s] | ratio |",
-               "|---|---|---|---|---|---|---|---|---|---|"]
+               "agent time [s] | best law's time [s] | ratio |",
+               "|---|---|---|---|---|---|---|---|---|"]
         for c in posture_comparison(rows, agents, laws):
             md.append(f"| {c['conditions']} | {c['agent']} | {100 * c['agent_success']:.0f}% | "
                       f"{c['best_law']} | {100 * c['best_law_success']:.0f}% | "
                       f"{'yes' if c['beats_every_law'] else 'no'} | {c['agent_time']:.2f} | "
-                      f"{c['fastest_law']} | {c['fastest_law_time']:.2f} | "
-                      f"{c['time_ratio']:.2f} |")
+                      f"{c['best_law_time']:.2f} | {c['time_ratio']:.2f} |")
     for cond in ("ideal", "realistic"):
         traces = ring_traces(policies, cond, seed)
         fig_ring(traces, folder / f"posture_paths_{cond}.png",
                  f"Paths from 12 starts facing +x, 1.5 m around the goal (star, heading +x), "
-                 f"{cond} conditions (blue: goal reached, red: not)")
+                 f"{cond} conditions (blue: success, red: none within 20 s)")
         md += ["", f"![posture paths, {cond}](posture_paths_{cond}.png)"]
         if cond == "realistic":
             fig_goal_error(traces, folder / "posture_error.png",

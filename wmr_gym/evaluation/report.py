@@ -162,7 +162,16 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
           f"{platform.python_version()}. Every policy sees the same seeds: the same "
           "initial poses, references, slip factors and noise.", "",
           "Suite run times (measured in this run): " + ", ".join(
-              f"{k} {v:.1f} s" for k, v in timings.items()) + ".", ""]
+              f"{k} {v:.1f} s" for k, v in timings.items()) + ".", "",
+          "Reproducibility: with the versions in `config.json`, the analytical laws' rows "
+          "of `results.csv` and `posture_results.csv` come out bit for bit the same on any "
+          "run (all columns but `compute_us`, a measured time). The agents' rows can differ "
+          "across CPUs and torch builds: their networks' floating-point rounding depends on "
+          "the kernels torch picks for the CPU, and the closed loop amplifies a difference "
+          "in the last digit of one action into a different episode. "
+          "`tests/test_reproduce.py` runs the main job and compares it with the committed "
+          "reference: the laws exactly, the agents' medians per suite and conditions within "
+          "5 % and their success rates within 5 points.", ""]
     if agents:
         md += ["Agents (SB3, observation normalized with their saved VecNormalize "
                "statistics): " + ", ".join(f"`{a}` ({_describe(a, policies[a])['agent']})"

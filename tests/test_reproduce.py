@@ -1,0 +1,78 @@
+"""The main job reproduces the committed reference report: the analytical laws exactly
+(all but the timing column), the agents within a stated tolerance on the aggregates."""
+
+import csv
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wmr_gym.controllers import BASELINES
+from wmr_gym.evaluation.posture import POSTURE_BASELINES, TRACKING_CAVEAT_LAWS
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT / "baselines" / "report"
+#: Columns that are measured, not computed: they differ from run to run.
+TIMING = ("compute_us",)
+#: Agents: the medians per (suite, policy, conditions) may differ by this share, the
+#: success rates by this much, across CPUs (the closed loop amplifies the rounding
+#: differences of torch's kernels).
+AGENT_REL_TOL, AGENT_SUCCESS_TOL = 0.05, 0.05
+
+
+def _read(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _key(row):
+    return (row["suite"], row["policy"], row["scenario"], row["episode"])
+
+
+def _aggregates(rows, metric, stat=np.median):
+    cells = defaultdict(list)
+    for r in rows:
+        cells[(r["suite"], r["policy"], r["conditions"])].append(float(r[metric]))
+    return {k: float(stat(v)) for k, v in cells.items()}
+
+
+def _compare(fresh, reference, laws, metric, success):
+    assert [_key(r) for r in fresh] == [_key(r) for r in reference]
+    by_key = {_key(r): r for r in reference}
+    for row in fresh:
+        if row["policy"] in laws:  # bit for bit, every column but the timing
+            ref = by_key[_key(row)]
+            assert {k: v for k, v in row.items() if k not in TIMING} == {
+                k: v for k, v in ref.items() if k not in TIMING}, _key(row)
+    agents = [r for r in fresh if r["policy"] not in laws]
+    ref_agents = [r for r in reference if r["policy"] not in laws]
+    new, old = _aggregates(agents, metric), _aggregates(ref_agents, metric)
+    assert new.keys() == old.keys()
+    for k, m_new in new.items():
+        assert abs(m_new - old[k]) <= AGENT_REL_TOL * abs(old[k]) + 1e-9, (k, m_new, old[k])
+    rates, ref_rates = _aggregates(agents, success, np.mean), _aggregates(ref_agents, success,
+                                                                          np.mean)
+    for k, rate in rates.items():
+        assert abs(rate - ref_rates[k]) <= AGENT_SUCCESS_TOL, (k, rate, ref_rates[k])
+
+
+@pytest.mark.slow
+def test_main_job_reproduces_the_committed_reference(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    before = subprocess.run(["git", "status", "--porcelain"], cwd=ROOT, capture_output=True,
+                            text=True).stdout
+    out = tmp_path / "report"
+    res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"),
+                          "--no-progress", "--out", str(out)], capture_output=True, text=True,
+                         timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    _compare(_read(out / "results.csv"), _read(REFERENCE / "results.csv"), set(BASELINES),
+             "position_rmse", "success")
+    _compare(_read(out / "posture_results.csv"), _read(REFERENCE / "posture_results.csv"),
+             {*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS}, "final_position_error", "success")
+    after = subprocess.run(["git", "status", "--porcelain"], cwd=ROOT, capture_output=True,
+                           text=True).stdout
+    assert after == before  # the main job writes nothing that git tracks
