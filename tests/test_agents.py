@@ -98,3 +98,17 @@ def test_agent_comparison_ratios():
                             }.items() for v in vals]
     (c,) = agent_comparison(rows, ["rl"], ["a", "b"])
     assert c["best_baseline"] == "a" and c["ratio"] == pytest.approx(0.5) and c["beats_all"]
+
+
+def test_committed_models_hold_no_path_of_the_machine_that_trained_them():
+    import zipfile
+
+    root = PRETRAINED.parent
+    zips = sorted([*root.glob("pretrained/*/best_model.zip"), *root.glob("ablations/*/*.zip")])
+    assert len(zips) >= 6
+    for path in zips:
+        with zipfile.ZipFile(path) as zf:
+            log = json.loads(zf.read("data")).get("tensorboard_log")
+            assert log is None or not Path(log).is_absolute(), (path, log)
+            text = zf.read("data").decode()
+        assert "/home/" not in text and "/work/" not in text and "/tmp/" not in text, path

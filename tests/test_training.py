@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +53,8 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     evals = (out / "evaluations.csv").read_text().splitlines()
     assert set(evals[0].split(",")) >= {"timesteps", "position_rmse_median", "score"}
     assert len(evals) >= 3
+    with zipfile.ZipFile(out / "best_model.zip") as zf:  # no path of this machine inside
+        assert json.loads(zf.read("data"))["tensorboard_log"] is None
     agent = load_agent(out)
     assert agent.env_kwargs["action_mode"] == mode
     obs = np.zeros((3, agent.model.observation_space.shape[0]), np.float32)

@@ -232,9 +232,14 @@ class HeldOutEvalCallback(BaseCallback):
 
 
 def _save_model(model: Any, path: Path) -> None:
-    """``model.save`` to ``path`` (a ``.zip``) atomically."""
-    with atomic_path(path, suffix=".zip") as tmp:
-        model.save(tmp)
+    """``model.save`` to ``path`` (a ``.zip``) atomically, without the absolute path
+    of its TensorBoard folder (a committed model holds no path of this machine)."""
+    log, model.tensorboard_log = model.tensorboard_log, None
+    try:
+        with atomic_path(path, suffix=".zip") as tmp:
+            model.save(tmp)
+    finally:
+        model.tensorboard_log = log
 
 
 def _save_stats(vec_normalize: Any, path: Path) -> None:
