@@ -53,7 +53,7 @@ from wmr_gym.reward import reward_scalar
 from wmr_gym.state import LAYOUT_DIGEST, O, P, S
 
 __all__ = ["REF_COLUMNS", "TRACKING_STAGE", "StepKernel", "TaskStage", "step_kernel", "measure",
-           "kernel_table", "no_stream"]
+           "observe_error", "kernel_table", "no_stream"]
 
 #: Columns of the kernel's reference samples: the table's, then the cosine and
 #: sine of ``theta_d`` (the reward's ``cos e3`` is a dot product with them).
@@ -115,6 +115,17 @@ def measure(i, k, c, s, st, ref, r, par, out):
 
 
 @borrowing_jit(inline="always")
+def observe_error(obs, i, par, m1, m2, m3):
+    """Write the measured error ``(m1, m2, m3)`` at the columns ``par[P.obs_error]``,
+    ``|m1|, |m2|`` clipped to ``par[P.error_bound]`` (every task observes it)."""
+    bound = par[P.error_bound]
+    col = int(par[P.obs_error])
+    obs[i, col] = min(bound, max(-bound, m1))
+    obs[i, col + 1] = min(bound, max(-bound, m2))
+    obs[i, col + 2] = m3
+
+
+@borrowing_jit(inline="always")
 def _observe(i, k, c, s, st, ref, r, par, out):
     """The tracking task's observation of row ``i`` at step ``k`` (see
     :func:`measure`); returns ``cos e3`` (true)."""
@@ -122,11 +133,7 @@ def _observe(i, k, c, s, st, ref, r, par, out):
     last, mask = int(par[P.ref_last]), int(par[P.ref_mask])
     kk = min(k, last) & mask
     obs = out[O.obs]
-    bound = par[P.error_bound]
-    col = int(par[P.obs_error])
-    obs[i, col] = min(bound, max(-bound, m1))
-    obs[i, col + 1] = min(bound, max(-bound, m2))
-    obs[i, col + 2] = m3
+    observe_error(obs, i, par, m1, m2, m3)
     col = int(par[P.obs_feedforward])
     obs[i, col] = min(par[P.v_d_bound], max(-par[P.v_d_bound], ref[r, kk, 3]))
     obs[i, col + 1] = min(par[P.omega_d_bound], max(-par[P.omega_d_bound], ref[r, kk, 4]))

@@ -11,7 +11,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 __all__ = ["require", "is_real", "check_positive", "check_nonnegative", "check_integer",
-           "normalize_numbers", "from_mapping", "coerce"]
+           "normalize_numbers", "from_mapping", "coerce", "sub_config"]
 
 T = TypeVar("T")
 
@@ -89,6 +89,18 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], base: T | None = None) -
     if base is None:
         return cls(**dict(data))
     return dataclasses.replace(base, **dict(data))  # type: ignore[type-var]
+
+
+def sub_config(cls: type[T], value: Any, what: str) -> T:
+    """A part of an env's configuration: ``None`` (the defaults of ``cls``), an
+    instance, or a mapping of its fields (unknown keys raise ``ValueError``)."""
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, Mapping):
+        return from_mapping(cls, value)
+    raise ValueError(f"env.{what}: expected a dict or {cls.__name__}, got {type(value).__name__}")
 
 
 def coerce(cls: type[T], value: Any, presets: Mapping[str, T], what: str) -> T:

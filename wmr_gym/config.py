@@ -9,7 +9,7 @@ import warnings
 from collections.abc import Mapping
 from typing import Any
 
-from wmr_gym._validation import check_positive, normalize_numbers, require
+from wmr_gym._validation import check_positive, normalize_numbers, require, sub_config
 from wmr_gym.actions import ACTION_MODES, ActionMap
 from wmr_gym.conditions import Conditions, InitialError, get_conditions, get_initial_error
 from wmr_gym.feasibility import check_feasibility
@@ -163,18 +163,6 @@ class TrackingConfig:
         return int(self.reference.duration / self.dt + 1e-9)
 
 
-def _sub(cls: type, value: Any, what: str) -> Any:
-    if value is None:
-        return cls()
-    if isinstance(value, cls):
-        return value
-    if isinstance(value, Mapping):
-        from wmr_gym._validation import from_mapping
-
-        return from_mapping(cls, value)
-    raise ValueError(f"env.{what}: expected a dict or {cls.__name__}, got {type(value).__name__}")
-
-
 def make_config(trajectory: Any = "random", conditions: Any = "realistic",
                 robot: Any = "pioneer3dx", dt: float = 0.05, v_max: float | None = None,
                 omega_max: float | None = None, action_mode: str = "absolute",
@@ -191,8 +179,9 @@ def make_config(trajectory: Any = "random", conditions: Any = "realistic",
     ref = make_reference(trajectory, profile, trajectory_kwargs)
     config = TrackingConfig(
         reference=ref, robot=profile, conditions=get_conditions(conditions),
-        initial_error=get_initial_error(initial_error), reward=_sub(RewardConfig, reward, "reward"),
-        observation=_sub(ObservationConfig, observation, "observation"), dt=float(dt),
+        initial_error=get_initial_error(initial_error),
+        reward=sub_config(RewardConfig, reward, "reward"),
+        observation=sub_config(ObservationConfig, observation, "observation"), dt=float(dt),
         action_mode=action_mode, residual_scale=residual_scale,
         max_position_error=max_position_error)
     if warn_infeasible and isinstance(ref, Reference):

@@ -22,7 +22,7 @@ from wmr_gym.evaluation.scenarios import Scenario
 from wmr_gym.vector_env import UnicycleTrackingVectorEnv
 
 __all__ = ["POLICY_ENV_KEYS", "PolicyFactory", "Trace", "baseline_factories", "run_episodes",
-           "run_episodes_loop", "run_suite", "scenario_env_kwargs"]
+           "run_episodes_loop", "run_suite", "saturated", "scenario_env_kwargs"]
 
 #: Builds a policy (anything with SB3's ``predict``) for an env and a scenario.
 #: A factory may carry ``env_kwargs`` (observation layout, action mode, ...):
@@ -78,6 +78,14 @@ def baseline_factories(names: Sequence[str] | None = None) -> dict[str, PolicyFa
     return {name: make(name) for name in names}
 
 
+def saturated(action: NDArray[np.float64], wanted: NDArray[np.float64],
+              applied: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Whether the limits changed each row's command ``(n,)``: the action left
+    ``[-1, 1]``, or the applied command differs from the one it asked for."""
+    return np.any(np.abs(action) > 1.0, axis=1) | (
+        np.linalg.norm(wanted - applied, axis=1) > 1e-9 * (1 + np.linalg.norm(wanted, axis=1)))
+
+
 @dataclasses.dataclass
 class Trace:
     """Time series of one episode (for figures)."""
@@ -115,9 +123,7 @@ class _Recorder:
 
     def action(self, k: int, action: NDArray[np.float64], ff: NDArray[np.float64],
                command: NDArray[np.float64], rows: NDArray[np.bool_]) -> None:
-        wanted = self.map.to_command(action, ff)
-        sat = np.any(np.abs(action) > 1.0, axis=1) | (
-            np.linalg.norm(wanted - command, axis=1) > 1e-9 * (1 + np.linalg.norm(wanted, axis=1)))
+        sat = saturated(action, self.map.to_command(action, ff), command)
         self.cmd[k, rows] = command[rows]
         self.sat[k, rows] = sat[rows]
 

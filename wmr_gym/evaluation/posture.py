@@ -23,6 +23,7 @@ from wmr_gym.controllers import (
     MoveToPoseController,
     PolarRegulator,
 )
+from wmr_gym.evaluation.harness import saturated
 from wmr_gym.posture.env import UnicyclePostureVectorEnv
 from wmr_gym.posture.goals import get_goals
 from wmr_gym.robots import get_robot
@@ -254,12 +255,10 @@ def run_posture_episodes(factory: Any, scenario: PostureScenario, seed: int = 0,
         action = np.asarray(action, dtype=np.float64).reshape(n, 2)
         compute += (time.perf_counter() - t0) * alive.sum() / n
         obs, _, term, trunc, info = venv.step(action.astype(np.float32))
-        wanted = amap.to_command(action, zero_ff)
         applied = info["command"]
         rows = alive.copy()
         cmd[k, rows] = applied[rows]
-        sat[k, rows] = (np.any(np.abs(action) > 1.0, axis=1) | (np.linalg.norm(
-            wanted - applied, axis=1) > 1e-9 * (1 + np.linalg.norm(wanted, axis=1))))[rows]
+        sat[k, rows] = saturated(action, amap.to_command(action, zero_ff), applied)[rows]
         pose[k + 1, rows], err[k + 1, rows] = info["pose"][rows], info["error"][rows]
         length[rows] = k + 1
         success |= rows & info["is_success"]

@@ -9,7 +9,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -17,9 +16,9 @@ import numpy as np
 from wmr_gym._validation import (
     check_nonnegative,
     check_positive,
-    from_mapping,
     normalize_numbers,
     require,
+    sub_config,
 )
 from wmr_gym.actions import ActionMap
 from wmr_gym.conditions import Conditions, get_conditions
@@ -182,16 +181,6 @@ class PostureConfig:
         return self.tolerance.dwell_steps(self.dt)
 
 
-def _sub(cls: type, value: Any, what: str) -> Any:
-    if value is None:
-        return cls()
-    if isinstance(value, cls):
-        return value
-    if isinstance(value, Mapping):
-        return from_mapping(cls, value)
-    raise ValueError(f"env.{what}: expected a dict or {cls.__name__}, got {type(value).__name__}")
-
-
 def check_pose(name: str, pose: Any) -> tuple[float, float, float]:
     """A finite pose ``(x, y, theta)`` as a tuple of floats, or ``ValueError`` naming it."""
     try:
@@ -215,8 +204,8 @@ def make_posture_config(goals: Any = "any", goal: Any = None, conditions: Any = 
     return PostureConfig(
         goals=get_goals(goals), goal=None if goal is None else check_pose("env.goal", goal),
         robot=get_robot(robot).with_limits(v_max, omega_max),
-        conditions=get_conditions(conditions), tolerance=_sub(GoalTolerance, tolerance,
+        conditions=get_conditions(conditions), tolerance=sub_config(GoalTolerance, tolerance,
                                                               "tolerance"),
-        reward=_sub(PostureReward, reward, "reward"),
-        observation=_sub(PostureObservationConfig, observation, "observation"), dt=dt,
+        reward=sub_config(PostureReward, reward, "reward"),
+        observation=sub_config(PostureObservationConfig, observation, "observation"), dt=dt,
         duration=duration, max_distance=max_distance)

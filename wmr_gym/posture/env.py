@@ -34,7 +34,18 @@ def posture_observation_space(sim: PostureSimulator) -> spaces.Box:
     return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
-class UnicyclePostureEnv(UnicycleEnv):
+class _PostureTask:
+    """What the posture envs tell the shared env classes: options, config,
+    simulator and observation space."""
+
+    env_options = POSTURE_OPTIONS
+    reset_options = POSTURE_RESET_OPTIONS
+    config_factory = staticmethod(make_posture_config)
+    simulator_class = PostureSimulator
+    observation_space_of = staticmethod(posture_observation_space)
+
+
+class UnicyclePostureEnv(_PostureTask, UnicycleEnv):
     r"""Drive a kinematic unicycle to a goal pose ``(x_g, y_g, theta_g)``.
 
     ## Description
@@ -124,18 +135,12 @@ class UnicyclePostureEnv(UnicycleEnv):
     * v0: initial version.
     """
 
-    env_options = POSTURE_OPTIONS
-    reset_options = POSTURE_RESET_OPTIONS
-    config_factory = staticmethod(make_posture_config)
-    simulator_class = PostureSimulator
-    observation_space_of = staticmethod(posture_observation_space)
-
     def goal_pose(self) -> np.ndarray:
         """This episode's goal pose ``(x, y, theta)`` [m, m, rad]."""
         return self.sim.goal_poses(slice(0, 1))[0]
 
 
-class UnicyclePostureVectorEnv(UnicycleVectorEnv):
+class UnicyclePostureVectorEnv(_PostureTask, UnicycleVectorEnv):
     """``num_envs`` copies of :class:`UnicyclePostureEnv`, batched.
 
     The same kernel as the single env: with ``reset(seed=s)``, row ``i``
@@ -144,12 +149,6 @@ class UnicyclePostureVectorEnv(UnicycleVectorEnv):
     ``initial_pose`` and ``goal_pose`` as ``(3,)`` or ``(num_envs, 3)``.
     See :class:`~wmr_gym.vector_env.UnicycleTrackingVectorEnv` for the rest.
     """
-
-    env_options = POSTURE_OPTIONS
-    reset_options = POSTURE_RESET_OPTIONS
-    config_factory = staticmethod(make_posture_config)
-    simulator_class = PostureSimulator
-    observation_space_of = staticmethod(posture_observation_space)
 
     def goal_poses(self) -> np.ndarray:
         """Every row's goal pose ``(num_envs, 3)`` [m, m, rad]."""

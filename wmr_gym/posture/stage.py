@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym._jit import borrowing_jit, jit
-from wmr_gym._kernel import TaskStage, measure
+from wmr_gym._kernel import TaskStage, measure, observe_error
 from wmr_gym.kinematics import wrap_angle_scalar
 from wmr_gym.state import O, P, S, TaskSpec
 
@@ -76,11 +76,8 @@ def _observe(i, k, c, s, st, ref, r, par, out):
     cos_e3, m1, m2, m3, mx, my, mth, mc, ms = measure(i, k, c, s, st, ref, r, par, out)
     rho, gamma, delta = polar_coordinates_scalar(m1, m2, m3)
     obs = out[O.obs]
+    observe_error(obs, i, par, m1, m2, m3)
     bound = par[P.error_bound]
-    col = int(par[P.obs_error])
-    obs[i, col] = min(bound, max(-bound, m1))
-    obs[i, col + 1] = min(bound, max(-bound, m2))
-    obs[i, col + 2] = m3
     col = int(par[P.obs_polar])
     obs[i, col], obs[i, col + 1], obs[i, col + 2] = min(bound, rho), gamma, delta
     col = int(par[P.obs_trig])
