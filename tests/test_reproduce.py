@@ -73,6 +73,9 @@ def test_main_job_reproduces_the_committed_reference(tmp_path):
              "position_rmse", "success")
     _compare(_read(out / "posture_results.csv"), _read(REFERENCE / "posture_results.csv"),
              {*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS}, "final_position_error", "success")
+    text = (out / "report.md").read_text()
+    assert "## Aggregate statistics (standard suite)" in text and (out / "profiles.png").is_file()
+    assert "## Posture regulation" in text
     after = subprocess.run(["git", "status", "--porcelain"], cwd=ROOT, capture_output=True,
                            text=True).stdout
     assert after == before  # the main job writes nothing that git tracks

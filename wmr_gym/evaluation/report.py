@@ -35,6 +35,7 @@ from wmr_gym.evaluation.metrics import METRICS, median_ci
 from wmr_gym.evaluation.posture import POSTURE_BASELINES, posture_baseline_factories
 from wmr_gym.evaluation.posture_report import posture_section, run_posture_suite
 from wmr_gym.evaluation.scenarios import Scenario, get_suite
+from wmr_gym.evaluation.stats_report import OPEN_LOOP, statistics_section
 from wmr_gym.outputs import (
     check_output_dir,
     portable_path,
@@ -185,6 +186,8 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
                table(std, "policy", "conditions", "position_rmse"), ""]
         if agents and baselines:
             md += _comparison_md(std, agents, baselines)
+        md += statistics_section(folder, std, names,
+                                 [b for b in baselines if b != OPEN_LOOP])
         md += ["### Success rate (track kept)", "", mean_table(std, "policy", "conditions",
                                                                "success"), "",
                "### By reference family (all conditions), median position RMSE [m]", "",
