@@ -10,8 +10,8 @@ from wmr_gym.evaluation.statistics import (
     normalized_scores,
     performance_profile,
     probability_of_improvement,
-    stratified_iqm_ci,
     strata,
+    stratified_iqm_ci,
 )
 from wmr_gym.evaluation.stats_report import aggregate_table
 
