@@ -9,7 +9,7 @@ PY := $(VENV)/bin/python
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl,onnx]"
+	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl,onnx,ray]"
 	touch $@
 
 .PHONY: install test report reference bench

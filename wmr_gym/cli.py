@@ -6,6 +6,7 @@
     wmr-gym export    AGENT_DIR [--model best_model] [--out FILE.onnx]
     wmr-gym leaderboard [REPORT_DIR ...] [--out LEADERBOARD.md]
     wmr-gym bench     [--mode quiet|contended|both] [--rounds N] [--seconds S]
+    wmr-gym sweep gains [--laws ...] [--conditions ...] [--trials N] [--address ADDR]
 
 ``wmr-gym COMMAND --help`` explains every option with its unit and default.
 Errors are one line naming the bad option, before any work starts (exit
@@ -158,6 +159,31 @@ def build_parser() -> argparse.ArgumentParser:
                     help="rows of the vector envs (default 4096)")
     be.add_argument("--mode", choices=["quiet", "contended", "both"], default="both",
                     help="quiet machine, one core busy, or both in one run (default)")
+    sw = sub.add_parser("sweep", help="sweeps on Ray: tune the laws' gains",
+                        description="Tune the analytical laws' gains on Ray Tune with an "
+                        "Optuna search: the same number of trials for every law and preset, "
+                        "on the agents' model-selection scenarios with seeds disjoint from the "
+                        "report's. Starts a local Ray instance, or joins a cluster with "
+                        "--address; an interrupted sweep resumes from --out. Needs the ray "
+                        "extra.")
+    sw.add_argument("what", choices=["gains"], help="what to sweep")
+    sw.add_argument("--laws", nargs="+", default=["linearized", "nonlinear", "point_b",
+                                                  "kanayama"], metavar="LAW",
+                    help="laws to tune (default: the four feedback laws)")
+    sw.add_argument("--conditions", nargs="+", default=["ideal", "realistic", "harsh"],
+                    metavar="PRESET", help="conditions presets (default: all three)")
+    sw.add_argument("--trials", type=int, default=40, metavar="N",
+                    help="Optuna trials per law and preset, the same for all (default 40)")
+    sw.add_argument("--episodes", type=int, default=8, metavar="N",
+                    help="episodes per selection scenario and trial (default 8)")
+    sw.add_argument("--out", type=Path, default=Path("wmr-gym-sweep"), metavar="DIR",
+                    help="folder of the trials table and the Ray experiments "
+                    "(default wmr-gym-sweep)")
+    sw.add_argument("--gains-file", type=Path, metavar="FILE",
+                    help="where the tuned gains go (default DIR/tuned_gains.json; the "
+                    "committed ones are wmr_gym/data/tuned_gains.json)")
+    sw.add_argument("--address", metavar="ADDR", help="join this Ray cluster "
+                    "(e.g. auto or ray://head:10001) instead of starting a local one")
     parser.subcommands = sub.choices  # type: ignore[attr-defined]
     return parser
 
@@ -414,7 +440,37 @@ def main(argv: Sequence[str] | None = None, prog: str = "wmr-gym",
         return _export(args, sub)
     if args.command == "leaderboard":
         return _leaderboard(args, sub)
+    if args.command == "sweep":
+        return _sweep(args, sub)
     return _bench(args, sub)
+
+
+def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    try:
+        import ray  # noqa: F401
+        import ray.tune  # noqa: F401
+    except ImportError as exc:
+        parser.error(f"sweep needs the ray extra (pip install 'wmr-gym[ray]'): {exc}")
+    from wmr_gym.conditions import CONDITIONS
+    from wmr_gym.evaluation.tuning import GAIN_SPACES, sweep_gains
+
+    unknown = sorted(set(args.laws) - set(GAIN_SPACES))
+    if unknown:
+        parser.error(f"--laws: no gain space for {unknown}; tunable: {sorted(GAIN_SPACES)}")
+    bad = sorted(set(args.conditions) - set(CONDITIONS))
+    if bad:
+        parser.error(f"--conditions: unknown preset(s) {bad}; choose from {sorted(CONDITIONS)}")
+    if args.trials < 1 or args.episodes < 1:
+        parser.error("--trials and --episodes: must be >= 1")
+    if args.out.exists() and not args.out.is_dir():
+        parser.error(f"--out: {args.out} is a file")
+    result = sweep_gains(args.laws, args.conditions, args.trials, args.out,
+                         episodes=args.episodes, address=args.address,
+                         gains_file=args.gains_file)
+    seconds = sum(sum(v.values()) for v in result["wall_time_s"].values())
+    print(f"tuned gains written to {args.gains_file or args.out / 'tuned_gains.json'}; "
+          f"trials in {args.out / 'trials.csv'} ({seconds:.0f} s of tuning)")
+    return 0
 
 
 if __name__ == "__main__":

@@ -39,14 +39,46 @@ class Controller(abc.ABC):
         self.action_map = action_map
 
     @classmethod
-    def for_env(cls, env: Any, **gains: Any) -> Controller:
-        """Build the controller for an env (single, wrapped or vector) with ``gains``."""
+    def for_env(cls, env: Any, gains: str | None = None, conditions: str | None = None,
+                **values: Any) -> Controller:
+        """Build the controller for an env (single, wrapped or vector).
+
+        Parameters
+        ----------
+        env
+            A wmr_gym env.
+        gains : {None, "tuned"}
+            ``"tuned"``: start from the committed tuned gains of this law for
+            ``conditions`` (:func:`wmr_gym.evaluation.tuning.tuned_gains`);
+            ``None``: from the defaults.
+        conditions : str, optional
+            The preset whose tuned gains to use.
+        **values
+            Gains by name; they override the tuned ones.
+        """
         base = getattr(env, "unwrapped", env)
         for attr in ("layout", "action_map"):
             if not hasattr(base, attr):
                 raise ValueError(f"{cls.__name__}.for_env: {type(base).__name__} has no "
                                  f"'{attr}'; pass a wmr_gym env")
-        return cls(base.layout, base.action_map, **gains)
+        if gains is not None:
+            if gains != "tuned":
+                raise ValueError(f"{cls.__name__}.for_env: gains must be 'tuned' or None, "
+                                 f"got {gains!r}")
+            if conditions is None:
+                raise ValueError(f"{cls.__name__}.for_env: gains='tuned' needs conditions=, "
+                                 "the preset the gains were tuned for")
+            from wmr_gym.controllers import BASELINES
+            from wmr_gym.evaluation.tuning import tuned_gains
+
+            names = [n for n, c in BASELINES.items() if c is cls]
+            if not names:
+                raise ValueError(f"{cls.__name__}.for_env: no tuned gains for this class")
+            values = {**tuned_gains(names[0], conditions), **values}
+        elif conditions is not None:
+            raise ValueError(f"{cls.__name__}.for_env: conditions= only goes with "
+                             "gains='tuned'")
+        return cls(base.layout, base.action_map, **values)
 
     def split(self, observation: ArrayLike) -> tuple[NDArray[np.float64], ...]:
         """``(e1, e2, e3, v_d, omega_d)`` from observations ``(..., obs_dim)``."""

@@ -28,12 +28,12 @@ Traces = Mapping[tuple[str, str], Trace]
 def policy_styles(policies: Sequence[str]) -> dict[str, dict[str, Any]]:
     """A colour and line style per policy that stay distinct: the analytical laws
     solid, the agents dashed, each with a colour of its own (tab10, then tab20)."""
-    from wmr_gym.controllers import BASELINES
+    from wmr_gym.evaluation.harness import is_law
     from wmr_gym.evaluation.posture import POSTURE_BASELINES
 
-    laws = {*BASELINES, *POSTURE_BASELINES}
     colours = [*plt.get_cmap("tab10").colors, *plt.get_cmap("tab20").colors[1::2]]
-    return {p: {"color": colours[k % len(colours)], "linestyle": "-" if p in laws else "--"}
+    return {p: {"color": colours[k % len(colours)],
+                "linestyle": "-" if is_law(p) or p in POSTURE_BASELINES else "--"}
             for k, p in enumerate(policies)}
 
 

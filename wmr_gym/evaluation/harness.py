@@ -21,8 +21,9 @@ from wmr_gym.evaluation.metrics import episode_metrics
 from wmr_gym.evaluation.scenarios import Scenario
 from wmr_gym.vector_env import UnicycleTrackingVectorEnv
 
-__all__ = ["POLICY_ENV_KEYS", "PolicyFactory", "Trace", "baseline_factories", "run_episodes",
-           "run_episodes_loop", "run_suite", "saturated", "scenario_env_kwargs"]
+__all__ = ["POLICY_ENV_KEYS", "TUNED_SUFFIX", "PolicyFactory", "Trace", "baseline_factories",
+           "is_law", "run_episodes", "run_episodes_loop", "run_suite", "saturated",
+           "scenario_env_kwargs", "tuned_preset"]
 
 #: Builds a policy (anything with SB3's ``predict``) for an env and a scenario.
 #: A factory may carry ``env_kwargs`` (observation layout, action mode, ...):
@@ -51,8 +52,30 @@ def scenario_env_kwargs(factory: PolicyFactory, scenario: Scenario) -> dict[str,
     return {**scenario.env_kwargs(), **extra}
 
 
-def baseline_factories(names: Sequence[str] | None = None) -> dict[str, PolicyFactory]:
-    """Factories of the analytical baselines with their default gains.
+#: Suffix of the report rows whose laws use the committed tuned gains.
+TUNED_SUFFIX = "_tuned"
+
+
+def is_law(name: str) -> bool:
+    """Whether a report row is an analytical law (default or tuned gains)."""
+    return name in BASELINES or (name.endswith(TUNED_SUFFIX)
+                                 and name[: -len(TUNED_SUFFIX)] in BASELINES)
+
+
+def tuned_preset(scenario: Scenario | None) -> str:
+    """The preset whose tuned gains a scenario's law uses: its conditions when they
+    name a preset, ``"realistic"`` for the robustness sweeps' own conditions."""
+    from wmr_gym.conditions import CONDITIONS
+
+    cond = getattr(scenario, "conditions", None)
+    return cond if isinstance(cond, str) and cond in CONDITIONS else "realistic"
+
+
+def baseline_factories(names: Sequence[str] | None = None, tuned: bool = False
+                       ) -> dict[str, PolicyFactory]:
+    """Factories of the analytical baselines with their default gains, or with
+    ``tuned=True`` the committed tuned gains of each scenario's preset
+    (:func:`tuned_preset`; rows named ``<law>_tuned``).
 
     Point B tracks the shifted reference, or ``p_d`` itself where the
     scenario is a path for point B (``scenario.point_b``); ``scenario.gains``
@@ -71,10 +94,16 @@ def baseline_factories(names: Sequence[str] | None = None) -> dict[str, PolicyFa
             if cls is PointBController:
                 point = sc is not None and sc.point_b
                 gains.setdefault("reference", "point" if point else "shifted")
+            if tuned:
+                return cls.for_env(env, gains="tuned", conditions=tuned_preset(sc), **gains)
             return cls.for_env(env, **gains)
 
         return factory
 
+    if tuned:
+        from wmr_gym.evaluation.tuning import GAIN_SPACES
+
+        return {f"{name}{TUNED_SUFFIX}": make(name) for name in names if name in GAIN_SPACES}
     return {name: make(name) for name in names}
 
 

@@ -30,12 +30,20 @@ from wmr_gym.evaluation.figures import (
     fig_overlays,
     fig_robustness,
 )
-from wmr_gym.evaluation.harness import PolicyFactory, Trace, baseline_factories, run_suite
+from wmr_gym.evaluation.harness import (
+    TUNED_SUFFIX,
+    PolicyFactory,
+    Trace,
+    baseline_factories,
+    is_law,
+    run_suite,
+)
 from wmr_gym.evaluation.metrics import METRICS, median_ci
 from wmr_gym.evaluation.posture import POSTURE_BASELINES, posture_baseline_factories
 from wmr_gym.evaluation.posture_report import posture_section, run_posture_suite
 from wmr_gym.evaluation.scenarios import Scenario, get_suite
 from wmr_gym.evaluation.stats_report import OPEN_LOOP, statistics_section
+from wmr_gym.evaluation.tuning import TUNED_GAINS_FILE
 from wmr_gym.outputs import (
     check_output_dir,
     portable_path,
@@ -126,6 +134,9 @@ def _comparison_md(rows: Rows, agents: Sequence[str], baselines: Sequence[str]) 
 def _describe(name: str, factory: Any) -> Any:
     if name in BASELINES:
         return BASELINES[name].__name__
+    if is_law(name):
+        return {"law": BASELINES[name[: -len(TUNED_SUFFIX)]].__name__,
+                "gains": "tuned (wmr_gym/data/tuned_gains.json, by preset)"}
     if name in POSTURE_BASELINES:
         cls, fixed = POSTURE_BASELINES[name]
         return {"law": cls.__name__, "gains": fixed}
@@ -141,8 +152,11 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
     """Write ``report.md``, figures, ``results.csv`` (tracking), ``posture_results.csv``
     and ``config.json`` into ``folder``."""
     names = list(policies)
-    agents = [n for n in names if n not in BASELINES]
-    baselines = [n for n in names if n in BASELINES]
+    agents = [n for n in names if not is_law(n)]
+    baselines = [n for n in names if is_law(n)]
+    # the reference of every comparison: the tuned laws where the report has them
+    tuned = [n for n in baselines if n.endswith(TUNED_SUFFIX)]
+    reference_laws = tuned or [b for b in baselines if b != OPEN_LOOP]
     if rows:
         with open(folder / "results.csv", "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
@@ -184,10 +198,9 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
                f"{suites['standard'][0].episodes} episodes each. Point B tracks the square "
                "as a path for B (error measured at B).", "",
                table(std, "policy", "conditions", "position_rmse"), ""]
-        if agents and baselines:
-            md += _comparison_md(std, agents, baselines)
-        md += statistics_section(folder, std, names,
-                                 [b for b in baselines if b != OPEN_LOOP])
+        if agents and reference_laws:
+            md += _comparison_md(std, agents, reference_laws)
+        md += statistics_section(folder, std, names, reference_laws)
         md += ["### Success rate (track kept)", "", mean_table(std, "policy", "conditions",
                                                                "success"), "",
                "### By reference family (all conditions), median position RMSE [m]", "",
@@ -232,9 +245,12 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
 
 
 def resolve_inputs(suites: Sequence[str], baselines: Sequence[str],
-                   agent_dirs: Sequence[str | Path] = (), model: str = "best_model"
+                   agent_dirs: Sequence[str | Path] = (), model: str = "best_model",
+                   tuned: bool = True
                    ) -> tuple[dict[str, PolicyFactory], dict[str, list[Scenario]]]:
-    """Policies (baselines, then agents loaded from ``agent_dirs``) and suites by name.
+    """Policies (baselines, with ``tuned`` also their tuned-gain rows where
+    ``wmr_gym/data/tuned_gains.json`` has them, then agents loaded from
+    ``agent_dirs``) and suites by name.
 
     Everything is checked before any work starts.
 
@@ -247,6 +263,8 @@ def resolve_inputs(suites: Sequence[str], baselines: Sequence[str],
     """
     scenarios = {s: get_suite(s) for s in suites}
     policies: dict[str, PolicyFactory] = dict(baseline_factories(baselines))
+    if tuned and TUNED_GAINS_FILE.is_file():  # default and tuned rows side by side
+        policies.update(baseline_factories(baselines, tuned=True))
     if agent_dirs:
         from wmr_gym.sb3 import load_agent
 

@@ -12,8 +12,8 @@ from wmr_gym.conditions import get_conditions, get_initial_error
 from wmr_gym.config import FAMILIES
 from wmr_gym.robots import get_robot
 
-__all__ = ["Scenario", "SUITES", "ROBUSTNESS_AXES", "get_suite", "robustness_axis",
-           "scenario_from_dict"]
+__all__ = ["Scenario", "SUITES", "ROBUSTNESS_AXES", "SELECTION_FAMILIES", "get_suite",
+           "robustness_axis", "scenario_from_dict", "selection_scenarios"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,6 +184,22 @@ def robustness_axis(scenario: Scenario) -> tuple[str, str, float]:
     sweep = scenario.name.split("/")[0]
     label, value = ROBUSTNESS_AXES[sweep]
     return sweep, label, value(scenario)
+
+
+#: Reference families of the agents' model selection and of the laws' gain tuning
+#: (training draws from the ``"random"`` family only).
+SELECTION_FAMILIES = ("figure_eight", "square", "spline", "stop_and_go")
+
+
+def selection_scenarios(conditions: Any, episodes: int = 8, duration: float = 20.0
+                        ) -> list[Scenario]:
+    """The scenarios agents are model-selected on and the laws' gains are tuned on:
+    :data:`SELECTION_FAMILIES` x ``conditions`` (a preset or a list) x small and
+    large initial errors. Their seeds must differ from the report's."""
+    mix = list(conditions) if isinstance(conditions, (list, tuple)) else [conditions]
+    return [Scenario(f"{fam}/{c}/{init}", fam, c, init, episodes=episodes, duration=duration,
+                     point_b=fam == "square")
+            for fam in SELECTION_FAMILIES for c in mix for init in ("small", "large")]
 
 
 def _posture() -> list[Any]:

@@ -26,7 +26,7 @@ import numpy as np
 from wmr_gym import ENV_ID, POSTURE_ENV_ID
 from wmr_gym.evaluation.harness import run_episodes
 from wmr_gym.evaluation.posture import PostureScenario, run_posture_episodes
-from wmr_gym.evaluation.scenarios import Scenario
+from wmr_gym.evaluation.scenarios import SELECTION_FAMILIES, Scenario, selection_scenarios
 from wmr_gym.outputs import atomic_path, atomic_write_text, portable_path, software_versions
 from wmr_gym.sb3.agent import ALGORITHMS, Agent, _algorithms, companion_path
 from wmr_gym.sb3.hyperparams import TrainingSpec
@@ -41,7 +41,7 @@ __all__ = ["HELD_OUT_FAMILIES", "HeldOutEvalCallback", "TimeBudgetCallback", "he
            "held_out_score", "train"]
 
 #: Reference families of the held-out evaluation (training draws from ``"random"``).
-HELD_OUT_FAMILIES = ("figure_eight", "square", "spline", "stop_and_go")
+HELD_OUT_FAMILIES = SELECTION_FAMILIES
 
 
 def held_out_scenarios(conditions: Any, episodes: int = 8, duration: float = 20.0,
@@ -58,8 +58,7 @@ def held_out_scenarios(conditions: Any, episodes: int = 8, duration: float = 20.
     if env_id == POSTURE_ENV_ID:
         return [PostureScenario(f"{goals}/{c}", goals, c, episodes=episodes)
                 for goals in ("any", "behind", "lateral", "rotation") for c in mix]
-    return [Scenario(f"{fam}/{c}/{init}", fam, c, init, episodes=episodes, duration=duration)
-            for fam in HELD_OUT_FAMILIES for c in mix for init in ("small", "large")]
+    return selection_scenarios(mix, episodes=episodes, duration=duration)
 
 
 def held_out_score(scenarios: Sequence[Any], metrics: Sequence[Sequence[dict[str, float]]],

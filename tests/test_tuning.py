@@ -1,0 +1,99 @@
+"""Gain tuning on Ray Tune: the search space, the objective, a small sweep that
+resumes, and the tuned gains loaded by name."""
+
+import csv
+import inspect
+import json
+import math
+
+import numpy as np
+import pytest
+
+from wmr_gym.controllers import BASELINES, NonlinearController, PointBController
+from wmr_gym.env import UnicycleTrackingEnv
+from wmr_gym.evaluation.harness import baseline_factories, is_law, tuned_preset
+from wmr_gym.evaluation.scenarios import Scenario
+from wmr_gym.evaluation.tuning import (
+    GAIN_SPACES,
+    TUNED_GAINS_FILE,
+    TUNING_SEED,
+    gain_objective,
+    tuned_gains,
+)
+
+
+def test_gain_spaces_name_real_gains_within_sensible_bounds():
+    for law, space in GAIN_SPACES.items():
+        params = inspect.signature(BASELINES[law].__init__).parameters
+        for gain, (low, high, _) in space.items():
+            assert gain in params, (law, gain)
+            assert 0 < low < high, (law, gain)
+    assert GAIN_SPACES["linearized"]["zeta"][1] < 1  # an underdamped design: zeta < 1
+    assert TUNING_SEED >= 10_000 + 1000  # disjoint from the report and the held-out seeds
+
+
+def test_objective_is_the_median_with_lost_episodes_worst():
+    value = gain_objective("nonlinear", {}, "ideal", episodes=2)
+    assert 0 < value < 1
+    # a linear design of 0.02 rad/s cannot catch up from 2 m: every large start is lost
+    # or far off, and the median of RMSEs (lost ones infinite) is much worse
+    assert gain_objective("linearized", {"a": 0.02}, "ideal", episodes=2) > 5 * value
+
+
+def test_committed_tuned_gains_load_by_name_and_lie_in_their_bounds():
+    data = json.loads(TUNED_GAINS_FILE.read_text())
+    for key in ("search", "budget", "objective", "seeds", "date", "bounds", "wall_time_s"):
+        assert key in data, key
+    for cond in ("ideal", "realistic", "harsh"):
+        for law, space in GAIN_SPACES.items():
+            gains = tuned_gains(law, cond)
+            assert set(gains) == set(space)
+            for gain, (low, high, _) in space.items():
+                assert low <= gains[gain] <= high, (cond, law, gain)
+            # the search is only kept where it did not lose to the defaults on its own seeds
+            assert data["objective_m"][cond][law] <= data["default_objective_m"][cond][law]
+    env = UnicycleTrackingEnv()
+    law = NonlinearController.for_env(env, gains="tuned", conditions="harsh")
+    assert law.gains["b"] == pytest.approx(tuned_gains("nonlinear", "harsh")["b"])
+    assert NonlinearController.for_env(env, gains="tuned", conditions="harsh",
+                                       zeta=0.5).zeta == 0.5  # a given gain wins
+    with pytest.raises(ValueError, match="needs conditions"):
+        NonlinearController.for_env(env, gains="tuned")
+    with pytest.raises(ValueError, match="'tuned' or None"):
+        NonlinearController.for_env(env, gains="best")
+    with pytest.raises(ValueError, match="no gains"):
+        tuned_gains("nonlinear", "stormy")
+
+
+def test_tuned_factories_pick_the_scenarios_preset():
+    factories = baseline_factories(["nonlinear", "point_b", "feedforward"], tuned=True)
+    assert list(factories) == ["nonlinear_tuned", "point_b_tuned"]  # open loop has no gains
+    assert all(is_law(n) for n in factories) and not is_law("ppo")
+    env = UnicycleTrackingEnv()
+    sc = Scenario("sq", "square", "harsh", point_b=True)
+    law = factories["point_b_tuned"](env, sc)
+    assert isinstance(law, PointBController) and law.reference == "point"
+    assert law.b == pytest.approx(tuned_gains("point_b", "harsh")["b"])
+    assert tuned_preset(Scenario("x", conditions={"delay_steps": 2})) == "realistic"
+
+
+@pytest.mark.slow
+def test_a_small_sweep_on_ray_writes_its_table_and_resumes(tmp_path):
+    pytest.importorskip("ray.tune")
+    from wmr_gym.evaluation.tuning import sweep_gains
+
+    out = tmp_path / "sweep"
+    result = sweep_gains(["nonlinear"], ["ideal"], 3, out, episodes=1, progress=False)
+    rows = list(csv.DictReader(open(out / "trials.csv")))
+    assert len(rows) == 3 and {r["law"] for r in rows} == {"nonlinear"}
+    best = min(rows, key=lambda r: float(r["objective"]))
+    gains = result["gains"]["ideal"]["nonlinear"]
+    assert gains == {k: float(best[k]) for k in GAIN_SPACES["nonlinear"]}
+    # the recorded objective is what the gains give again, in this process
+    assert math.isclose(gain_objective("nonlinear", gains, "ideal", episodes=1),
+                        float(best["objective"]), rel_tol=1e-12)
+    assert json.loads((out / "tuned_gains.json").read_text())["budget"][
+        "trials_per_law_and_preset"] == 3
+    again = sweep_gains(["nonlinear"], ["ideal"], 3, out, episodes=1, progress=False)
+    assert again["gains"] == result["gains"]  # restored from the experiment, no new trials
+    assert np.isfinite(float(best["seconds"]))
