@@ -90,10 +90,18 @@ def tune_gains(law: str, conditions: str, trials: int, storage: Path, *, episode
     """Search ``law``'s gains for ``conditions`` with ``trials`` Optuna (TPE) trials on
     Ray Tune; the experiment lives in ``storage/<law>-<conditions>`` and resumes.
 
-    Returns one dict per trial: the gains, ``objective`` [m] and ``seconds``.
+    ``concurrent`` trials run at once (default: one per CPU of the Ray cluster;
+    left to Ray, the searcher's trials ran one at a time here).
+
+    Returns one dict per trial: the gains, ``objective`` [m], ``seconds`` (its
+    own compute) and ``start``, ``end`` (Unix times).
     """
+    import ray
     from ray import tune
     from ray.tune.search.optuna import OptunaSearch
+
+    if concurrent is None:
+        concurrent = max(1, int(ray.cluster_resources().get("CPU", 1)))
 
     space: dict[str, Any] = {
         name: (tune.loguniform(lo, hi) if log else tune.uniform(lo, hi))
