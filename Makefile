@@ -30,3 +30,4 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/sb3_vec_env_speed.py
 	$(PY) benchmarks/harness_speed.py
 	$(PY) benchmarks/csv_reference.py
+	$(PY) benchmarks/sweep_speed.py
