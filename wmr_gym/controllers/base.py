@@ -80,12 +80,17 @@ class Controller(abc.ABC):
                              "gains='tuned'")
         return cls(base.layout, base.action_map, **values)
 
-    def split(self, observation: ArrayLike) -> tuple[NDArray[np.float64], ...]:
-        """``(e1, e2, e3, v_d, omega_d)`` from observations ``(..., obs_dim)``."""
+    def observations(self, observation: ArrayLike) -> NDArray[np.float64]:
+        """Observations ``(..., obs_dim)`` as float64, checked against the layout."""
         obs = np.asarray(observation, dtype=np.float64)
         if obs.shape[-1] != self.layout.size:
             raise ValueError(f"{type(self).__name__}: observation has {obs.shape[-1]} entries, "
                              f"the layout expects {self.layout.size}")
+        return obs
+
+    def split(self, observation: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """``(e1, e2, e3, v_d, omega_d)`` from observations ``(..., obs_dim)``."""
+        obs = self.observations(observation)
         e = obs[..., self.layout.error]
         ff = self.feedforward(obs)
         return e[..., 0], e[..., 1], e[..., 2], ff[..., 0], ff[..., 1]

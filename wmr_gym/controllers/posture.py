@@ -72,10 +72,7 @@ class PostureController(Controller):
 
     def polar(self, observation: ArrayLike) -> tuple[NDArray[np.float64], ...]:
         """``(e1, e2, e3, rho, gamma, delta)`` from observations ``(..., obs_dim)``."""
-        obs = np.asarray(observation, dtype=np.float64)
-        if obs.shape[-1] != self.layout.size:
-            raise ValueError(f"{type(self).__name__}: observation has {obs.shape[-1]} entries, "
-                             f"the layout expects {self.layout.size}")
+        obs = self.observations(observation)
         e, p = obs[..., self.layout.error], obs[..., self.layout.polar]
         return e[..., 0], e[..., 1], e[..., 2], p[..., 0], p[..., 1], p[..., 2]
 

@@ -44,6 +44,18 @@ def strata(rows: Sequence[Mapping[str, Any]], policy: str, metric: str,
     return [np.asarray(v) for v in groups.values()]
 
 
+def _bootstrap(samples: Sequence[NDArray[np.float64]], statistic: Any, point: float,
+               level: float, seed: int) -> tuple[float, float, float]:
+    """``(point, low, high)``: the percentile CI of the vectorized ``statistic`` over
+    :data:`BOOTSTRAP_RESAMPLES` stratified resamples of ``samples`` (``scipy.stats.bootstrap``)."""
+    from scipy.stats import bootstrap
+
+    res = bootstrap(samples, statistic, n_resamples=BOOTSTRAP_RESAMPLES,
+                    confidence_level=level, method="percentile", vectorized=True,
+                    random_state=np.random.default_rng(seed))
+    return point, float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
 def _pooled_iqm(*samples: NDArray[np.float64], axis: int = -1) -> NDArray[np.float64]:
     return iqm(np.concatenate(samples, axis=axis), axis=axis)
 
@@ -61,16 +73,10 @@ def stratified_iqm_ci(groups: Sequence[ArrayLike], level: float = 0.95, seed: in
     seed : int
         Seed of the resampling.
     """
-    from scipy.stats import bootstrap
-
     samples = [np.asarray(g, dtype=np.float64) for g in groups]
     if not samples or any(s.size < 2 for s in samples):
         raise ValueError("groups: need at least one stratum, each with 2 values or more")
-    point = float(_pooled_iqm(*samples))
-    res = bootstrap(samples, _pooled_iqm, n_resamples=BOOTSTRAP_RESAMPLES,
-                    confidence_level=level, method="percentile", vectorized=True,
-                    random_state=np.random.default_rng(seed))
-    return point, float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return _bootstrap(samples, _pooled_iqm, float(_pooled_iqm(*samples)), level, seed)
 
 
 def _improvement(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -92,8 +98,6 @@ def probability_of_improvement(x_groups: Sequence[ArrayLike], y_groups: Sequence
     ``scipy.stats.mannwhitneyu``); ``x_groups[k]`` and ``y_groups[k]`` are the
     same scenario.
     """
-    from scipy.stats import bootstrap
-
     xs = [np.asarray(g, dtype=np.float64) for g in x_groups]
     ys = [np.asarray(g, dtype=np.float64) for g in y_groups]
     if len(xs) != len(ys) or not xs or any(a.size < 2 for a in (*xs, *ys)):
@@ -106,10 +110,7 @@ def probability_of_improvement(x_groups: Sequence[ArrayLike], y_groups: Sequence
         return np.mean([_improvement(np.moveaxis(x, axis, -1), np.moveaxis(y, axis, -1))
                         for x, y in pairs], axis=0)
 
-    res = bootstrap([*xs, *ys], statistic, n_resamples=BOOTSTRAP_RESAMPLES,
-                    confidence_level=level, method="percentile", vectorized=True,
-                    random_state=np.random.default_rng(seed))
-    return point, float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return _bootstrap([*xs, *ys], statistic, point, level, seed)
 
 
 def iqm_difference_ci(x_groups: Sequence[ArrayLike], y_groups: Sequence[ArrayLike],
@@ -117,8 +118,6 @@ def iqm_difference_ci(x_groups: Sequence[ArrayLike], y_groups: Sequence[ArrayLik
     """``IQM(x) - IQM(y)`` of the pooled values with a stratified bootstrap CI
     ``(difference, low, high)``: both policies' strata are resampled independently.
     A CI below zero says ``x`` is better (lower) beyond the resampling noise."""
-    from scipy.stats import bootstrap
-
     xs = [np.asarray(g, dtype=np.float64) for g in x_groups]
     ys = [np.asarray(g, dtype=np.float64) for g in y_groups]
     if not xs or not ys or any(a.size < 2 for a in (*xs, *ys)):
@@ -129,10 +128,7 @@ def iqm_difference_ci(x_groups: Sequence[ArrayLike], y_groups: Sequence[ArrayLik
                 - _pooled_iqm(*samples[len(xs):], axis=axis))
 
     point = float(statistic(*xs, *ys))
-    res = bootstrap([*xs, *ys], statistic, n_resamples=BOOTSTRAP_RESAMPLES,
-                    confidence_level=level, method="percentile", vectorized=True,
-                    random_state=np.random.default_rng(seed))
-    return point, float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return _bootstrap([*xs, *ys], statistic, point, level, seed)
 
 
 def performance_profile(values: ArrayLike, thresholds: ArrayLike) -> NDArray[np.float64]:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import datetime
+import functools
 import json
 import math
 import os
@@ -192,6 +193,13 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
     return result
 
 
+@functools.lru_cache(maxsize=8)
+def _read_gains(path: str, mtime_ns: int, size: int) -> dict[str, Any]:
+    """The parsed gains file, once per version of it (a report builds a law for every
+    scenario)."""
+    return json.loads(Path(path).read_text())
+
+
 def tuned_gains(law: str, conditions: str, path: Path | None = None) -> dict[str, float]:
     """The committed tuned gains of ``law`` (a :data:`~wmr_gym.controllers.BASELINES`
     name) for a conditions preset.
@@ -204,7 +212,8 @@ def tuned_gains(law: str, conditions: str, path: Path | None = None) -> dict[str
     path = path or TUNED_GAINS_FILE
     if not path.is_file():
         raise ValueError(f"gains='tuned': no tuned gains at {path}; run `wmr-gym sweep gains`")
-    data = json.loads(path.read_text())
+    stat = path.stat()
+    data = _read_gains(str(path), stat.st_mtime_ns, stat.st_size)
     try:
         return dict(data["gains"][conditions][law])
     except KeyError:

@@ -41,9 +41,6 @@ class PostureSimulator(TrackingSimulator):
     task = POSTURE
     stage = POSTURE_STAGE
 
-    def __init__(self, config: PostureConfig, num_envs: int = 1) -> None:
-        super().__init__(config, num_envs)  # type: ignore[arg-type]
-
     def _init_reference(self, n: int) -> None:
         self._horizon = 0
         self._grid = np.zeros(1)  # one sample: the goal
