@@ -35,8 +35,10 @@ POLICY_ENV_KEYS = ("observation", "action_mode", "residual_scale", "reward",
                    "max_position_error")
 
 
-def scenario_env_kwargs(factory: PolicyFactory, scenario: Scenario) -> dict[str, Any]:
-    """The env arguments of ``scenario`` plus the factory's own ``env_kwargs``.
+def scenario_env_kwargs(factory: PolicyFactory, scenario: Any,
+                        allowed: Sequence[str] = POLICY_ENV_KEYS) -> dict[str, Any]:
+    """The env arguments of ``scenario`` plus the factory's own ``env_kwargs``,
+    which may only set the options in ``allowed`` (the task's policy options).
 
     Raises
     ------
@@ -45,9 +47,9 @@ def scenario_env_kwargs(factory: PolicyFactory, scenario: Scenario) -> dict[str,
         conditions, robot, ...), which would make the comparison unfair.
     """
     extra = dict(getattr(factory, "env_kwargs", None) or {})
-    owned = sorted(set(extra) - set(POLICY_ENV_KEYS))
+    owned = sorted(set(extra) - set(allowed))
     if owned:
-        raise ValueError(f"env_kwargs: a policy may only set {list(POLICY_ENV_KEYS)}; "
+        raise ValueError(f"env_kwargs: a policy may only set {list(allowed)}; "
                          f"{owned} belong to the scenario")
     return {**scenario.env_kwargs(), **extra}
 
@@ -242,10 +244,12 @@ def run_episodes_loop(factory: PolicyFactory, scenario: Scenario, seed: int = 0
     return metrics, traces
 
 
-def run_suite(policies: Mapping[str, PolicyFactory], scenarios: Sequence[Scenario],
-              seed: int = 0, suite: str = "", progress: bool = True
-              ) -> tuple[list[dict[str, Any]], dict[tuple[str, str], Trace]]:
-    """Run every policy on every scenario.
+def run_suite(policies: Mapping[str, PolicyFactory], scenarios: Sequence[Any],
+              seed: int = 0, suite: str = "", progress: bool = True,
+              runner: Callable[..., tuple[list[dict[str, float]], list[Any]]] = run_episodes
+              ) -> tuple[list[dict[str, Any]], dict[tuple[str, str], Any]]:
+    """Run every policy on every scenario with ``runner`` (:func:`run_episodes`, or
+    :func:`~wmr_gym.evaluation.posture.run_posture_episodes` for posture scenarios).
 
     Returns
     -------
@@ -258,15 +262,13 @@ def run_suite(policies: Mapping[str, PolicyFactory], scenarios: Sequence[Scenari
     from tqdm.auto import tqdm
 
     rows: list[dict[str, Any]] = []
-    traces: dict[tuple[str, str], Trace] = {}
+    traces: dict[tuple[str, str], Any] = {}
     jobs = [(p, s) for s in scenarios for p in policies]
     for name, sc in tqdm(jobs, desc=f"suite {suite}".strip(), disable=not progress,
                          unit="run"):
-        metrics, tr = run_episodes(policies[name], sc, seed)
+        metrics, tr = runner(policies[name], sc, seed)
         traces[(name, sc.name)] = tr[0]
         for i, m in enumerate(metrics):
             rows.append({"suite": suite, "policy": name, "scenario": sc.name,
-                         "trajectory": sc.trajectory, "conditions": str(sc.conditions),
-                         "initial_error": str(sc.initial_error), "episode": i,
-                         "seed": seed + i, **m})
+                         **sc.row_fields(), "episode": i, "seed": seed + i, **m})
     return rows, traces

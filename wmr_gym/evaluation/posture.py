@@ -23,7 +23,7 @@ from wmr_gym.controllers import (
     MoveToPoseController,
     PolarRegulator,
 )
-from wmr_gym.evaluation.harness import saturated
+from wmr_gym.evaluation.harness import saturated, scenario_env_kwargs
 from wmr_gym.posture.env import UnicyclePostureVectorEnv
 from wmr_gym.posture.goals import get_goals
 from wmr_gym.robots import get_robot
@@ -115,6 +115,10 @@ class PostureScenario:
         """Keyword arguments of the posture env for this scenario."""
         return {"goals": self.goals, "conditions": self.conditions, "robot": self.robot,
                 "dt": self.dt, "duration": self.duration}
+
+    def row_fields(self) -> dict[str, str]:
+        """The columns that describe this scenario in a results table."""
+        return {"goals": str(self.goals), "conditions": str(self.conditions)}
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -228,13 +232,9 @@ def run_posture_episodes(factory: Any, scenario: PostureScenario, seed: int = 0,
     traces : list of PostureTrace
         One per episode.
     """
-    extra = dict(getattr(factory, "env_kwargs", None) or {})
-    owned = sorted(set(extra) - set(POSTURE_POLICY_ENV_KEYS))
-    if owned:
-        raise ValueError(f"env_kwargs: a posture policy may only set "
-                         f"{list(POSTURE_POLICY_ENV_KEYS)}; {owned} belong to the scenario")
     n = scenario.episodes
-    venv = UnicyclePostureVectorEnv(n, **{**scenario.env_kwargs(), **extra})
+    venv = UnicyclePostureVectorEnv(n, **scenario_env_kwargs(factory, scenario,
+                                                            POSTURE_POLICY_ENV_KEYS))
     policy = factory(venv, scenario)
     obs, info = venv.reset(seed=seed, options=options)
     steps, amap = venv.sim.n_steps, venv.action_map

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from wmr_gym.evaluation.figures import CONDITIONS_ORDER, plt, policy_styles
+from wmr_gym.evaluation.harness import run_suite
 from wmr_gym.evaluation.posture import (
     POSTURE_BASELINES,
     POSTURE_METRICS,
@@ -34,18 +35,9 @@ def run_posture_suite(policies: Mapping[str, Any], scenarios: Sequence[PostureSc
                       seed: int = 0, progress: bool = True, suite: str = "posture"
                       ) -> list[dict[str, Any]]:
     """Every policy on every posture scenario, the same seeds for all: one row per
-    (policy, scenario, episode) with the metrics of :data:`POSTURE_METRICS`."""
-    from tqdm.auto import tqdm
-
-    rows: list[dict[str, Any]] = []
-    jobs = [(p, s) for s in scenarios for p in policies]
-    for name, sc in tqdm(jobs, desc=f"suite {suite}", disable=not progress, unit="run"):
-        metrics, _ = run_posture_episodes(policies[name], sc, seed)
-        for i, m in enumerate(metrics):
-            rows.append({"suite": suite, "policy": name, "scenario": sc.name,
-                         "goals": str(sc.goals), "conditions": str(sc.conditions),
-                         "episode": i, "seed": seed + i, **m})
-    return rows
+    (policy, scenario, episode) with the metrics of :data:`POSTURE_METRICS`
+    (:func:`~wmr_gym.evaluation.harness.run_suite` with the posture runner)."""
+    return run_suite(policies, scenarios, seed, suite, progress, run_posture_episodes)[0]
 
 
 def ring_traces(policies: Mapping[str, Any], conditions: str = "ideal", seed: int = 0,

@@ -108,6 +108,11 @@ class Scenario:
                 "trajectory_kwargs": {**timing, **self.trajectory_kwargs},
                 "v_max": self.v_max, "omega_max": self.omega_max, "warn_infeasible": False}
 
+    def row_fields(self) -> dict[str, str]:
+        """The columns that describe this scenario in a results table."""
+        return {"trajectory": self.trajectory, "conditions": str(self.conditions),
+                "initial_error": str(self.initial_error)}
+
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
