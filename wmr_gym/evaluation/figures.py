@@ -16,7 +16,7 @@ from wmr_gym.evaluation.harness import Trace  # noqa: E402
 from wmr_gym.evaluation.metrics import median_ci  # noqa: E402
 
 __all__ = ["CONDITIONS_ORDER", "animation", "fig_bars", "fig_error_log", "fig_overlays",
-           "fig_robustness", "policy_styles"]
+           "fig_robustness", "legend_below", "policy_styles", "save_figure"]
 
 #: Column order of the conditions presets in figures and tables.
 CONDITIONS_ORDER = ("ideal", "realistic", "harsh")
@@ -37,12 +37,13 @@ def policy_styles(policies: Sequence[str]) -> dict[str, dict[str, Any]]:
             for k, p in enumerate(policies)}
 
 
-def _save(fig: Any, path: Path) -> None:
+def save_figure(fig: Any, path: Path) -> None:
+    """Write ``fig`` as the report's PNGs are written (90 dpi, tight) and close it."""
     fig.savefig(path, dpi=90, bbox_inches="tight")
     plt.close(fig)
 
 
-def _legend_below(fig: Any, axes: Any, ncol: int) -> None:
+def legend_below(fig: Any, axes: Any, ncol: int) -> None:
     """One legend for the figure, below the panels, where it hides no curve."""
     handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False,
@@ -70,8 +71,8 @@ def fig_overlays(traces: Traces, scenarios: Sequence[str], policies: Sequence[st
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x [m]")
     np.atleast_1d(axes)[0].set_ylabel("y [m]")
-    _legend_below(fig, axes, min(len(policies) + 3, 8))
-    _save(fig, path)
+    legend_below(fig, axes, min(len(policies) + 3, 8))
+    save_figure(fig, path)
 
 
 def fig_error_log(traces: Traces, scenario: str, policies: Sequence[str], path: Path) -> None:
@@ -85,8 +86,8 @@ def fig_error_log(traces: Traces, scenario: str, policies: Sequence[str], path: 
     ax.set_xlabel("t [s]")
     ax.set_ylabel("position error [m]")
     ax.set_title(f"{scenario} (episode 0)", fontsize=9)
-    _legend_below(fig, ax, min(len(policies), 6))
-    _save(fig, path)
+    legend_below(fig, ax, min(len(policies), 6))
+    save_figure(fig, path)
 
 
 def fig_bars(rows: Rows, policies: Sequence[str], path: Path) -> None:
@@ -111,8 +112,8 @@ def fig_bars(rows: Rows, policies: Sequence[str], path: Path) -> None:
     ax.set_yscale("log")
     ax.set_ylabel("median position RMSE [m]\n(95% bootstrap CI)")
     ax.grid(axis="y", which="both", color="0.93")
-    _legend_below(fig, ax, min(len(policies), 6))
-    _save(fig, path)
+    legend_below(fig, ax, min(len(policies), 6))
+    save_figure(fig, path)
 
 
 def fig_robustness(rows: Rows, policies: Sequence[str], path: Path,
@@ -135,8 +136,8 @@ def fig_robustness(rows: Rows, policies: Sequence[str], path: Path,
         ax.set_xlabel(axes_of[names[0]][1], fontsize=8)
         ax.grid(which="both", color="0.93")
     np.atleast_1d(axes)[0].set_ylabel("median position RMSE [m]")
-    _legend_below(fig, axes, min(len(policies), 8))
-    _save(fig, path)
+    legend_below(fig, axes, min(len(policies), 8))
+    save_figure(fig, path)
 
 
 def animation(path: Path, policy: Any, env_kwargs: Mapping[str, Any] | None = None,

@@ -10,7 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from wmr_gym.evaluation.figures import CONDITIONS_ORDER, plt, policy_styles
+from wmr_gym.evaluation.figures import (
+    CONDITIONS_ORDER,
+    legend_below,
+    plt,
+    policy_styles,
+    save_figure,
+)
 from wmr_gym.evaluation.harness import run_suite
 from wmr_gym.evaluation.posture import (
     POSTURE_BASELINES,
@@ -128,8 +134,7 @@ def fig_ring(traces: Mapping[str, list[PostureTrace]], path: Path, title: str) -
         ax.axis("off")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=90, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def fig_goal_error(traces: Mapping[str, list[PostureTrace]], path: Path, title: str) -> None:
@@ -157,12 +162,8 @@ def fig_goal_error(traces: Mapping[str, list[PostureTrace]], path: Path, title: 
     axes[1].axhline(0.02, color="0.5", lw=0.8, ls=":")
     axes[2].axhline(0.05, color="0.5", lw=0.8, ls=":")
     fig.suptitle(title, fontsize=10)
-    handles, names = axes[0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="lower center", ncol=min(len(names), 6), fontsize=8,
-               frameon=False, bbox_to_anchor=(0.5, -0.04))
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
-    fig.savefig(path, dpi=90, bbox_inches="tight")
-    plt.close(fig)
+    legend_below(fig, axes, min(len(traces), 6))
+    save_figure(fig, path)
 
 
 def posture_section(folder: Path, rows: Rows, policies: Mapping[str, Any],

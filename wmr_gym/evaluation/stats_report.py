@@ -10,7 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from wmr_gym.evaluation.figures import CONDITIONS_ORDER, plt, policy_styles
+from wmr_gym.evaluation.figures import (
+    CONDITIONS_ORDER,
+    legend_below,
+    plt,
+    policy_styles,
+    save_figure,
+)
 from wmr_gym.evaluation.statistics import (
     iqm_difference_ci,
     normalized_scores,
@@ -79,12 +85,8 @@ def fig_profiles(rows: Rows, policies: Sequence[str], path: Path,
         ax.set_xlabel("position RMSE threshold τ [m]")
         ax.grid(which="both", color="0.93")
     axes[0].set_ylabel("fraction of episodes\nwith RMSE ≤ τ")
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(policies), 7), fontsize=8,
-               frameon=False, bbox_to_anchor=(0.5, -0.05))
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
-    fig.savefig(path, dpi=90, bbox_inches="tight")
-    plt.close(fig)
+    legend_below(fig, axes, min(len(policies), 7))
+    save_figure(fig, path)
 
 
 def statistics_section(folder: Path, rows: Rows, policies: Sequence[str],
