@@ -24,7 +24,18 @@ from wmr_gym.front import (
 from wmr_gym.observation import ObservationLayout
 from wmr_gym.simulator import TrackingSimulator
 
-__all__ = ["UnicycleEnv", "UnicycleTrackingEnv"]
+__all__ = ["TrackingTask", "UnicycleEnv", "UnicycleTrackingEnv"]
+
+
+class TrackingTask:
+    """What the tracking envs (single and vector) tell the shared env classes:
+    options, reset options, configuration, simulator and observation space."""
+
+    env_options = ENV_OPTIONS
+    reset_options = RESET_OPTIONS
+    config_factory = staticmethod(make_config)
+    simulator_class = TrackingSimulator
+    observation_space_of = staticmethod(observation_space)
 
 
 class UnicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -36,12 +47,13 @@ class UnicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
 
     #: The task's env options and ``reset`` options, configuration, simulator and
-    #: observation space (set by each task's env).
-    env_options: tuple[str, ...] = ENV_OPTIONS
-    reset_options: tuple[str, ...] = RESET_OPTIONS
-    config_factory: Callable[..., Any] = staticmethod(make_config)
-    simulator_class: type[TrackingSimulator] = TrackingSimulator
-    observation_space_of: Callable[[Any], Any] = staticmethod(observation_space)
+    #: observation space: set by the task's mixin (:class:`TrackingTask`,
+    #: ``wmr_gym.posture.env._PostureTask``), which its single and vector env share.
+    env_options: tuple[str, ...]
+    reset_options: tuple[str, ...]
+    config_factory: Callable[..., Any]
+    simulator_class: type[TrackingSimulator]
+    observation_space_of: Callable[[Any], Any]
 
     def __init__(self, render_mode: str | None = None, **options: Any) -> None:
         check_env_options(type(self).__name__, options, self.env_options)
@@ -149,7 +161,7 @@ class UnicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._renderer = None
 
 
-class UnicycleTrackingEnv(UnicycleEnv):
+class UnicycleTrackingEnv(TrackingTask, UnicycleEnv):
     r"""Track a reference trajectory with a kinematic unicycle.
 
     ## Description

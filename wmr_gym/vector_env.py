@@ -15,15 +15,12 @@ from numpy.typing import ArrayLike, NDArray
 from wmr_gym._jit import jit
 from wmr_gym._random import GeneratorBank
 from wmr_gym.actions import ActionMap
-from wmr_gym.config import make_config
+from wmr_gym.env import TrackingTask
 from wmr_gym.front import (
-    ENV_OPTIONS,
-    RESET_OPTIONS,
     action_space,
     check_action,
     check_env_options,
     check_seed,
-    observation_space,
     parse_pose_options,
 )
 from wmr_gym.observation import ObservationLayout
@@ -55,12 +52,13 @@ class UnicycleVectorEnv(VectorEnv):
                 "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     #: The task's env options and ``reset`` options, configuration, simulator and
-    #: observation space (set by each task's vector env, as in its single env).
-    env_options: tuple[str, ...] = ENV_OPTIONS
-    reset_options: tuple[str, ...] = RESET_OPTIONS
-    config_factory: Callable[..., Any] = staticmethod(make_config)
-    simulator_class: type[TrackingSimulator] = TrackingSimulator
-    observation_space_of: Callable[[Any], Any] = staticmethod(observation_space)
+    #: observation space: set by the task's mixin, the same as its single env's
+    #: (:class:`~wmr_gym.env.TrackingTask`, ``wmr_gym.posture.env._PostureTask``).
+    env_options: tuple[str, ...]
+    reset_options: tuple[str, ...]
+    config_factory: Callable[..., Any]
+    simulator_class: type[TrackingSimulator]
+    observation_space_of: Callable[[Any], Any]
 
     def __init__(self, num_envs: int = 1, autoreset_mode: AutoresetMode | str =
                  AutoresetMode.NEXT_STEP, render_mode: str | None = None,
@@ -202,7 +200,7 @@ class UnicycleVectorEnv(VectorEnv):
         self._renderer = None
 
 
-class UnicycleTrackingVectorEnv(UnicycleVectorEnv):
+class UnicycleTrackingVectorEnv(TrackingTask, UnicycleVectorEnv):
     """``num_envs`` copies of :class:`~wmr_gym.env.UnicycleTrackingEnv`, batched.
 
     It runs the same :class:`~wmr_gym.simulator.TrackingSimulator` kernel as
