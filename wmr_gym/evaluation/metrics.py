@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["METRICS", "episode_metrics", "median_ci"]
+__all__ = ["METRICS", "episode_metrics", "grid", "median_ci"]
 
 #: Metric names, units in brackets.
 METRICS = {
@@ -82,3 +84,16 @@ def median_ci(values: Sequence[float], n_boot: int = 1000, level: float = 0.95,
     with np.errstate(invalid="ignore"):  # inf entries (never converged) are fine
         lo, hi = np.quantile(boots, [(1 - level) / 2, (1 + level) / 2], method="nearest")
     return float(np.median(x)), float(lo), float(hi)
+
+
+def grid(rows: Sequence[Mapping[str, Any]], row_key: str, col_key: str, metric: str
+          ) -> tuple[dict[tuple[Any, Any], list[float]], list[Any], list[Any], list[str]]:
+    """Cells ``(row, col) -> values`` of a tidy results table, the row and column
+    keys in first-seen order, and the Markdown header of a table of them."""
+    cells: dict[tuple[Any, Any], list[float]] = defaultdict(list)
+    for r in rows:
+        cells[(r[row_key], r[col_key])].append(r[metric])
+    rks = list(dict.fromkeys(r[row_key] for r in rows))
+    cks = list(dict.fromkeys(r[col_key] for r in rows))
+    header = ["| " + row_key + " | " + " | ".join(cks) + " |", "|---" * (len(cks) + 1) + "|"]
+    return cells, rks, cks, header

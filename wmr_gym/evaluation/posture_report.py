@@ -18,6 +18,7 @@ from wmr_gym.evaluation.figures import (
     save_figure,
 )
 from wmr_gym.evaluation.harness import run_suite
+from wmr_gym.evaluation.metrics import grid
 from wmr_gym.evaluation.posture import (
     POSTURE_BASELINES,
     POSTURE_METRICS,
@@ -55,19 +56,9 @@ def ring_traces(policies: Mapping[str, Any], conditions: str = "ideal", seed: in
     return {name: run_posture_episodes(f, sc, seed, options)[1] for name, f in policies.items()}
 
 
-def _cells(rows: Rows, metric: str, policies: Sequence[str], key: str = "conditions",
-           columns: Sequence[str] = CONDITIONS_ORDER) -> dict[tuple[str, str], list[float]]:
-    cells: dict[tuple[str, str], list[float]] = {(p, c): [] for p in policies for c in columns}
-    for r in rows:
-        if (r["policy"], r[key]) in cells:
-            cells[(r["policy"], r[key])].append(float(r[metric]))
-    return cells
-
-
-def _table(rows: Rows, metric: str, policies: Sequence[str], fmt: Any, key: str = "conditions",
-           columns: Sequence[str] = CONDITIONS_ORDER) -> list[str]:
-    cells = _cells(rows, metric, policies, key, columns)
-    lines = ["| policy | " + " | ".join(columns) + " |", "|---" * (len(columns) + 1) + "|"]
+def _table(rows: Rows, metric: str, fmt: Any, key: str = "conditions") -> list[str]:
+    """A Markdown table of ``fmt(values)`` per policy and ``key``."""
+    cells, policies, columns, lines = grid(rows, "policy", key, metric)
     for p in policies:
         lines.append(f"| {p} | " + " | ".join(fmt(cells[(p, c)]) for c in columns) + " |")
     return lines
@@ -186,22 +177,21 @@ def posture_section(folder: Path, rows: Rows, policies: Mapping[str, Any],
           f"({', '.join(n for n in names if n not in laws and n not in agents)}) run with "
           "v_d = omega_d = 0: the caveat that motivates the posture laws. Results: "
           "`posture_results.csv`.", "",
-          "### Success rate", "", *_table(rows, "success", names, _percent), "",
+          "### Success rate", "", *_table(rows, "success", _percent), "",
           "### Median time to success [s] (successful episodes)", "",
-          *_table(rows, "time_to_success", names, _median_finite), "",
+          *_table(rows, "time_to_success", _median_finite), "",
           "### Direction reversals (cusps) per episode, mean", "",
-          *_table(rows, "reversals", names, lambda v: f"{np.mean(v):.2f}" if v else "—"), "",
+          *_table(rows, "reversals", lambda v: f"{np.mean(v):.2f}" if v else "—"), "",
           "### Median final position error [m] / heading error [rad]", ""]
-    pos = _cells(rows, "final_position_error", names)
-    head = _cells(rows, "final_heading_error", names)
-    md += ["| policy | " + " | ".join(CONDITIONS_ORDER) + " |",
-           "|---" * (len(CONDITIONS_ORDER) + 1) + "|"]
-    for p in names:
+    pos, order, columns, header = grid(rows, "policy", "conditions", "final_position_error")
+    head = grid(rows, "policy", "conditions", "final_heading_error")[0]
+    md += header
+    for p in order:
         md.append(f"| {p} | " + " | ".join(
             f"{np.median(pos[(p, c)]):.3g} / {np.median(head[(p, c)]):.3g}"
-            for c in CONDITIONS_ORDER) + " |")
+            for c in columns) + " |")
     md += ["", "### Success rate by goal distribution (all conditions)", "",
-           *_table(rows, "success", names, _percent, key="goals", columns=goals), "",
+           *_table(rows, "success", _percent, key="goals"), "",
            "### Other metrics (median over the suite)", "",
            "| policy | " + " | ".join(f"{m} [{u}]" for m, u in POSTURE_METRICS.items()
                                       if m not in ("success", "time_to_success")) + " |",

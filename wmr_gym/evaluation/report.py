@@ -13,7 +13,6 @@ import json
 import os
 import platform
 import time
-from collections import defaultdict
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -38,7 +37,7 @@ from wmr_gym.evaluation.harness import (
     is_law,
     run_suite,
 )
-from wmr_gym.evaluation.metrics import METRICS, median_ci
+from wmr_gym.evaluation.metrics import METRICS, grid, median_ci
 from wmr_gym.evaluation.posture import POSTURE_BASELINES, posture_baseline_factories
 from wmr_gym.evaluation.posture_report import posture_section, run_posture_suite
 from wmr_gym.evaluation.scenarios import Scenario, get_suite
@@ -60,22 +59,10 @@ REPORT_KIND = "report"
 Rows = Sequence[Mapping[str, Any]]
 
 
-def _grid(rows: Rows, row_key: str, col_key: str, metric: str
-          ) -> tuple[dict[tuple[Any, Any], list[float]], list[Any], list[Any], list[str]]:
-    """Cells ``(row, col) -> values``, keys in first-seen order, and the Markdown header."""
-    cells: dict[tuple[Any, Any], list[float]] = defaultdict(list)
-    for r in rows:
-        cells[(r[row_key], r[col_key])].append(r[metric])
-    rks = list(dict.fromkeys(r[row_key] for r in rows))
-    cks = list(dict.fromkeys(r[col_key] for r in rows))
-    header = ["| " + row_key + " | " + " | ".join(cks) + " |", "|---" * (len(cks) + 1) + "|"]
-    return cells, rks, cks, header
-
-
 def table(rows: Rows, row_key: str, col_key: str, metric: str, fmt: str = "{:.3f}",
           ci: bool = True) -> str:
     """Markdown table of medians (with 95% bootstrap CI) of ``metric``."""
-    cells, rks, cks, lines = _grid(rows, row_key, col_key, metric)
+    cells, rks, cks, lines = grid(rows, row_key, col_key, metric)
     for rk in rks:
         vals = []
         for ck in cks:
@@ -87,7 +74,7 @@ def table(rows: Rows, row_key: str, col_key: str, metric: str, fmt: str = "{:.3f
 
 def mean_table(rows: Rows, row_key: str, col_key: str, metric: str) -> str:
     """Markdown table of means of a 0/1 metric, as percentages."""
-    cells, rks, cks, lines = _grid(rows, row_key, col_key, metric)
+    cells, rks, cks, lines = grid(rows, row_key, col_key, metric)
     for rk in rks:
         lines.append(f"| {rk} | " + " | ".join(f"{100 * np.mean(cells[(rk, ck)]):.0f}%"
                                                 for ck in cks) + " |")
