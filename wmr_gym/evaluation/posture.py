@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wmr_gym._validation import check_integer, check_positive, require
+from wmr_gym._validation import require
 from wmr_gym.conditions import get_conditions
 from wmr_gym.controllers import (
     BASELINES,
@@ -24,6 +24,7 @@ from wmr_gym.controllers import (
     PolarRegulator,
 )
 from wmr_gym.evaluation.harness import saturated, scenario_env_kwargs
+from wmr_gym.evaluation.scenarios import check_scenario
 from wmr_gym.posture.env import UnicyclePostureVectorEnv
 from wmr_gym.posture.goals import get_goals
 from wmr_gym.robots import get_robot
@@ -93,19 +94,8 @@ class PostureScenario:
     gains: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        require(isinstance(self.name, str) and bool(self.name), "PostureScenario", "name",
-                f"must be a non-empty string, got {self.name!r}")
-        check_integer("PostureScenario", "episodes", self.episodes, 1, 1 << 20)
-        check_positive("PostureScenario", "duration", self.duration)
-        check_positive("PostureScenario", "dt", self.dt)
-        for field, resolve in (("goals", get_goals), ("conditions", get_conditions),
-                               ("robot", get_robot)):
-            try:
-                resolve(getattr(self, field))
-            except ValueError as exc:
-                raise ValueError(f"PostureScenario.{field}: {exc}") from None
-        require(isinstance(self.gains, Mapping), "PostureScenario", "gains",
-                f"must be a dict of policy name to gains, got {type(self.gains).__name__}")
+        check_scenario(self, (("goals", get_goals), ("conditions", get_conditions),
+                              ("robot", get_robot)))
         known = {*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS}
         for policy in self.gains:
             require(policy in known, "PostureScenario", "gains",

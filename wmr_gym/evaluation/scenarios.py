@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from wmr_gym._validation import check_integer, check_positive, from_mapping, require
@@ -12,8 +12,28 @@ from wmr_gym.conditions import get_conditions, get_initial_error
 from wmr_gym.config import FAMILIES
 from wmr_gym.robots import get_robot
 
-__all__ = ["Scenario", "SUITES", "ROBUSTNESS_AXES", "SELECTION_FAMILIES", "get_suite",
+__all__ = ["Scenario", "SUITES", "ROBUSTNESS_AXES", "SELECTION_FAMILIES", "check_scenario",
+           "get_suite",
            "robustness_axis", "scenario_from_dict", "selection_scenarios"]
+
+
+def check_scenario(sc: Any, resolvers: tuple[tuple[str, Callable[[Any], Any]], ...]) -> None:
+    """The checks every scenario class shares: a name, the episodes, duration and
+    ``dt``, the preset fields (each resolved by its resolver) and ``gains`` a
+    mapping. Errors name the class and the field."""
+    owner = type(sc).__name__
+    require(isinstance(sc.name, str) and bool(sc.name), owner, "name",
+            f"must be a non-empty string, got {sc.name!r}")
+    check_integer(owner, "episodes", sc.episodes, 1, 1 << 20)
+    check_positive(owner, "duration", sc.duration)
+    check_positive(owner, "dt", sc.dt)
+    for field, resolve in resolvers:
+        try:
+            resolve(getattr(sc, field))
+        except ValueError as exc:
+            raise ValueError(f"{owner}.{field}: {exc}") from None
+    require(isinstance(sc.gains, Mapping), owner, "gains",
+            f"must be a dict of policy name to gains, got {type(sc.gains).__name__}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,27 +84,16 @@ class Scenario:
 
     def __post_init__(self) -> None:
         # everything a suite run would fail on later is checked here, at construction
-        require(isinstance(self.name, str) and bool(self.name), "Scenario", "name",
-                f"must be a non-empty string, got {self.name!r}")
+        check_scenario(self, (("conditions", get_conditions),
+                              ("initial_error", get_initial_error), ("robot", get_robot)))
         require(isinstance(self.trajectory, str) and self.trajectory in FAMILIES, "Scenario",
                 "trajectory", f"unknown family {self.trajectory!r}; choose from "
                 f"{sorted(FAMILIES)}")
-        check_integer("Scenario", "episodes", self.episodes, 1, 1 << 20)
-        check_positive("Scenario", "duration", self.duration)
-        check_positive("Scenario", "dt", self.dt)
         for field in ("v_max", "omega_max"):
             if getattr(self, field) is not None:
                 check_positive("Scenario", field, getattr(self, field))
-        for field, resolve in (("conditions", get_conditions),
-                               ("initial_error", get_initial_error), ("robot", get_robot)):
-            try:
-                resolve(getattr(self, field))
-            except ValueError as exc:
-                raise ValueError(f"Scenario.{field}: {exc}") from None
         require(isinstance(self.trajectory_kwargs, Mapping), "Scenario", "trajectory_kwargs",
                 f"must be a dict, got {type(self.trajectory_kwargs).__name__}")
-        require(isinstance(self.gains, Mapping), "Scenario", "gains",
-                f"must be a dict of policy name to gains, got {type(self.gains).__name__}")
         from wmr_gym.controllers import BASELINES  # the controllers import the env, not this
 
         for policy, gains in self.gains.items():
