@@ -12,7 +12,7 @@ from wmr_gym.controllers import (
     NonlinearController,
     PolarRegulator,
 )
-from wmr_gym.controllers.posture import wrap
+from wmr_gym.kinematics import wrap_angle
 from wmr_gym.posture import UnicyclePostureVectorEnv, polar_coordinates, relative_pose
 
 N = 16
@@ -113,7 +113,7 @@ def test_polar_law_is_finite_at_zero_bearing():
     obs, _ = env.reset(seed=0, options={"initial_pose": (0, 0, 0), "goal_pose": (1.0, 0, 0.4)})
     law = PolarRegulator.for_env(env, k1=0.7, k2=3.0, k3=2.0)
     v, w = law.command(obs)[0]
-    delta = wrap(0.0 - 0.4)
+    delta = wrap_angle(0.0 - 0.4)
     assert v == pytest.approx(0.7) and w == pytest.approx(0.7 * 2.0 * delta, rel=1e-6)
 
 
@@ -156,4 +156,4 @@ def test_relative_pose_is_the_goal_error():
     env = UnicyclePostureVectorEnv(1, conditions="ideal")
     _, info = env.reset(seed=0, options={"initial_pose": start, "goal_pose": goal})
     np.testing.assert_allclose(info["error"][0, :2], rel[:2], atol=1e-12)
-    assert info["error"][0, 2] == pytest.approx(float(wrap(rel[2])))
+    assert info["error"][0, 2] == pytest.approx(float(wrap_angle(rel[2])))

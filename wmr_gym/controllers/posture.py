@@ -22,15 +22,9 @@ from numpy.typing import ArrayLike, NDArray
 from wmr_gym.actions import ActionMap
 from wmr_gym.controllers.base import Controller
 from wmr_gym.controllers.laws import sinc
+from wmr_gym.kinematics import wrap_angle
 
-__all__ = ["PostureController", "CartesianRegulator", "PolarRegulator", "MoveToPoseController",
-           "wrap"]
-
-
-def wrap(angle: ArrayLike) -> NDArray[np.float64]:
-    """Angles wrapped into ``(-pi, pi]`` [rad]."""
-    a = np.mod(np.asarray(angle, dtype=np.float64) + np.pi, 2 * np.pi) - np.pi
-    return np.where(a == -np.pi, np.pi, a)
+__all__ = ["PostureController", "CartesianRegulator", "PolarRegulator", "MoveToPoseController"]
 
 
 def _positive(owner: str, **values: float) -> None:
@@ -179,8 +173,8 @@ class PolarRegulator(PostureController):
 
     def law(self, e1, e2, e3, rho, gamma, delta):  # noqa: D102
         back = np.abs(gamma) > np.pi / 2 if self.both_directions else np.zeros_like(gamma, bool)
-        g = np.where(back, wrap(gamma + np.pi), gamma)
-        d = np.where(back, wrap(delta + np.pi), delta)
+        g = np.where(back, wrap_angle(gamma + np.pi), gamma)
+        d = np.where(back, wrap_angle(delta + np.pi), delta)
         v = self.k1 * rho * np.cos(g)
         w = self.k2 * g + self.k1 * np.cos(g) * sinc(g) * (g + self.k3 * d)
         return np.where(back, -v, v), w
@@ -222,8 +216,8 @@ class MoveToPoseController(PostureController):
 
     def law(self, e1, e2, e3, rho, gamma, delta):  # noqa: D102
         back = np.abs(gamma) > np.pi / 2
-        alpha = np.where(back, wrap(gamma + np.pi), gamma)
-        beta = wrap(e3 - alpha)
+        alpha = np.where(back, wrap_angle(gamma + np.pi), gamma)
+        beta = wrap_angle(e3 - alpha)
         v = self.k_rho * rho
         return np.where(back, -v, v), self.k_alpha * alpha - self.k_beta * beta
 

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym._jit import borrowing_jit, jit
 from wmr_gym._kernel import TaskStage, measure, observe_error
-from wmr_gym.kinematics import wrap_angle_scalar
+from wmr_gym.kinematics import wrap_angle, wrap_angle_scalar
 from wmr_gym.state import O, P, S, TaskSpec
 
 __all__ = ["POSTURE", "POSTURE_STAGE", "POSTURE_TERMS", "polar_coordinates",
@@ -52,10 +52,9 @@ def polar_coordinates(error: ArrayLike) -> NDArray[np.float64]:
     """Polar coordinates ``(..., 3)`` = ``(rho, gamma, delta)`` of goal errors
     ``(..., 3)`` = ``(e1, e2, e3)`` (docs/math.md, posture regulation)."""
     e = np.asarray(error, dtype=np.float64)
-    rho = np.hypot(e[..., 0], e[..., 1])
     gamma = np.arctan2(e[..., 1], e[..., 0])
-    delta = np.mod(gamma - e[..., 2] + np.pi, 2 * np.pi) - np.pi
-    return np.stack([rho, gamma, np.where(delta == -np.pi, np.pi, delta)], axis=-1)
+    return np.stack([np.hypot(e[..., 0], e[..., 1]), gamma, wrap_angle(gamma - e[..., 2])],
+                    axis=-1)
 
 
 @borrowing_jit(inline="always")
