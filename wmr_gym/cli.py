@@ -7,6 +7,8 @@
     wmr-gym leaderboard [REPORT_DIR ...] [--out LEADERBOARD.md]
     wmr-gym bench     [--mode quiet|contended|both] [--rounds N] [--seconds S]
     wmr-gym sweep gains [--laws ...] [--conditions ...] [--trials N] [--address ADDR]
+    wmr-gym sweep seeds [--runs ppo:5 sac:3 td3:3] [--minutes 20] [--runs-dir DIR] ...
+    wmr-gym sweep hparams [--algo ppo] [--trials N] [--minutes M] ...
 
 ``wmr-gym COMMAND --help`` explains every option with its unit and default.
 Errors are one line naming the bad option, before any work starts (exit
@@ -159,28 +161,46 @@ def build_parser() -> argparse.ArgumentParser:
                     help="rows of the vector envs (default 4096)")
     be.add_argument("--mode", choices=["quiet", "contended", "both"], default="both",
                     help="quiet machine, one core busy, or both in one run (default)")
-    sw = sub.add_parser("sweep", help="sweeps on Ray: tune the laws' gains",
-                        description="Tune the analytical laws' gains on Ray Tune with an "
-                        "Optuna search: the same number of trials for every law and preset, "
-                        "on the agents' model-selection scenarios with seeds disjoint from the "
-                        "report's. Starts a local Ray instance, or joins a cluster with "
-                        "--address; an interrupted sweep resumes from --out. Needs the ray "
-                        "extra.")
-    sw.add_argument("what", choices=["gains"], help="what to sweep")
+    sw = sub.add_parser("sweep", help="sweeps on Ray: gains, training seeds, hyperparameters",
+                        description="Sweeps on Ray Tune, one trial per core. gains: tune the "
+                        "analytical laws' gains (Optuna), the same number of trials for every "
+                        "law and preset, on the agents' model-selection scenarios with seeds "
+                        "disjoint from the report's. seeds: train each --runs algorithm over its "
+                        "seeds. hparams: an Optuna search of one algorithm's hyperparameters. "
+                        "Starts a local Ray instance, or joins a cluster with --address; an "
+                        "interrupted sweep resumes from --out. Needs the ray extra.")
+    sw.add_argument("what", choices=["gains", "seeds", "hparams"], help="what to sweep")
     sw.add_argument("--laws", nargs="+", default=["linearized", "nonlinear", "point_b",
                                                   "kanayama"], metavar="LAW",
-                    help="laws to tune (default: the four feedback laws)")
-    sw.add_argument("--conditions", nargs="+", default=["ideal", "realistic", "harsh"],
-                    metavar="PRESET", help="conditions presets (default: all three)")
+                    help="gains: laws to tune (default: the four feedback laws)")
+    sw.add_argument("--conditions", nargs="+", metavar="PRESET",
+                    help="gains: presets to tune for (default: all three); seeds, hparams: "
+                    "the training preset(s), several a mixture (default: the file's)")
     sw.add_argument("--trials", type=int, default=40, metavar="N",
-                    help="Optuna trials per law and preset, the same for all (default 40)")
+                    help="gains: Optuna trials per law and preset, the same for all (default "
+                    "40); hparams: training runs (default 40)")
     sw.add_argument("--episodes", type=int, default=8, metavar="N",
-                    help="episodes per selection scenario and trial (default 8)")
+                    help="gains: episodes per selection scenario and trial (default 8)")
+    sw.add_argument("--runs", nargs="+", default=["ppo:5", "sac:3", "td3:3"],
+                    metavar="ALGO:N", help="seeds: seeds per algorithm, from --first-seed "
+                    "(default ppo:5 sac:3 td3:3)")
+    sw.add_argument("--first-seed", type=int, default=0, metavar="S",
+                    help="seeds: the first training seed (default 0)")
+    sw.add_argument("--algo", choices=ALGORITHMS, default="ppo",
+                    help="hparams: the algorithm to search (default ppo)")
+    sw.add_argument("--minutes", nargs="+", default=["20"], metavar="[ALGO:]M",
+                    help="seeds, hparams: wall-clock budget per run [min], one for all or per "
+                    "algorithm, e.g. 20 or ppo:20 sac:12 (default 20)")
+    sw.add_argument("--conf-dir", type=Path, default=Path("agents") / "hyperparams",
+                    metavar="DIR", help="seeds, hparams: the ALGO.yml hyperparameter files "
+                    "(default agents/hyperparams)")
+    sw.add_argument("--runs-dir", type=Path, metavar="DIR",
+                    help="seeds, hparams: parent of the run directories (default DIR/runs)")
     sw.add_argument("--out", type=Path, default=Path("wmr-gym-sweep"), metavar="DIR",
-                    help="folder of the trials table and the Ray experiments "
+                    help="folder of the sweep's table and its Ray experiments "
                     "(default wmr-gym-sweep)")
     sw.add_argument("--gains-file", type=Path, metavar="FILE",
-                    help="where the tuned gains go (default DIR/tuned_gains.json; the "
+                    help="gains: where the tuned gains go (default DIR/tuned_gains.json; the "
                     "committed ones are wmr_gym/data/tuned_gains.json)")
     sw.add_argument("--address", metavar="ADDR", help="join this Ray cluster "
                     "(e.g. auto or ray://head:10001) instead of starting a local one")
@@ -289,7 +309,7 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         import torch
         import yaml
 
-        from wmr_gym.sb3.hyperparams import parse_hyperparams, read_hyperparams
+        from wmr_gym.sb3.hyperparams import override_entry, read_hyperparams
         from wmr_gym.sb3.training import check_run_dir, train
     except ImportError as exc:
         parser.error(f"train needs the rl extra (pip install 'wmr-gym[rl]'): {exc}")
@@ -309,26 +329,17 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         if args.env and args.task != "tracking":
             raise ValueError("--env and --task: give one of them")
         spec = read_hyperparams(conf, env_id)
-        entry = dict(spec.raw)
+        overrides = {}
         for item in args.hyperparams:
             key, sep, value = item.partition(":")
             if not sep:
                 raise ValueError(f"--hyperparams: expected KEY:VALUE, got {item!r}")
-            entry[key] = yaml.safe_load(value)
-        env_kwargs = dict(entry.get("env_kwargs") or {})
-        if args.action_mode:
-            if env_id == POSTURE_ENV_ID:
-                raise ValueError("--action-mode: the posture task's actions are absolute")
-            env_kwargs["action_mode"] = args.action_mode
-        if args.conditions:
-            env_kwargs["conditions"] = (args.conditions[0] if len(args.conditions) == 1
-                                        else list(args.conditions))
-        entry["env_kwargs"] = env_kwargs
-        if args.n_timesteps:
-            entry["n_timesteps"] = args.n_timesteps
-        if args.n_envs:
-            entry["n_envs"] = args.n_envs
-        spec = parse_hyperparams(entry)
+            overrides[key] = yaml.safe_load(value)
+        if args.action_mode and env_id == POSTURE_ENV_ID:
+            raise ValueError("--action-mode: the posture task's actions are absolute")
+        spec = override_entry(spec.raw, overrides, action_mode=args.action_mode,
+                              conditions=args.conditions, n_timesteps=args.n_timesteps or None,
+                              n_envs=args.n_envs or None)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
     torch.set_num_threads(args.threads)
@@ -441,30 +452,93 @@ def main(argv: Sequence[str] | None = None, prog: str = "wmr-gym",
     if args.command == "leaderboard":
         return _leaderboard(args, sub)
     if args.command == "sweep":
-        return _sweep(args, sub)
+        return _sweep(args, sub, shown, prog)
     return _bench(args, sub)
 
 
-def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
+           prog: str) -> int:
     try:
         import ray  # noqa: F401
         import ray.tune  # noqa: F401
     except ImportError as exc:
         parser.error(f"sweep needs the ray extra (pip install 'wmr-gym[ray]'): {exc}")
     from wmr_gym.conditions import CONDITIONS
+
+    bad = sorted(set(args.conditions or ()) - set(CONDITIONS))
+    if bad:
+        parser.error(f"--conditions: unknown preset(s) {bad}; choose from {sorted(CONDITIONS)}")
+    if args.out.exists() and not args.out.is_dir():
+        parser.error(f"--out: {args.out} is a file")
+    if args.what == "gains":
+        return _sweep_gains(args, parser)
+    try:
+        from wmr_gym.sb3.agent import ALGORITHMS
+        from wmr_gym.sb3.sweeps import sweep_hyperparams, sweep_seeds
+    except ImportError as exc:
+        parser.error(f"sweep {args.what} needs the rl extra too: {exc}")
+    runs_dir = args.runs_dir or args.out / "runs"
+    try:
+        runs = {}
+        for item in args.runs:
+            algo, sep, count = item.partition(":")
+            if algo not in ALGORITHMS or not sep or not count.isdigit() or int(count) < 1:
+                raise ValueError(f"--runs: expected ALGO:N with ALGO in {ALGORITHMS} and N >= 1, "
+                                 f"got {item!r}")
+            runs[algo] = range(args.first_seed, args.first_seed + int(count))
+        minutes = _per_algo(args.minutes, list(runs) if args.what == "seeds" else [args.algo])
+        conf = {a: args.conf_dir / f"{a}.yml" for a in ALGORITHMS}
+        if args.what == "seeds":
+            rows = sweep_seeds(runs, minutes, conf, runs_dir, args.out,
+                               conditions=args.conditions, address=args.address,
+                               command=_command_line(argv, prog))
+        else:
+            if args.trials < 1:
+                raise ValueError(f"--trials: must be >= 1, got {args.trials}")
+            rows = sweep_hyperparams(args.algo, args.trials, minutes[args.algo],
+                                     conf[args.algo], runs_dir, args.out, seed=args.first_seed,
+                                     conditions=args.conditions, address=args.address)
+    except ValueError as exc:
+        parser.error(str(exc))
+    table = args.out / ("seeds.csv" if args.what == "seeds" else f"hparams-{args.algo}.csv")
+    for row in rows:
+        print(f"{row['algo']:4s} seed {row['seed']}: best held-out score "
+              f"{row['best_held_out_score']} after {row['trained_timesteps']} steps "
+              f"({row['status']}) in {row['run']}")
+    print(f"{len(rows)} runs; table in {table}")
+    return 0
+
+
+def _per_algo(items: Sequence[str], algos: Sequence[str]) -> dict[str, float]:
+    """``["20"]`` or ``["ppo:20", "sac:12"]`` as minutes per algorithm."""
+    out: dict[str, float] = {}
+    for item in items:
+        algo, sep, value = item.rpartition(":")
+        try:
+            minutes = float(value)
+        except ValueError:
+            minutes = float("nan")
+        if not minutes > 0 or (sep and algo not in algos):
+            raise ValueError(f"--minutes: expected M > 0 or ALGO:M for ALGO in {list(algos)}, "
+                             f"got {item!r}")
+        for a in ([algo] if sep else algos):
+            out[a] = minutes
+    missing = sorted(set(algos) - set(out))
+    if missing:
+        raise ValueError(f"--minutes: no budget for {missing}")
+    return out
+
+
+def _sweep_gains(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from wmr_gym.evaluation.tuning import GAIN_SPACES, sweep_gains
 
     unknown = sorted(set(args.laws) - set(GAIN_SPACES))
     if unknown:
         parser.error(f"--laws: no gain space for {unknown}; tunable: {sorted(GAIN_SPACES)}")
-    bad = sorted(set(args.conditions) - set(CONDITIONS))
-    if bad:
-        parser.error(f"--conditions: unknown preset(s) {bad}; choose from {sorted(CONDITIONS)}")
     if args.trials < 1 or args.episodes < 1:
         parser.error("--trials and --episodes: must be >= 1")
-    if args.out.exists() and not args.out.is_dir():
-        parser.error(f"--out: {args.out} is a file")
-    result = sweep_gains(args.laws, args.conditions, args.trials, args.out,
+    conditions = args.conditions or ["ideal", "realistic", "harsh"]
+    result = sweep_gains(args.laws, conditions, args.trials, args.out,
                          episodes=args.episodes, address=args.address,
                          gains_file=args.gains_file)
     seconds = sum(sum(v.values()) for v in result["wall_time_s"].values())

@@ -18,6 +18,7 @@ wmr_gym/UnicycleTracking-v0:
   policy_kwargs: "dict(log_std_init=-1.5, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
   env_kwargs:
     trajectory: random
+    trajectory_kwargs: {reverse_prob: 0.25}
     conditions: realistic
     initial_error: large
     action_mode: residual

@@ -16,6 +16,7 @@ wmr_gym/UnicycleTracking-v0:
   policy_kwargs: "dict(net_arch=[256, 256])"
   env_kwargs:
     trajectory: random
+    trajectory_kwargs: {reverse_prob: 0.25}
     conditions: realistic
     initial_error: large
     action_mode: residual

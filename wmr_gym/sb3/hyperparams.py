@@ -24,7 +24,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["TrainingSpec", "linear_schedule", "parse_hyperparams", "read_hyperparams"]
+__all__ = ["TrainingSpec", "linear_schedule", "override_entry", "parse_hyperparams",
+           "read_hyperparams"]
 
 #: Keys handled by the training script rather than the algorithm's constructor.
 _SCRIPT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
@@ -134,6 +135,44 @@ def parse_hyperparams(entry: Mapping[str, Any]) -> TrainingSpec:
                         normalize=None if normalize is False else dict(normalize),
                         env_kwargs=dict(raw.get("env_kwargs") or {}), algo_kwargs=kwargs,
                         noise=noise, raw=raw)
+
+
+def override_entry(entry: Mapping[str, Any], hyperparams: Mapping[str, Any] | None = None, *,
+                   action_mode: str | None = None, conditions: Any = None,
+                   n_timesteps: int | None = None, n_envs: int | None = None) -> TrainingSpec:
+    """Apply a run's overrides to a file's entry (``spec.raw``) and parse the result.
+
+    Parameters
+    ----------
+    entry : mapping
+        One env entry of a hyperparameter file, as written.
+    hyperparams : mapping, optional
+        Entries that replace the file's (``{"learning_rate": 1e-4}``).
+    action_mode, conditions : optional
+        The env's ``action_mode`` and ``conditions`` (a preset or a list of presets:
+        a training mixture; a list of one is the preset itself).
+    n_timesteps, n_envs : int, optional
+        The budget [env steps] and the robots stepped together.
+
+    Raises
+    ------
+    ValueError
+        As :func:`parse_hyperparams`.
+    """
+    raw = {**dict(entry), **dict(hyperparams or {})}
+    env_kwargs = dict(raw.get("env_kwargs") or {})
+    if action_mode is not None:
+        env_kwargs["action_mode"] = action_mode
+    if conditions is not None:
+        if isinstance(conditions, (list, tuple)):
+            conditions = conditions[0] if len(conditions) == 1 else list(conditions)
+        env_kwargs["conditions"] = conditions
+    raw["env_kwargs"] = env_kwargs
+    if n_timesteps is not None:
+        raw["n_timesteps"] = n_timesteps
+    if n_envs is not None:
+        raw["n_envs"] = n_envs
+    return parse_hyperparams(raw)
 
 
 def read_hyperparams(path: str | Path, env_id: str) -> TrainingSpec:
