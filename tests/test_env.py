@@ -95,6 +95,21 @@ def test_action_conversion_both_ways():
                                [env.action_map.v_max, -env.action_map.omega_max])
 
 
+def test_requested_command_is_before_the_limits():
+    from wmr_gym.actions import ActionMap
+
+    amap = ActionMap(v_max=1.0, omega_max=2.0, mode="residual", residual_scale=0.5)
+    ff = np.array([[0.9, 1.5], [0.2, 0.0]])
+    a = np.array([[1.0, 1.0], [-3.0, 0.5]])  # the second action's v is clipped to -1
+    # residual: (v_d, omega_d) + 0.5 a (v_max, omega_max), outside the box for the first row
+    np.testing.assert_allclose(amap.request(a, ff), [[1.4, 2.5], [-0.3, 0.5]])
+    # to_command scales the first into the box with the curvature kept: v limits it,
+    # the factor 1 / 1.4 (omega 2.5 / 1.4 = 1.79 is then inside)
+    np.testing.assert_allclose(amap.to_command(a, ff), [[1.0, 2.5 / 1.4], [-0.3, 0.5]])
+    absolute = ActionMap(v_max=1.0, omega_max=2.0)
+    np.testing.assert_allclose(absolute.request([[0.5, -2.0]], ff[:1]), [[0.5, -2.0]])
+
+
 def test_truncation_at_reference_end_and_termination_when_lost():
     env = UnicycleTrackingEnv(trajectory="line", conditions="ideal",
                               trajectory_kwargs={"duration": 2.0})

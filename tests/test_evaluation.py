@@ -81,6 +81,42 @@ def test_metrics_closed_forms():
     assert med == 3 and lo <= med <= hi
 
 
+def test_saturation_counts_limits_not_float32_rounding():
+    from wmr_gym.actions import ActionMap
+    from wmr_gym.evaluation.harness import saturated
+
+    amap = ActionMap(v_max=1.0, omega_max=2.0, mode="residual", residual_scale=0.5)
+    ff = np.array([[0.1 + 1e-3 / 3, 0.7], [0.9, 0.0], [0.3, 0.0]])  # not float32 numbers
+    a = np.array([[0.2, -0.1], [0.5, 0.0], [0.0, 0.0]])
+    applied = amap.to_command(a, ff)
+    applied[2] = [0.25, 0.0]  # the wheel limit cut this one
+    # row 0 within every limit; row 1 asks for 0.9 + 0.25 > v_max (the box scaled it);
+    # row 2 was cut by the wheels
+    np.testing.assert_array_equal(saturated(a, amap.request(a, ff), applied),
+                                  [False, True, True])
+    # the feedforward read back from the float32 observation is off by ~1e-8 m/s
+    ff32 = ff.astype(np.float32).astype(np.float64)
+    assert saturated(a[:1], amap.request(a[:1], ff32), applied[:1])[0]
+
+
+def test_residual_agent_within_limits_is_not_saturated():
+    """A residual policy that asks for the feedforward plus a small correction never
+    meets a limit on a slow circle: no step may count as saturated."""
+    class Small:
+        env_kwargs = {"action_mode": "residual"}
+
+        def __call__(self, env, scenario=None):
+            return self
+
+        def predict(self, obs, state=None, deterministic=True):
+            return np.full((obs.shape[0], 2), 0.01, dtype=np.float32), None
+
+    sc = Scenario("t", "sinusoid", "ideal", "small", episodes=2, duration=3.0)
+    for runner in (run_episodes, run_episodes_loop):
+        metrics, _ = runner(Small(), sc, seed=0)
+        assert [m["saturated_fraction"] for m in metrics] == [0.0, 0.0]
+
+
 def test_caveats_show_in_the_benchmark():
     rows, _ = run_suite(baseline_factories(["feedforward", "linearized", "nonlinear"]),
                         get_suite("caveats"), progress=False)

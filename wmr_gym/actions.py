@@ -18,23 +18,42 @@ ACTION_MODES = ("absolute", "residual")
 
 
 @jit
-def action_to_command_scalar(a_v: float, a_w: float, v_d: float, omega_d: float,
+def requested_command_scalar(a_v: float, a_w: float, v_d: float, omega_d: float,
                              v_max: float, omega_max: float, residual: bool,
                              residual_scale: float) -> tuple[float, float]:
-    """SI command for one action; actions are clipped to [-1, 1] first.
+    """SI command that one action asks for, before any limit; actions are clipped
+    to [-1, 1] first.
 
     Absolute mode: ``(v, omega) = a * (v_max, omega_max)``. Residual mode:
     ``(v, omega) = (v_d, omega_d) + residual_scale * a * (v_max, omega_max)``,
-    then scaled into the box with the curvature kept.
+    which may leave the box.
     """
     a_v = min(1.0, max(-1.0, a_v))
     a_w = min(1.0, max(-1.0, a_w))
     if residual:
-        v = v_d + residual_scale * a_v * v_max
-        w = omega_d + residual_scale * a_w * omega_max
+        return v_d + residual_scale * a_v * v_max, omega_d + residual_scale * a_w * omega_max
+    return a_v * v_max, a_w * omega_max
+
+
+@jit
+def action_to_command_scalar(a_v: float, a_w: float, v_d: float, omega_d: float,
+                             v_max: float, omega_max: float, residual: bool,
+                             residual_scale: float) -> tuple[float, float]:
+    """SI command for one action: :func:`requested_command_scalar`, scaled into the
+    box with the curvature kept (only a residual command can leave it)."""
+    v, w = requested_command_scalar(a_v, a_w, v_d, omega_d, v_max, omega_max, residual,
+                                    residual_scale)
+    if residual:
         f = saturation_factor_scalar(v, w, v_max, omega_max, 0.0, 0.0)
         return f * v, f * w
-    return a_v * v_max, a_w * omega_max
+    return v, w
+
+
+@gufunc(["void(float64[:], float64[:], float64, float64, boolean, float64, float64[:])"],
+        "(n),(n),(),(),(),()->(n)")
+def _request_gu(a, ff, v_max, omega_max, residual, scale, out):  # pragma: no cover
+    out[0], out[1] = requested_command_scalar(a[0], a[1], ff[0], ff[1], v_max, omega_max,
+                                              residual, scale)
 
 
 @gufunc(["void(float64[:], float64[:], float64, float64, boolean, float64, float64[:])"],
@@ -121,6 +140,24 @@ class ActionMap:
         """
         return _to_command_gu(np.asarray(action, np.float64), np.asarray(feedforward, np.float64),
                               self.v_max, self.omega_max, self.residual, self.residual_scale)
+
+    def request(self, action: ArrayLike, feedforward: ArrayLike) -> NDArray[np.float64]:
+        """SI commands that actions ask for, before the box and wheel limits.
+
+        Parameters
+        ----------
+        action : array_like, shape (..., 2)
+            Normalized actions; clipped to [-1, 1].
+        feedforward : array_like, shape (..., 2)
+            ``(v_d, omega_d)`` [m/s, rad/s] (used in residual mode).
+
+        Returns
+        -------
+        ndarray, shape (..., 2)
+            ``(v, omega)`` [m/s, rad/s]; a residual command may leave the box.
+        """
+        return _request_gu(np.asarray(action, np.float64), np.asarray(feedforward, np.float64),
+                           self.v_max, self.omega_max, self.residual, self.residual_scale)
 
     def to_action(self, command: ArrayLike, feedforward: ArrayLike) -> NDArray[np.float32]:
         """Normalized actions that produce ``command`` (the inverse of :meth:`to_command`).

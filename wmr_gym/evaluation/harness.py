@@ -109,12 +109,18 @@ def baseline_factories(names: Sequence[str] | None = None, tuned: bool = False
     return {name: make(name) for name in names}
 
 
-def saturated(action: NDArray[np.float64], wanted: NDArray[np.float64],
+def saturated(action: NDArray[np.float64], requested: NDArray[np.float64],
               applied: NDArray[np.float64]) -> NDArray[np.bool_]:
     """Whether the limits changed each row's command ``(n,)``: the action left
-    ``[-1, 1]``, or the applied command differs from the one it asked for."""
+    ``[-1, 1]``, or the applied command differs from the one it asked for
+    (:meth:`~wmr_gym.actions.ActionMap.request`: the box and the wheel limits).
+
+    ``requested`` must come from the feedforward the env used (float64, e.g.
+    ``info["reference_velocity"]`` before the step), not from the float32
+    observation: its rounding alone exceeds the tolerance of 1e-9 relative."""
     return np.any(np.abs(action) > 1.0, axis=1) | (
-        np.linalg.norm(wanted - applied, axis=1) > 1e-9 * (1 + np.linalg.norm(wanted, axis=1)))
+        np.linalg.norm(requested - applied, axis=1)
+        > 1e-9 * (1 + np.linalg.norm(requested, axis=1)))
 
 
 @dataclasses.dataclass
@@ -154,7 +160,7 @@ class _Recorder:
 
     def action(self, k: int, action: NDArray[np.float64], ff: NDArray[np.float64],
                command: NDArray[np.float64], rows: NDArray[np.bool_]) -> None:
-        sat = saturated(action, self.map.to_command(action, ff), command)
+        sat = saturated(action, self.map.request(action, ff), command)
         self.cmd[k, rows] = command[rows]
         self.sat[k, rows] = sat[rows]
 
@@ -195,12 +201,11 @@ def run_episodes(factory: PolicyFactory, scenario: Scenario, seed: int = 0
     rec = _Recorder(n, steps, getattr(policy, "tracked_point_offset", 0.0), venv.action_map,
                     venv.dt)
     rec.state(0, info["pose"], info["reference_pose"], info["error"], rec.alive)
-    ff_slice = venv.layout.feedforward
     for k in range(steps):
         t0 = time.perf_counter()
-        action = _predict(policy, obs)
+        action = _predict(policy, obs).astype(np.float32).astype(np.float64)  # as the env gets it
         rec.compute += (time.perf_counter() - t0) * rec.alive.sum() / n
-        ff = obs[:, ff_slice].astype(np.float64)
+        ff = info["reference_velocity"]  # the feedforward of this step, in float64
         obs, _, term, trunc, info = venv.step(action.astype(np.float32))
         rows = rec.alive.copy()
         rec.action(k, action, ff, info["command"], rows)
@@ -228,9 +233,9 @@ def run_episodes_loop(factory: PolicyFactory, scenario: Scenario, seed: int = 0
         rec.state(0, info["pose"][None], info["reference_pose"][None], info["error"][None], one)
         for k in range(steps):
             t0 = time.perf_counter()
-            action = _predict(policy, obs[None])
+            action = _predict(policy, obs[None]).astype(np.float32).astype(np.float64)
             rec.compute += time.perf_counter() - t0
-            ff = obs[None, env.layout.feedforward].astype(np.float64)
+            ff = np.asarray(info["reference_velocity"], np.float64)[None]
             obs, _, term, trunc, info = env.step(action[0].astype(np.float32))
             rec.action(k, action, ff, info["command"][None], one)
             rec.state(k + 1, info["pose"][None], info["reference_pose"][None],

@@ -242,13 +242,13 @@ def run_posture_episodes(factory: Any, scenario: PostureScenario, seed: int = 0,
     for k in range(steps):
         t0 = time.perf_counter()
         action, _ = policy.predict(obs, deterministic=True)
-        action = np.asarray(action, dtype=np.float64).reshape(n, 2)
+        action = np.asarray(action, dtype=np.float32).astype(np.float64).reshape(n, 2)
         compute += (time.perf_counter() - t0) * alive.sum() / n
         obs, _, term, trunc, info = venv.step(action.astype(np.float32))
         applied = info["command"]
         rows = alive.copy()
         cmd[k, rows] = applied[rows]
-        sat[k, rows] = saturated(action, amap.to_command(action, zero_ff), applied)[rows]
+        sat[k, rows] = saturated(action, amap.request(action, zero_ff), applied)[rows]
         pose[k + 1, rows], err[k + 1, rows] = info["pose"][rows], info["error"][rows]
         length[rows] = k + 1
         success |= rows & info["is_success"]
