@@ -26,6 +26,8 @@ def test_the_console_script_is_installed():
     ("evaluate", ["AGENT_DIR", "--model", "best_model"]),
     ("train", ["--algo", "--max-minutes", "[min]", "--threads", "default 1"]),
     ("bench", ["--mode", "[s]", "default 4096"]),
+    ("sweep", ["gains", "seeds", "hparams", "--address", "--runs", "ppo:5 sac:3 td3:3",
+               "[min]", "--runs-dir"]),
 ])
 def test_every_subcommand_explains_its_options(command, words):
     res = _run(command, "--help")
@@ -50,6 +52,23 @@ def test_errors_are_one_line_before_any_work(args, message):
     assert message in res.stderr and "Traceback" not in res.stderr
     assert res.stderr.strip().splitlines()[-1].startswith(("wmr-gym", "usage")) or \
         "error:" in res.stderr.strip().splitlines()[-1]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--runs", "ppo:x"], "--runs: expected ALGO:N"),
+    (["--runs", "dqn:2"], "--runs: expected ALGO:N"),
+    (["--runs", "ppo:2", "--minutes", "sac:5"], "--minutes: expected M > 0 or ALGO:M"),
+    (["--runs", "ppo:2", "sac:1", "--minutes", "ppo:5"], "--minutes: no budget for ['sac']"),
+    (["--minutes", "0"], "--minutes"),
+    (["--conditions", "stormy"], "--conditions: unknown preset"),
+    (["--conf-dir", "nowhere"], "conf: no hyperparameter file"),
+])
+def test_a_bad_sweep_is_refused_before_ray_starts(tmp_path, args, message):
+    pytest.importorskip("ray.tune")
+    out = tmp_path / "sweep"
+    res = _run("sweep", "seeds", "--out", str(out), *args, timeout=120)
+    assert res.returncode == 2 and message in res.stderr, res.stderr
+    assert "Traceback" not in res.stderr and not out.exists()
 
 
 @pytest.mark.slow

@@ -68,7 +68,8 @@ def _hyperparam_entry(algo: str, values: Mapping[str, float], raw: Mapping[str, 
 class RunSpec(TypedDict, total=False):  # a plain dict: Ray stores it in its configs
     """One training run of a sweep: ``algo``, ``seed``, ``run`` (its directory),
     ``conf`` (hyperparameter file), ``minutes`` (wall-clock budget), ``overrides``
-    (file entries), ``conditions``, ``env_id``, ``command``."""
+    (file entries), ``conditions``, ``env_id``, ``command``; optionally
+    ``eval_freq`` and ``eval_episodes`` of the held-out evaluation."""
 
     algo: str
     seed: int
@@ -79,6 +80,8 @@ class RunSpec(TypedDict, total=False):  # a plain dict: Ray stores it in its con
     conditions: Any
     env_id: str
     command: str
+    eval_freq: int
+    eval_episodes: int
 
 
 def _finished(run: Path) -> dict[str, Any] | None:
@@ -120,6 +123,7 @@ def train_run(spec: Mapping[str, Any], progress_bar: bool = False) -> dict[str, 
     config = train(spec["algo"], training, run, seed=int(spec["seed"]), resume=resume,
                    max_seconds=60.0 * minutes if minutes else None, progress_bar=progress_bar,
                    verbose=0, tensorboard=False, command=spec.get("command", ""),
+                   eval_freq=spec.get("eval_freq"), eval_episodes=spec.get("eval_episodes", 8),
                    source=portable_path(spec["conf"]), env_id=spec["env_id"])
     return {**config, "status": "resumed" if resume else "trained"}
 
@@ -191,8 +195,8 @@ def sweep_seeds(runs: Mapping[str, Sequence[int]], minutes: Mapping[str, float |
                 conf: Mapping[str, Path], runs_dir: Path, out: Path, *,
                 conditions: Any = None, env_id: str | None = None,
                 overrides: Mapping[str, Mapping[str, Any]] | None = None,
-                address: str | None = None, command: str = "", name: str = "seeds"
-                ) -> list[dict[str, Any]]:
+                address: str | None = None, command: str = "", name: str = "seeds",
+                evaluation: Mapping[str, int] | None = None) -> list[dict[str, Any]]:
     """Train every algorithm of ``runs`` over its seeds, one Ray trial per run.
 
     Parameters
@@ -214,6 +218,12 @@ def sweep_seeds(runs: Mapping[str, Sequence[int]], minutes: Mapping[str, float |
         that replace each algorithm's.
     address : str, optional
         Ray cluster to join (default: start a local instance with every core).
+    command, name : str
+        The command line recorded in each run's ``config.json``; the sweep's name
+        (its table ``<name>.csv``, its experiment ``ray/<name>``).
+    evaluation : mapping, optional
+        ``eval_freq`` [env steps] and ``eval_episodes`` of the held-out evaluation
+        (default: :func:`~wmr_gym.sb3.training.train`'s).
 
     Returns
     -------
@@ -229,7 +239,7 @@ def sweep_seeds(runs: Mapping[str, Sequence[int]], minutes: Mapping[str, float |
     specs = [RunSpec(algo=algo, seed=int(seed), run=str((runs_dir / f"{algo}_s{seed}").resolve()),
                      conf=str(Path(conf[algo]).resolve()), minutes=minutes.get(algo),
                      overrides=dict((overrides or {}).get(algo, {})), conditions=conditions,
-                     env_id=env_id or ENV_ID, command=command)
+                     env_id=env_id or ENV_ID, command=command, **(evaluation or {}))
              for algo, seeds in runs.items() for seed in seeds]
     if not specs:
         raise ValueError("runs: no seeds to train")
@@ -266,17 +276,20 @@ def _run_grid(specs: Sequence[RunSpec], out: Path, name: str, address: str | Non
     return rows
 
 
-def sweep_hyperparams(algo: str, trials: int, minutes: float, conf: Path, runs_dir: Path,
+def sweep_hyperparams(algo: str, trials: int, minutes: float | None, conf: Path, runs_dir: Path,
                       out: Path, *, seed: int = 0, conditions: Any = None,
                       address: str | None = None, search_seed: int = 0,
-                      name: str | None = None) -> list[dict[str, Any]]:
+                      name: str | None = None, overrides: Mapping[str, Any] | None = None,
+                      evaluation: Mapping[str, int] | None = None) -> list[dict[str, Any]]:
     """Search ``algo``'s :data:`HYPERPARAM_SPACES` with Optuna (TPE) on Ray Tune.
 
-    Each of the ``trials`` runs trains for ``minutes`` with training seed
+    Each of the ``trials`` runs trains for ``minutes`` (``None``: the file's
+    ``n_timesteps``) with training seed
     ``seed`` into ``runs_dir/<algo>_hp_<trial id>``; the objective is its best held-out
     score (lower is better, :func:`~wmr_gym.sb3.training.held_out_score`).
     Returns one row per trial (the sampled values as columns), also written to
-    ``out/<name>.csv`` (default name ``hparams-<algo>``).
+    ``out/<name>.csv`` (default name ``hparams-<algo>``). ``overrides`` and
+    ``evaluation`` are as in :func:`sweep_seeds` (for this algorithm).
     """
     from ray import tune
     from ray.tune.search.optuna import OptunaSearch
@@ -286,14 +299,15 @@ def sweep_hyperparams(algo: str, trials: int, minutes: float, conf: Path, runs_d
     _check([algo], {algo: conf}, runs_dir)
     if trials < 1:
         raise ValueError(f"trials: must be >= 1, got {trials}")
-    if not minutes > 0:
-        raise ValueError(f"minutes: must be > 0, got {minutes}")
+    if minutes is not None and not minutes > 0:
+        raise ValueError(f"minutes: must be > 0 or None (the file's n_timesteps), got {minutes}")
     name = name or f"hparams-{algo}"
     cpus = _init_ray(address)
     out.mkdir(parents=True, exist_ok=True)
     base = RunSpec(algo=algo, seed=seed, run=str(runs_dir.resolve()),
-                   conf=str(Path(conf).resolve()), minutes=minutes, overrides={},
-                   conditions=conditions, env_id=ENV_ID, command="")
+                   conf=str(Path(conf).resolve()), minutes=minutes,
+                   overrides=dict(overrides or {}), conditions=conditions, env_id=ENV_ID,
+                   command="", **(evaluation or {}))
     space = {"hyperparams": {k: (tune.loguniform(lo, hi) if log else tune.uniform(lo, hi))
                              for k, (lo, hi, log) in HYPERPARAM_SPACES[algo].items()},
              "run_spec": dict(base)}
