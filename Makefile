@@ -2,9 +2,11 @@
 #   make report    - run the benchmark suites, write wmr-gym-report/ (untracked)
 #   make test      - lint and run the test suite
 #   make reference - refresh the committed reference report baselines/report/
+#   make rllib     - .venv-rllib: Ray RLlib, which pins its own gymnasium (1.2.2)
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
+RLLIB_VENV := .venv-rllib
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -12,12 +14,20 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl,onnx,ray]"
 	touch $@
 
-.PHONY: install test report reference bench
-install: $(VENV)/.installed
+$(RLLIB_VENV)/.installed: pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(RLLIB_VENV)
+	$(RLLIB_VENV)/bin/python -m pip install -q --upgrade pip
+	$(RLLIB_VENV)/bin/python -m pip install -q -c constraints.txt -e ".[rllib]" pytest
+	touch $@
 
-test: $(VENV)/.installed
+.PHONY: install rllib test report reference bench
+install: $(VENV)/.installed
+rllib: $(RLLIB_VENV)/.installed
+
+test: $(VENV)/.installed $(RLLIB_VENV)/.installed
 	$(VENV)/bin/ruff check wmr_gym tests baselines benchmarks agents
 	$(PY) -m pytest -q
+	$(RLLIB_VENV)/bin/python -m pytest -q -p no:cacheprovider tests/test_rllib.py
 
 report: $(VENV)/.installed
 	$(PY) baselines/report.py --out wmr-gym-report

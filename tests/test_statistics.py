@@ -84,3 +84,26 @@ def test_aggregate_table_anchors_open_loop_and_best_law():
     assert by[("harsh", "agent")]["improvement"][0] == 1.0
     assert by[("harsh", "agent")]["difference"][2] < 0
     assert len(strata(rows, "agent", "position_rmse", {"conditions": "harsh"})) == 4
+
+
+def test_seed_table_has_each_runs_iqm_and_counts_runs_better_than_the_best_law():
+    from wmr_gym.evaluation.harness import policy_group
+    from wmr_gym.evaluation.stats_report import seed_table
+
+    assert [policy_group(n) for n in ("ppo_s0", "ppo_s12", "ppo_posture", "ppo_posture_s1",
+                                      "point_b_tuned", "sac")] == [
+        "ppo", "ppo", "ppo_posture", "ppo_posture", "point_b_tuned", "sac"]
+    rows = []
+    levels = {"law": 0.2, "ppo_s0": 0.1, "ppo_s1": 0.15, "ppo_s2": 0.3, "sac_s0": 0.5}
+    for policy, level in levels.items():
+        for sc in range(3):
+            for ep in range(4):  # a constant per run: its IQM is the level
+                rows.append({"policy": policy, "scenario": f"s{sc}", "conditions": "harsh",
+                             "episode": ep, "position_rmse": level})
+    members = {"law": ["law"], "ppo": ["ppo_s0", "ppo_s1", "ppo_s2"], "sac": ["sac_s0"]}
+    (row,) = seed_table(rows, members, ["law"])  # one run of sac: no spread to show
+    assert row["policy"] == "ppo" and row["best_law"] == "law"
+    assert row["iqm_per_run"] == pytest.approx([0.1, 0.15, 0.3])
+    assert row["mean"] == pytest.approx(0.55 / 3)
+    assert row["sd"] == pytest.approx(np.std([0.1, 0.15, 0.3], ddof=1))
+    assert row["runs_better"] == 2

@@ -134,3 +134,26 @@ def test_outputs_nobody_holds_are_reused():
     del ref_now
     venv.step(a)
     assert sim.ref_now is not view.base
+
+
+def test_module_id_registers_in_a_fresh_process_as_rllib_runners_need():
+    """An RLlib env runner is a fresh process that has not imported ``wmr_gym``: there
+    the plain id is unknown, and the ``module:Id`` form imports the package first and
+    gives the native vector env through its vector entry point."""
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium as gym\n"
+        "try:\n"
+        "    gym.make_vec('wmr_gym/UnicycleTracking-v0', num_envs=2)\n"
+        "except gym.error.NamespaceNotFound:\n"
+        "    print('plain: NamespaceNotFound')\n"
+        "env = gym.make_vec('wmr_gym:wmr_gym/UnicycleTracking-v0', num_envs=3,\n"
+        "                   vectorization_mode='vector_entry_point', conditions='harsh')\n"
+        "print('module:Id:', type(env).__name__, env.num_envs)\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split("\n")[:2] == ["plain: NamespaceNotFound",
+                                          "module:Id: UnicycleTrackingVectorEnv 3"]

@@ -8,6 +8,7 @@ native vector env; :func:`run_episodes_loop` does the same with single envs.
 from __future__ import annotations
 
 import dataclasses
+import re
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -22,8 +23,8 @@ from wmr_gym.evaluation.scenarios import Scenario
 from wmr_gym.vector_env import UnicycleTrackingVectorEnv
 
 __all__ = ["POLICY_ENV_KEYS", "TUNED_SUFFIX", "PolicyFactory", "Trace", "baseline_factories",
-           "is_law", "run_episodes", "run_episodes_loop", "run_suite", "saturated",
-           "scenario_env_kwargs", "tuned_preset"]
+           "is_law", "policy_group", "run_episodes", "run_episodes_loop", "run_suite",
+           "saturated", "scenario_env_kwargs", "tuned_preset"]
 
 #: Builds a policy (anything with SB3's ``predict``) for an env and a scenario.
 #: A factory may carry ``env_kwargs`` (observation layout, action mode, ...):
@@ -62,6 +63,14 @@ def is_law(name: str) -> bool:
     """Whether a report row is an analytical law (default or tuned gains)."""
     return name in BASELINES or (name.endswith(TUNED_SUFFIX)
                                  and name[: -len(TUNED_SUFFIX)] in BASELINES)
+
+
+def policy_group(name: str) -> str:
+    """The policy a report row belongs to: a training run named ``<algo>_s<seed>``
+    (a run of a seed sweep) belongs to ``<algo>``, whose statistics pool its seeds;
+    every other name is its own group."""
+    match = re.fullmatch(r"(.+)_s\d+", name)
+    return match.group(1) if match else name
 
 
 def tuned_preset(scenario: Scenario | None) -> str:

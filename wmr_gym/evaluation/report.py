@@ -35,13 +35,14 @@ from wmr_gym.evaluation.harness import (
     Trace,
     baseline_factories,
     is_law,
+    policy_group,
     run_suite,
 )
 from wmr_gym.evaluation.metrics import METRICS, grid, median_ci
 from wmr_gym.evaluation.posture import POSTURE_BASELINES, posture_baseline_factories
 from wmr_gym.evaluation.posture_report import posture_section, run_posture_suite
 from wmr_gym.evaluation.scenarios import Scenario, get_suite
-from wmr_gym.evaluation.stats_report import OPEN_LOOP, statistics_section
+from wmr_gym.evaluation.stats_report import OPEN_LOOP, seeds_section, statistics_section
 from wmr_gym.evaluation.tuning import TUNED_GAINS_FILE
 from wmr_gym.outputs import (
     check_output_dir,
@@ -137,18 +138,30 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
                  command: str, posture_rows: Rows = (),
                  posture_policies: Mapping[str, Any] | None = None) -> None:
     """Write ``report.md``, figures, ``results.csv`` (tracking), ``posture_results.csv``
-    and ``config.json`` into ``folder``."""
-    names = list(policies)
+    and ``config.json`` into ``folder``.
+
+    ``results.csv`` has one row per episode of every policy, each training run its
+    own; the tables and figures show one row per policy group
+    (:func:`~wmr_gym.evaluation.harness.policy_group`): the runs of one algorithm
+    over its seeds, pooled (a trace figure shows its first run)."""
+    runs = list(policies)
+    run_rows = rows
+    names = list(dict.fromkeys(policy_group(n) for n in runs))
+    first = {g: next(n for n in runs if policy_group(n) == g) for g in names}
+    members = {g: [n for n in runs if policy_group(n) == g] for g in names}
+    rows = [{**r, "policy": policy_group(r["policy"])} for r in run_rows]
+    traces = {(g, sc): t for (n, sc), t in traces.items() if first[policy_group(n)] == n
+              for g in [policy_group(n)]}
     agents = [n for n in names if not is_law(n)]
     baselines = [n for n in names if is_law(n)]
     # the reference of every comparison: the tuned laws where the report has them
     tuned = [n for n in baselines if n.endswith(TUNED_SUFFIX)]
     reference_laws = tuned or [b for b in baselines if b != OPEN_LOOP]
-    if rows:
+    if run_rows:
         with open(folder / "results.csv", "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            writer = csv.DictWriter(fh, fieldnames=list(run_rows[0]))
             writer.writeheader()
-            writer.writerows(rows)
+            writer.writerows(run_rows)
     posture_policies = dict(posture_policies or {})
     config = {
         "seed": seed, "command": command,
@@ -176,8 +189,10 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
           "5 % and their success rates within 5 points.", ""]
     if agents:
         md += ["Agents (SB3, observation normalized with their saved VecNormalize "
-               "statistics): " + ", ".join(f"`{a}` ({_describe(a, policies[a])['agent']})"
-                                          for a in agents) + ".", ""]
+               "statistics): " + ", ".join(
+                   f"`{a}` ({_describe(first[a], policies[first[a]])['agent']}"
+                   + (f" and {len(members[a]) - 1} more seeds, pooled" if len(members[a]) > 1
+                      else "") + ")" for a in agents) + ".", ""]
     std = [r for r in rows if r["suite"] == "standard"]
     if std:
         md += ["## Standard suite: median position RMSE [m] with 95% bootstrap CI", "",
@@ -188,6 +203,8 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
         if agents and reference_laws:
             md += _comparison_md(std, agents, reference_laws)
         md += statistics_section(folder, std, names, reference_laws)
+        md += seeds_section([r for r in run_rows if r["suite"] == "standard"], members,
+                            reference_laws)
         md += ["### Success rate (track kept)", "", mean_table(std, "policy", "conditions",
                                                                "success"), "",
                "### By reference family (all conditions), median position RMSE [m]", "",
@@ -223,7 +240,7 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
         fig_robustness(rob, names, folder / "robustness.png", suites["robustness"])
     if posture_rows:
         md += posture_section(folder, posture_rows, posture_policies, suites["posture"], seed)
-    shown = agents[0] if agents else ("nonlinear" if "nonlinear" in names else names[0])
+    shown = first[agents[0]] if agents else ("nonlinear" if "nonlinear" in names else names[0])
     animation(folder / "episode.gif", policies[shown],
               getattr(policies[shown], "env_kwargs", None))
     md += ["## One episode", "", f"`{shown}`, figure-eight, realistic, large "

@@ -18,6 +18,7 @@ from wmr_gym.evaluation.figures import (
     save_figure,
 )
 from wmr_gym.evaluation.statistics import (
+    iqm,
     iqm_difference_ci,
     normalized_scores,
     performance_profile,
@@ -26,7 +27,8 @@ from wmr_gym.evaluation.statistics import (
     stratified_iqm_ci,
 )
 
-__all__ = ["OPEN_LOOP", "aggregate_table", "fig_profiles", "statistics_section"]
+__all__ = ["OPEN_LOOP", "aggregate_table", "fig_profiles", "seed_table", "seeds_section",
+           "statistics_section"]
 
 Rows = Sequence[Mapping[str, Any]]
 
@@ -115,3 +117,55 @@ def statistics_section(folder: Path, rows: Rows, policies: Sequence[str],
             f"{'–' if best else _ci(row['difference'])} |")
     fig_profiles(rows, list(policies), folder / "profiles.png")
     return [*lines, "", "![performance profiles](profiles.png)", ""]
+
+
+def seed_table(rows: Rows, members: Mapping[str, Sequence[str]], laws: Sequence[str],
+               metric: str = "position_rmse") -> list[dict[str, Any]]:
+    """Per conditions preset and policy group of several runs (training seeds): the
+    IQM of ``metric`` of each run, their mean and standard deviation (``ddof=1``),
+    and how many runs have a lower IQM than the preset's best law.
+
+    ``rows`` are per run (``policy`` is the run's name); ``members`` maps each
+    group to its runs' names.
+    """
+    out = []
+    for cond in CONDITIONS_ORDER:
+        sub = [r for r in rows if r["conditions"] == cond]
+        if not sub:
+            continue
+
+        def pooled(names: Sequence[str], sub: Rows = sub) -> float:
+            return float(iqm([float(r[metric]) for r in sub if r["policy"] in names]))
+
+        law_iqm = {law: pooled(members.get(law, [law])) for law in laws}
+        best = min(law_iqm, key=law_iqm.__getitem__)
+        for group, runs in members.items():
+            if len(runs) < 2:
+                continue
+            per_run = [pooled([n]) for n in runs]
+            out.append({"conditions": cond, "policy": group, "runs": list(runs),
+                        "iqm_per_run": per_run, "mean": float(np.mean(per_run)),
+                        "sd": float(np.std(per_run, ddof=1)), "best_law": best,
+                        "best_law_iqm": law_iqm[best],
+                        "runs_better": sum(v < law_iqm[best] for v in per_run)})
+    return out
+
+
+def seeds_section(rows: Rows, members: Mapping[str, Sequence[str]],
+                  laws: Sequence[str]) -> list[str]:
+    """The Markdown lines of :func:`seed_table` (none without a group of several runs)."""
+    table_rows = seed_table(rows, members, laws)
+    if not table_rows:
+        return []
+    lines = ["### Agents over training seeds", "",
+             "Each training run's IQM position RMSE [m] on the standard suite (runs in "
+             "seed order), the mean ± standard deviation over runs, and how many runs beat "
+             "the preset's best law on its own. The tables above pool the runs.", "",
+             "| conditions | agent | IQM per run [m] | mean ± sd [m] | best law (IQM) | "
+             "runs better |", "|---|---|---|---|---|---|"]
+    for r in table_rows:
+        lines.append(f"| {r['conditions']} | {r['policy']} | "
+                     f"{', '.join(f'{v:.3f}' for v in r['iqm_per_run'])} | "
+                     f"{r['mean']:.3f} ± {r['sd']:.3f} | {r['best_law']} "
+                     f"({r['best_law_iqm']:.3f}) | {r['runs_better']}/{len(r['runs'])} |")
+    return [*lines, ""]
