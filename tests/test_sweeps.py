@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from wmr_gym.outputs import portable_path
+
 pytest.importorskip("stable_baselines3")
 
 from wmr_gym.sb3.sweeps import HYPERPARAM_SPACES, _hyperparam_entry, train_run  # noqa: E402
@@ -56,6 +58,8 @@ def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
         config = json.loads((runs_dir / f"ppo_s{seed}" / "config.json").read_text())
         assert config["seed"] == seed and config["trained_timesteps"] == 1024
         assert config["hyperparams"]["n_envs"] == 8 and config["command"] == "test"
+        # named as from this process's working directory, not the Ray trial's folder
+        assert config["hyperparams_file"] == portable_path(CONF["ppo"])
         assert row["best_held_out_score"] == pytest.approx(config["best_held_out_score"])
         assert (runs_dir / f"ppo_s{seed}" / "best_model.zip").is_file()
     # different seeds train different agents

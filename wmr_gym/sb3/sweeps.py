@@ -67,14 +67,17 @@ def _hyperparam_entry(algo: str, values: Mapping[str, float], raw: Mapping[str, 
 
 class RunSpec(TypedDict, total=False):  # a plain dict: Ray stores it in its configs
     """One training run of a sweep: ``algo``, ``seed``, ``run`` (its directory),
-    ``conf`` (hyperparameter file), ``minutes`` (wall-clock budget), ``overrides``
-    (file entries), ``conditions``, ``env_id``, ``command``; optionally
+    ``conf`` (hyperparameter file, absolute), ``source`` (the same as the driver's
+    working directory names it, for ``config.json``: Ray runs a trial in a folder of
+    its own), ``minutes`` (wall-clock budget), ``overrides`` (file entries),
+    ``conditions``, ``env_id``, ``command``; optionally
     ``eval_freq`` and ``eval_episodes`` of the held-out evaluation."""
 
     algo: str
     seed: int
     run: str
     conf: str
+    source: str
     minutes: float | None
     overrides: dict[str, Any]
     conditions: Any
@@ -124,7 +127,8 @@ def train_run(spec: Mapping[str, Any], progress_bar: bool = False) -> dict[str, 
                    max_seconds=60.0 * minutes if minutes else None, progress_bar=progress_bar,
                    verbose=0, tensorboard=False, command=spec.get("command", ""),
                    eval_freq=spec.get("eval_freq"), eval_episodes=spec.get("eval_episodes", 8),
-                   source=portable_path(spec["conf"]), env_id=spec["env_id"])
+                   source=spec.get("source") or portable_path(spec["conf"]),
+                   env_id=spec["env_id"])
     return {**config, "status": "resumed" if resume else "trained"}
 
 
@@ -237,7 +241,8 @@ def sweep_seeds(runs: Mapping[str, Sequence[int]], minutes: Mapping[str, float |
     if bad:
         raise ValueError(f"minutes: must be > 0, got {bad}")
     specs = [RunSpec(algo=algo, seed=int(seed), run=str((runs_dir / f"{algo}_s{seed}").resolve()),
-                     conf=str(Path(conf[algo]).resolve()), minutes=minutes.get(algo),
+                     conf=str(Path(conf[algo]).resolve()), source=portable_path(conf[algo]),
+                     minutes=minutes.get(algo),
                      overrides=dict((overrides or {}).get(algo, {})), conditions=conditions,
                      env_id=env_id or ENV_ID, command=command, **(evaluation or {}))
              for algo, seeds in runs.items() for seed in seeds]
@@ -305,7 +310,7 @@ def sweep_hyperparams(algo: str, trials: int, minutes: float | None, conf: Path,
     cpus = _init_ray(address)
     out.mkdir(parents=True, exist_ok=True)
     base = RunSpec(algo=algo, seed=seed, run=str(runs_dir.resolve()),
-                   conf=str(Path(conf).resolve()), minutes=minutes,
+                   conf=str(Path(conf).resolve()), source=portable_path(conf), minutes=minutes,
                    overrides=dict(overrides or {}), conditions=conditions, env_id=ENV_ID,
                    command="", **(evaluation or {}))
     space = {"hyperparams": {k: (tune.loguniform(lo, hi) if log else tune.uniform(lo, hi))
