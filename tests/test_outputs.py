@@ -146,3 +146,23 @@ def test_training_refuses_an_existing_run_without_resume(tmp_path):
                            str(run)], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "not empty" in proc.stderr
     assert (run / "model.zip").read_text() == "an earlier run"
+
+
+def test_versions_name_the_software_that_makes_the_numbers(monkeypatch):
+    import sys
+    import types
+
+    import numpy as np
+
+    from wmr_gym.outputs import software_versions
+
+    monkeypatch.delitem(sys.modules, "ray", raising=False)
+    versions = software_versions()
+    assert versions["numpy"] == np.__version__
+    for key in ("python", "numba", "gymnasium", "cpu"):
+        assert versions[key], key
+    assert "ray" not in versions  # not imported by this process: not used for the numbers
+    monkeypatch.setitem(sys.modules, "ray", types.SimpleNamespace(__version__="9.9.9"))
+    assert software_versions()["ray"] == "9.9.9"
+    if "torch" in sys.modules:
+        assert versions["torch"] == sys.modules["torch"].__version__

@@ -29,6 +29,7 @@ import json
 import os
 import platform
 import shutil
+import sys
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -198,7 +199,7 @@ def portable_path(path: str | Path) -> str:
 
 def software_versions() -> dict[str, str]:
     """Versions of the software that makes the numbers (torch, SB3 and
-    onnxruntime where installed) and the CPU model."""
+    onnxruntime where installed, Ray where this process uses it) and the CPU model."""
     import gymnasium
     import numba
     import numpy as np
@@ -213,6 +214,8 @@ def software_versions() -> dict[str, str]:
             out[name] = importlib.import_module(name).__version__
         except ImportError:
             pass
+    if "ray" in sys.modules:  # imported by a sweep: never imported here (seconds) for this
+        out["ray"] = sys.modules["ray"].__version__
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
