@@ -3,7 +3,7 @@
 Examples
 --------
     python agents/train.py --algo ppo                      # agents/hyperparams/ppo.yml
-    python agents/train.py --algo sac --max-minutes 20 --out agents/pretrained/sac
+    python agents/train.py --algo sac --max-minutes 20 --out agents/runs/sac
     python agents/train.py --algo ppo --action-mode absolute --out agents/runs/ppo_abs
     python agents/train.py --algo ppo --resume agents/runs/ppo/checkpoints/rl_model_400000_steps.zip
 

@@ -1,6 +1,6 @@
 """Decision time of one robot's control step: analytical laws, SB3 (torch), ONNX.
 
-    .venv/bin/python benchmarks/decision_time.py [--agent agents/pretrained/ppo] [--calls 5000]
+    .venv/bin/python benchmarks/decision_time.py [--agent agents/pretrained/ppo_s0] [--calls 5000]
 
 Times ``predict`` on one observation, as a robot's control loop calls it at
 every period, for the nonlinear law, the SB3 agent (torch, one thread) and
@@ -41,8 +41,8 @@ def per_call(policy, obs: np.ndarray, calls: int, repeats: int = 7) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--agent", type=Path, default=Path("agents/pretrained/ppo"),
-                        help="agent directory (default agents/pretrained/ppo)")
+    parser.add_argument("--agent", type=Path, default=Path("agents/pretrained/ppo_s0"),
+                        help="agent directory (default agents/pretrained/ppo_s0)")
     parser.add_argument("--calls", type=int, default=5000, help="calls per batch (default 5000)")
     args = parser.parse_args()
     if args.calls < 1:

@@ -28,7 +28,7 @@ def _observations(agent, n=128):
     return np.concatenate(obs)
 
 
-@pytest.mark.parametrize("name", ["ppo", "sac"])
+@pytest.mark.parametrize("name", ["ppo_s0", "sac_s0"])
 def test_onnx_actions_equal_the_sb3_model(tmp_path, name):
     agent = load_agent(ROOT / "agents" / "pretrained" / name)
     policy = OnnxPolicy(export_onnx(agent, tmp_path / f"{name}.onnx"))
@@ -40,7 +40,7 @@ def test_onnx_actions_equal_the_sb3_model(tmp_path, name):
 
 
 def test_onnx_policy_runs_in_the_harness_like_the_agent(tmp_path):
-    agent = load_agent(ROOT / "agents" / "pretrained" / "ppo")
+    agent = load_agent(ROOT / "agents" / "pretrained" / "ppo_s0")
     policy = OnnxPolicy(export_onnx(agent, tmp_path / "ppo.onnx"))
     sc = Scenario("fig8", "figure_eight", "realistic", "small", episodes=4, duration=5.0)
     ours, _ = run_episodes(policy, sc)
@@ -51,7 +51,7 @@ def test_onnx_policy_runs_in_the_harness_like_the_agent(tmp_path):
 
 
 def test_runs_without_torch(tmp_path):
-    agent = load_agent(ROOT / "agents" / "pretrained" / "ppo")
+    agent = load_agent(ROOT / "agents" / "pretrained" / "ppo_s0")
     path = export_onnx(agent, tmp_path / "ppo.onnx")
     obs = _observations(agent, 8)
     np.save(tmp_path / "obs.npy", obs)
@@ -77,7 +77,7 @@ def test_bad_files_and_observations_are_named(tmp_path):
         OnnxPolicy(bad)
     with pytest.raises(FileNotFoundError, match="no ONNX file"):
         OnnxPolicy(tmp_path / "missing.onnx")
-    agent = load_agent(ROOT / "agents" / "pretrained" / "sac")
+    agent = load_agent(ROOT / "agents" / "pretrained" / "sac_s0")
     policy = OnnxPolicy(export_onnx(agent, tmp_path / "sac.onnx"))
     with pytest.raises(ValueError, match="observation: expected"):
         policy.predict(np.zeros(3, dtype=np.float32))
@@ -89,7 +89,7 @@ def test_bad_files_and_observations_are_named(tmp_path):
 def test_export_command_checks_the_actions(tmp_path):
     out = tmp_path / "ppo.onnx"
     res = subprocess.run([sys.executable, "-m", "wmr_gym.cli", "export",
-                          str(ROOT / "agents" / "pretrained" / "ppo"), "--out", str(out)],
+                          str(ROOT / "agents" / "pretrained" / "ppo_s0"), "--out", str(out)],
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
     assert "actions equal the SB3 model's" in res.stdout and out.is_file()

@@ -111,7 +111,7 @@ def test_report_script_refuses_a_foreign_out_before_any_work(tmp_path):
     for script in ("baselines/report.py", "agents/evaluate.py"):
         args = [sys.executable, script, "--out", str(mine), "--suites", "caveats"]
         if script.startswith("agents"):
-            args.insert(2, "agents/pretrained/ppo")
+            args.insert(2, "agents/pretrained/ppo_s0")
         proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2, proc.stderr
         assert "did not write" in proc.stderr and "Traceback" not in proc.stderr

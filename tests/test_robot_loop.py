@@ -51,7 +51,7 @@ def test_agent_loop_gives_the_exported_agents_actions(tmp_path):
     from wmr_gym.sb3.export import export_onnx
 
     page = _page_namespace()
-    agent = load_agent(ROOT / "agents" / "pretrained" / "ppo")
+    agent = load_agent(ROOT / "agents" / "pretrained" / "ppo_s0")
     policy = OnnxPolicy(export_onnx(agent, tmp_path / "ppo.onnx"))
     opts = {k: v for k, v in agent.env_kwargs.items()}
     env = gym.make(wmr_gym.ENV_ID, trajectory="figure_eight", conditions="ideal", **opts)

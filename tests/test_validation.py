@@ -198,7 +198,7 @@ def test_damaged_agent_files_name_the_file(tmp_path):
 
     from wmr_gym.sb3 import load_agent
 
-    source = Path(__file__).parents[1] / "agents" / "pretrained" / "ppo"
+    source = Path(__file__).parents[1] / "agents" / "pretrained" / "ppo_s0"
     agent = tmp_path / "ppo"
     shutil.copytree(source, agent)
     load_agent(agent)  # intact

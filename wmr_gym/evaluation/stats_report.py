@@ -97,11 +97,13 @@ def statistics_section(folder: Path, rows: Rows, policies: Sequence[str],
     if OPEN_LOOP not in policies or not laws:
         return []
     lines = ["## Aggregate statistics (standard suite)", "",
-             "Interquartile mean (IQM) of the position RMSE [m] over scenarios x episodes, "
-             "with 95 % stratified bootstrap CIs (the episodes of each scenario resampled "
-             "separately, 2000 resamples, `scipy.stats.bootstrap`). Normalized score per "
+             "Interquartile mean (IQM) of the position RMSE [m] over (runs x) scenarios x "
+             "episodes, with 95 % stratified bootstrap CIs (the episodes of each scenario, "
+             "of all runs of an agent, resampled separately, 2000 resamples, "
+             "`scipy.stats.bootstrap`). Normalized score per "
              f"scenario: 0 = open loop (`{OPEN_LOOP}`), 100 = the preset's best analytical "
-             "law by IQM (default gains), from the scenario's medians; its IQM over episodes "
+             f"law by IQM among {', '.join(f'`{law}`' for law in laws)}, from the scenario's "
+             "medians; its IQM over episodes "
              "(above 100: better than that law). P(better) = the probability that an episode "
              "of the policy has a lower RMSE than one of the best law in the same scenario "
              "(ties one half), averaged over scenarios. Δ IQM = IQM(policy) − IQM(best law) "
