@@ -1,6 +1,6 @@
 """Evaluate trained agents with the benchmark harness, next to the analytical baselines.
 
-    .venv/bin/python agents/evaluate.py agents/pretrained/ppo_s0 agents/pretrained/ppo_s1 agents/pretrained/sac_s0 \
+    .venv/bin/python agents/evaluate.py agents/pretrained/ppo_s0 agents/pretrained/sac_s0 \
         [--model best_model] [--suites standard] [--out agents/report]
 
 The same as ``wmr-gym evaluate`` with ``agents/report`` as the default
