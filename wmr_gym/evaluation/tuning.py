@@ -34,8 +34,8 @@ import numpy as np
 
 from wmr_gym.outputs import atomic_write_text, software_versions
 
-__all__ = ["GAIN_SPACES", "TUNED_GAINS_FILE", "TUNING_SEED", "gain_objective", "sweep_gains",
-           "tune_gains", "tuned_gains"]
+__all__ = ["GAIN_SPACES", "TUNED_GAINS_FILE", "TUNING_SEED", "fit_or_resume", "gain_objective",
+           "init_ray", "sweep_gains", "tune_gains", "tuned_gains"]
 
 #: Where the committed tuned gains live (package data).
 TUNED_GAINS_FILE = Path(__file__).resolve().parents[1] / "data" / "tuned_gains.json"
@@ -85,6 +85,34 @@ def _trial(config: dict[str, Any]) -> dict[str, float]:  # runs in a Ray worker
             "seconds": time.perf_counter() - t0}
 
 
+def init_ray(address: str | None = None) -> int:
+    """Join the Ray cluster at ``address``, or start a local instance with every core
+    (``address=None``); returns the cluster's CPUs (at least 1)."""
+    import ray
+
+    ray.init(address=address, include_dashboard=False, log_to_driver=False,
+             ignore_reinit_error=True, **({} if address else {"num_cpus": os.cpu_count()}))
+    return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
+def fit_or_resume(trainable: Any, storage: Path, name: str, param_space: Mapping[str, Any],
+                  tune_config: Any, verbose: int = 0) -> Any:
+    """Run the Ray Tune experiment ``storage/name`` of ``trainable`` (one CPU a trial),
+    or resume it (its errored trials restarted) if it exists; returns its results."""
+    from ray import tune
+
+    trainable = tune.with_resources(trainable, {"cpu": 1})
+    path = storage.resolve() / name
+    if tune.Tuner.can_restore(str(path)):
+        tuner = tune.Tuner.restore(str(path), trainable, resume_errored=True,
+                                   restart_errored=True)
+    else:
+        tuner = tune.Tuner(trainable, param_space=dict(param_space), tune_config=tune_config,
+                           run_config=tune.RunConfig(storage_path=str(storage.resolve()),
+                                                     name=name, verbose=verbose))
+    return tuner.fit()
+
+
 def tune_gains(law: str, conditions: str, trials: int, storage: Path, *, episodes: int = 8,
                seed: int = TUNING_SEED, search_seed: int = 0, concurrent: int | None = None
                ) -> list[dict[str, Any]]:
@@ -109,20 +137,10 @@ def tune_gains(law: str, conditions: str, trials: int, storage: Path, *, episode
         for name, (lo, hi, log) in GAIN_SPACES[law].items()}
     space.update({"_law": law, "_conditions": conditions, "_episodes": episodes,
                   "_seed": seed})
-    name = f"{law}-{conditions}"
-    path = storage.resolve() / name
-    trainable = tune.with_resources(_trial, {"cpu": 1})
-    if tune.Tuner.can_restore(str(path)):
-        tuner = tune.Tuner.restore(str(path), trainable, resume_errored=True,
-                                   restart_errored=True)
-    else:
-        tuner = tune.Tuner(trainable, param_space=space, tune_config=tune.TuneConfig(
-            search_alg=OptunaSearch(metric="objective", mode="min", seed=search_seed),
-            num_samples=trials, max_concurrent_trials=concurrent,
-            reuse_actors=True),  # a worker keeps its imports and compiled kernels
-            run_config=tune.RunConfig(storage_path=str(storage.resolve()), name=name,
-                                      verbose=0))
-    grid = tuner.fit()
+    grid = fit_or_resume(_trial, storage, f"{law}-{conditions}", space, tune.TuneConfig(
+        search_alg=OptunaSearch(metric="objective", mode="min", seed=search_seed),
+        num_samples=trials, max_concurrent_trials=concurrent,
+        reuse_actors=True))  # a worker keeps its imports and compiled kernels
     out = []
     for result in grid:
         if result.metrics is None or "objective" not in result.metrics:
@@ -149,8 +167,7 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
     if trials < 1:
         raise ValueError(f"trials: must be >= 1, got {trials}")
     out.mkdir(parents=True, exist_ok=True)
-    ray.init(address=address, include_dashboard=False, log_to_driver=False,
-             ignore_reinit_error=True, **({} if address else {"num_cpus": os.cpu_count()}))
+    init_ray(address)
     rows: list[dict[str, Any]] = []
     result: dict[str, Any] = {
         "search": "Optuna TPE (ray.tune.search.optuna.OptunaSearch), seed 0",

@@ -25,6 +25,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypedDict
 
+from wmr_gym.evaluation.tuning import fit_or_resume, init_ray
 from wmr_gym.outputs import atomic_write_text, portable_path
 
 __all__ = ["HYPERPARAM_SPACES", "RunSpec", "sweep_hyperparams", "sweep_seeds", "train_run"]
@@ -165,14 +166,6 @@ def _raw_entry(spec: Mapping[str, Any]) -> dict[str, Any]:
     return dict(read_hyperparams(spec["conf"], spec["env_id"]).raw)
 
 
-def _init_ray(address: str | None) -> int:
-    import ray
-
-    ray.init(address=address, include_dashboard=False, log_to_driver=False,
-             ignore_reinit_error=True, **({} if address else {"num_cpus": os.cpu_count()}))
-    return max(1, int(ray.cluster_resources().get("CPU", 1)))
-
-
 def _write_table(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
     extra = sorted({k for r in rows for k in r} - set(COLUMNS))
     buffer = io.StringIO()
@@ -255,19 +248,11 @@ def _run_grid(specs: Sequence[RunSpec], out: Path, name: str, address: str | Non
               ) -> list[dict[str, Any]]:
     from ray import tune
 
-    cpus = _init_ray(address)
+    cpus = init_ray(address)
     out.mkdir(parents=True, exist_ok=True)
-    path = (out / "ray").resolve() / name
-    trainable = tune.with_resources(_trial, {"cpu": 1})
-    if tune.Tuner.can_restore(str(path)):
-        tuner = tune.Tuner.restore(str(path), trainable, resume_errored=True,
-                                   restart_errored=True)
-    else:
-        tuner = tune.Tuner(trainable, param_space={"run_spec": tune.grid_search(list(specs))},
-                           tune_config=tune.TuneConfig(max_concurrent_trials=cpus),
-                           run_config=tune.RunConfig(storage_path=str((out / "ray").resolve()),
-                                                     name=name, verbose=1))
-    grid = tuner.fit()
+    grid = fit_or_resume(_trial, out / "ray", name,
+                         {"run_spec": tune.grid_search(list(specs))},
+                         tune.TuneConfig(max_concurrent_trials=cpus), verbose=1)
     rows = []
     for result in grid:
         spec = result.config["run_spec"]
@@ -307,7 +292,7 @@ def sweep_hyperparams(algo: str, trials: int, minutes: float | None, conf: Path,
     if minutes is not None and not minutes > 0:
         raise ValueError(f"minutes: must be > 0 or None (the file's n_timesteps), got {minutes}")
     name = name or f"hparams-{algo}"
-    cpus = _init_ray(address)
+    cpus = init_ray(address)
     out.mkdir(parents=True, exist_ok=True)
     base = RunSpec(algo=algo, seed=seed, run=str(runs_dir.resolve()),
                    conf=str(Path(conf).resolve()), source=portable_path(conf), minutes=minutes,
@@ -316,18 +301,9 @@ def sweep_hyperparams(algo: str, trials: int, minutes: float | None, conf: Path,
     space = {"hyperparams": {k: (tune.loguniform(lo, hi) if log else tune.uniform(lo, hi))
                              for k, (lo, hi, log) in HYPERPARAM_SPACES[algo].items()},
              "run_spec": dict(base)}
-    path = (out / "ray").resolve() / name
-    trainable = tune.with_resources(_trial, {"cpu": 1})
-    if tune.Tuner.can_restore(str(path)):
-        tuner = tune.Tuner.restore(str(path), trainable, resume_errored=True,
-                                   restart_errored=True)
-    else:
-        tuner = tune.Tuner(trainable, param_space=space, tune_config=tune.TuneConfig(
-            search_alg=OptunaSearch(metric="best_held_out_score", mode="min", seed=search_seed),
-            num_samples=trials, max_concurrent_trials=cpus),
-            run_config=tune.RunConfig(storage_path=str((out / "ray").resolve()), name=name,
-                                      verbose=1))
-    grid = tuner.fit()
+    grid = fit_or_resume(_trial, out / "ray", name, space, tune.TuneConfig(
+        search_alg=OptunaSearch(metric="best_held_out_score", mode="min", seed=search_seed),
+        num_samples=trials, max_concurrent_trials=cpus), verbose=1)
     rows = []
     for result in grid:
         metrics = result.metrics or {}
