@@ -146,12 +146,14 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
     over its seeds, pooled (a trace figure shows its first run)."""
     runs = list(policies)
     run_rows = rows
-    names = list(dict.fromkeys(policy_group(n) for n in runs))
-    first = {g: next(n for n in runs if policy_group(n) == g) for g in names}
-    members = {g: [n for n in runs if policy_group(n) == g] for g in names}
+    members: dict[str, list[str]] = {}
+    for n in runs:
+        members.setdefault(policy_group(n), []).append(n)
+    names = list(members)
+    first = {g: m[0] for g, m in members.items()}
     rows = [{**r, "policy": policy_group(r["policy"])} for r in run_rows]
-    traces = {(g, sc): t for (n, sc), t in traces.items() if first[policy_group(n)] == n
-              for g in [policy_group(n)]}
+    traces = {(policy_group(n), sc): t for (n, sc), t in traces.items()
+              if first[policy_group(n)] == n}
     agents = [n for n in names if not is_law(n)]
     baselines = [n for n in names if is_law(n)]
     # the reference of every comparison: the tuned laws where the report has them
