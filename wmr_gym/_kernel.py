@@ -34,17 +34,19 @@ from __future__ import annotations
 import math
 from typing import Any, NamedTuple
 
+import numba
 import numpy as np
 from numba import prange
 
 from wmr_gym._jit import PARALLEL_MIN_ROWS, borrowing_jit, parallel_jit, rebind_globals
 from wmr_gym._schedule import FastestOf, limit_to_usable_cores, threads
-from wmr_gym._trig import sinc_cos_scalar
+from wmr_gym._trig import SMALL_ANGLE, sinc_cos_poly_scalar, sinc_cos_scalar
 from wmr_gym.actions import action_to_command_scalar, command_to_action_scalar
 from wmr_gym.kinematics import (
     saturation_factor_scalar,
     tracking_error_cs_scalar,
     unicycle_step_cs_scalar,
+    unicycle_turn_scalar,
     wrap_angle_scalar,
 )
 from wmr_gym.noise import NOISE_CHANNELS, normal_scalar
@@ -52,8 +54,8 @@ from wmr_gym.reference import TABLE_COLUMNS
 from wmr_gym.reward import reward_scalar
 from wmr_gym.state import LAYOUT_DIGEST, O, P, S
 
-__all__ = ["REF_COLUMNS", "TRACKING_STAGE", "StepKernel", "TaskStage", "step_kernel", "measure",
-           "observe_error", "kernel_table", "no_stream"]
+__all__ = ["REF_COLUMNS", "SLAB_COLUMNS", "TRACKING_STAGE", "StepKernel", "TaskStage",
+           "step_kernel", "measure", "observe_error", "kernel_table", "no_stream", "work_slabs"]
 
 #: Columns of the kernel's reference samples: the table's, then the cosine and
 #: sine of ``theta_d`` (the reward's ``cos e3`` is a dot product with them).
@@ -64,6 +66,12 @@ _CH_V, _CH_W, _CH_X, _CH_Y, _CH_TH = (NOISE_CHANNELS.index(c)
 
 #: Rows per block of the step kernel: its streams and physics stay in cache in between.
 _BLOCK = 256
+
+# columns of a thread's slab (work[thread], (SLAB_COLUMNS, _BLOCK)): a block's rows, gathered
+(_AV, _AW, _VD, _WD, _V, _W, _UV, _UW, _NV, _NW, _X, _Y, _TH, _C, _S, _LV, _LW, _SLV, _SLW,
+ _EV, _EW) = range(21)
+#: Columns of the step kernel's work slab.
+SLAB_COLUMNS = 21
 
 
 @borrowing_jit
@@ -85,7 +93,7 @@ def measure(i, k, c, s, st, ref, r, par, out):
     (true), the measured error ``(m1, m2, m3)`` and the measured pose
     ``(mx, my, mth)`` with its heading's cosine and sine ``(mc, ms)``."""
     last, mask = int(par[P.ref_last]), int(par[P.ref_mask])
-    kk = min(k, last) & mask
+    kk = np.uint64(min(k, last) & mask)
     xd, yd, thd = ref[r, kk, 0], ref[r, kk, 1], ref[r, kk, 2]
     for col in range(5):
         out[O.ref_now][i, col] = ref[r, kk, col]
@@ -131,7 +139,7 @@ def _observe(i, k, c, s, st, ref, r, par, out):
     :func:`measure`); returns ``cos e3`` (true)."""
     cos_e3, m1, m2, m3, mx, my, mth, mc, ms = measure(i, k, c, s, st, ref, r, par, out)
     last, mask = int(par[P.ref_last]), int(par[P.ref_mask])
-    kk = min(k, last) & mask
+    kk = np.uint64(min(k, last) & mask)
     obs = out[O.obs]
     observe_error(obs, i, par, m1, m2, m3)
     col = int(par[P.obs_feedforward])
@@ -141,7 +149,7 @@ def _observe(i, k, c, s, st, ref, r, par, out):
     pb = par[P.preview_bound]
     stride = int(par[P.preview_stride])
     for j in range(1, int(par[P.preview_steps]) + 1):
-        idx = min(k + j * stride, last) & mask
+        idx = np.uint64(min(k + j * stride, last) & mask)
         p1, p2, p3 = tracking_error_cs_scalar(mx, my, mc, ms, mth, ref[r, idx, 0],
                                               ref[r, idx, 1], ref[r, idx, 2])
         obs[i, col], obs[i, col + 1] = min(pb, max(-pb, p1)), min(pb, max(-pb, p2))
@@ -272,7 +280,7 @@ def _reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover -
         task_start(rows[n], st, ref, 0 if shared else rows[n], par, out)  # noqa: F821
 
 
-def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, out):  # pragma: no cover
+def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # pragma: no cover
     """Advance the rows ``rows[blk * _BLOCK : (blk + 1) * _BLOCK]`` by one control
     period (see the module docstring); ``streams`` holds the rows' reference
     streams when ``ref`` is a ring, and ``emit_stream`` (a global, bound per
@@ -296,82 +304,127 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, out):  # pra
             ahead = k[i] + 1 + horizon
             if ahead <= last:
                 emit_stream(streams, i, ahead * par[P.dt], ref, i, ahead & mask, False)
-    for n in range(lo, hi):
-        i = rows[n]
-        r = 0 if shared else i
-        kk = min(k[i], last) & mask
-        vd, wd = ref[r, kk, 3], ref[r, kk, 4]
-        a_v = float(actions[i, 0])
-        a_w = float(actions[i, 1])
-        v, w = action_to_command_scalar(a_v, a_w, vd, wd, vmax, wmax, par[P.residual] > 0.0,
-                                        par[P.residual_scale])
-        f = saturation_factor_scalar(v, w, vmax, wmax, par[P.rim_speed_max], par[P.track_width])
-        v *= f
-        w *= f
-        out[O.command][i, 0], out[O.command][i, 1] = v, w
-        if depth > 0:  # a shift register, oldest first (no modulo on the hot path)
-            uv, uw = delay[i, 0, 0], delay[i, 0, 1]
-            for j in range(depth - 1):
-                delay[i, j, 0], delay[i, j, 1] = delay[i, j + 1, 0], delay[i, j + 1, 1]
-            delay[i, depth - 1, 0], delay[i, depth - 1, 1] = v, w
-        else:
-            uv, uw = v, w
+    m = hi - lo  # the block's rows go through the slab w, (SLAB_COLUMNS, _BLOCK)
+    noisy = par[P.noise_v] > 0.0 or par[P.noise_omega] > 0.0
+    for j in range(m):  # gather the block's rows into the slab
+        i = np.uint64(rows[lo + j])
+        kk = np.uint64(min(k[i], last) & mask)
+        r = np.uint64(0) if shared else i
+        w[_AV, j], w[_AW, j] = actions[i, 0], actions[i, 1]
+        w[_VD, j], w[_WD, j] = ref[r, kk, 3], ref[r, kk, 4]
+        w[_X, j], w[_Y, j], w[_TH, j] = pose[i, 0], pose[i, 1], pose[i, 2]
+        w[_C, j], w[_S, j] = heading[i, 0], heading[i, 1]
+        w[_LV, j], w[_LW, j] = vel[i, 0], vel[i, 1]
+        w[_SLV, j], w[_SLW, j] = slip[i, 0], slip[i, 1]
+        if depth > 0:
+            w[_UV, j], w[_UW, j] = delay[i, 0, 0], delay[i, 0, 1]
         nv = 0.0
         nw = 0.0
-        if par[P.noise_v] > 0.0 or par[P.noise_omega] > 0.0:
+        if noisy:
             nv = par[P.noise_v] * normal_scalar(keys[i], k[i], _CH_V)
             nw = par[P.noise_omega] * normal_scalar(keys[i], k[i], _CH_W)
-        ev = 0.0
-        ew = 0.0
-        x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
-        c, s = heading[i, 0], heading[i, 1]
-        lv, lw = vel[i, 0], vel[i, 1]
-        for _ in range(n_sub):
-            lv += min(par[P.dv_max], max(-par[P.dv_max], par[P.lag_alpha] * (uv - lv)))
-            lw += min(par[P.dw_max], max(-par[P.dw_max], par[P.lag_alpha] * (uw - lw)))
-            ev = lv * slip[i, 0] + nv
-            ew = lw * slip[i, 1] + nw
-            x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
-            th += ew * h
-        vel[i, 0], vel[i, 1] = lv, lw
+        w[_NV, j], w[_NW, j] = nv, nw
+    residual = par[P.residual] > 0.0
+    for j in range(m):  # the applied command, saturated (a vectorized loop)
+        v, om = action_to_command_scalar(w[_AV, j], w[_AW, j], w[_VD, j], w[_WD, j], vmax, wmax,
+                                         residual, par[P.residual_scale])
+        f = saturation_factor_scalar(v, om, vmax, wmax, par[P.rim_speed_max], par[P.track_width])
+        w[_V, j], w[_W, j] = v * f, om * f
+        if depth == 0:
+            w[_UV, j], w[_UW, j] = v * f, om * f
+    big = False
+    for _ in range(n_sub):  # the substeps, each a vectorized loop over the rows
+        for j in range(m):
+            lv = w[_LV, j] + min(par[P.dv_max], max(-par[P.dv_max],
+                                                    par[P.lag_alpha] * (w[_UV, j] - w[_LV, j])))
+            lw = w[_LW, j] + min(par[P.dw_max], max(-par[P.dw_max],
+                                                    par[P.lag_alpha] * (w[_UW, j] - w[_LW, j])))
+            ev = lv * w[_SLV, j] + w[_NV, j]
+            ew = lw * w[_SLW, j] + w[_NW, j]
+            half = 0.5 * ew * h
+            big |= abs(half) > SMALL_ANGLE  # those rows are stepped again below, with libm
+            sinc, ch = sinc_cos_poly_scalar(half)
+            w[_X, j], w[_Y, j], w[_C, j], w[_S, j] = unicycle_turn_scalar(
+                w[_X, j], w[_Y, j], w[_C, j], w[_S, j], ev, h, half, sinc, ch)
+            w[_TH, j] += ew * h
+            w[_LV, j], w[_LW, j], w[_EV, j], w[_EW, j] = lv, lw, ev, ew
+    if big:  # a turn beyond the polynomials' range: those rows anew, from the state
+        for j in range(m):
+            i = np.uint64(rows[lo + j])
+            x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+            c, s = heading[i, 0], heading[i, 1]
+            lv, lw = vel[i, 0], vel[i, 1]
+            redo = False
+            ev = 0.0
+            ew = 0.0
+            for _ in range(n_sub):
+                lv += min(par[P.dv_max], max(-par[P.dv_max], par[P.lag_alpha] * (w[_UV, j] - lv)))
+                lw += min(par[P.dw_max], max(-par[P.dw_max], par[P.lag_alpha] * (w[_UW, j] - lw)))
+                ev = lv * w[_SLV, j] + w[_NV, j]
+                ew = lw * w[_SLW, j] + w[_NW, j]
+                redo |= abs(0.5 * ew * h) > SMALL_ANGLE
+                x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
+                th += ew * h
+            if redo:
+                w[_X, j], w[_Y, j], w[_TH, j], w[_C, j], w[_S, j] = x, y, th, c, s
+                w[_EV, j], w[_EW, j] = ev, ew
+    for j in range(m):  # scatter the slab into the state; the task's observation and outcome
+        n = lo + j
+        i = np.uint64(rows[n])
+        r = np.uint64(0) if shared else i
+        v, om = w[_V, j], w[_W, j]
+        out[O.command][i, 0], out[O.command][i, 1] = v, om
+        if depth > 0:  # a shift register, oldest first (no modulo on the hot path)
+            for q in range(depth - 1):
+                delay[i, q, 0], delay[i, q, 1] = delay[i, q + 1, 0], delay[i, q + 1, 1]
+            delay[i, depth - 1, 0], delay[i, depth - 1, 1] = v, om
+        vel[i, 0], vel[i, 1] = w[_LV, j], w[_LW, j]
+        c, s = w[_C, j], w[_S, j]
         norm = 1.5 - 0.5 * (c * c + s * s)  # one Newton step back to |(c, s)| = 1
         c *= norm
         s *= norm
         heading[i, 0], heading[i, 1] = c, s
-        out[O.executed][i, 0], out[O.executed][i, 1] = ev, ew
-        pose[i, 0], pose[i, 1], pose[i, 2] = x, y, th
+        out[O.executed][i, 0], out[O.executed][i, 1] = w[_EV, j], w[_EW, j]
+        pose[i, 0], pose[i, 1], pose[i, 2] = w[_X, j], w[_Y, j], w[_TH, j]
         k[i] += 1
         aux = task_observe(i, k[i], c, s, st, ref, r, par, out)  # noqa: F821
-        a_v = min(1.0, max(-1.0, a_v))
-        a_w = min(1.0, max(-1.0, a_w))
+        a_v = min(1.0, max(-1.0, w[_AV, j]))
+        a_w = min(1.0, max(-1.0, w[_AW, j]))
         if par[P.previous_action] > 0.0:
             col = int(par[P.obs_previous_action])
             obs[i, col], obs[i, col + 1] = a_v, a_w
-        task_outcome(i, k[i], v, w, vd, wd, aux, n_steps, st, par, out)  # noqa: F821
-        prev_cmd[i, 0], prev_cmd[i, 1] = v, w
+        task_outcome(i, k[i], v, om, w[_VD, j], w[_WD, j], aux, n_steps, st, par,  # noqa: F821
+                     out)
+        prev_cmd[i, 0], prev_cmd[i, 1] = v, om
         prev_act[i, 0], prev_act[i, 1] = a_v, a_w
 
 
-def _step_rows_serial(rows, actions, st, ref, streams, n_steps, par, out):  # pragma: no cover
+def _step_rows_serial(rows, actions, st, ref, streams, n_steps, par, work, out):  # pragma: no cover
     """Every block of ``rows`` on the calling thread."""
     for blk in range(-(-rows.size // _BLOCK)):
-        step_block(blk, rows, actions, st, ref, streams, n_steps, par, out)  # noqa: F821
+        step_block(blk, rows, actions, st, ref, streams, n_steps, par, work[0],  # noqa: F821
+                   out)
 
 
-def _step_rows_team(rows, actions, st, ref, streams, n_steps, par, out):  # pragma: no cover
-    """Every block of ``rows`` on numba's thread team (a static share per thread).
+def _step_rows_team(rows, actions, st, ref, streams, n_steps, par, work, out):  # pragma: no cover
+    """Every block of ``rows`` on numba's thread team: ``work.shape[0]`` runs of
+    consecutive blocks (fewer for few blocks), each with its own slab.
 
     Its numba-IR inlined block indexes the state and outputs only by constant
     positions (``st[S.pose]``): numba loses writes made through a named tuple's
     attributes inside a parallel loop."""
-    for blk in prange(-(-rows.size // _BLOCK)):
-        step_block(blk, rows, actions, st, ref, streams, n_steps, par, out)  # noqa: F821
+    blocks = -(-rows.size // _BLOCK)
+    parts = min(blocks, work.shape[0])  # a run of blocks and a slab of its own for each
+    for t in prange(parts):
+        for blk in range(t * blocks // parts, (t + 1) * blocks // parts):
+            step_block(blk, rows, actions, st, ref, streams, n_steps, par,  # noqa: F821
+                       work[t], out)
 
 
 class StepKernel:
     """The step and reset kernels of one stream emitter and one task stage.
 
-    ``kernel(n_rows, rows, actions, st, ref, streams, n_steps, par, out)``
+    ``kernel(n_rows, rows, actions, st, ref, streams, n_steps, par, work, out)``
     advances ``rows`` by one period. Small batches run on the calling thread
     (:meth:`serial`); from :data:`PARALLEL_MIN_ROWS` rows on, the blocks run
     on numba's thread team (:meth:`team`) or serially, whichever
@@ -436,6 +489,12 @@ def step_kernel(emitter: object = no_stream, stage: TaskStage = TRACKING_STAGE) 
     if kernel is None:
         kernel = _STEP_KERNELS[key] = StepKernel(emitter, stage)
     return kernel
+
+
+def work_slabs() -> np.ndarray:
+    """The step kernel's scratch (the argument ``work``; a simulator owns one): one
+    slab ``(SLAB_COLUMNS, _BLOCK)`` for each of the most threads numba may run."""
+    return np.zeros((numba.config.NUMBA_NUM_THREADS, SLAB_COLUMNS, _BLOCK))
 
 
 def kernel_table(table: np.ndarray) -> np.ndarray:

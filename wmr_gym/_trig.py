@@ -14,7 +14,8 @@ import math
 
 from wmr_gym._jit import jit
 
-__all__ = ["SMALL_ANGLE", "TINY_ANGLE", "SMALL_SLOPE", "sinc_cos_scalar", "atan2_small_scalar"]
+__all__ = ["SMALL_ANGLE", "TINY_ANGLE", "SMALL_SLOPE", "sinc_cos_scalar", "sinc_cos_poly_scalar",
+           "atan2_small_scalar"]
 
 #: Largest ``|a|`` [rad] that :func:`sinc_cos_scalar` evaluates by polynomial.
 SMALL_ANGLE = 0.25
@@ -32,6 +33,21 @@ _C2, _C4, _C6, _C8, _C10, _C12 = (-0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0,
 
 
 @jit
+def sinc_cos_poly_scalar(a: float) -> tuple[float, float]:
+    """:func:`sinc_cos_scalar` for ``|a| <= SMALL_ANGLE`` [rad] only: the polynomials
+    alone, with no library call, so that a loop over many angles vectorizes
+    (its result for a larger ``|a|`` is not the sine's)."""
+    q = a * a
+    if abs(a) <= TINY_ANGLE:
+        sinc = 1.0 + q * (_S3 + q * (_S5 + q * (_S7 + q * _S9)))
+        cos = 1.0 + q * (_C2 + q * (_C4 + q * (_C6 + q * _C8)))
+    else:
+        sinc = 1.0 + q * (_S3 + q * (_S5 + q * (_S7 + q * (_S9 + q * (_S11 + q * _S13)))))
+        cos = 1.0 + q * (_C2 + q * (_C4 + q * (_C6 + q * (_C8 + q * (_C10 + q * _C12)))))
+    return sinc, cos
+
+
+@jit
 def sinc_cos_scalar(a: float) -> tuple[float, float]:
     """``(sin(a) / a, cos(a))`` for one angle ``a`` [rad] (``sin(0) / 0 = 1``).
 
@@ -41,15 +57,8 @@ def sinc_cos_scalar(a: float) -> tuple[float, float]:
     first omitted one is below ``3e-17``), up to ``SMALL_ANGLE`` after the
     ``a^12`` terms (below ``1e-17``); beyond, :mod:`math` evaluates them.
     """
-    q = a * a
-    if abs(a) <= TINY_ANGLE:
-        sinc = 1.0 + q * (_S3 + q * (_S5 + q * (_S7 + q * _S9)))
-        cos = 1.0 + q * (_C2 + q * (_C4 + q * (_C6 + q * _C8)))
-        return sinc, cos
     if abs(a) <= SMALL_ANGLE:
-        sinc = 1.0 + q * (_S3 + q * (_S5 + q * (_S7 + q * (_S9 + q * (_S11 + q * _S13)))))
-        cos = 1.0 + q * (_C2 + q * (_C4 + q * (_C6 + q * (_C8 + q * (_C10 + q * _C12)))))
-        return sinc, cos
+        return sinc_cos_poly_scalar(a)
     return math.sin(a) / a, math.cos(a)
 
 

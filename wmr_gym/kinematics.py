@@ -84,6 +84,16 @@ def unicycle_step_cs_scalar(
     """
     half = 0.5 * omega * dt
     sinc, ch = sinc_cos_scalar(half)
+    return unicycle_turn_scalar(x, y, c, s, v, dt, half, sinc, ch)
+
+
+@jit
+def unicycle_turn_scalar(
+    x: float, y: float, c: float, s: float, v: float, dt: float, half: float, sinc: float,
+    ch: float,
+) -> tuple[float, float, float, float]:
+    """:func:`unicycle_step_cs_scalar` given the half turn ``half = omega dt / 2``
+    [rad] and ``(sinc, ch) = (sin(half) / half, cos(half))``."""
     sh = half * sinc
     cm = c * ch - s * sh  # cos and sin of the mid-period heading theta + half
     sm = s * ch + c * sh

@@ -92,6 +92,7 @@ class TrackingSimulator:
         self.n_steps = config.n_steps
         self._init_reference(n)
         self._step_kernel = _kernel.step_kernel(self.emitter, self.stage)
+        self._work = _kernel.work_slabs()
         self._plan = info_plan(self.task)
         self._sizes = {"delay_steps": config.conditions.delay_steps,
                        "obs_size": self.layout.size, "n_terms": len(self.task.terms)}
@@ -286,7 +287,7 @@ class TrackingSimulator:
     def kernel_arguments(self, actions: NDArray[Any]) -> tuple[Any, ...]:
         """The arguments of the :class:`~wmr_gym._kernel.StepKernel` after ``rows``."""
         return (actions, self._st, self.ref_table, self.streams, self.n_steps, self.params,
-                self._out)
+                self._work, self._out)
 
     def reference_path(self, i: int = 0) -> NDArray[np.float64]:
         """Positions ``(n_steps + 1, 2)`` [m] of row ``i``'s reference over its episode."""
