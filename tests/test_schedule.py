@@ -52,6 +52,35 @@ def test_switches_when_the_choice_slows_and_back_when_it_recovers():
     assert picks[-1] == "team"
 
 
+def test_a_team_that_stalls_on_a_few_calls_is_judged_by_its_mean():
+    """Under contention the team is fast on most calls and waits milliseconds for a
+    descheduled thread on some: a median of the probe would call it fast."""
+    clock = FakeClock(serial=2.0)
+    calls = [0]
+
+    def team():
+        calls[0] += 1
+        clock.now += 20.0 if calls[0] % 4 == 0 else 1.0  # mean 5.75, median 1
+
+    choice = FastestOf((team, clock.candidate("serial")), clock=clock)
+    picks = [choice() for _ in range(3000)]
+    assert picks[-1] == "serial" and choice.best == 1
+    assert picks.count(None) <= 12 * (1 + choice.probe_calls)  # team probes stay rare
+
+
+def test_a_probe_that_cannot_win_ends_after_its_first_counted_call():
+    clock = FakeClock(team=1.0, serial=10.0)  # the serial loop is the slow one here
+    choice = FastestOf((clock.candidate("team"), clock.candidate("serial")), clock=clock)
+    for _ in range(200):
+        choice()
+    assert choice.best == 0
+    calls, probes = choice.calls, choice.probes
+    picks = [choice() for _ in range(5000)]
+    serial_calls, new_probes = picks.count("serial"), choice.probes - probes
+    assert new_probes >= 3 and serial_calls == 2 * new_probes  # uncounted + one counted
+    assert choice.calls == calls + 5000
+
+
 def test_the_first_call_of_each_is_not_counted():
     clock = FakeClock(team=1.0, serial=2.0)
     first = [True]

@@ -72,7 +72,12 @@ class FastestOf:
     The current choice's estimate is an exponential average of its call
     times. Every other function is *probed* now and then: ``probe_calls``
     consecutive calls (after one uncounted call that pays for waking threads
-    or loading code), whose median is its estimate. A probe that confirms the
+    or loading code), whose mean is its estimate (the mean, not the median:
+    under contention the thread team is fast on most calls and stalls for
+    milliseconds on a few, and those few are its cost). A probe stops early
+    once its calls so far add up to more than a probe's worth of the choice's
+    time over the margin: it can no longer win, and a stalling team is then
+    paid for on two calls instead of six. A probe that confirms the
     choice doubles the wait until the next (from ``first_probe`` up to
     ``last_probe`` calls); one that changes it starts again from
     ``first_probe``. When the choice's own average rises ``margin`` times
@@ -130,8 +135,12 @@ class FastestOf:
         elapsed = self.clock() - t0
         if self._queue:
             self._samples.append(elapsed)
-            if len(self._samples) > self.probe_calls:  # the first sample is not counted
-                self.estimates[pick] = statistics.median(self._samples[1:])
+            counted = self._samples[1:]  # the first sample is not counted
+            # a probe ends early once the sum shows that its mean cannot win by the margin
+            lost = (pick != self.best and self.margin * sum(counted)
+                    >= self.probe_calls * self.estimates[self.best])
+            if len(counted) >= self.probe_calls or lost:
+                self.estimates[pick] = statistics.fmean(counted)
                 self._queue.pop(0)
                 self._samples = []
                 self.probes += 1
