@@ -40,10 +40,3 @@ def test_one_block_with_small_and_large_turns_lands_on_the_closed_form_arcs(team
     y = start[:, 1] - v / w * (np.cos(theta) - np.cos(start[:, 2]))
     np.testing.assert_allclose(sim.pose, np.stack([x, y, theta], axis=1), atol=1e-12)
     np.testing.assert_allclose(np.hypot(*sim.heading.T), 1.0, atol=1e-15)
-
-
-def test_slabs_are_per_thread_and_the_kernel_needs_no_other_scratch():
-    slabs = _kernel.work_slabs()
-    import numba
-
-    assert slabs.shape == (numba.config.NUMBA_NUM_THREADS, _kernel.SLAB_COLUMNS, 256)

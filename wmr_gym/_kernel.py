@@ -71,7 +71,7 @@ _BLOCK = 256
 (_AV, _AW, _VD, _WD, _V, _W, _UV, _UW, _NV, _NW, _X, _Y, _TH, _C, _S, _LV, _LW, _SLV, _SLW,
  _EV, _EW) = range(21)
 #: Columns of the step kernel's work slab.
-SLAB_COLUMNS = 21
+SLAB_COLUMNS = _EW + 1
 
 
 @borrowing_jit
