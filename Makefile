@@ -1,6 +1,6 @@
 # Two entry points, each installing what it needs into .venv:
 #   make report    - run the benchmark suites, write wmr-gym-report/ (untracked)
-#   make test      - lint and run the test suite
+#   make test      - lint and run the test suite (two pytest-xdist workers)
 #   make reference - refresh the committed reference report baselines/report/
 #   make rllib     - .venv-rllib: Ray RLlib, which pins its own gymnasium (1.2.2)
 PYTHON ?= python3
@@ -26,7 +26,7 @@ rllib: $(RLLIB_VENV)/.installed
 
 test: $(VENV)/.installed $(RLLIB_VENV)/.installed
 	$(VENV)/bin/ruff check wmr_gym tests baselines benchmarks agents
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist worksteal
 	$(RLLIB_VENV)/bin/python -m pytest -q -p no:cacheprovider tests/test_rllib.py
 
 report: $(VENV)/.installed

@@ -146,7 +146,7 @@ def test_report_script_rejects_bad_input_before_work(tmp_path):
         assert "Traceback" not in res.stderr and not (tmp_path / "r").exists()
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=26)
 def test_report_script_small_run(tmp_path):
     res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"), "--suites",
                           "caveats", "--no-progress", "--out", str(tmp_path / "r")],

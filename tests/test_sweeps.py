@@ -42,7 +42,7 @@ def test_an_unfinished_run_without_checkpoints_is_refused(tmp_path):
     assert sorted(p.name for p in run.iterdir()) == ["config.json"]  # nothing written
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=16)
 def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
     pytest.importorskip("ray.tune")
     from wmr_gym.sb3.sweeps import sweep_seeds
