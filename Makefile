@@ -37,6 +37,7 @@ reference: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/env_speed.py
+	$(PY) benchmarks/kernel_speed.py
 	$(PY) benchmarks/sb3_vec_env_speed.py
 	$(PY) benchmarks/harness_speed.py
 	$(PY) benchmarks/csv_reference.py
