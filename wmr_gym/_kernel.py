@@ -280,6 +280,17 @@ def _reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover -
         task_start(rows[n], st, ref, 0 if shared else rows[n], par, out)  # noqa: F821
 
 
+@borrowing_jit(inline="always")
+def _velocity_loop(lv, lw, j, par, w):
+    """One substep of the low-level velocity loop of slab column ``j`` from its
+    state ``(lv, lw)``: the first-order lag and acceleration limits towards the
+    command the delay line released, then slip and process noise. Returns the
+    new state and the executed velocity ``(ev, ew)`` [m/s, rad/s]."""
+    lv += min(par[P.dv_max], max(-par[P.dv_max], par[P.lag_alpha] * (w[_UV, j] - lv)))
+    lw += min(par[P.dw_max], max(-par[P.dw_max], par[P.lag_alpha] * (w[_UW, j] - lw)))
+    return lv, lw, lv * w[_SLV, j] + w[_NV, j], lw * w[_SLW, j] + w[_NW, j]
+
+
 def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # pragma: no cover
     """Advance the rows ``rows[blk * _BLOCK : (blk + 1) * _BLOCK]`` by one control
     period (see the module docstring); ``streams`` holds the rows' reference
@@ -335,12 +346,7 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
     big = False
     for _ in range(n_sub):  # the substeps, each a vectorized loop over the rows
         for j in range(m):
-            lv = w[_LV, j] + min(par[P.dv_max], max(-par[P.dv_max],
-                                                    par[P.lag_alpha] * (w[_UV, j] - w[_LV, j])))
-            lw = w[_LW, j] + min(par[P.dw_max], max(-par[P.dw_max],
-                                                    par[P.lag_alpha] * (w[_UW, j] - w[_LW, j])))
-            ev = lv * w[_SLV, j] + w[_NV, j]
-            ew = lw * w[_SLW, j] + w[_NW, j]
+            lv, lw, ev, ew = _velocity_loop(w[_LV, j], w[_LW, j], j, par, w)
             half = 0.5 * ew * h
             big |= abs(half) > SMALL_ANGLE  # those rows are stepped again below, with libm
             sinc, ch = sinc_cos_poly_scalar(half)
@@ -358,10 +364,7 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
             ev = 0.0
             ew = 0.0
             for _ in range(n_sub):
-                lv += min(par[P.dv_max], max(-par[P.dv_max], par[P.lag_alpha] * (w[_UV, j] - lv)))
-                lw += min(par[P.dw_max], max(-par[P.dw_max], par[P.lag_alpha] * (w[_UW, j] - lw)))
-                ev = lv * w[_SLV, j] + w[_NV, j]
-                ew = lw * w[_SLW, j] + w[_NW, j]
+                lv, lw, ev, ew = _velocity_loop(lv, lw, j, par, w)
                 redo |= abs(0.5 * ew * h) > SMALL_ANGLE
                 x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
                 th += ew * h
