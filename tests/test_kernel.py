@@ -40,3 +40,12 @@ def test_one_block_with_small_and_large_turns_lands_on_the_closed_form_arcs(team
     y = start[:, 1] - v / w * (np.cos(theta) - np.cos(start[:, 2]))
     np.testing.assert_allclose(sim.pose, np.stack([x, y, theta], axis=1), atol=1e-12)
     np.testing.assert_allclose(np.hypot(*sim.heading.T), 1.0, atol=1e-15)
+
+
+def test_a_single_env_owns_one_slab_and_a_batch_one_per_thread_at_most():
+    import numba
+
+    top = numba.config.NUMBA_NUM_THREADS
+    assert _kernel.work_slabs(1).shape == (1, _kernel.SLAB_COLUMNS, 256)
+    assert _kernel.work_slabs(257).shape[0] == min(top, 2)
+    assert _kernel.work_slabs(1 << 20).shape[0] == top

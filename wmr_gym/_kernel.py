@@ -494,10 +494,13 @@ def step_kernel(emitter: object = no_stream, stage: TaskStage = TRACKING_STAGE) 
     return kernel
 
 
-def work_slabs() -> np.ndarray:
-    """The step kernel's scratch (the argument ``work``; a simulator owns one): one
-    slab ``(SLAB_COLUMNS, _BLOCK)`` for each of the most threads numba may run."""
-    return np.zeros((numba.config.NUMBA_NUM_THREADS, SLAB_COLUMNS, _BLOCK))
+def work_slabs(num_rows: int) -> np.ndarray:
+    """The step kernel's scratch for ``num_rows`` rows (the argument ``work``; a
+    simulator owns one): a slab ``(SLAB_COLUMNS, _BLOCK)`` for each of the most
+    threads numba may run, and no more than the rows have blocks (one for a
+    single env)."""
+    slabs = min(numba.config.NUMBA_NUM_THREADS, -(-num_rows // _BLOCK))
+    return np.zeros((max(1, slabs), SLAB_COLUMNS, _BLOCK))
 
 
 def kernel_table(table: np.ndarray) -> np.ndarray:

@@ -92,7 +92,7 @@ class TrackingSimulator:
         self.n_steps = config.n_steps
         self._init_reference(n)
         self._step_kernel = _kernel.step_kernel(self.emitter, self.stage)
-        self._work = _kernel.work_slabs()
+        self._work = _kernel.work_slabs(n)
         self._plan = info_plan(self.task)
         self._sizes = {"delay_steps": config.conditions.delay_steps,
                        "obs_size": self.layout.size, "n_terms": len(self.task.terms)}
