@@ -49,3 +49,67 @@ def test_a_single_env_owns_one_slab_and_a_batch_one_per_thread_at_most():
     assert _kernel.work_slabs(1).shape == (1, _kernel.SLAB_COLUMNS, 256)
     assert _kernel.work_slabs(257).shape[0] == min(top, 2)
     assert _kernel.work_slabs(1 << 20).shape[0] == top
+
+
+def _plain_period(sim, i, a):
+    """One control period of row ``i`` by the plain scalar functions, row by row, in
+    the kernel's order: action map, saturation, delay, then per substep the lag and
+    acceleration limits, slip, process noise and the exact step. Returns the pose,
+    the heading's (cos, sin) and the executed and applied velocities."""
+    from wmr_gym.actions import action_to_command_scalar
+    from wmr_gym.kinematics import saturation_factor_scalar, unicycle_step_cs_scalar
+    from wmr_gym.noise import normal_scalar
+    from wmr_gym.state import P
+
+    par = sim.params
+    vd, wd = sim.reference_rows(np.array([i]))[0, 3:5]
+    vmax, wmax = par[P.v_max], par[P.omega_max]
+    v, w = action_to_command_scalar(float(a[0]), float(a[1]), vd, wd, vmax, wmax,
+                                    par[P.residual] > 0, par[P.residual_scale])
+    f = saturation_factor_scalar(v, w, vmax, wmax, par[P.rim_speed_max], par[P.track_width])
+    v, w = v * f, w * f
+    uv, uw = (sim.delay[i, 0] if sim.delay.shape[1] else (v, w))
+    key, k = sim.keys[i], int(sim.k[i])
+    nv = par[P.noise_v] * normal_scalar(key, k, 0) if par[P.noise_v] > 0 or par[
+        P.noise_omega] > 0 else 0.0
+    nw = par[P.noise_omega] * normal_scalar(key, k, 1) if par[P.noise_v] > 0 or par[
+        P.noise_omega] > 0 else 0.0
+    (x, y, th), (c, s), (lv, lw) = sim.pose[i], sim.heading[i], sim.vel[i]
+    n_sub = int(par[P.substeps])
+    h = par[P.dt] / n_sub
+    for _ in range(n_sub):
+        lv += min(par[P.dv_max], max(-par[P.dv_max], par[P.lag_alpha] * (uv - lv)))
+        lw += min(par[P.dw_max], max(-par[P.dw_max], par[P.lag_alpha] * (uw - lw)))
+        ev, ew = lv * sim.slip[i, 0] + nv, lw * sim.slip[i, 1] + nw
+        x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
+        th += ew * h
+    norm = 1.5 - 0.5 * (c * c + s * s)
+    return (x, y, th), (c * norm, s * norm), (ev, ew), (v, w)
+
+
+@pytest.mark.parametrize("conditions, dt", [
+    ("realistic", 0.05), ("harsh", 0.05), ("ideal", 0.2),
+    ({"lag_tau": 0.1, "delay_steps": 3, "substeps": 4, "slip_v": 0.3, "slip_omega": 0.4,
+      "process_noise_v": 0.2, "process_noise_omega": 0.5, "wheel_limits": True,
+      "accel_limits": True}, 0.2),
+])
+@pytest.mark.parametrize("mode", ["absolute", "residual"])
+def test_the_vectorized_step_is_the_plain_functions_row_by_row(conditions, dt, mode):
+    """Every row of a step through the slab equals the scalar functions applied to
+    that row alone, bit for bit, over 300 rows (a full block and a part of one) and
+    several periods, for the serial loop and the team."""
+    n = 300
+    rng = np.random.default_rng(1)
+    for team in (False, True):
+        env = gym.make_vec(wmr_gym.ENV_ID, num_envs=n, conditions=conditions, dt=dt,
+                           action_mode=mode)
+        env.reset(seed=5)
+        sim = env.unwrapped.sim
+        kernel = _kernel.step_kernel(sim.emitter)
+        for _ in range(4):
+            a = rng.uniform(-1.5, 1.5, (n, 2))
+            expected = [_plain_period(sim, i, a[i]) for i in range(n)]
+            (kernel.team if team else kernel.serial)(sim.all_rows, *sim.kernel_arguments(a))
+            for name, column in (("pose", 0), ("heading", 1), ("executed", 2), ("command", 3)):
+                want = np.array([row[column] for row in expected])
+                np.testing.assert_array_equal(getattr(sim, name), want, f"{name}, team={team}")
