@@ -21,12 +21,15 @@ all rows), or, for a streamed random reference
 (:mod:`wmr_gym.random_reference`), a ring of ``ref_mask + 1`` samples per row.
 A step runs over blocks of ``_BLOCK`` rows; in each block it first emits, in a
 loop of its own, the sample that the observation's preview reaches after the
-step (``k + 1 + horizon``), and then runs the physics in a second loop. The
-ring holds at least ``horizon + 2`` samples, so the sample ``k`` of the
-feedforward is still there. Sample ``n`` lies at ``ref[r, n & ref_mask]``
-(``ref_mask = -1`` for tables); ``ref_last`` is the last sample of the
-reference. Two short loops run faster than one long one here: the processor
-overlaps more rows of each.
+step (``k + 1 + horizon``). The ring holds at least ``horizon + 2`` samples,
+so the sample ``k`` of the feedforward is still there. Sample ``n`` lies at
+``ref[r, n & ref_mask]`` (``ref_mask = -1`` for tables); ``ref_last`` is the
+last sample of the reference. Steps 1-4 then run on a slab, a
+``(SLAB_COLUMNS, _BLOCK)`` array that holds the block's rows by column: a
+loop gathers them, the command and each substep are loops over the columns
+(the compiler vectorizes them; a half turn beyond the polynomials' range is
+stepped again with libm), and a last loop scatters the slab back and runs
+step 5 row by row.
 """
 
 from __future__ import annotations
@@ -293,9 +296,10 @@ def _velocity_loop(lv, lw, j, par, w):
 
 def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # pragma: no cover
     """Advance the rows ``rows[blk * _BLOCK : (blk + 1) * _BLOCK]`` by one control
-    period (see the module docstring); ``streams`` holds the rows' reference
-    streams when ``ref`` is a ring, and ``emit_stream`` (a global, bound per
-    family by :func:`step_kernel`) emits their samples."""
+    period through the slab ``w`` ``(SLAB_COLUMNS, _BLOCK)``, which no other thread
+    uses meanwhile (see the module docstring); ``streams`` holds the rows'
+    reference streams when ``ref`` is a ring, and ``emit_stream`` (a global, bound
+    per family by :func:`step_kernel`) emits their samples."""
     shared = ref.shape[0] == 1
     depth = st[S.delay].shape[1]
     n_sub = int(par[P.substeps])
@@ -307,7 +311,7 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
     pose, heading, vel, delay, k = st[S.pose], st[S.heading], st[S.vel], st[S.delay], st[S.k]
     slip, keys, prev_cmd, prev_act = st[S.slip], st[S.keys], st[S.prev_cmd], st[S.prev_act]
     obs = out[O.obs]
-    lo = blk * _BLOCK  # two short loops: the processor overlaps more rows of each
+    lo = blk * _BLOCK
     hi = min(rows.size, lo + _BLOCK)
     if mask >= 0:  # first the samples that the preview reaches after this step
         for n in range(lo, hi):
@@ -372,8 +376,7 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
                 w[_X, j], w[_Y, j], w[_TH, j], w[_C, j], w[_S, j] = x, y, th, c, s
                 w[_EV, j], w[_EW, j] = ev, ew
     for j in range(m):  # scatter the slab into the state; the task's observation and outcome
-        n = lo + j
-        i = np.uint64(rows[n])
+        i = np.uint64(rows[lo + j])
         r = np.uint64(0) if shared else i
         v, om = w[_V, j], w[_W, j]
         out[O.command][i, 0], out[O.command][i, 1] = v, om
