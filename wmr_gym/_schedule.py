@@ -137,7 +137,7 @@ class FastestOf:
             self._samples.append(elapsed)
             counted = self._samples[1:]  # the first sample is not counted
             # a probe ends early once the sum shows that its mean cannot win by the margin
-            lost = (pick != self.best and self.margin * sum(counted)
+            lost = (bool(counted) and pick != self.best and self.margin * sum(counted)
                     >= self.probe_calls * self.estimates[self.best])
             if len(counted) >= self.probe_calls or lost:
                 self.estimates[pick] = statistics.fmean(counted)
