@@ -58,7 +58,7 @@ def _plain_period(sim, i, a):
     the heading's (cos, sin) and the executed and applied velocities."""
     from wmr_gym.actions import action_to_command_scalar
     from wmr_gym.kinematics import saturation_factor_scalar, unicycle_step_cs_scalar
-    from wmr_gym.noise import normal_scalar
+    from wmr_gym.noise import NOISE_CHANNELS, normal_scalar
     from wmr_gym.state import P
 
     par = sim.params
@@ -70,10 +70,10 @@ def _plain_period(sim, i, a):
     v, w = v * f, w * f
     uv, uw = (sim.delay[i, 0] if sim.delay.shape[1] else (v, w))
     key, k = sim.keys[i], int(sim.k[i])
-    nv = par[P.noise_v] * normal_scalar(key, k, 0) if par[P.noise_v] > 0 or par[
-        P.noise_omega] > 0 else 0.0
-    nw = par[P.noise_omega] * normal_scalar(key, k, 1) if par[P.noise_v] > 0 or par[
-        P.noise_omega] > 0 else 0.0
+    nv = nw = 0.0
+    if par[P.noise_v] > 0 or par[P.noise_omega] > 0:
+        nv = par[P.noise_v] * normal_scalar(key, k, NOISE_CHANNELS.index("v"))
+        nw = par[P.noise_omega] * normal_scalar(key, k, NOISE_CHANNELS.index("omega"))
     (x, y, th), (c, s), (lv, lw) = sim.pose[i], sim.heading[i], sim.vel[i]
     n_sub = int(par[P.substeps])
     h = par[P.dt] / n_sub
