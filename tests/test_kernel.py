@@ -113,3 +113,36 @@ def test_the_vectorized_step_is_the_plain_functions_row_by_row(conditions, dt, m
             for name, column in (("pose", 0), ("heading", 1), ("executed", 2), ("command", 3)):
                 want = np.array([row[column] for row in expected])
                 np.testing.assert_array_equal(getattr(sim, name), want, f"{name}, team={team}")
+
+
+@pytest.mark.parametrize("team", [False, True])
+def test_rows_with_gaps_step_as_in_a_full_step_and_the_others_keep_their_state(team):
+    """A streamed reference is emitted in one pass for a run of rows and row by row
+    where the rows have gaps: both give the full step's numbers, bit for bit, and a
+    row that is not stepped keeps its state, stream and ring (rows are independent:
+    the full step's other rows change nothing)."""
+    import copy
+
+    n = 700
+    env = gym.make_vec(wmr_gym.ENV_ID, num_envs=n, observation={"preview_steps": 2})
+    env.reset(seed=2)
+    full = env.unwrapped.sim
+    part = copy.deepcopy(full)
+    rows = np.flatnonzero(np.random.default_rng(0).random(n) < 0.9)
+    skipped = np.setdiff1d(np.arange(n), rows)
+    kernel = _kernel.step_kernel(full.emitter)
+    run = kernel.team if team else kernel.serial
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        a = rng.uniform(-1, 1, (n, 2))
+        before = copy.deepcopy(part)
+        run(full.all_rows, *full.kernel_arguments(a))
+        run(rows, *part.kernel_arguments(a))
+        for name in ("pose", "heading", "vel", "k", "obs", "reward", "error", "command"):
+            np.testing.assert_array_equal(getattr(part, name)[rows], getattr(full, name)[rows])
+        for name in ("pose", "heading", "vel", "k", "delay"):
+            np.testing.assert_array_equal(getattr(part, name)[skipped],
+                                          getattr(before, name)[skipped])
+        np.testing.assert_array_equal(part.streams[:, skipped], before.streams[:, skipped])
+        np.testing.assert_array_equal(part.ref_table[skipped], before.ref_table[skipped])
+        np.testing.assert_array_equal(part.streams[:, rows], full.streams[:, rows])

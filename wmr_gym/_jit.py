@@ -16,8 +16,8 @@ import types
 
 from numba import guvectorize, njit
 
-__all__ = ["jit", "parallel_jit", "gufunc", "batched", "borrowing_jit", "rebind_globals",
-           "PARALLEL_MIN_ROWS", "TABLE_PARALLEL_ROWS"]
+__all__ = ["jit", "lane_jit", "parallel_jit", "gufunc", "batched", "borrowing_jit",
+           "rebind_globals", "PARALLEL_MIN_ROWS", "TABLE_PARALLEL_ROWS"]
 
 # The numba releases this module's private uses (``_nrt``, the disk cache's names)
 # were tested with are pinned in pyproject.toml; tests/test_jit.py fails loudly
@@ -35,6 +35,14 @@ jit = functools.partial(njit, cache=True, nogil=True)
 #: The same, multi-threaded over ``numba.prange`` loops (used for large batches;
 #: the serial build of the same source serves small ones).
 parallel_jit = functools.partial(njit, cache=True, nogil=True, parallel=True)
+
+
+#: ``jit`` for the scalar helpers that the step kernel's vectorized loops call (and for
+#: the kernel's own builds): numba's default (Python) error model tests each float
+#: division for a zero divisor and raises, a branch that keeps a loop scalar; numpy's
+#: gives inf or nan instead. Only for code whose divisors are nonzero wherever a
+#: quotient is used (the results are then the same, bit for bit).
+lane_jit = functools.partial(jit, error_model="numpy")
 
 
 #: ``jit`` for kernels and their helpers that never allocate and only index the

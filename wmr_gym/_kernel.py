@@ -19,10 +19,13 @@ Per control period and environment:
 The reference is read from ``ref``: a whole table per row (or one shared by
 all rows), or, for a streamed random reference
 (:mod:`wmr_gym.random_reference`), a ring of ``ref_mask + 1`` samples per row.
-A step runs over blocks of ``_BLOCK`` rows; in each block it first emits, in a
-loop of its own, the sample that the observation's preview reaches after the
-step (``k + 1 + horizon``). The ring holds at least ``horizon + 2`` samples,
-so the sample ``k`` of the feedforward is still there. Sample ``n`` lies at
+A step runs over blocks of ``_BLOCK`` rows; in each block it first emits the
+sample that the observation's preview reaches after the step (``k + 1 +
+horizon``): by the family's block emitter (``StreamEmitter.rows``, vectorized
+passes over the slab) when the block's rows are a run, as the envs' always
+are, and row by row (``StreamEmitter.sample``) when they have gaps. The ring
+holds at least ``horizon + 2`` samples, so the sample ``k`` of the feedforward
+is still there. Sample ``n`` lies at
 ``ref[r, n & ref_mask]`` (``ref_mask = -1`` for tables); ``ref_last`` is the
 last sample of the reference. Steps 1-4 then run on a slab, a
 ``(SLAB_COLUMNS, _BLOCK)`` array that holds the block's rows by column: a
@@ -53,11 +56,19 @@ from wmr_gym.kinematics import (
     wrap_angle_scalar,
 )
 from wmr_gym.noise import NOISE_CHANNELS, normal_scalar
-from wmr_gym.reference import TABLE_COLUMNS
+from wmr_gym.reference import (
+    EMIT_GO,
+    EMIT_SAMPLE,
+    EMIT_SCRATCH,
+    EMIT_SCRATCH_COLUMNS,
+    EMIT_TIME,
+    TABLE_COLUMNS,
+    StreamEmitter,
+)
 from wmr_gym.reward import reward_scalar
 from wmr_gym.state import LAYOUT_DIGEST, O, P, S
 
-__all__ = ["REF_COLUMNS", "SLAB_COLUMNS", "TRACKING_STAGE", "StepKernel", "TaskStage",
+__all__ = ["REF_COLUMNS", "SLAB_COLUMNS", "TRACKING_STAGE", "NO_STREAM", "StepKernel", "TaskStage",
            "step_kernel", "measure", "observe_error", "kernel_table", "no_stream", "work_slabs"]
 
 #: Columns of the kernel's reference samples: the table's, then the cosine and
@@ -79,11 +90,23 @@ SLAB_COLUMNS = _EW + 1
 
 @borrowing_jit
 def no_stream(state, i, t, out, r, n, first):  # pragma: no cover - compiled
-    """The stream emitter of references that are whole tables: nothing to emit."""
+    """The sample emitter of references that are whole tables: nothing to emit."""
 
 
-#: The stream emitter that :func:`_step_block` calls; :func:`step_kernel` binds it per family.
-emit_stream = no_stream
+@borrowing_jit
+def _no_stream_rows(state, i0, m, w):  # pragma: no cover - compiled
+    """The block emitter of references that are whole tables: nothing to emit."""
+
+
+#: The stream emitters of references that are whole tables.
+NO_STREAM = StreamEmitter(no_stream, _no_stream_rows)
+
+#: The stream emitters that :func:`_step_block` calls; :func:`step_kernel` binds them per family.
+emit_stream, emit_stream_rows = NO_STREAM
+
+_REF_WIDTH = len(REF_COLUMNS)  # a ring's columns, and a sample's in the block emitter's slab
+if SLAB_COLUMNS < EMIT_SCRATCH + EMIT_SCRATCH_COLUMNS or EMIT_SAMPLE + _REF_WIDTH > EMIT_SCRATCH:
+    raise ImportError("the step kernel's slab has fewer columns than a block emitter uses")
 
 
 @borrowing_jit(inline="always")  # numba-IR inlined into the row loops
@@ -313,13 +336,27 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
     obs = out[O.obs]
     lo = blk * _BLOCK
     hi = min(rows.size, lo + _BLOCK)
-    if mask >= 0:  # first the samples that the preview reaches after this step
+    m = hi - lo  # the block's rows go through the slab w, (SLAB_COLUMNS, _BLOCK)
+    i0 = rows[lo]
+    if mask >= 0 and rows[hi - 1] - i0 == m - 1:  # first the samples that the preview
+        for j in range(m):  # reaches after this step; a run of rows: in one pass
+            ahead = k[np.uint64(i0 + j)] + 1 + horizon
+            w[EMIT_TIME, j] = ahead * par[P.dt]
+            w[EMIT_GO, j] = 1.0 if ahead <= last else 0.0
+        emit_stream_rows(streams, i0, m, w)  # noqa: F821
+        for j in range(m):  # into the rows' rings
+            i = np.uint64(i0 + j)
+            ahead = k[i] + 1 + horizon
+            if ahead <= last:
+                slot = np.uint64(ahead & mask)
+                for col in range(_REF_WIDTH):
+                    ref[i, slot, col] = w[EMIT_SAMPLE + col, j]
+    elif mask >= 0:  # rows with gaps between them: one by one
         for n in range(lo, hi):
             i = rows[n]
             ahead = k[i] + 1 + horizon
             if ahead <= last:
                 emit_stream(streams, i, ahead * par[P.dt], ref, i, ahead & mask, False)
-    m = hi - lo  # the block's rows go through the slab w, (SLAB_COLUMNS, _BLOCK)
     noisy = par[P.noise_v] > 0.0 or par[P.noise_omega] > 0.0
     for j in range(m):  # gather the block's rows into the slab
         i = np.uint64(rows[lo + j])
@@ -440,20 +477,23 @@ class StepKernel:
     :meth:`reset_rows` starts episodes (see :func:`_reset_rows`).
     """
 
-    def __init__(self, emitter: object, stage: TaskStage = TRACKING_STAGE) -> None:
+    def __init__(self, emitter: StreamEmitter, stage: TaskStage = TRACKING_STAGE) -> None:
         self.emitter = emitter
         self.stage = stage
-        names = {"emit_stream": emitter, "task_observe": stage.observe,
+        names = {"emit_stream": emitter.sample, "emit_stream_rows": emitter.rows,
+                 "task_observe": stage.observe,
                  "task_outcome": stage.outcome, "_layout": LAYOUT_DIGEST}
+        # the block divides only by nonzero numbers where a quotient is used: numpy's
+        # error model, no zero tests in the loops that should vectorize (see lane_jit)
         block = rebind_globals(_step_block, **names)
         self._serial = borrowing_jit(rebind_globals(_step_rows_serial, step_block=borrowing_jit(
-            block)))
+            block, error_model="numpy")))
         # the team's block is inlined into its parallel loop at numba-IR level (a build of
         # its own: the extra global gives it a cache name of its own)
         inline = borrowing_jit(inline="always")(rebind_globals(_step_block, **names,
                                                                _inlined=True))
         self._team = parallel_jit(rebind_globals(_step_rows_team, step_block=inline),
-                                  _nrt=False)
+                                  _nrt=False, error_model="numpy")
         self.choice = FastestOf((self.team, self.serial))
         observe = borrowing_jit(rebind_globals(_observe_rows, task_observe=stage.observe,
                                                _layout=LAYOUT_DIGEST))
@@ -483,12 +523,13 @@ class StepKernel:
 limit_to_usable_cores()
 
 #: The step kernels built so far, one per stream emitter and task stage.
-_STEP_KERNELS: dict[tuple[object, TaskStage], StepKernel] = {}
+_STEP_KERNELS: dict[tuple[StreamEmitter, TaskStage], StepKernel] = {}
 
 
-def step_kernel(emitter: object = no_stream, stage: TaskStage = TRACKING_STAGE) -> StepKernel:
+def step_kernel(emitter: StreamEmitter = NO_STREAM, stage: TaskStage = TRACKING_STAGE
+                ) -> StepKernel:
     """The step kernel whose streamed references are emitted by ``emitter`` (a
-    compiled ``emit(state, i, t, out, r, n, first)``; :func:`no_stream` for
+    family's :class:`~wmr_gym.reference.StreamEmitter`; :data:`NO_STREAM` for
     tables) and whose task stage is ``stage``."""
     key = (emitter, stage)
     kernel = _STEP_KERNELS.get(key)

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import math
 
-from wmr_gym._jit import jit
+from wmr_gym._jit import jit, lane_jit
 
 __all__ = ["SMALL_ANGLE", "TINY_ANGLE", "SMALL_SLOPE", "sinc_cos_scalar", "sinc_cos_poly_scalar",
-           "atan2_small_scalar"]
+           "atan2_small_scalar", "atan2_series_scalar"]
 
 #: Largest ``|a|`` [rad] that :func:`sinc_cos_scalar` evaluates by polynomial.
 SMALL_ANGLE = 0.25
@@ -68,6 +68,19 @@ SMALL_SLOPE = 0.1
 _ATAN = tuple((-1.0) ** k / (2 * k + 1) for k in range(1, 9))  # z^3 .. z^17
 
 
+@lane_jit
+def atan2_series_scalar(y: float, x: float) -> float:
+    """:func:`atan2_small_scalar` where ``x > 0`` and ``|y| <= SMALL_SLOPE x`` only:
+    the series alone, with no library call, so that a loop over many rows
+    vectorizes (elsewhere its result is not the angle)."""
+    z = y / x
+    q = z * z
+    p = _ATAN[7]
+    for c in (_ATAN[6], _ATAN[5], _ATAN[4], _ATAN[3], _ATAN[2], _ATAN[1], _ATAN[0]):
+        p = c + q * p
+    return z + z * q * p
+
+
 @jit
 def atan2_small_scalar(y: float, x: float) -> float:
     """``atan2(y, x)`` [rad], by the Taylor series of ``atan(y / x)`` when ``x > 0``
@@ -76,10 +89,5 @@ def atan2_small_scalar(y: float, x: float) -> float:
     of a streamed reference by the small angle between successive velocities.
     """
     if x > 0.0 and abs(y) <= SMALL_SLOPE * x:
-        z = y / x
-        q = z * z
-        p = _ATAN[7]
-        for c in (_ATAN[6], _ATAN[5], _ATAN[4], _ATAN[3], _ATAN[2], _ATAN[1], _ATAN[0]):
-            p = c + q * p
-        return z + z * q * p
+        return atan2_series_scalar(y, x)
     return math.atan2(y, x)

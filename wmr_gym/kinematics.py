@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym._jit import gufunc, jit
+from wmr_gym._jit import gufunc, jit, lane_jit
 from wmr_gym._trig import sinc_cos_scalar
 
 __all__ = [
@@ -270,7 +270,7 @@ def body_velocity(wheels: ArrayLike, wheel_radius: float, track_width: float
                      r * (w[..., 0] - w[..., 1]) / track_width], axis=-1)
 
 
-@jit
+@lane_jit
 def saturation_factor_scalar(
     v: float, omega: float, v_max: float, omega_max: float, rim_speed_max: float,
     track_width: float,

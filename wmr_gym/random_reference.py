@@ -13,7 +13,10 @@ advances them by one grid step, the running heading and the last velocity).
 The heading turns from sample to sample by the small angle between successive
 velocities, so it is continuous with no unwrapping. :func:`emit_sample`
 writes one reference sample from it and advances it, once per control period,
-into a ring of the few samples that the observation looks ahead.
+into a ring of the few samples that the observation looks ahead;
+:func:`emit_rows` does the same for a run of streams in vectorized passes
+(the state is stored by column, ``(STATE_SIZE, N)``, so a run of rows is a
+run of memory).
 :meth:`RandomSmoothFamily.table` runs the same emitter over a whole grid, so its
 tables are, bit for bit, what the env sees.
 """
@@ -29,11 +32,21 @@ from numba import prange
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, borrowing_jit, jit
-from wmr_gym._trig import atan2_small_scalar, sinc_cos_scalar
+from wmr_gym._trig import SMALL_SLOPE, atan2_series_scalar, atan2_small_scalar, sinc_cos_scalar
 from wmr_gym.kinematics import wrap_angle_scalar
-from wmr_gym.reference import STOP_SPEED, Reference, StreamedDistribution, flat_sample_scalar
+from wmr_gym.reference import (
+    EMIT_GO,
+    EMIT_SAMPLE,
+    EMIT_SCRATCH,
+    EMIT_TIME,
+    STOP_SPEED,
+    Reference,
+    StreamedDistribution,
+    StreamEmitter,
+    flat_sample_scalar,
+)
 
-__all__ = ["RandomSmoothReference", "RandomSmoothFamily", "STATE_SIZE", "emit_sample"]
+__all__ = ["RandomSmoothReference", "RandomSmoothFamily", "STATE_SIZE", "emit_sample", "emit_rows"]
 
 Arr = NDArray[np.float64]
 
@@ -41,11 +54,12 @@ Arr = NDArray[np.float64]
 N_HARMONICS = 3
 _M = 2 * N_HARMONICS  # harmonics of x, then of y
 
-# one stream's state row: scalars, then blocks of _M per harmonic quantity
+# one stream's state (a column of the state array): scalars, then blocks of _M per
+# harmonic quantity
 _V, _X0, _Y0, _C0, _S0, _H0, _REV, _TH, _DXP, _DYP = range(10)
 _AMP = 10
 _AW, _AWW, _CD, _SD, _SN, _CS = (_AMP + _M * q for q in range(1, 7))
-#: Numbers in one stream's state row.
+#: Numbers in one stream's state (a column of the ``(STATE_SIZE, N)`` state).
 STATE_SIZE = _CS + _M
 
 
@@ -75,57 +89,80 @@ def _draw_row(u, b, speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, amp, w, 
 
 @borrowing_jit
 def _stream_init(state, i, speed, heading, amp, w, ph, b, reverse, t0, step):
-    """Set ``state[i]`` to the reference with harmonics ``amp[b], w[b], ph[b]``
+    """Set ``state[:, i]`` to the reference with harmonics ``amp[b], w[b], ph[b]``
     at its sample at ``t0`` [s], on a grid of ``step`` [s]; ``x(0) = y(0) = 0``."""
-    state[i, _V], state[i, _H0] = speed, heading
-    state[i, _C0], state[i, _S0] = math.cos(heading), math.sin(heading)
-    state[i, _REV] = 1.0 if reverse else 0.0
-    state[i, _TH] = 0.0
+    state[_V, i], state[_H0, i] = speed, heading
+    state[_C0, i], state[_S0, i] = math.cos(heading), math.sin(heading)
+    state[_REV, i] = 1.0 if reverse else 0.0
+    state[_TH, i] = 0.0
     x0 = 0.0
     y0 = 0.0
     for j in range(_M):
         a, wj, pj = amp[b, j], w[b, j], ph[b, j]
-        state[i, _AMP + j] = a
-        state[i, _AW + j] = a * wj
-        state[i, _AWW + j] = a * wj * wj
+        state[_AMP + j, i] = a
+        state[_AW + j, i] = a * wj
+        state[_AWW + j, i] = a * wj * wj
         sinc, cos = sinc_cos_scalar(wj * step)  # a small angle: no libm call
-        state[i, _CD + j], state[i, _SD + j] = cos, wj * step * sinc
+        state[_CD + j, i], state[_SD + j, i] = cos, wj * step * sinc
         sn = math.sin(wj * t0 + pj)
-        state[i, _SN + j], state[i, _CS + j] = sn, math.cos(wj * t0 + pj)
+        state[_SN + j, i], state[_CS + j, i] = sn, math.cos(wj * t0 + pj)
         offset = a * (sn if t0 == 0.0 else math.sin(pj))  # the value at t = 0
         if j < N_HARMONICS:
             x0 -= offset
         else:
             y0 -= offset
-    state[i, _X0], state[i, _Y0] = x0, y0
+    state[_X0, i], state[_Y0, i] = x0, y0
+
+
+@borrowing_jit(inline="always")
+def _axis_outputs(state, i, p, dp, first):
+    """One axis of the local flat outputs: ``(p, pdot, pddot)`` from the harmonics
+    ``first .. first + N_HARMONICS - 1`` of ``state[:, i]`` added to ``(p, dp, 0)``."""
+    ddp = 0.0
+    for h in range(first, first + N_HARMONICS):
+        sn, cs = state[_SN + h, i], state[_CS + h, i]
+        p += state[_AMP + h, i] * sn
+        dp += state[_AW + h, i] * cs
+        ddp -= state[_AWW + h, i] * sn
+    return p, dp, ddp
 
 
 @borrowing_jit(inline="always")
 def _local_outputs(state, i, t):
     """Local flat outputs ``(x, y, xdot, ydot, xddot, yddot)`` at ``t`` [s] from
-    the harmonics' sines and cosines held in ``state[i]``."""
-    x, dx, ddx = state[i, _V] * t + state[i, _X0], state[i, _V], 0.0
-    y, dy, ddy = state[i, _Y0], 0.0, 0.0
-    for j in range(N_HARMONICS):
-        sn, cs = state[i, _SN + j], state[i, _CS + j]
-        x += state[i, _AMP + j] * sn
-        dx += state[i, _AW + j] * cs
-        ddx -= state[i, _AWW + j] * sn
-        k = N_HARMONICS + j
-        sn, cs = state[i, _SN + k], state[i, _CS + k]
-        y += state[i, _AMP + k] * sn
-        dy += state[i, _AW + k] * cs
-        ddy -= state[i, _AWW + k] * sn
+    the harmonics' sines and cosines held in ``state[:, i]``."""
+    x, dx, ddx = _axis_outputs(state, i, state[_V, i] * t + state[_X0, i], state[_V, i], 0)
+    y, dy, ddy = _axis_outputs(state, i, state[_Y0, i], 0.0, N_HARMONICS)
     return x, y, dx, dy, ddx, ddy
 
 
 @borrowing_jit(inline="always")
+def _turned(state, i, h):
+    """Sine and cosine of harmonic ``h`` of ``state[:, i]`` one grid step on."""
+    sn, cs = state[_SN + h, i], state[_CS + h, i]
+    cd, sd = state[_CD + h, i], state[_SD + h, i]
+    return sn * cd + cs * sd, cs * cd - sn * sd
+
+
+@borrowing_jit(inline="always")
 def _advance(state, i):
-    """Turn every harmonic of ``state[i]`` by one grid step (angle addition)."""
-    for j in range(_M):
-        sn, cs, cd, sd = state[i, _SN + j], state[i, _CS + j], state[i, _CD + j], state[i, _SD + j]
-        state[i, _SN + j] = sn * cd + cs * sd
-        state[i, _CS + j] = cs * cd - sn * sd
+    """Turn every harmonic of ``state[:, i]`` by one grid step (angle addition)."""
+    for h in range(_M):
+        state[_SN + h, i], state[_CS + h, i] = _turned(state, i, h)
+
+
+@borrowing_jit(inline="always")
+def _unit_velocity(c0, s0, dx, dy, v, reverse):
+    """``(cos theta_d, sin theta_d)`` of a moving sample: its unit velocity turned by
+    the start heading ``(c0, s0)`` (and reversed), no sine, no cosine."""
+    unit = (-1.0 if reverse else 1.0) / abs(v)
+    return (c0 * dx - s0 * dy) * unit, (s0 * dx + c0 * dy) * unit
+
+
+@borrowing_jit(inline="always")
+def _turn_arguments(last_dx, last_dy, dx, dy):
+    """``(y, x)`` of the atan2 of the angle from the last velocity to this one."""
+    return last_dx * dy - last_dy * dx, last_dx * dx + last_dy * dy
 
 
 @borrowing_jit(inline="always")  # numba-IR inlined into the step kernel
@@ -133,35 +170,110 @@ def emit_sample(state, i, t, out, r, n, first):
     """Write the reference state at ``t`` [s], the stream's next sample, into
     ``out[r, n, :5]`` (:data:`~wmr_gym.reference.TABLE_COLUMNS`), and when
     ``out`` has 7 columns ``cos theta_d, sin theta_d`` into ``out[r, n, 5:7]``;
-    advance stream ``state[i]`` by one grid step. ``first`` starts the heading:
+    advance stream ``state[:, i]`` by one grid step. ``first`` starts the heading:
     it lies in ``(-pi, pi]`` (plus ``pi`` in reverse); later samples turn it by
     the angle between the last velocity and this one."""
     x, y, dx, dy, ddx, ddy = _local_outputs(state, i, t)
     _advance(state, i)
-    reverse = state[i, _REV] > 0.0
-    px, py, v, w = flat_sample_scalar(x, y, dx, dy, ddx, ddy, 0.0, 0.0, state[i, _C0],
-                                      state[i, _S0], reverse)
+    reverse = state[_REV, i] > 0.0
+    px, py, v, w = flat_sample_scalar(x, y, dx, dy, ddx, ddy, 0.0, 0.0, state[_C0, i],
+                                      state[_S0, i], reverse)
     out[r, n, 0], out[r, n, 1], out[r, n, 3], out[r, n, 4] = px, py, v, w
-    h0 = state[i, _H0]
+    h0 = state[_H0, i]
     flip = math.pi if reverse else 0.0
-    theta = h0 + flip if first else state[i, _TH]
+    theta = h0 + flip if first else state[_TH, i]
     moving = abs(v) > STOP_SPEED  # always, for this persistent family
     if moving:
         if first:
             theta = wrap_angle_scalar(math.atan2(dy, dx) + h0) + flip
         else:  # turned by the angle from the last velocity to this one: continuous
-            last_dx, last_dy = state[i, _DXP], state[i, _DYP]
-            theta += atan2_small_scalar(last_dx * dy - last_dy * dx, last_dx * dx + last_dy * dy)
-        state[i, _DXP], state[i, _DYP] = dx, dy
-    state[i, _TH] = theta
+            ay, ax = _turn_arguments(state[_DXP, i], state[_DYP, i], dx, dy)
+            theta += atan2_small_scalar(ay, ax)
+        state[_DXP, i], state[_DYP, i] = dx, dy
+    state[_TH, i] = theta
     out[r, n, 2] = theta
     if out.shape[2] >= 7:
-        if moving:  # the unit velocity, turned by h0 (and reversed): no sine, no cosine
-            unit = (-1.0 if reverse else 1.0) / abs(v)
-            out[r, n, 5] = (state[i, _C0] * dx - state[i, _S0] * dy) * unit
-            out[r, n, 6] = (state[i, _S0] * dx + state[i, _C0] * dy) * unit
+        if moving:
+            out[r, n, 5], out[r, n, 6] = _unit_velocity(state[_C0, i], state[_S0, i], dx, dy, v,
+                                                        reverse)
         else:
             out[r, n, 5], out[r, n, 6] = math.cos(theta), math.sin(theta)
+
+
+# emit_rows' scratch columns of the slab: the local flat outputs, the heading before
+# the turn and the turn's atan2 arguments
+_LX, _LY, _LDX, _LDY, _LDDX, _LDDY, _PRE, _AY, _AX = range(EMIT_SCRATCH, EMIT_SCRATCH + 9)
+
+
+@borrowing_jit(inline="always")  # numba-IR inlined into the step kernel
+def emit_rows(state, i0, m, w):
+    """:func:`emit_sample` (not ``first``) for the run of streams ``i0 + j``, ``j < m``,
+    through the slab ``w`` (see :class:`~wmr_gym.reference.StreamEmitter`): the
+    same numbers, in short loops over the rows that the compiler vectorizes
+    (each writes few columns: a loop that writes many of one array is left
+    scalar for the checks its stores would need). A stream whose
+    ``w[EMIT_GO, j]`` is 0 keeps its state (every store selects). The heading
+    turns by the series of :func:`~wmr_gym._trig.atan2_series_scalar`; a turn
+    beyond its range, or a stop, is evaluated again with libm afterwards."""
+    for j in range(m):  # the local flat outputs, from the harmonics' current phases
+        i = np.uint64(i0 + j)
+        w[_LX, j], w[_LDX, j], w[_LDDX, j] = _axis_outputs(
+            state, i, state[_V, i] * w[EMIT_TIME, j] + state[_X0, i], state[_V, i], 0)
+    for j in range(m):
+        i = np.uint64(i0 + j)
+        w[_LY, j], w[_LDY, j], w[_LDDY, j] = _axis_outputs(state, i, state[_Y0, i], 0.0,
+                                                          N_HARMONICS)
+    for h in range(_M):  # each harmonic one step on, where go
+        for j in range(m):
+            i = np.uint64(i0 + j)
+            sn, cs = _turned(state, i, h)
+            go = w[EMIT_GO, j] > 0.0
+            state[_SN + h, i] = sn if go else state[_SN + h, i]
+            state[_CS + h, i] = cs if go else state[_CS + h, i]
+    for j in range(m):  # the sample but its heading
+        i = np.uint64(i0 + j)
+        reverse = state[_REV, i] > 0.0
+        c0, s0 = state[_C0, i], state[_S0, i]
+        dx, dy = w[_LDX, j], w[_LDY, j]
+        px, py, v, om = flat_sample_scalar(w[_LX, j], w[_LY, j], dx, dy, w[_LDDX, j],
+                                           w[_LDDY, j], 0.0, 0.0, c0, s0, reverse)
+        w[EMIT_SAMPLE, j], w[EMIT_SAMPLE + 1, j] = px, py
+        w[EMIT_SAMPLE + 3, j], w[EMIT_SAMPLE + 4, j] = v, om
+        w[EMIT_SAMPLE + 5, j], w[EMIT_SAMPLE + 6, j] = _unit_velocity(c0, s0, dx, dy, v, reverse)
+    rare = False
+    for j in range(m):  # the heading
+        i = np.uint64(i0 + j)
+        go = w[EMIT_GO, j] > 0.0
+        dx, dy = w[_LDX, j], w[_LDY, j]
+        theta, last_dx, last_dy = state[_TH, i], state[_DXP, i], state[_DYP, i]
+        ay, ax = _turn_arguments(last_dx, last_dy, dx, dy)
+        moving = abs(w[EMIT_SAMPLE + 3, j]) > STOP_SPEED
+        small = (ax > 0.0) & (abs(ay) <= SMALL_SLOPE * ax)  # & and |: no branches
+        rare |= go & (not (moving & small))
+        turned = theta + atan2_series_scalar(ay, ax) if moving else theta
+        w[EMIT_SAMPLE + 2, j] = turned
+        w[_PRE, j], w[_AY, j], w[_AX, j] = theta, ay, ax
+        state[_TH, i] = turned if go else theta
+    for j in range(m):  # the stream's last velocity, where go
+        i = np.uint64(i0 + j)
+        keep = (w[EMIT_GO, j] <= 0.0) | (abs(w[EMIT_SAMPLE + 3, j]) <= STOP_SPEED)
+        dxp, dyp = state[_DXP, i], state[_DYP, i]
+        state[_DXP, i] = dxp if keep else w[_LDX, j]
+        state[_DYP, i] = dyp if keep else w[_LDY, j]
+    if rare:  # a large turn or a stop: those rows again, with libm
+        for j in range(m):
+            if not w[EMIT_GO, j] > 0.0:
+                continue
+            i = np.uint64(i0 + j)
+            ay, ax = w[_AY, j], w[_AX, j]
+            if abs(w[EMIT_SAMPLE + 3, j]) > STOP_SPEED:
+                if not (ax > 0.0 and abs(ay) <= SMALL_SLOPE * ax):
+                    theta = w[_PRE, j] + math.atan2(ay, ax)
+                    state[_TH, i] = theta
+                    w[EMIT_SAMPLE + 2, j] = theta
+            else:
+                theta = w[EMIT_SAMPLE + 2, j]
+                w[EMIT_SAMPLE + 5, j], w[EMIT_SAMPLE + 6, j] = math.cos(theta), math.sin(theta)
 
 
 #: Streams start on several threads from this many samples in all.
@@ -199,14 +311,14 @@ def _harmonic_row(speed, ax, wx, phx, ay, wy, phy, t, uniform, p, dp, ddp):  # p
     amp[0, :N_HARMONICS], amp[0, N_HARMONICS:] = ax, ay
     w[0, :N_HARMONICS], w[0, N_HARMONICS:] = wx, wy
     ph[0, :N_HARMONICS], ph[0, N_HARMONICS:] = phx, phy
-    state = np.empty((1, STATE_SIZE))
+    state = np.empty((STATE_SIZE, 1))
     step = t[1] - t[0] if t.size > 1 else 0.0
     _stream_init(state, 0, speed, 0.0, amp, w, ph, 0, False, t[0], step)
     for n in range(t.size):
         if n > 0 and not uniform:
             for j in range(_M):
-                state[0, _SN + j] = math.sin(w[0, j] * t[n] + ph[0, j])
-                state[0, _CS + j] = math.cos(w[0, j] * t[n] + ph[0, j])
+                state[_SN + j, 0] = math.sin(w[0, j] * t[n] + ph[0, j])
+                state[_CS + j, 0] = math.cos(w[0, j] * t[n] + ph[0, j])
         p[n, 0], p[n, 1], dp[n, 0], dp[n, 1], ddp[n, 0], ddp[n, 1] = _local_outputs(state, 0,
                                                                                     t[n])
         if uniform:
@@ -355,13 +467,13 @@ class RandomSmoothFamily(StreamedDistribution):
 
     @property
     def stream_state_size(self) -> int:
-        """Numbers in one stream's state row (:data:`STATE_SIZE`)."""
+        """Numbers in one stream's state (:data:`STATE_SIZE`)."""
         return STATE_SIZE
 
     @property
-    def stream_emitter(self) -> Any:
-        """:func:`emit_sample`."""
-        return emit_sample
+    def stream_emitter(self) -> StreamEmitter:
+        """:func:`emit_sample` and :func:`emit_rows`."""
+        return StreamEmitter(emit_sample, emit_rows)
 
     def _params(self, u: NDArray[np.float64]) -> tuple[NDArray[Any], ...]:
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
@@ -379,7 +491,7 @@ class RandomSmoothFamily(StreamedDistribution):
                       rows: NDArray[np.int64], keep: NDArray[np.float64] | None = None) -> None:
         """Start the streams of the references drawn from ``u`` ``(B, n_uniforms)``.
 
-        Stream ``b`` goes to ``state[rows[b]]`` (``state`` is ``(N, STATE_SIZE)``)
+        Stream ``b`` goes to ``state[:, rows[b]]`` (``state`` is ``(STATE_SIZE, N)``)
         and emits its samples ``n < n_samples`` of the uniform grid ``t``
         ``(L,)`` into ``out[rows[b], n % W]``, ``out`` being ``(N, W, >= 5)``
         with ``W`` a power of two (a ring) or ``W = L`` (a whole table); 7
@@ -401,7 +513,7 @@ class RandomSmoothFamily(StreamedDistribution):
         mask = -1 if width == t.size else width - 1
         head = (*self.speed_range, *self.frequency_range, self.reverse_prob,
                 np.ascontiguousarray(t, dtype=np.float64), n_samples, state, out)
-        tail = (mask, *np.empty((3, state.shape[0], 2 * self.n_harmonics)),  # scratch
+        tail = (mask, *np.empty((3, state.shape[1], 2 * self.n_harmonics)),  # scratch
                 np.empty((0, self.n_uniforms)) if keep is None else keep)
         return _StreamStarter(self.n_uniforms, n_samples, head, tail)
 
@@ -416,5 +528,5 @@ class RandomSmoothFamily(StreamedDistribution):
             return super().table(u, t, out, rows)
         n = np.asarray(u).reshape(-1, self.n_uniforms).shape[0]
         out, rows = self._table_target(n, t.size, out, rows)
-        self.start_streams(u, t, t.size, np.empty((out.shape[0], STATE_SIZE)), out, rows)
+        self.start_streams(u, t, t.size, np.empty((STATE_SIZE, out.shape[0])), out, rows)
         return out

@@ -11,17 +11,18 @@ from __future__ import annotations
 import abc
 import math
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import prange
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, jit
+from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, jit, lane_jit
 from wmr_gym.kinematics import wrap_angle_scalar
 
-__all__ = ["Reference", "ReferenceDistribution", "StreamedDistribution", "flatness",
-           "STOP_SPEED", "TABLE_COLUMNS"]
+__all__ = ["Reference", "ReferenceDistribution", "StreamedDistribution", "StreamEmitter",
+           "flatness", "STOP_SPEED", "TABLE_COLUMNS", "EMIT_TIME", "EMIT_GO", "EMIT_SAMPLE",
+           "EMIT_SCRATCH", "EMIT_SCRATCH_COLUMNS"]
 
 #: Speeds below this [m/s] count as a stop: heading is held from the last motion.
 STOP_SPEED = 1e-9
@@ -30,7 +31,7 @@ STOP_SPEED = 1e-9
 TABLE_COLUMNS = ("x_d", "y_d", "theta_d", "v_d", "omega_d")
 
 
-@jit
+@lane_jit
 def flat_sample_scalar(px, py, dx, dy, ddx, ddy, x0, y0, c, s, reverse):
     """One sample of a table from local flat outputs (§2): the position
     ``(px, py)`` placed by ``(x0, y0)`` and ``(c, s) = (cos h0, sin h0)``, and
@@ -301,6 +302,45 @@ class ReferenceDistribution(abc.ABC):
                                   if len(rngs) else np.zeros((0, self.n_uniforms)))
 
 
+# Columns of the step kernel's slab that a block emitter (StreamEmitter.rows) reads and
+# writes: the rows' times and go flags, their samples, then columns of its own.
+#: Slab column of each row's sample time [s] (in).
+EMIT_TIME = 0
+#: Slab column of each row's go flag: 1.0 emits and advances the stream, 0.0 leaves it (in).
+EMIT_GO = 1
+#: First of the 7 slab columns of each row's sample, :data:`TABLE_COLUMNS` then
+#: ``cos theta_d, sin theta_d`` (out).
+EMIT_SAMPLE = 2
+#: First slab column that a block emitter may use as scratch.
+EMIT_SCRATCH = EMIT_SAMPLE + len(TABLE_COLUMNS) + 2
+#: Scratch columns a block emitter may use, from :data:`EMIT_SCRATCH` on.
+EMIT_SCRATCH_COLUMNS = 12
+
+
+class StreamEmitter(NamedTuple):
+    """The compiled emitters of a streamed family (``numba`` functions with
+    ``_nrt=False`` semantics: no allocation), which the step kernel binds.
+
+    Attributes
+    ----------
+    sample : compiled ``(state, i, t, out, r, n, first)``
+        Write the reference at time ``t`` [s] (columns :data:`TABLE_COLUMNS`
+        and then ``cos theta_d, sin theta_d``) into ``out[r, n]`` from stream
+        ``state[:, i]``, and advance that stream by one grid step; ``first``
+        starts the heading.
+    rows : compiled ``(state, i0, m, w)``
+        The same for the run of streams ``i = i0 + j``, ``j < m``, through the
+        slab ``w`` ``(columns, >= m)``: the time of row ``j`` is
+        ``w[EMIT_TIME, j]``; only rows with ``w[EMIT_GO, j] > 0`` advance, and
+        every row's sample goes to ``w[EMIT_SAMPLE + c, j]`` (``c < 7``; those of
+        the others are not used). The numbers are the ones ``sample`` gives,
+        bit for bit; the run is what lets a loop over the rows vectorize.
+    """
+
+    sample: Any
+    rows: Any
+
+
 class StreamedDistribution(ReferenceDistribution):
     """A distribution whose references the kernel emits sample by sample.
 
@@ -314,17 +354,13 @@ class StreamedDistribution(ReferenceDistribution):
     @property
     @abc.abstractmethod
     def stream_state_size(self) -> int:
-        """Numbers in one stream's state row."""
+        """Numbers in one stream's state: a column of the state ``(size, N)``, by
+        column so that a run of rows is a run of memory."""
 
     @property
     @abc.abstractmethod
-    def stream_emitter(self) -> Any:
-        """The compiled ``emit(state, i, t, out, r, n, first)``: write the
-        reference at time ``t`` [s] (columns :data:`TABLE_COLUMNS` and then
-        ``cos theta_d, sin theta_d``) into ``out[r, n]`` from stream
-        ``state[i]``, and advance that stream by one grid step; ``first``
-        starts the heading (a ``numba`` function compiled with ``_nrt=False``
-        semantics: no allocation)."""
+    def stream_emitter(self) -> StreamEmitter:
+        """The family's compiled emitters (see :class:`StreamEmitter`)."""
 
     @abc.abstractmethod
     def stream_starter(self, t: NDArray[np.float64], n_samples: int,
@@ -332,7 +368,7 @@ class StreamedDistribution(ReferenceDistribution):
                        keep: NDArray[np.float64] | None = None
                        ) -> Callable[[NDArray[np.float64], NDArray[np.int64]], None]:
         """A callable ``start(u, rows)`` that draws the references of ``u``
-        ``(m, n_uniforms)``, starts their streams in ``state[rows]`` and emits
+        ``(m, n_uniforms)``, starts their streams in ``state[:, rows]`` and emits
         the samples ``n < n_samples`` of the uniform grid ``t`` into
         ``out[rows, n & (W - 1)]`` (a ring of ``W`` samples); ``u`` is kept in
         ``keep[rows]`` when given."""

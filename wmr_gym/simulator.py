@@ -128,8 +128,8 @@ class TrackingSimulator:
             self.ref_table = np.zeros((n, self.ref_mask + 1, width))
         else:
             self.ref_table = np.zeros((n, self._grid.size, width))
-        self.emitter = ref.stream_emitter if self.streamed else _kernel.no_stream
-        self.streams = np.zeros((n, ref.stream_state_size) if self.streamed else (1, 0))
+        self.emitter = ref.stream_emitter if self.streamed else _kernel.NO_STREAM
+        self.streams = np.zeros((ref.stream_state_size, n) if self.streamed else (0, 1))
         self.ref_u = np.zeros((n, 0 if isinstance(ref, Reference) else ref.n_uniforms))
         if self.streamed:
             self._start_streams = ref.stream_starter(self._grid, self._horizon + 1, self.streams,

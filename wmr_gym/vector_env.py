@@ -12,7 +12,6 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym._jit import jit
 from wmr_gym._random import GeneratorBank
 from wmr_gym.actions import ActionMap
 from wmr_gym.env import TrackingTask
@@ -27,20 +26,6 @@ from wmr_gym.observation import ObservationLayout
 from wmr_gym.simulator import TrackingSimulator
 
 __all__ = ["UnicycleVectorEnv", "UnicycleTrackingVectorEnv"]
-
-
-@jit
-def _partition(flags: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Indices where ``flags`` is false, and where it is true (one branch-free pass)."""
-    false, true = np.empty(flags.size + 1, np.int64), np.empty(flags.size + 1, np.int64)
-    a = b = 0
-    for i in range(flags.size):
-        f = np.int64(flags[i])
-        false[a] = i
-        true[b] = i
-        a += 1 - f
-        b += f
-    return false[:a], true[:b]
 
 
 class UnicycleVectorEnv(VectorEnv):
@@ -159,13 +144,11 @@ class UnicycleVectorEnv(VectorEnv):
             raise ResetNeeded("step: call reset() before step()")
         sim = self.sim
         sim.new_outputs()  # the arrays returned below are not written again
-        live, done_rows = (_partition(self._needs_reset)
-                           if self.autoreset_mode == AutoresetMode.NEXT_STEP else (None, ()))
-        if len(done_rows):  # next-step autoreset: these rows start anew instead of stepping
-            sim.step(acts, live)
-            sim.reset(done_rows, self._bank)
-        else:
-            sim.step(acts)
+        # every row steps (the kernel's blocks stay whole runs of rows); a finished row
+        # under next-step autoreset then starts anew, which overwrites all that its step wrote
+        sim.step(acts)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._needs_reset.any():
+            sim.reset(np.flatnonzero(self._needs_reset), self._bank)
         obs, rewards, terminated, truncated = sim.obs, sim.reward, sim.terminated, sim.truncated
         done = terminated | truncated
         infos = self._infos()

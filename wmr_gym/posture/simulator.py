@@ -48,8 +48,8 @@ class PostureSimulator(TrackingSimulator):
         self.ref_mask = -1
         self.ref_table = np.zeros((n, 1, len(_kernel.REF_COLUMNS)))
         self.ref_table[:, 0, 5] = 1.0  # cos theta_g of the goal (0, 0, 0)
-        self.emitter = _kernel.no_stream
-        self.streams = np.zeros((1, 0))
+        self.emitter = _kernel.NO_STREAM
+        self.streams = np.zeros((0, 1))
         self.ref_u = np.zeros((n, self.config.goals.n_uniforms))
 
     def kernel_params(self) -> NDArray[np.float64]:
