@@ -146,3 +146,63 @@ def test_rows_with_gaps_step_as_in_a_full_step_and_the_others_keep_their_state(t
         np.testing.assert_array_equal(part.streams[:, skipped], before.streams[:, skipped])
         np.testing.assert_array_equal(part.ref_table[skipped], before.ref_table[skipped])
         np.testing.assert_array_equal(part.streams[:, rows], full.streams[:, rows])
+
+
+class _Tabulated(wmr_gym.ReferenceDistribution):
+    """The random family, tabulated per row at every reset instead of streamed."""
+
+    duration = 5.0
+    n_uniforms = 3 + 6 * 3
+
+    def __init__(self):
+        from wmr_gym.random_reference import RandomSmoothFamily
+
+        self.family = RandomSmoothFamily(duration=5.0)
+        assert self.family.n_uniforms == self.n_uniforms
+
+    def from_uniforms(self, u):
+        return self.family.from_uniforms(u)
+
+
+@pytest.mark.parametrize("trajectory", ["random", "circle", "tabulated"])
+def test_a_restart_in_the_kernel_is_a_step_then_a_reset(trajectory):
+    """step_and_reset starts the finished rows inside the kernel, right after their
+    step (a streamed family, a shared table) or falls back to the two calls (a table
+    per row): the state, streams, rings, outputs and generators end the same, bit for
+    bit, as step() then reset() leave them, serial and on the team."""
+    import copy
+
+    n = 600
+    env = gym.make_vec(wmr_gym.ENV_ID, num_envs=n,
+                       trajectory=_Tabulated() if trajectory == "tabulated" else trajectory,
+                       observation={"preview_steps": 2, "previous_action": True})
+    env.reset(seed=9)
+    rng = np.random.default_rng(3)
+    for team in (False, True):
+        fused, plain = env.unwrapped.sim, copy.deepcopy(env.unwrapped.sim)
+        banks = [copy.deepcopy(env.unwrapped._bank) for _ in range(2)]
+        choice = fused._step_kernel.choice  # shared by the process's kernels: restored below
+        saved = choice.best, choice.next_probe
+        choice.best, choice.next_probe = int(not team), 1 << 30  # this build, no probing
+        try:
+            _step_both(fused, plain, banks, rng, n)
+        finally:
+            choice.best, choice.next_probe = saved
+        assert fused.restarts_in_kernel == (trajectory != "tabulated")
+
+
+def _step_both(fused, plain, banks, rng, n):
+    """Three periods of step_and_reset against step then reset, compared."""
+    for _ in range(3):
+        a = rng.uniform(-1, 1, (n, 2))
+        rows = np.flatnonzero(rng.random(n) < 0.05)
+        fused.step_and_reset(a, rows, banks[0])
+        plain.step(a)
+        plain.reset(rows, banks[1])
+        for group in ("_st", "_out"):
+            for x, y in zip(getattr(fused, group), getattr(plain, group), strict=True):
+                np.testing.assert_array_equal(x, y)
+        np.testing.assert_array_equal(fused.streams, plain.streams)
+        np.testing.assert_array_equal(fused.ref_table, plain.ref_table)
+        np.testing.assert_array_equal(fused.ref_u, plain.ref_u)
+        assert banks[0].uniforms(rows, 2).tolist() == banks[1].uniforms(rows, 2).tolist()

@@ -46,7 +46,8 @@ from wmr_gym.reference import (
     flat_sample_scalar,
 )
 
-__all__ = ["RandomSmoothReference", "RandomSmoothFamily", "STATE_SIZE", "emit_sample", "emit_rows"]
+__all__ = ["RandomSmoothReference", "RandomSmoothFamily", "STATE_SIZE", "emit_sample", "emit_rows",
+           "start_row"]
 
 Arr = NDArray[np.float64]
 
@@ -280,24 +281,42 @@ def emit_rows(state, i0, m, w):
 STREAM_PARALLEL_SAMPLES = 2000
 
 
+@borrowing_jit(inline="always")  # numba-IR inlined into the step kernel
+def _start_stream(u, b, i, speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, t, n_samples,
+                  state, out, mask, amp, w, ph, keep):
+    """Draw reference ``b`` from ``u[b]``, start stream ``i`` of ``state`` with it
+    on the uniform grid ``t`` and emit its first ``n_samples`` samples into
+    ``out[i, n & mask]``; ``amp[b], w[b], ph[b]`` ``(2K,)`` are scratch.
+    ``u[b]`` is kept in ``keep[i]`` unless ``keep`` has no rows."""
+    if keep.shape[0] > 0:
+        for c in range(u.shape[1]):
+            keep[i, c] = u[b, c]
+    speed, heading, reverse = _draw_row(u, b, speed_lo, speed_hi, freq_lo, freq_hi,
+                                        reverse_prob, amp, w, ph)
+    step = t[1] - t[0] if t.size > 1 else 0.0
+    _stream_init(state, i, speed, heading, amp, w, ph, b, reverse, t[0], step)
+    for n in range(n_samples):
+        emit_sample(state, i, t[n], out, i, n & mask, n == 0)
+
+
+@borrowing_jit(inline="always")  # numba-IR inlined into the step kernel
+def start_row(args, u, b, i):
+    """:func:`_start_stream` with the arguments ``args`` of a starter
+    (:meth:`RandomSmoothFamily.stream_starter`; see
+    :class:`~wmr_gym.reference.StreamEmitter`)."""
+    # by constant positions, not unpacked: a parallel loop passes each entry on its own
+    _start_stream(u, b, i, args[0], args[1], args[2], args[3], args[4], args[5], args[6], args[7],
+                  args[8], args[9], args[10], args[11], args[12], args[13])
+
+
 @batched.at_least(STREAM_PARALLEL_SAMPLES)  # called with rows x samples
 def _start_streams(u, speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, t, n_samples, state,
                    out, rows, mask, amp, w, ph, keep):  # pragma: no cover - compiled
-    """Draw reference ``b`` from ``u[b]``, start stream ``rows[b]`` of ``state``
-    with it on the uniform grid ``t`` and emit its first ``n_samples`` samples
-    into ``out[rows[b], n & mask]``; ``amp, w, ph`` ``(B, 2K)`` are scratch.
-    ``u[b]`` is kept in ``keep[rows[b]]`` unless ``keep`` has no rows."""
-    step = t[1] - t[0] if t.size > 1 else 0.0
+    """:func:`_start_stream` for the references ``b`` of ``u``, into the streams
+    ``rows[b]``; ``amp, w, ph`` ``(B, 2K)`` are scratch."""
     for b in prange(rows.size):
-        i = rows[b]
-        if keep.shape[0] > 0:
-            for c in range(u.shape[1]):
-                keep[i, c] = u[b, c]
-        speed, heading, reverse = _draw_row(u, b, speed_lo, speed_hi, freq_lo, freq_hi,
-                                            reverse_prob, amp, w, ph)
-        _stream_init(state, i, speed, heading, amp, w, ph, b, reverse, t[0], step)
-        for n in range(n_samples):
-            emit_sample(state, i, t[n], out, i, n & mask, n == 0)
+        _start_stream(u, b, rows[b], speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, t,
+                      n_samples, state, out, mask, amp, w, ph, keep)
 
 
 @jit
@@ -419,6 +438,11 @@ class _StreamStarter:
                  tail: tuple[Any, ...]) -> None:
         self.n_uniforms, self.n_samples, self.head, self.tail = n_uniforms, n_samples, head, tail
 
+    @property
+    def args(self) -> tuple[Any, ...]:
+        """The arguments of :func:`start_row` (the family's ``StreamEmitter.start``)."""
+        return (*self.head, *self.tail)
+
     def __call__(self, u: NDArray[np.float64], rows: NDArray[np.int64]) -> None:
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
         rows = np.asarray(rows, dtype=np.int64)
@@ -472,8 +496,8 @@ class RandomSmoothFamily(StreamedDistribution):
 
     @property
     def stream_emitter(self) -> StreamEmitter:
-        """:func:`emit_sample` and :func:`emit_rows`."""
-        return StreamEmitter(emit_sample, emit_rows)
+        """:func:`emit_sample`, :func:`emit_rows` and :func:`start_row`."""
+        return StreamEmitter(emit_sample, emit_rows, start_row)
 
     def _params(self, u: NDArray[np.float64]) -> tuple[NDArray[Any], ...]:
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
