@@ -432,6 +432,7 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out, slot
             if redo:
                 w[_X, j], w[_Y, j], w[_TH, j], w[_C, j], w[_S, j] = x, y, th, c, s
                 w[_EV, j], w[_EW, j] = ev, ew
+    restarts = u.shape[0] > 0
     for j in range(m):  # scatter the slab into the state; the task's observation and outcome
         i = np.uint64(rows[lo + j])
         r = np.uint64(0) if shared else i
@@ -450,7 +451,16 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out, slot
         out[O.executed][i, 0], out[O.executed][i, 1] = w[_EV, j], w[_EW, j]
         pose[i, 0], pose[i, 1], pose[i, 2] = w[_X, j], w[_Y, j], w[_TH, j]
         k[i] += 1
+        b = slot[i] if restarts else -1
+        if b >= 0:  # it ended in the last period: it starts anew (all its step wrote goes)
+            stream_start(start_args, u_ref, b, i)  # noqa: F821
+            _reset_row(b, i, u, u, False, st, ref, r, par, out)
+            c, s = heading[i, 0], heading[i, 1]
         aux = task_observe(i, k[i], c, s, st, ref, r, par, out)  # noqa: F821
+        if b >= 0:
+            _observe_previous_action(i, st, par, out)
+            task_start(i, st, ref, r, par, out)  # noqa: F821
+            continue
         a_v = min(1.0, max(-1.0, w[_AV, j]))
         a_w = min(1.0, max(-1.0, w[_AW, j]))
         if par[P.previous_action] > 0.0:
@@ -460,18 +470,6 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out, slot
                      out)
         prev_cmd[i, 0], prev_cmd[i, 1] = v, om
         prev_act[i, 0], prev_act[i, 1] = a_v, a_w
-    if u.shape[0] > 0:  # rows that ended in the last period start anew, their data at hand
-        for j in range(m):
-            i = np.uint64(rows[lo + j])
-            b = slot[i]
-            if b >= 0:
-                r = np.uint64(0) if shared else i
-                stream_start(start_args, u_ref, b, i)  # noqa: F821
-                _reset_row(b, i, u, u, False, st, ref, r, par, out)
-                task_observe(i, 0, heading[i, 0], heading[i, 1], st, ref, r, par,  # noqa: F821
-                             out)
-                _observe_previous_action(i, st, par, out)
-                task_start(i, st, ref, r, par, out)  # noqa: F821
 
 
 def _step_rows_serial(rows, actions, st, ref, streams, n_steps, par, work, out, slot, u, u_ref,

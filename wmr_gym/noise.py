@@ -25,7 +25,8 @@ N_CHANNELS = len(NOISE_CHANNELS)
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
-_S30, _S27, _S31, _S16 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(16)
+_S30, _S27, _S31 = np.uint64(30), np.uint64(27), np.uint64(31)
+_S16, _S32, _S48 = np.uint64(16), np.uint64(32), np.uint64(48)
 _MASK16 = np.uint64(0xFFFF)
 _IH_SCALE = 1.0 / math.sqrt(4.0 * (65536.0**2 - 1.0) / 12.0)
 
@@ -48,12 +49,10 @@ def normal_scalar(key: np.uint64, step: int, channel: int) -> float:
     """
     # SplitMix64: the output function on the Weyl sequence key + (counter + 1) * golden
     z = _mix(key + np.uint64(step * N_CHANNELS + channel) * _GOLDEN)
-    total = 0.0
-    for _ in range(4):
-        total += float(z & _MASK16)
-        z = z >> _S16
+    # the four 16-bit fields summed as integers (below 2^18: one exact conversion)
+    total = (z & _MASK16) + ((z >> _S16) & _MASK16) + ((z >> _S32) & _MASK16) + (z >> _S48)
     # four U(0, 65535) sum: mean 2 * 65535, variance 4 * (65536^2 - 1) / 12
-    return (total - 131070.0) * _IH_SCALE
+    return (float(np.int64(total)) - 131070.0) * _IH_SCALE
 
 
 @jit

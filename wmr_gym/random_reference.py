@@ -281,7 +281,7 @@ def emit_rows(state, i0, m, w):
 STREAM_PARALLEL_SAMPLES = 2000
 
 
-@borrowing_jit(inline="always")  # numba-IR inlined into the step kernel
+@borrowing_jit  # called, not inlined: one build serves every kernel
 def _start_stream(u, b, i, speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, t, n_samples,
                   state, out, mask, amp, w, ph, keep):
     """Draw reference ``b`` from ``u[b]``, start stream ``i`` of ``state`` with it
