@@ -99,7 +99,7 @@ def _no_stream_rows(state, i0, m, w):  # pragma: no cover - compiled
 
 
 @borrowing_jit
-def _no_stream_start(args, u, b, i):  # pragma: no cover - compiled
+def _no_stream_start(args, state, out, u, b, i):  # pragma: no cover - compiled
     """The stream starter of references that are whole tables: nothing to start."""
 
 
@@ -108,6 +108,9 @@ NO_STREAM = StreamEmitter(no_stream, _no_stream_rows, _no_stream_start)
 
 #: The stream emitters that :func:`_step_block` calls; :func:`step_kernel` binds them per family.
 emit_stream, emit_stream_rows, stream_start = NO_STREAM
+
+#: Runs of fewer rows are emitted row by row (the passes' set-up would cost more).
+_RUN_MIN = 8
 
 _REF_WIDTH = len(REF_COLUMNS)  # a ring's columns, and a sample's in the block emitter's slab
 if SLAB_COLUMNS < EMIT_SCRATCH + EMIT_SCRATCH_COLUMNS or EMIT_SAMPLE + _REF_WIDTH > EMIT_SCRATCH:
@@ -358,8 +361,8 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out, slot
     hi = min(rows.size, lo + _BLOCK)
     m = hi - lo  # the block's rows go through the slab w, (SLAB_COLUMNS, _BLOCK)
     i0 = rows[lo]
-    if mask >= 0 and rows[hi - 1] - i0 == m - 1:  # first the samples that the preview
-        for j in range(m):  # reaches after this step; a run of rows: in one pass
+    if mask >= 0 and m >= _RUN_MIN and rows[hi - 1] - i0 == m - 1:  # first the samples
+        for j in range(m):  # that the preview reaches after this step; a run of rows: in passes
             ahead = k[np.uint64(i0 + j)] + 1 + horizon
             w[EMIT_TIME, j] = ahead * par[P.dt]
             w[EMIT_GO, j] = 1.0 if ahead <= last else 0.0
@@ -453,7 +456,7 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out, slot
         k[i] += 1
         b = slot[i] if restarts else -1
         if b >= 0:  # it ended in the last period: it starts anew (all its step wrote goes)
-            stream_start(start_args, u_ref, b, i)  # noqa: F821
+            stream_start(start_args, streams, ref, u_ref, b, i)  # noqa: F821
             _reset_row(b, i, u, u, False, st, ref, r, par, out)
             c, s = heading[i, 0], heading[i, 1]
         aux = task_observe(i, k[i], c, s, st, ref, r, par, out)  # noqa: F821

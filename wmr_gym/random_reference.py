@@ -300,13 +300,15 @@ def _start_stream(u, b, i, speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, t
 
 
 @borrowing_jit(inline="always")  # numba-IR inlined into the step kernel
-def start_row(args, u, b, i):
-    """:func:`_start_stream` with the arguments ``args`` of a starter
-    (:meth:`RandomSmoothFamily.stream_starter`; see
-    :class:`~wmr_gym.reference.StreamEmitter`)."""
-    # by constant positions, not unpacked: a parallel loop passes each entry on its own
-    _start_stream(u, b, i, args[0], args[1], args[2], args[3], args[4], args[5], args[6], args[7],
-                  args[8], args[9], args[10], args[11], args[12], args[13])
+def start_row(args, state, out, u, b, i):
+    """:func:`_start_stream` of stream ``i`` of ``state`` (its ring ``out[i]``) with
+    the reference of ``u[b]``; ``args`` is a starter's ``args`` (few entries: the
+    kernel's dispatch types each one at every call): ``(p, t, scratch, keep)``,
+    ``p = (speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, n_samples, mask)``
+    (see :meth:`RandomSmoothFamily.stream_starter`)."""
+    p, scratch = args[0], args[2]  # by constant positions: a parallel loop passes each on
+    _start_stream(u, b, i, p[0], p[1], p[2], p[3], p[4], args[1], int(p[5]), state, out,
+                  int(p[6]), scratch[0], scratch[1], scratch[2], args[3])
 
 
 @batched.at_least(STREAM_PARALLEL_SAMPLES)  # called with rows x samples
@@ -435,13 +437,10 @@ class _StreamStarter:
     """The callable of :meth:`RandomSmoothFamily.stream_starter` (picklable)."""
 
     def __init__(self, n_uniforms: int, n_samples: int, head: tuple[Any, ...],
-                 tail: tuple[Any, ...]) -> None:
+                 tail: tuple[Any, ...], args: tuple[Any, ...]) -> None:
         self.n_uniforms, self.n_samples, self.head, self.tail = n_uniforms, n_samples, head, tail
-
-    @property
-    def args(self) -> tuple[Any, ...]:
-        """The arguments of :func:`start_row` (the family's ``StreamEmitter.start``)."""
-        return (*self.head, *self.tail)
+        #: The ``args`` of :func:`start_row` (the family's ``StreamEmitter.start``).
+        self.args = args
 
     def __call__(self, u: NDArray[np.float64], rows: NDArray[np.int64]) -> None:
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
@@ -535,11 +534,15 @@ class RandomSmoothFamily(StreamedDistribution):
                              f"of two, and n_samples <= {t.size}; got W = {width}, "
                              f"n_samples = {n_samples}")
         mask = -1 if width == t.size else width - 1
-        head = (*self.speed_range, *self.frequency_range, self.reverse_prob,
-                np.ascontiguousarray(t, dtype=np.float64), n_samples, state, out)
-        tail = (mask, *np.empty((3, state.shape[1], 2 * self.n_harmonics)),  # scratch
-                np.empty((0, self.n_uniforms)) if keep is None else keep)
-        return _StreamStarter(self.n_uniforms, n_samples, head, tail)
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        head = (*self.speed_range, *self.frequency_range, self.reverse_prob, t, n_samples, state,
+                out)
+        scratch = np.empty((3, state.shape[1], 2 * self.n_harmonics))
+        keep = np.empty((0, self.n_uniforms)) if keep is None else keep
+        tail = (mask, *scratch, keep)
+        p = np.array([*self.speed_range, *self.frequency_range, self.reverse_prob, n_samples,
+                      mask], dtype=np.float64)
+        return _StreamStarter(self.n_uniforms, n_samples, head, tail, (p, t, scratch, keep))
 
     def table(self, u: NDArray[np.float64], t: NDArray[np.float64],
               out: NDArray[np.float64] | None = None,

@@ -335,9 +335,10 @@ class StreamEmitter(NamedTuple):
         every row's sample goes to ``w[EMIT_SAMPLE + c, j]`` (``c < 7``; those of
         the others are not used). The numbers are the ones ``sample`` gives,
         bit for bit; the run is what lets a loop over the rows vectorize.
-    start : compiled ``(args, u, b, i)``
-        Start stream ``i`` with the reference drawn from the uniforms ``u[b]``,
-        as the family's starter does (``args`` is the starter's ``args``; see
+    start : compiled ``(args, state, out, u, b, i)``
+        Start stream ``i`` of ``state`` (and its ring ``out[i]``) with the
+        reference drawn from the uniforms ``u[b]``, as the family's starter
+        does (``args`` is the starter's ``args``, a short tuple: see
         :meth:`StreamedDistribution.stream_starter`): the step kernel starts
         the rows that ended in the last period right after their step.
     """
