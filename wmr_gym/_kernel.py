@@ -98,16 +98,11 @@ def _no_stream_rows(state, i0, m, w):  # pragma: no cover - compiled
     """The block emitter of references that are whole tables: nothing to emit."""
 
 
-@borrowing_jit
-def _no_stream_start(args, state, out, u, b, i):  # pragma: no cover - compiled
-    """The stream starter of references that are whole tables: nothing to start."""
-
-
 #: The stream emitters of references that are whole tables.
-NO_STREAM = StreamEmitter(no_stream, _no_stream_rows, _no_stream_start)
+NO_STREAM = StreamEmitter(no_stream, _no_stream_rows)
 
 #: The stream emitters that :func:`_step_block` calls; :func:`step_kernel` binds them per family.
-emit_stream, emit_stream_rows, stream_start = NO_STREAM
+emit_stream, emit_stream_rows = NO_STREAM
 
 #: Runs of fewer rows are emitted row by row (the passes' set-up would cost more).
 _RUN_MIN = 8
@@ -243,66 +238,18 @@ TRACKING_STAGE = TaskStage(_observe, _outcome, _start)
 task_observe, task_outcome, task_start = TRACKING_STAGE
 
 
-@borrowing_jit(inline="always")
-def _observe_previous_action(i, st, par, out):
-    """The previous action's observation columns of row ``i``, when observed."""
-    if par[P.previous_action] > 0.0:
-        col = int(par[P.obs_previous_action])
-        out[O.obs][i, col], out[O.obs][i, col + 1] = st[S.prev_act][i, 0], st[S.prev_act][i, 1]
-
-
 def _observe_rows(rows, st, ref, par, out):  # pragma: no cover - compiled per task
     """Fill observation, measured pose and true error for the given rows (the
     task's ``task_observe``, bound by :class:`StepKernel`)."""
     shared = ref.shape[0] == 1
-    heading = st[S.heading]
     for n in range(rows.size):
         i = rows[n]
+        heading = st[S.heading]
         task_observe(i, st[S.k][i], heading[i, 0], heading[i, 1], st, ref,  # noqa: F821
                      0 if shared else i, par, out)
-        _observe_previous_action(i, st, par, out)
-
-
-@borrowing_jit(inline="always")
-def _reset_row(n, i, u, poses, given, st, ref, r, par, out):
-    """Start a new episode in row ``i`` from the uniforms ``u[n]`` (see
-    :func:`_reset_rows`), all but its first observation."""
-    st[S.keys][i] = np.uint64(u[n, 5] * 2.0**53)
-    if given:
-        x, y, th = poses[n, 0], poses[n, 1], poses[n, 2]
-    else:
-        radius = par[P.start_position_min] + (par[P.start_position_max]
-                                           - par[P.start_position_min]) * u[n, 0]
-        angle = 2.0 * math.pi * u[n, 1]
-        x = ref[r, 0, 0] + radius * math.cos(angle)
-        y = ref[r, 0, 1] + radius * math.sin(angle)
-        th = wrap_angle_scalar(ref[r, 0, 2] + par[P.start_heading_max] * (2.0 * u[n, 2] - 1.0))
-    st[S.pose][i, 0], st[S.pose][i, 1], st[S.pose][i, 2] = x, y, th
-    st[S.heading][i, 0], st[S.heading][i, 1] = math.cos(th), math.sin(th)
-    st[S.slip][i, 0] = 1.0 + par[P.slip_v] * (2.0 * u[n, 3] - 1.0)
-    st[S.slip][i, 1] = 1.0 + par[P.slip_omega] * (2.0 * u[n, 4] - 1.0)
-    vd, wd = ref[r, 0, 3], ref[r, 0, 4]
-    f = saturation_factor_scalar(vd, wd, par[P.v_max], par[P.omega_max], par[P.rim_speed_max],
-                                 par[P.track_width])
-    v0, w0 = f * vd, f * wd
-    st[S.vel][i, 0], st[S.vel][i, 1] = v0, w0
-    for j in range(st[S.delay].shape[1]):
-        st[S.delay][i, j, 0], st[S.delay][i, j, 1] = v0, w0
-    st[S.prev_cmd][i, 0], st[S.prev_cmd][i, 1] = v0, w0
-    out[O.command][i, 0], out[O.command][i, 1] = v0, w0
-    out[O.executed][i, 0], out[O.executed][i, 1] = v0, w0
-    a_v, a_w = command_to_action_scalar(v0, w0, vd, wd, par[P.v_max], par[P.omega_max],
-                                        par[P.residual] > 0.0, par[P.residual_scale])
-    st[S.prev_act][i, 0], st[S.prev_act][i, 1] = np.float32(a_v), np.float32(a_w)
-    st[S.k][i] = 0
-    st[S.held][i] = 0
-    st[S.potential][i] = 0.0
-    out[O.reward][i] = 0.0
-    out[O.terminated][i] = False
-    out[O.truncated][i] = False
-    out[O.success][i] = False
-    for j in range(out[O.terms].shape[0]):
-        out[O.terms][j, i] = 0.0
+        if par[P.previous_action] > 0.0:
+            col = int(par[P.obs_previous_action])
+            out[O.obs][i, col], out[O.obs][i, col + 1] = st[S.prev_act][i, 0], st[S.prev_act][i, 1]
 
 
 def _reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover - compiled
@@ -317,8 +264,46 @@ def _reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover -
     first observation.
     """
     shared = ref.shape[0] == 1
+    depth = st[S.delay].shape[1]
     for n in range(rows.size):
-        _reset_row(n, rows[n], u, poses, given, st, ref, 0 if shared else rows[n], par, out)
+        i = rows[n]
+        r = 0 if shared else i
+        st[S.keys][i] = np.uint64(u[n, 5] * 2.0**53)
+        if given:
+            x, y, th = poses[n, 0], poses[n, 1], poses[n, 2]
+        else:
+            radius = par[P.start_position_min] + (par[P.start_position_max]
+                                               - par[P.start_position_min]) * u[n, 0]
+            angle = 2.0 * math.pi * u[n, 1]
+            x = ref[r, 0, 0] + radius * math.cos(angle)
+            y = ref[r, 0, 1] + radius * math.sin(angle)
+            th = wrap_angle_scalar(ref[r, 0, 2] + par[P.start_heading_max] * (2.0 * u[n, 2] - 1.0))
+        st[S.pose][i, 0], st[S.pose][i, 1], st[S.pose][i, 2] = x, y, th
+        st[S.heading][i, 0], st[S.heading][i, 1] = math.cos(th), math.sin(th)
+        st[S.slip][i, 0] = 1.0 + par[P.slip_v] * (2.0 * u[n, 3] - 1.0)
+        st[S.slip][i, 1] = 1.0 + par[P.slip_omega] * (2.0 * u[n, 4] - 1.0)
+        vd, wd = ref[r, 0, 3], ref[r, 0, 4]
+        f = saturation_factor_scalar(vd, wd, par[P.v_max], par[P.omega_max], par[P.rim_speed_max],
+                                     par[P.track_width])
+        v0, w0 = f * vd, f * wd
+        st[S.vel][i, 0], st[S.vel][i, 1] = v0, w0
+        for j in range(depth):
+            st[S.delay][i, j, 0], st[S.delay][i, j, 1] = v0, w0
+        st[S.prev_cmd][i, 0], st[S.prev_cmd][i, 1] = v0, w0
+        out[O.command][i, 0], out[O.command][i, 1] = v0, w0
+        out[O.executed][i, 0], out[O.executed][i, 1] = v0, w0
+        a_v, a_w = command_to_action_scalar(v0, w0, vd, wd, par[P.v_max], par[P.omega_max],
+                                            par[P.residual] > 0.0, par[P.residual_scale])
+        st[S.prev_act][i, 0], st[S.prev_act][i, 1] = np.float32(a_v), np.float32(a_w)
+        st[S.k][i] = 0
+        st[S.held][i] = 0
+        st[S.potential][i] = 0.0
+        out[O.reward][i] = 0.0
+        out[O.terminated][i] = False
+        out[O.truncated][i] = False
+        out[O.success][i] = False
+        for j in range(out[O.terms].shape[0]):
+            out[O.terms][j, i] = 0.0
     observe_rows(rows, st, ref, par, out)  # noqa: F821
     for n in range(rows.size):
         task_start(rows[n], st, ref, 0 if shared else rows[n], par, out)  # noqa: F821
@@ -335,17 +320,12 @@ def _velocity_loop(lv, lw, j, par, w):
     return lv, lw, lv * w[_SLV, j] + w[_NV, j], lw * w[_SLW, j] + w[_NW, j]
 
 
-def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out, slot, u, u_ref,
-                start_args):  # pragma: no cover - compiled per family and task
+def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # pragma: no cover
     """Advance the rows ``rows[blk * _BLOCK : (blk + 1) * _BLOCK]`` by one control
     period through the slab ``w`` ``(SLAB_COLUMNS, _BLOCK)``, which no other thread
     uses meanwhile (see the module docstring); ``streams`` holds the rows'
     reference streams when ``ref`` is a ring, and ``emit_stream`` (a global, bound
-    per family by :func:`step_kernel`) emits their samples. A row ``i`` with
-    ``slot[i] = b >= 0``
-    starts a new episode right after its step, as :func:`_reset_rows` would
-    with the uniforms ``u[b]`` (its reference's ``u_ref[b]``, its stream by
-    the family's ``stream_start`` with ``start_args``)."""
+    per family by :func:`step_kernel`) emits their samples."""
     shared = ref.shape[0] == 1
     depth = st[S.delay].shape[1]
     n_sub = int(par[P.substeps])
@@ -371,9 +351,9 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out, slot
             i = np.uint64(i0 + j)
             ahead = k[i] + 1 + horizon
             if ahead <= last:
-                n = np.uint64(ahead & mask)
+                slot = np.uint64(ahead & mask)
                 for col in range(_REF_WIDTH):
-                    ref[i, n, col] = w[EMIT_SAMPLE + col, j]
+                    ref[i, slot, col] = w[EMIT_SAMPLE + col, j]
     elif mask >= 0:  # rows with gaps between them: one by one
         for n in range(lo, hi):
             i = rows[n]
@@ -435,7 +415,6 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out, slot
             if redo:
                 w[_X, j], w[_Y, j], w[_TH, j], w[_C, j], w[_S, j] = x, y, th, c, s
                 w[_EV, j], w[_EW, j] = ev, ew
-    restarts = u.shape[0] > 0
     for j in range(m):  # scatter the slab into the state; the task's observation and outcome
         i = np.uint64(rows[lo + j])
         r = np.uint64(0) if shared else i
@@ -454,16 +433,7 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out, slot
         out[O.executed][i, 0], out[O.executed][i, 1] = w[_EV, j], w[_EW, j]
         pose[i, 0], pose[i, 1], pose[i, 2] = w[_X, j], w[_Y, j], w[_TH, j]
         k[i] += 1
-        b = slot[i] if restarts else -1
-        if b >= 0:  # it ended in the last period: it starts anew (all its step wrote goes)
-            stream_start(start_args, streams, ref, u_ref, b, i)  # noqa: F821
-            _reset_row(b, i, u, u, False, st, ref, r, par, out)
-            c, s = heading[i, 0], heading[i, 1]
         aux = task_observe(i, k[i], c, s, st, ref, r, par, out)  # noqa: F821
-        if b >= 0:
-            _observe_previous_action(i, st, par, out)
-            task_start(i, st, ref, r, par, out)  # noqa: F821
-            continue
         a_v = min(1.0, max(-1.0, w[_AV, j]))
         a_w = min(1.0, max(-1.0, w[_AW, j]))
         if par[P.previous_action] > 0.0:
@@ -475,16 +445,14 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out, slot
         prev_act[i, 0], prev_act[i, 1] = a_v, a_w
 
 
-def _step_rows_serial(rows, actions, st, ref, streams, n_steps, par, work, out, slot, u, u_ref,
-                      start_args):  # pragma: no cover - compiled
+def _step_rows_serial(rows, actions, st, ref, streams, n_steps, par, work, out):  # pragma: no cover
     """Every block of ``rows`` on the calling thread."""
     for blk in range(-(-rows.size // _BLOCK)):
         step_block(blk, rows, actions, st, ref, streams, n_steps, par, work[0],  # noqa: F821
-                   out, slot, u, u_ref, start_args)
+                   out)
 
 
-def _step_rows_team(rows, actions, st, ref, streams, n_steps, par, work, out, slot, u, u_ref,
-                    start_args):  # pragma: no cover - compiled
+def _step_rows_team(rows, actions, st, ref, streams, n_steps, par, work, out):  # pragma: no cover
     """Every block of ``rows`` on numba's thread team: ``work.shape[0]`` runs of
     consecutive blocks (fewer for few blocks), each with its own slab.
 
@@ -496,15 +464,14 @@ def _step_rows_team(rows, actions, st, ref, streams, n_steps, par, work, out, sl
     for t in prange(parts):
         for blk in range(t * blocks // parts, (t + 1) * blocks // parts):
             step_block(blk, rows, actions, st, ref, streams, n_steps, par,  # noqa: F821
-                       work[t], out, slot, u, u_ref, start_args)
+                       work[t], out)
 
 
 class StepKernel:
     """The step and reset kernels of one stream emitter and one task stage.
 
-    ``kernel(n_rows, rows, actions, st, ref, streams, n_steps, par, work, out, slot, u,
-    u_ref, start_args)`` advances ``rows`` by one period (and restarts the rows
-    that ``slot`` names, see :func:`_step_block`). Small batches run on the calling thread
+    ``kernel(n_rows, rows, actions, st, ref, streams, n_steps, par, work, out)``
+    advances ``rows`` by one period. Small batches run on the calling thread
     (:meth:`serial`); from :data:`PARALLEL_MIN_ROWS` rows on, the blocks run
     on numba's thread team (:meth:`team`) or serially, whichever
     :class:`~wmr_gym._schedule.FastestOf` has measured to be faster lately
@@ -517,7 +484,6 @@ class StepKernel:
         self.emitter = emitter
         self.stage = stage
         names = {"emit_stream": emitter.sample, "emit_stream_rows": emitter.rows,
-                 "stream_start": emitter.start, "task_start": stage.start,
                  "task_observe": stage.observe,
                  "task_outcome": stage.outcome, "_layout": LAYOUT_DIGEST}
         # the block divides only by nonzero numbers where a quotient is used: numpy's

@@ -46,8 +46,7 @@ from wmr_gym.reference import (
     flat_sample_scalar,
 )
 
-__all__ = ["RandomSmoothReference", "RandomSmoothFamily", "STATE_SIZE", "emit_sample", "emit_rows",
-           "start_row"]
+__all__ = ["RandomSmoothReference", "RandomSmoothFamily", "STATE_SIZE", "emit_sample", "emit_rows"]
 
 Arr = NDArray[np.float64]
 
@@ -281,44 +280,24 @@ def emit_rows(state, i0, m, w):
 STREAM_PARALLEL_SAMPLES = 2000
 
 
-@borrowing_jit  # called, not inlined: one build serves every kernel
-def _start_stream(u, b, i, speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, t, n_samples,
-                  state, out, mask, amp, w, ph, keep):
-    """Draw reference ``b`` from ``u[b]``, start stream ``i`` of ``state`` with it
-    on the uniform grid ``t`` and emit its first ``n_samples`` samples into
-    ``out[i, n & mask]``; ``amp[b], w[b], ph[b]`` ``(2K,)`` are scratch.
-    ``u[b]`` is kept in ``keep[i]`` unless ``keep`` has no rows."""
-    if keep.shape[0] > 0:
-        for c in range(u.shape[1]):
-            keep[i, c] = u[b, c]
-    speed, heading, reverse = _draw_row(u, b, speed_lo, speed_hi, freq_lo, freq_hi,
-                                        reverse_prob, amp, w, ph)
-    step = t[1] - t[0] if t.size > 1 else 0.0
-    _stream_init(state, i, speed, heading, amp, w, ph, b, reverse, t[0], step)
-    for n in range(n_samples):
-        emit_sample(state, i, t[n], out, i, n & mask, n == 0)
-
-
-@borrowing_jit(inline="always")  # numba-IR inlined into the step kernel
-def start_row(args, state, out, u, b, i):
-    """:func:`_start_stream` of stream ``i`` of ``state`` (its ring ``out[i]``) with
-    the reference of ``u[b]``; ``args`` is a starter's ``args`` (few entries: the
-    kernel's dispatch types each one at every call): ``(p, t, scratch, keep)``,
-    ``p = (speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, n_samples, mask)``
-    (see :meth:`RandomSmoothFamily.stream_starter`)."""
-    p, scratch = args[0], args[2]  # by constant positions: a parallel loop passes each on
-    _start_stream(u, b, i, p[0], p[1], p[2], p[3], p[4], args[1], int(p[5]), state, out,
-                  int(p[6]), scratch[0], scratch[1], scratch[2], args[3])
-
-
 @batched.at_least(STREAM_PARALLEL_SAMPLES)  # called with rows x samples
 def _start_streams(u, speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, t, n_samples, state,
                    out, rows, mask, amp, w, ph, keep):  # pragma: no cover - compiled
-    """:func:`_start_stream` for the references ``b`` of ``u``, into the streams
-    ``rows[b]``; ``amp, w, ph`` ``(B, 2K)`` are scratch."""
+    """Draw reference ``b`` from ``u[b]``, start stream ``rows[b]`` of ``state``
+    with it on the uniform grid ``t`` and emit its first ``n_samples`` samples
+    into ``out[rows[b], n & mask]``; ``amp, w, ph`` ``(B, 2K)`` are scratch.
+    ``u[b]`` is kept in ``keep[rows[b]]`` unless ``keep`` has no rows."""
+    step = t[1] - t[0] if t.size > 1 else 0.0
     for b in prange(rows.size):
-        _start_stream(u, b, rows[b], speed_lo, speed_hi, freq_lo, freq_hi, reverse_prob, t,
-                      n_samples, state, out, mask, amp, w, ph, keep)
+        i = rows[b]
+        if keep.shape[0] > 0:
+            for c in range(u.shape[1]):
+                keep[i, c] = u[b, c]
+        speed, heading, reverse = _draw_row(u, b, speed_lo, speed_hi, freq_lo, freq_hi,
+                                            reverse_prob, amp, w, ph)
+        _stream_init(state, i, speed, heading, amp, w, ph, b, reverse, t[0], step)
+        for n in range(n_samples):
+            emit_sample(state, i, t[n], out, i, n & mask, n == 0)
 
 
 @jit
@@ -437,10 +416,8 @@ class _StreamStarter:
     """The callable of :meth:`RandomSmoothFamily.stream_starter` (picklable)."""
 
     def __init__(self, n_uniforms: int, n_samples: int, head: tuple[Any, ...],
-                 tail: tuple[Any, ...], args: tuple[Any, ...]) -> None:
+                 tail: tuple[Any, ...]) -> None:
         self.n_uniforms, self.n_samples, self.head, self.tail = n_uniforms, n_samples, head, tail
-        #: The ``args`` of :func:`start_row` (the family's ``StreamEmitter.start``).
-        self.args = args
 
     def __call__(self, u: NDArray[np.float64], rows: NDArray[np.int64]) -> None:
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
@@ -495,8 +472,8 @@ class RandomSmoothFamily(StreamedDistribution):
 
     @property
     def stream_emitter(self) -> StreamEmitter:
-        """:func:`emit_sample`, :func:`emit_rows` and :func:`start_row`."""
-        return StreamEmitter(emit_sample, emit_rows, start_row)
+        """:func:`emit_sample` and :func:`emit_rows`."""
+        return StreamEmitter(emit_sample, emit_rows)
 
     def _params(self, u: NDArray[np.float64]) -> tuple[NDArray[Any], ...]:
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
@@ -534,15 +511,11 @@ class RandomSmoothFamily(StreamedDistribution):
                              f"of two, and n_samples <= {t.size}; got W = {width}, "
                              f"n_samples = {n_samples}")
         mask = -1 if width == t.size else width - 1
-        t = np.ascontiguousarray(t, dtype=np.float64)
-        head = (*self.speed_range, *self.frequency_range, self.reverse_prob, t, n_samples, state,
-                out)
-        scratch = np.empty((3, state.shape[1], 2 * self.n_harmonics))
-        keep = np.empty((0, self.n_uniforms)) if keep is None else keep
-        tail = (mask, *scratch, keep)
-        p = np.array([*self.speed_range, *self.frequency_range, self.reverse_prob, n_samples,
-                      mask], dtype=np.float64)
-        return _StreamStarter(self.n_uniforms, n_samples, head, tail, (p, t, scratch, keep))
+        head = (*self.speed_range, *self.frequency_range, self.reverse_prob,
+                np.ascontiguousarray(t, dtype=np.float64), n_samples, state, out)
+        tail = (mask, *np.empty((3, state.shape[1], 2 * self.n_harmonics)),  # scratch
+                np.empty((0, self.n_uniforms)) if keep is None else keep)
+        return _StreamStarter(self.n_uniforms, n_samples, head, tail)
 
     def table(self, u: NDArray[np.float64], t: NDArray[np.float64],
               out: NDArray[np.float64] | None = None,

@@ -335,17 +335,10 @@ class StreamEmitter(NamedTuple):
         every row's sample goes to ``w[EMIT_SAMPLE + c, j]`` (``c < 7``; those of
         the others are not used). The numbers are the ones ``sample`` gives,
         bit for bit; the run is what lets a loop over the rows vectorize.
-    start : compiled ``(args, state, out, u, b, i)``
-        Start stream ``i`` of ``state`` (and its ring ``out[i]``) with the
-        reference drawn from the uniforms ``u[b]``, as the family's starter
-        does (``args`` is the starter's ``args``, a short tuple: see
-        :meth:`StreamedDistribution.stream_starter`): the step kernel starts
-        the rows that ended in the last period right after their step.
     """
 
     sample: Any
     rows: Any
-    start: Any
 
 
 class StreamedDistribution(ReferenceDistribution):
@@ -378,5 +371,4 @@ class StreamedDistribution(ReferenceDistribution):
         ``(m, n_uniforms)``, starts their streams in ``state[:, rows]`` and emits
         the samples ``n < n_samples`` of the uniform grid ``t`` into
         ``out[rows, n & (W - 1)]`` (a ring of ``W`` samples); ``u`` is kept in
-        ``keep[rows]`` when given. Its attribute ``args`` is the tuple that the
-        family's ``StreamEmitter.start`` takes to do the same for one row."""
+        ``keep[rows]`` when given."""

@@ -102,11 +102,6 @@ class TrackingSimulator:
         self.new_outputs(zeros=True)
         self.all_rows = np.arange(n, dtype=np.int64)
         self.params = self.kernel_params()
-        # the kernel's restarts (see step_and_reset): none unless a step names them
-        self._slot = np.full(n, -1, dtype=np.int64)
-        n_ref = self.ref_u.shape[1]
-        self._no_restart = (self._slot, np.zeros((0, 6 + n_ref)), np.zeros((0, n_ref)),
-                            self._start_streams.args if self.streamed else ())
 
     def _init_reference(self, n: int) -> None:
         """The reference tables (or streams) of ``n`` rows and their emitter."""
@@ -133,9 +128,6 @@ class TrackingSimulator:
             self.ref_table = np.zeros((n, self.ref_mask + 1, width))
         else:
             self.ref_table = np.zeros((n, self._grid.size, width))
-        #: Whether the kernel can start rows anew right after their step
-        #: (:meth:`step_and_reset`): a reference with no table per row.
-        self.restarts_in_kernel = self.streamed or isinstance(ref, Reference)
         self.emitter = ref.stream_emitter if self.streamed else _kernel.NO_STREAM
         self.streams = np.zeros((ref.stream_state_size, n) if self.streamed else (0, 1))
         self.ref_u = np.zeros((n, 0 if isinstance(ref, Reference) else ref.n_uniforms))
@@ -292,33 +284,10 @@ class TrackingSimulator:
         rows = self.all_rows if rows is None else rows
         self._step_kernel(rows.size, rows, *self.kernel_arguments(actions))
 
-    def step_and_reset(self, actions: NDArray[Any], rows: NDArray[np.int64],
-                       rngs: GeneratorBank) -> None:
-        """:meth:`step` every row, then :meth:`reset` ``rows`` with ``rngs`` (a
-        bank): the same numbers, but the kernel starts each of those rows
-        right after its step, while the row's data is in cache, when the
-        reference allows (one shared table or a streamed family; a table per
-        row falls back to the two calls)."""
-        rows = np.asarray(rows, dtype=np.int64)
-        if not self.restarts_in_kernel:
-            self.step(actions)
-            self.reset(rows, rngs)
-            return
-        u = rngs.uniforms(rows, 6 + self.ref_u.shape[1])  # what reset() draws
-        slot, _, _, start_args = self._no_restart
-        slot[rows] = np.arange(rows.size)
-        try:
-            self._step_kernel(self.num_envs, self.all_rows, actions, self._st, self.ref_table,
-                              self.streams, self.n_steps, self.params, self._work, self._out,
-                              slot, u, np.ascontiguousarray(u[:, 6:]), start_args)
-        finally:
-            slot[rows] = -1
-
     def kernel_arguments(self, actions: NDArray[Any]) -> tuple[Any, ...]:
-        """The arguments of the :class:`~wmr_gym._kernel.StepKernel` after ``rows``
-        (no row restarts)."""
+        """The arguments of the :class:`~wmr_gym._kernel.StepKernel` after ``rows``."""
         return (actions, self._st, self.ref_table, self.streams, self.n_steps, self.params,
-                self._work, self._out, *self._no_restart)
+                self._work, self._out)
 
     def reference_path(self, i: int = 0) -> NDArray[np.float64]:
         """Positions ``(n_steps + 1, 2)`` [m] of row ``i``'s reference over its episode."""

@@ -146,10 +146,9 @@ class UnicycleVectorEnv(VectorEnv):
         sim.new_outputs()  # the arrays returned below are not written again
         # every row steps (the kernel's blocks stay whole runs of rows); a finished row
         # under next-step autoreset then starts anew, which overwrites all that its step wrote
+        sim.step(acts)
         if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._needs_reset.any():
-            sim.step_and_reset(acts, np.flatnonzero(self._needs_reset), self._bank)
-        else:
-            sim.step(acts)
+            sim.reset(np.flatnonzero(self._needs_reset), self._bank)
         obs, rewards, terminated, truncated = sim.obs, sim.reward, sim.terminated, sim.truncated
         done = terminated | truncated
         infos = self._infos()

@@ -45,7 +45,6 @@ class PostureSimulator(TrackingSimulator):
         self._horizon = 0
         self._grid = np.zeros(1)  # one sample: the goal
         self.streamed = False
-        self.restarts_in_kernel = False  # each reset draws a goal: see reset()
         self.ref_mask = -1
         self.ref_table = np.zeros((n, 1, len(_kernel.REF_COLUMNS)))
         self.ref_table[:, 0, 5] = 1.0  # cos theta_g of the goal (0, 0, 0)
