@@ -205,7 +205,7 @@ def emit_sample(state, i, t, out, r, n, first):
 _LX, _LY, _LDX, _LDY, _LDDX, _LDDY, _PRE, _AY, _AX = range(EMIT_SCRATCH, EMIT_SCRATCH + 9)
 
 
-@borrowing_jit(inline="always")  # numba-IR inlined into the step kernel
+@borrowing_jit(error_model="numpy")  # called, not inlined: one build serves both of a kernel's
 def emit_rows(state, i0, m, w):
     """:func:`emit_sample` (not ``first``) for the run of streams ``i0 + j``, ``j < m``,
     through the slab ``w`` (see :class:`~wmr_gym.reference.StreamEmitter`): the
