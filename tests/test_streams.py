@@ -70,12 +70,10 @@ def test_the_block_emitter_is_the_sample_emitter_bit_for_bit():
     """emit_rows over a run of streams gives emit_sample's numbers row by row, bit for
     bit, also for rows that must not advance (go = 0), turns beyond the series'
     range and stops (both evaluated again with libm)."""
-    from numba import njit
-
+    from wmr_gym import _kernel
     from wmr_gym import random_reference as rr
     from wmr_gym.reference import EMIT_GO, EMIT_SAMPLE, EMIT_TIME
 
-    block = njit(_nrt=False, error_model="numpy")(lambda s, i0, m, w: rr.emit_rows(s, i0, m, w))
     fam = RandomSmoothFamily(reverse_prob=0.5)
     n, i0, m = 300, 17, 256
     rng = np.random.default_rng(4)
@@ -87,14 +85,14 @@ def test_the_block_emitter_is_the_sample_emitter_bit_for_bit():
     state[rr._DXP, rows[::7]] *= -1.0  # the last velocity reversed: a turn near pi
     stopped = rows[3::11]
     state[[rr._V, *range(rr._AW, rr._AW + rr._M)], stopped[:, None]] = 0.0  # at rest
-    w = np.zeros((21, 256))
+    w = np.zeros((_kernel.SLAB_COLUMNS, 256))
     w[EMIT_TIME, :m] = grid[40] + 0.01 * np.arange(m)
     w[EMIT_GO, :m] = rng.random(m) < 0.8
     want_state, want = state.copy(), np.zeros((n, 1, 7))
     for j, i in enumerate(rows):
         if w[EMIT_GO, j] > 0:
             rr.emit_sample.py_func(want_state, i, w[EMIT_TIME, j], want, i, 0, False)
-    block(state, i0, m, w)
+    rr.emit_rows(state, i0, m, w)
     np.testing.assert_array_equal(state, want_state)
     go = w[EMIT_GO, :m] > 0
     np.testing.assert_array_equal(w[EMIT_SAMPLE:EMIT_SAMPLE + 7, :m][:, go].T, want[rows[go], 0])

@@ -62,7 +62,7 @@ from wmr_gym.reference import (
     EMIT_SCRATCH,
     EMIT_SCRATCH_COLUMNS,
     EMIT_TIME,
-    TABLE_COLUMNS,
+    REF_COLUMNS,
     StreamEmitter,
 )
 from wmr_gym.reward import reward_scalar
@@ -71,9 +71,6 @@ from wmr_gym.state import LAYOUT_DIGEST, O, P, S
 __all__ = ["REF_COLUMNS", "SLAB_COLUMNS", "TRACKING_STAGE", "NO_STREAM", "StepKernel", "TaskStage",
            "step_kernel", "measure", "observe_error", "kernel_table", "no_stream", "work_slabs"]
 
-#: Columns of the kernel's reference samples: the table's, then the cosine and
-#: sine of ``theta_d`` (the reward's ``cos e3`` is a dot product with them).
-REF_COLUMNS = (*TABLE_COLUMNS, "cos_theta_d", "sin_theta_d")
 
 _CH_V, _CH_W, _CH_X, _CH_Y, _CH_TH = (NOISE_CHANNELS.index(c)
                                       for c in ("v", "omega", "x", "y", "theta"))
@@ -108,7 +105,7 @@ emit_stream, emit_stream_rows = NO_STREAM
 _RUN_MIN = 8
 
 _REF_WIDTH = len(REF_COLUMNS)  # a ring's columns, and a sample's in the block emitter's slab
-if SLAB_COLUMNS < EMIT_SCRATCH + EMIT_SCRATCH_COLUMNS or EMIT_SAMPLE + _REF_WIDTH > EMIT_SCRATCH:
+if SLAB_COLUMNS < EMIT_SCRATCH + EMIT_SCRATCH_COLUMNS:
     raise ImportError("the step kernel's slab has fewer columns than a block emitter uses")
 
 
@@ -347,11 +344,10 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
             w[EMIT_TIME, j] = ahead * par[P.dt]
             w[EMIT_GO, j] = 1.0 if ahead <= last else 0.0
         emit_stream_rows(streams, i0, m, w)  # noqa: F821
-        for j in range(m):  # into the rows' rings
-            i = np.uint64(i0 + j)
-            ahead = k[i] + 1 + horizon
-            if ahead <= last:
-                slot = np.uint64(ahead & mask)
+        for j in range(m):  # into the rings of the rows that emitted
+            if w[EMIT_GO, j] > 0.0:
+                i = np.uint64(i0 + j)
+                slot = np.uint64((k[i] + 1 + horizon) & mask)
                 for col in range(_REF_WIDTH):
                     ref[i, slot, col] = w[EMIT_SAMPLE + col, j]
     elif mask >= 0:  # rows with gaps between them: one by one

@@ -15,7 +15,7 @@ import math
 from wmr_gym._jit import jit, lane_jit
 
 __all__ = ["SMALL_ANGLE", "TINY_ANGLE", "SMALL_SLOPE", "sinc_cos_scalar", "sinc_cos_poly_scalar",
-           "atan2_small_scalar", "atan2_series_scalar"]
+           "atan2_small_scalar", "atan2_series_scalar", "atan2_in_series_range"]
 
 #: Largest ``|a|`` [rad] that :func:`sinc_cos_scalar` evaluates by polynomial.
 SMALL_ANGLE = 0.25
@@ -68,6 +68,13 @@ SMALL_SLOPE = 0.1
 _ATAN = tuple((-1.0) ** k / (2 * k + 1) for k in range(1, 9))  # z^3 .. z^17
 
 
+@jit
+def atan2_in_series_range(y: float, x: float) -> bool:
+    """Whether :func:`atan2_series_scalar` gives ``atan2(y, x)``: ``x > 0`` and
+    ``|y| <= SMALL_SLOPE x`` (with ``&``, no branch, so that a loop of it vectorizes)."""
+    return (x > 0.0) & (abs(y) <= SMALL_SLOPE * x)
+
+
 @lane_jit
 def atan2_series_scalar(y: float, x: float) -> float:
     """:func:`atan2_small_scalar` where ``x > 0`` and ``|y| <= SMALL_SLOPE x`` only:
@@ -88,6 +95,6 @@ def atan2_small_scalar(y: float, x: float) -> float:
     below ``1e-19`` relative), by :mod:`math` otherwise. It turns the heading
     of a streamed reference by the small angle between successive velocities.
     """
-    if x > 0.0 and abs(y) <= SMALL_SLOPE * x:
+    if atan2_in_series_range(y, x):
         return atan2_series_scalar(y, x)
     return math.atan2(y, x)

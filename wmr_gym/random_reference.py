@@ -32,7 +32,12 @@ from numba import prange
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, borrowing_jit, jit
-from wmr_gym._trig import SMALL_SLOPE, atan2_series_scalar, atan2_small_scalar, sinc_cos_scalar
+from wmr_gym._trig import (
+    atan2_in_series_range,
+    atan2_series_scalar,
+    atan2_small_scalar,
+    sinc_cos_scalar,
+)
 from wmr_gym.kinematics import wrap_angle_scalar
 from wmr_gym.reference import (
     EMIT_GO,
@@ -248,8 +253,7 @@ def emit_rows(state, i0, m, w):
         theta, last_dx, last_dy = state[_TH, i], state[_DXP, i], state[_DYP, i]
         ay, ax = _turn_arguments(last_dx, last_dy, dx, dy)
         moving = abs(w[EMIT_SAMPLE + 3, j]) > STOP_SPEED
-        small = (ax > 0.0) & (abs(ay) <= SMALL_SLOPE * ax)  # & and |: no branches
-        rare |= go & (not (moving & small))
+        rare |= go & (not (moving & atan2_in_series_range(ay, ax)))  # & and |: no branches
         turned = theta + atan2_series_scalar(ay, ax) if moving else theta
         w[EMIT_SAMPLE + 2, j] = turned
         w[_PRE, j], w[_AY, j], w[_AX, j] = theta, ay, ax
@@ -267,7 +271,7 @@ def emit_rows(state, i0, m, w):
             i = np.uint64(i0 + j)
             ay, ax = w[_AY, j], w[_AX, j]
             if abs(w[EMIT_SAMPLE + 3, j]) > STOP_SPEED:
-                if not (ax > 0.0 and abs(ay) <= SMALL_SLOPE * ax):
+                if not atan2_in_series_range(ay, ax):
                     theta = w[_PRE, j] + math.atan2(ay, ax)
                     state[_TH, i] = theta
                     w[EMIT_SAMPLE + 2, j] = theta

@@ -21,8 +21,8 @@ from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, jit, lane_jit
 from wmr_gym.kinematics import wrap_angle_scalar
 
 __all__ = ["Reference", "ReferenceDistribution", "StreamedDistribution", "StreamEmitter",
-           "flatness", "STOP_SPEED", "TABLE_COLUMNS", "EMIT_TIME", "EMIT_GO", "EMIT_SAMPLE",
-           "EMIT_SCRATCH", "EMIT_SCRATCH_COLUMNS"]
+           "flatness", "STOP_SPEED", "TABLE_COLUMNS", "REF_COLUMNS", "EMIT_TIME", "EMIT_GO",
+           "EMIT_SAMPLE", "EMIT_SCRATCH", "EMIT_SCRATCH_COLUMNS"]
 
 #: Speeds below this [m/s] count as a stop: heading is held from the last motion.
 STOP_SPEED = 1e-9
@@ -302,17 +302,21 @@ class ReferenceDistribution(abc.ABC):
                                   if len(rngs) else np.zeros((0, self.n_uniforms)))
 
 
+#: Columns of the step kernel's reference samples (its tables and rings): the table's,
+#: then the cosine and sine of ``theta_d`` (the reward's ``cos e3`` is a dot product
+#: with them).
+REF_COLUMNS = (*TABLE_COLUMNS, "cos_theta_d", "sin_theta_d")
+
 # Columns of the step kernel's slab that a block emitter (StreamEmitter.rows) reads and
 # writes: the rows' times and go flags, their samples, then columns of its own.
 #: Slab column of each row's sample time [s] (in).
 EMIT_TIME = 0
 #: Slab column of each row's go flag: 1.0 emits and advances the stream, 0.0 leaves it (in).
 EMIT_GO = 1
-#: First of the 7 slab columns of each row's sample, :data:`TABLE_COLUMNS` then
-#: ``cos theta_d, sin theta_d`` (out).
+#: First of the slab columns of each row's sample, one per :data:`REF_COLUMNS` (out).
 EMIT_SAMPLE = 2
 #: First slab column that a block emitter may use as scratch.
-EMIT_SCRATCH = EMIT_SAMPLE + len(TABLE_COLUMNS) + 2
+EMIT_SCRATCH = EMIT_SAMPLE + len(REF_COLUMNS)
 #: Scratch columns a block emitter may use, from :data:`EMIT_SCRATCH` on.
 EMIT_SCRATCH_COLUMNS = 12
 
@@ -332,9 +336,10 @@ class StreamEmitter(NamedTuple):
         The same for the run of streams ``i = i0 + j``, ``j < m``, through the
         slab ``w`` ``(columns, >= m)``: the time of row ``j`` is
         ``w[EMIT_TIME, j]``; only rows with ``w[EMIT_GO, j] > 0`` advance, and
-        every row's sample goes to ``w[EMIT_SAMPLE + c, j]`` (``c < 7``; those of
-        the others are not used). The numbers are the ones ``sample`` gives,
-        bit for bit; the run is what lets a loop over the rows vectorize.
+        every row's sample goes to ``w[EMIT_SAMPLE + c, j]`` (column ``c`` of
+        :data:`REF_COLUMNS`; the samples of the others are not used). The
+        numbers are the ones ``sample`` gives, bit for bit; the run is what lets
+        a loop over the rows vectorize.
     """
 
     sample: Any
