@@ -68,6 +68,36 @@ def test_a_team_that_stalls_on_a_few_calls_is_judged_by_its_mean():
     assert picks.count(None) <= 12 * (1 + choice.probe_calls)  # team probes stay rare
 
 
+def test_one_stall_of_the_choice_does_not_switch_but_recurring_stalls_do():
+    """A thread descheduled once on a quiet machine stalls one call by some
+    milliseconds; another process on a core stalls one call in a few."""
+    clock = FakeClock(serial=2.0)
+    stall = [0]
+
+    def team():
+        clock.now += 40.0 if stall[0] else 1.0  # a stall costs 20 serial calls
+        stall[0] = max(0, stall[0] - 1)
+
+    choice = FastestOf((team, clock.candidate("serial")), clock=clock)
+    for _ in range(3000):
+        choice()
+    assert choice.best == 0
+    interval = choice.interval
+    stall[0] = 1  # once
+    picks = [choice() for _ in range(200)]
+    assert choice.best == 0 and picks.count("serial") == 0 and choice.interval == interval
+    calls = [0]
+
+    def contended():
+        calls[0] += 1
+        clock.now += 40.0 if calls[0] % 4 == 0 else 1.0  # mean 10.75: five times serial
+
+    choice.candidates = (contended, choice.candidates[1])
+    picks = [choice() for _ in range(choice.window)]
+    assert choice.best == 1 and picks[-1] == "serial"
+    assert picks.count(None) <= 16  # switched after a few stalls, not a probe later
+
+
 def test_a_probe_that_cannot_win_ends_after_its_first_counted_call():
     clock = FakeClock(team=1.0, serial=10.0)  # the serial loop is the slow one here
     choice = FastestOf((clock.candidate("team"), clock.candidate("serial")), clock=clock)

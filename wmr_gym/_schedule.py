@@ -18,6 +18,7 @@ limit).
 
 from __future__ import annotations
 
+import collections
 import math
 import os
 import statistics
@@ -27,6 +28,9 @@ from typing import Any
 import numba
 
 __all__ = ["FastestOf", "threads", "set_threads", "usable_cores", "limit_to_usable_cores"]
+
+#: A call counts at most this many times the choice's average in that average.
+_CLIP = 4.0
 
 
 def usable_cores() -> int:
@@ -70,7 +74,9 @@ class FastestOf:
     """Call whichever of several equivalent functions has been fastest lately.
 
     The current choice's estimate is an exponential average of its call
-    times. Every other function is *probed* now and then: ``probe_calls``
+    times, each clipped at ``4`` times the estimate, so that one stall (a
+    thread descheduled once, on an otherwise quiet machine) moves it by less
+    than the margin. Every other function is *probed* now and then: ``probe_calls``
     consecutive calls (after one uncounted call that pays for waking threads
     or loading code), whose mean is its estimate (the mean, not the median:
     under contention the thread team is fast on most calls and stalls for
@@ -82,9 +88,11 @@ class FastestOf:
     ``last_probe`` calls); one that changes it starts again from
     ``first_probe``. When the choice's own average rises ``margin`` times
     above another's estimate (a process has taken a core, say), the choice
-    changes at once; the margin keeps ordinary jitter from switching back and
-    forth (contention makes the thread team several times slower, not a few
-    percent).
+    changes at once; so it does when its last ``window`` calls add up to
+    more than ``window`` calls of the other at the margin (stalls that
+    recur, each of which the clipped average forgives). The margin keeps
+    ordinary jitter from switching back and forth (contention makes the
+    thread team several times slower, not a few percent).
 
     Parameters
     ----------
@@ -98,19 +106,25 @@ class FastestOf:
         Weight of the newest time in the choice's average, in (0, 1].
     margin : float
         How many times slower the choice must be before another replaces it.
+    window : int
+        The choice's last calls whose sum is judged as well [calls].
     clock : callable
         Time source [s] (``time.perf_counter``; tests pass their own).
     """
 
     def __init__(self, candidates: Any, first_probe: int = 32, last_probe: int = 2048,
                  probe_calls: int = 5, smoothing: float = 0.25, margin: float = 1.25,
-                 clock: Any = time.perf_counter) -> None:
+                 window: int = 64, clock: Any = time.perf_counter) -> None:
         self.candidates = tuple(candidates)
         self.first_probe, self.last_probe = first_probe, last_probe
         self.probe_calls = probe_calls
         self.smoothing = smoothing
         self.margin = margin
+        self.window = window
         self.clock = clock
+        self._recent: collections.deque[float] = collections.deque(maxlen=window)
+        self._recent_sum = 0.0
+        self._rival = math.inf  # margin times the best estimate of the others (_decide)
         self.estimates = [math.nan] * len(self.candidates)
         self.best = 0
         self.calls = 0
@@ -148,8 +162,16 @@ class FastestOf:
                     self._decide()
             return result
         old = self.estimates[pick]
-        self.estimates[pick] = old + self.smoothing * (elapsed - old)
-        if self.margin * min(self.estimates) < self.estimates[self.best]:  # it got slower
+        self.estimates[pick] = old + self.smoothing * (min(elapsed, _CLIP * old) - old)
+        recent = self._recent
+        if len(recent) == self.window:
+            self._recent_sum -= recent[0]
+        recent.append(elapsed)
+        self._recent_sum += elapsed
+        other = self._rival
+        if other < self.estimates[pick] or self._recent_sum > other * self.window:  # slower
+            # the recent mean exceeds the other's at the margin too: _decide switches
+            self.estimates[pick] = max(self.estimates[pick], self._recent_sum / len(recent))
             self._decide()
         return result
 
@@ -160,7 +182,12 @@ class FastestOf:
         self.interval = (self.first_probe if best != self.best
                          else min(2 * self.interval, self.last_probe))
         self.next_probe = self.calls + self.interval
+        if best != self.best:
+            self._recent.clear()  # the new choice's own calls from now on
+            self._recent_sum = 0.0
         self.best = best
+        self._rival = self.margin * min((e for j, e in enumerate(self.estimates) if j != best),
+                                        default=math.inf)
 
 
 def limit_to_usable_cores() -> None:
