@@ -170,7 +170,8 @@ class FastestOf:
         self._recent_sum += elapsed
         other = self._rival
         if other < self.estimates[pick] or self._recent_sum > other * self.window:  # slower
-            # the recent mean exceeds the other's at the margin too: _decide switches
+            # either test: the estimate, raised to at least the recent mean, exceeds the
+            # other's at the margin, so _decide switches
             self.estimates[pick] = max(self.estimates[pick], self._recent_sum / len(recent))
             self._decide()
         return result
