@@ -22,8 +22,9 @@ def test_the_console_script_is_installed():
 
 
 @pytest.mark.parametrize("command, words", [
-    ("report", ["--suites", "--out", "default: wmr-gym-report", "--agents"]),
-    ("evaluate", ["AGENT_DIR", "--model", "best_model"]),
+    ("report", ["--suites", "--out", "default: wmr-gym-report", "--agents", "--threads",
+                "default 1"]),
+    ("evaluate", ["AGENT_DIR", "--model", "best_model", "--threads", "default 1"]),
     ("train", ["--algo", "--max-minutes", "[min]", "--threads", "default 1"]),
     ("bench", ["--mode", "[s]", "default 4096"]),
     ("sweep", ["gains", "seeds", "hparams", "--address", "--runs", "ppo:5 sac:3 td3:3",
@@ -41,6 +42,9 @@ def test_every_subcommand_explains_its_options(command, words):
     (["report", "--suites", "nope"], "invalid choice: 'nope'"),
     (["report", "--policies", "pid", "--no-agents"], "unknown policy"),
     (["report", "--out", "README.md"], "is a file"),
+    (["report", "--threads", "0", "--no-agents"], "--threads: must be >= 1, got 0"),
+    (["evaluate", "--policy", "wmr_gym.controllers:NonlinearController", "--threads", "-1"],
+     "--threads: must be >= 1, got -1"),
     (["evaluate", "no/such/agent"], "no agent config"),
     (["train", "--algo", "ppo", "--conf", "missing.yml"], "--conf: no hyperparameter file"),
     (["bench", "--rounds", "0"], "--rounds"),
@@ -69,6 +73,34 @@ def test_a_bad_sweep_is_refused_before_ray_starts(tmp_path, args, message):
     res = _run("sweep", "seeds", "--out", str(out), *args, timeout=120)
     assert res.returncode == 2 and message in res.stderr, res.stderr
     assert "Traceback" not in res.stderr and not out.exists()
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_the_suites_run_on_the_threads_asked_for(tmp_path, monkeypatch, threads):
+    """``--threads`` holds for torch and numba while the suites run (one by default:
+    a second torch thread waits for a core that another process holds, and the
+    suites' policies run small batches), and a rejected value starts no work."""
+    import numba
+
+    import wmr_gym.evaluation.report as report
+    from wmr_gym.cli import main
+
+    torch = pytest.importorskip("torch")
+    seen = []
+
+    def fake(*args, **kwargs):
+        seen.append((torch.get_num_threads(), numba.get_num_threads()))
+        return {}
+
+    monkeypatch.setattr(report, "generate_report", fake)
+    before = torch.get_num_threads(), numba.get_num_threads()
+    try:
+        assert main(["report", "--no-agents", "--suites", "caveats", "--out",
+                     str(tmp_path / "r"), "--threads", str(threads)]) == 0
+    finally:
+        torch.set_num_threads(before[0])
+        numba.set_num_threads(before[1])
+    assert seen == [(threads, min(threads, numba.config.NUMBA_NUM_THREADS))]
 
 
 @pytest.mark.slow

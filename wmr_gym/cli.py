@@ -47,6 +47,26 @@ def _add_report_options(p: argparse.ArgumentParser, default_suites: Sequence[str
                         "written before (replaced atomically); a folder with other files is "
                         "refused")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+    p.add_argument("--threads", type=int, default=1, metavar="N",
+                   help="torch and numba threads (default 1: the suites' batches are small, "
+                   "and a second thread would wait whenever another process holds a core)")
+
+
+def _check_threads(n: int) -> None:
+    if n < 1:
+        raise ValueError(f"--threads: must be >= 1, got {n}")
+
+
+def _use_threads(n: int) -> None:
+    """Run torch (when installed) and numba's team on ``n`` threads (checked before)."""
+    import numba
+
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.set_num_threads(n)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -230,10 +250,12 @@ def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Seq
         dirs, model = args.agents, args.model
         title = "Agents against the analytical baselines"
     try:  # everything is checked before any work starts
+        _check_threads(args.threads)
         check_output_dir(args.out, REPORT_KIND)
         policies, suites = resolve_inputs(args.suites, args.policies, dirs, model)
     except (ValueError, FileNotFoundError, ImportError) as exc:
         parser.error(str(exc))
+    _use_threads(args.threads)
     timings = generate_report(policies, suites, args.out, args.seed, not args.no_progress,
                               title, _command_line(argv, prog))
     print(f"report written to {args.out}/report.md ({sum(timings.values()):.1f} s of suites)")
@@ -256,6 +278,7 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
 
     out = args.out or Path("wmr-gym-evaluation")
     try:  # everything is checked before any work starts
+        _check_threads(args.threads)
         if "posture" in args.suites:
             raise ValueError("--suites posture: --policy compares tracking policies with the "
                              "committed tracking results; run a posture policy with "
@@ -274,6 +297,7 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
                      if b in args.policies]
     except (ValueError, FileNotFoundError, ImportError) as exc:
         parser.error(str(exc))
+    _use_threads(args.threads)
     rows = []
     for suite, scenarios in suites.items():
         suite_rows, _ = run_suite(policies, scenarios, args.seed, suite=suite,
@@ -305,8 +329,7 @@ def _pretrained(folder: Path) -> list[Path]:
 def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
            prog: str) -> int:
     try:
-        import numba
-        import torch
+        import torch  # noqa: F401 - the rl extra
         import yaml
 
         from wmr_gym.sb3.hyperparams import override_entry, read_hyperparams
@@ -324,8 +347,7 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         if not conf.is_file():
             raise ValueError(f"--conf: no hyperparameter file at {conf}")
         check_run_dir(out, args.resume)
-        if args.threads < 1:
-            raise ValueError(f"--threads: must be >= 1, got {args.threads}")
+        _check_threads(args.threads)
         if args.env and args.task != "tracking":
             raise ValueError("--env and --task: give one of them")
         spec = read_hyperparams(conf, env_id)
@@ -342,8 +364,7 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
                               n_envs=args.n_envs or None)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
-    torch.set_num_threads(args.threads)
-    numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+    _use_threads(args.threads)
     config = train(args.algo, spec, out, seed=args.seed, source=portable_path(conf),
                    resume=args.resume, eval_freq=args.eval_freq,
                    eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
