@@ -5,9 +5,32 @@
   ``TimeLimit.truncated``), optionally a mixture of conditions.
 - :class:`Agent`: a trained model with its observation normalization and
   env configuration, usable as a policy by the evaluation harness.
+
+The names load their module on first use, so that importing a light
+submodule (``wmr_gym.sb3.agent.ALGORITHMS`` for the command's options) does
+not load SB3 and torch.
 """
 
-from wmr_gym.sb3.agent import Agent, load_agent
-from wmr_gym.sb3.vec_env import SB3VecEnv, make_sb3_vec_env
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __all__ = ["Agent", "SB3VecEnv", "load_agent", "make_sb3_vec_env"]
+
+#: The submodule that defines each public name.
+_HOMES = {"Agent": "agent", "load_agent": "agent", "SB3VecEnv": "vec_env",
+          "make_sb3_vec_env": "vec_env"}
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
