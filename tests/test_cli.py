@@ -21,6 +21,18 @@ def test_the_console_script_is_installed():
     assert EXE is not None, "pip install -e . installs the wmr-gym console script"
 
 
+def test_the_command_loads_torch_only_for_the_work_that_needs_it():
+    """Building the parser (every command, ``--help`` included) loads neither SB3 nor
+    torch: they cost seconds to import, and the laws, bench and leaderboard need
+    neither."""
+    code = ("import sys; from wmr_gym.cli import build_parser; build_parser(); "
+            "print(sorted({'torch', 'stable_baselines3'} & set(sys.modules)))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "[]"
+
+
 @pytest.mark.parametrize("command, words", [
     ("report", ["--suites", "--out", "default: wmr-gym-report", "--agents", "--threads",
                 "default 1"]),
@@ -85,7 +97,7 @@ def test_the_suites_run_on_the_threads_asked_for(tmp_path, monkeypatch, threads)
     import wmr_gym.evaluation.report as report
     from wmr_gym.cli import main
 
-    torch = pytest.importorskip("torch")
+    torch = pytest.importorskip("torch")  # loaded, as the agents' loading does
     seen = []
 
     def fake(*args, **kwargs):

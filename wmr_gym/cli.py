@@ -58,15 +58,15 @@ def _check_threads(n: int) -> None:
 
 
 def _use_threads(n: int) -> None:
-    """Run torch (when installed) and numba's team on ``n`` threads (checked before)."""
+    """Run numba's team and torch on ``n`` threads (checked before). torch is set
+    only where it is loaded already (the agents are loaded before the work starts):
+    importing it for the laws alone would cost a second."""
     import numba
 
     numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
-    try:
-        import torch
-    except ImportError:
-        return
-    torch.set_num_threads(n)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(n)
 
 
 def build_parser() -> argparse.ArgumentParser:
