@@ -1,0 +1,38 @@
+"""The diagnostic benchmark scripts run and print every part they promise (tiny runs)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(script, *args):
+    return subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.slow
+def test_step_parts_prints_each_part_of_a_step_in_both_modes():
+    res = _run("step_parts.py", "--rows", "64", "--seconds", "0.2")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "=== quiet: 64 rows" in res.stdout and "=== contended: one core busy" in res.stdout
+    for part in ("kernel (sim.step)", "reset of the rows that ended", "info dict",
+                 "action check", "new_outputs"):
+        assert res.stdout.count(part) == 2, (part, res.stdout)
+
+
+def test_step_parts_refuses_a_bad_size_before_any_work():
+    res = _run("step_parts.py", "--rows", "0")
+    assert res.returncode == 2 and "--rows must be >= 1" in res.stderr
+
+
+@pytest.mark.slow
+def test_policy_threads_prints_both_thread_counts_quiet_and_contended():
+    pytest.importorskip("stable_baselines3")
+    res = _run("policy_threads.py", "--seconds", "0.05", "--rounds", "1", "--batch", "8")
+    assert res.returncode == 0, res.stderr[-2000:]
+    lines = [ln for ln in res.stdout.splitlines() if "2 / 1 =" in ln]
+    assert [ln.split()[0] for ln in lines] == ["quiet", "contended"], res.stdout
