@@ -91,7 +91,7 @@ def test_a_bad_sweep_is_refused_before_ray_starts(tmp_path, args, message):
 def test_the_suites_run_on_the_threads_asked_for(tmp_path, monkeypatch, threads):
     """``--threads`` holds for torch and numba while the suites run (one by default:
     a second torch thread waits for a core that another process holds, and the
-    suites' policies run small batches), and a rejected value starts no work."""
+    suites' policies run small batches)."""
     import numba
 
     import wmr_gym.evaluation.report as report

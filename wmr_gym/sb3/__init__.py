@@ -16,11 +16,11 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__all__ = ["Agent", "SB3VecEnv", "load_agent", "make_sb3_vec_env"]
-
 #: The submodule that defines each public name.
 _HOMES = {"Agent": "agent", "load_agent": "agent", "SB3VecEnv": "vec_env",
           "make_sb3_vec_env": "vec_env"}
+
+__all__ = sorted(_HOMES)
 
 
 def __getattr__(name: str) -> Any:
