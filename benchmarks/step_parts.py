@@ -26,7 +26,7 @@ import numpy as np
 
 import wmr_gym
 import wmr_gym.vector_env as vector_env
-from wmr_gym.bench import busy_core
+from wmr_gym.bench import MODES, busy_core
 
 
 def _timed(fn: Callable[..., Any], label: str, totals: dict[str, list[float]]
@@ -86,11 +86,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rows", type=int, default=4096)
     parser.add_argument("--seconds", type=float, default=5.0, help="time per mode [s]")
-    parser.add_argument("--mode", choices=["quiet", "contended", "both"], default="both")
+    parser.add_argument("--mode", choices=list(MODES), default="both")
     args = parser.parse_args()
     if args.rows < 1 or args.seconds <= 0:
         parser.error("--rows must be >= 1 and --seconds > 0")
-    for contended in {"quiet": [False], "contended": [True], "both": [False, True]}[args.mode]:
+    for contended in MODES[args.mode]:
         step_parts(args.rows, args.seconds, contended)
 
 

@@ -29,7 +29,11 @@ from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
 
 import wmr_gym
 
-__all__ = ["run", "busy_core"]
+__all__ = ["MODES", "run", "busy_core"]
+
+#: What each ``--mode`` measures: quiet (``False``), with one core busy (``True``), or both.
+MODES: dict[str, tuple[bool, ...]] = {"quiet": (False,), "contended": (True,),
+                                      "both": (False, True)}
 
 
 def single_rate(env: gym.Env, actions: np.ndarray, seconds: float) -> float:

@@ -47,9 +47,13 @@ def _add_report_options(p: argparse.ArgumentParser, default_suites: Sequence[str
                         "written before (replaced atomically); a folder with other files is "
                         "refused")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+    _add_threads_option(p, ": the suites' batches are small, and a second thread would wait "
+                        "whenever another process holds a core")
+
+
+def _add_threads_option(p: argparse.ArgumentParser, why: str = "") -> None:
     p.add_argument("--threads", type=int, default=1, metavar="N",
-                   help="torch and numba threads (default 1: the suites' batches are small, "
-                   "and a second thread would wait whenever another process holds a core)")
+                   help=f"torch and numba threads (default 1{why})")
 
 
 def _check_threads(n: int) -> None:
@@ -63,7 +67,9 @@ def _use_threads(n: int) -> None:
     importing it for the laws alone would cost a second."""
     import numba
 
-    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    from wmr_gym import set_threads
+
+    set_threads(min(n, numba.config.NUMBA_NUM_THREADS))
     torch = sys.modules.get("torch")
     if torch is not None:
         torch.set_num_threads(n)
@@ -71,6 +77,7 @@ def _use_threads(n: int) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``wmr-gym`` parser with its subcommands."""
+    from wmr_gym.bench import MODES
     from wmr_gym.sb3.agent import ALGORITHMS
 
     parser = argparse.ArgumentParser(prog="wmr-gym", description="The project's main jobs: "
@@ -141,8 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="env steps between checkpoints (default: 1/5 of the budget)")
     tr.add_argument("--max-minutes", type=float, metavar="M",
                     help="wall-clock budget of training [min]")
-    tr.add_argument("--threads", type=int, default=1, metavar="N",
-                    help="torch and numba threads (default 1)")
+    _add_threads_option(tr)
     tr.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     tr.add_argument("--no-tensorboard", action="store_true")
 
@@ -179,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="alternations per comparison (default 5)")
     be.add_argument("--num-envs", type=int, default=4096, metavar="N",
                     help="rows of the vector envs (default 4096)")
-    be.add_argument("--mode", choices=["quiet", "contended", "both"], default="both",
+    be.add_argument("--mode", choices=list(MODES), default="both",
                     help="quiet machine, one core busy, or both in one run (default)")
     sw = sub.add_parser("sweep", help="sweeps on Ray: gains, training seeds, hyperparameters",
                         description="Sweeps on Ray Tune, one trial per core. gains: tune the "
@@ -440,9 +446,9 @@ def _leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
 def _bench(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.seconds <= 0 or args.rounds < 1 or args.num_envs < 1:
         parser.error("--seconds must be > 0, --rounds and --num-envs >= 1")
-    from wmr_gym.bench import run
+    from wmr_gym.bench import MODES, run
 
-    for contended in {"quiet": [False], "contended": [True], "both": [False, True]}[args.mode]:
+    for contended in MODES[args.mode]:
         run(args.num_envs, args.seconds, args.rounds, contended)
     return 0
 
