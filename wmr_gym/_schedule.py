@@ -123,7 +123,6 @@ class FastestOf:
         self.window = window
         self.clock = clock
         self._recent: collections.deque[float] = collections.deque(maxlen=window)
-        self._recent_sum = 0.0
         self._rival = math.inf  # margin times the best estimate of the others (_decide)
         self.estimates = [math.nan] * len(self.candidates)
         self.best = 0
@@ -164,15 +163,13 @@ class FastestOf:
         old = self.estimates[pick]
         self.estimates[pick] = old + self.smoothing * (min(elapsed, _CLIP * old) - old)
         recent = self._recent
-        if len(recent) == self.window:
-            self._recent_sum -= recent[0]
         recent.append(elapsed)
-        self._recent_sum += elapsed
+        total = sum(recent)  # 64 floats: a fraction of a microsecond against a kernel call
         other = self._rival
-        if other < self.estimates[pick] or self._recent_sum > other * self.window:  # slower
+        if other < self.estimates[pick] or total > other * self.window:  # slower
             # either test: the estimate, raised to at least the recent mean, exceeds the
             # other's at the margin, so _decide switches
-            self.estimates[pick] = max(self.estimates[pick], self._recent_sum / len(recent))
+            self.estimates[pick] = max(self.estimates[pick], total / len(recent))
             self._decide()
         return result
 
@@ -185,7 +182,6 @@ class FastestOf:
         self.next_probe = self.calls + self.interval
         if best != self.best:
             self._recent.clear()  # the new choice's own calls from now on
-            self._recent_sum = 0.0
         self.best = best
         self._rival = self.margin * min((e for j, e in enumerate(self.estimates) if j != best),
                                         default=math.inf)
