@@ -1,8 +1,10 @@
 import warnings
 
+import numpy as np
 import pytest
 
 import wmr_gym  # noqa: F401  (registers the env)
+from wmr_gym.reference import Reference, ReferenceDistribution
 
 
 def _expected_seconds(item):
@@ -24,3 +26,40 @@ def no_warnings():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         yield
+
+
+class _BatchedCircle(Reference):
+    """Circles of radii ``(B,)`` [m] at 0.3 m/s, in closed form."""
+
+    def __init__(self, radius, duration):
+        super().__init__(duration)
+        self.radius = np.asarray(radius, dtype=float)
+
+    def _param_batch_shape(self):
+        return self.radius.shape
+
+    def local_flat_outputs(self, t):
+        r = self.radius[..., None]
+        ph = 0.3 / r * t
+        p = np.stack([r * np.sin(ph), r * (1 - np.cos(ph))], -1)
+        dp = np.stack([0.3 * np.cos(ph), 0.3 * np.sin(ph)], -1)
+        return p, dp, np.stack([-0.09 / r * np.sin(ph), 0.09 / r * np.cos(ph)], -1)
+
+
+class CircleTables(ReferenceDistribution):
+    """A user's distribution that is not streamed: a circle of radius 1 + 2u [m]
+    per episode (tabulated at each reset)."""
+
+    n_uniforms = 1
+
+    def __init__(self, duration=6.0):
+        self.duration = duration
+
+    def from_uniforms(self, u):
+        return _BatchedCircle(1.0 + 2.0 * np.asarray(u)[:, 0], self.duration)
+
+
+@pytest.fixture
+def circle_tables():
+    """:class:`CircleTables` (a distribution that is tabulated, not streamed)."""
+    return CircleTables

@@ -156,32 +156,10 @@ def test_fused_family_table_equals_the_reference_it_draws(grid):
         fam.table(u, grid, out=big, rows=rows[:3])
 
 
-def test_user_distribution_is_tabulated_at_each_reset():
+def test_user_distribution_is_tabulated_at_each_reset(circle_tables):
     from wmr_gym import UnicycleTrackingEnv
-    from wmr_gym.reference import Reference, ReferenceDistribution
 
-    class BatchedCircle(Reference):  # circles of radii (B,) at 0.3 m/s
-        def __init__(self, radius):
-            super().__init__(6.0)
-            self.radius = np.asarray(radius, dtype=float)
-
-        def _param_batch_shape(self):
-            return self.radius.shape
-
-        def local_flat_outputs(self, t):
-            r = self.radius[..., None]
-            ph = 0.3 / r * t
-            p = np.stack([r * np.sin(ph), r * (1 - np.cos(ph))], -1)
-            dp = np.stack([0.3 * np.cos(ph), 0.3 * np.sin(ph)], -1)
-            return p, dp, np.stack([-0.09 / r * np.sin(ph), 0.09 / r * np.cos(ph)], -1)
-
-    class Circles(ReferenceDistribution):  # radius drawn per episode
-        duration = 6.0
-        n_uniforms = 1
-
-        def from_uniforms(self, u):
-            return BatchedCircle(1.0 + 2.0 * np.asarray(u)[:, 0])
-
+    Circles = circle_tables  # noqa: N806 - a class
     env = UnicycleTrackingEnv(trajectory=Circles(), conditions="ideal")
     sim = env.sim
     assert not sim.streamed

@@ -44,6 +44,7 @@ import numba
 import numpy as np
 from numba import prange
 
+from wmr_gym import _autoreset
 from wmr_gym._jit import PARALLEL_MIN_ROWS, borrowing_jit, parallel_jit, rebind_globals
 from wmr_gym._schedule import FastestOf, limit_to_usable_cores, threads
 from wmr_gym._trig import SMALL_ANGLE, sinc_cos_poly_scalar, sinc_cos_scalar
@@ -95,11 +96,16 @@ def _no_stream_rows(state, i0, m, w):  # pragma: no cover - compiled
     """The block emitter of references that are whole tables: nothing to emit."""
 
 
+@borrowing_jit
+def _no_stream_start(u, rows, args):  # pragma: no cover - compiled
+    """The stream starter of references that are whole tables: nothing to start."""
+
+
 #: The stream emitters of references that are whole tables.
-NO_STREAM = StreamEmitter(no_stream, _no_stream_rows)
+NO_STREAM = StreamEmitter(no_stream, _no_stream_rows, _no_stream_start)
 
 #: The stream emitters that :func:`_step_block` calls; :func:`step_kernel` binds them per family.
-emit_stream, emit_stream_rows = NO_STREAM
+emit_stream, emit_stream_rows, _ = NO_STREAM
 
 #: Runs of fewer rows are emitted row by row (the passes' set-up would cost more).
 _RUN_MIN = 8
@@ -473,7 +479,8 @@ class StepKernel:
     :class:`~wmr_gym._schedule.FastestOf` has measured to be faster lately
     (the team is, unless another process occupies a core). Both give the
     same numbers, bit for bit (``tests/test_schedule.py``).
-    :meth:`reset_rows` starts episodes (see :func:`_reset_rows`).
+    :meth:`reset_rows` starts episodes (see :func:`_reset_rows`), :meth:`reset_where`
+    those of the rows that ended, with their draws (:mod:`wmr_gym._autoreset`).
     """
 
     def __init__(self, emitter: StreamEmitter, stage: TaskStage = TRACKING_STAGE) -> None:
@@ -499,6 +506,8 @@ class StepKernel:
         self._reset = borrowing_jit(rebind_globals(_reset_rows, observe_rows=observe,
                                                    task_start=stage.start,
                                                    _layout=LAYOUT_DIGEST))
+        self._reset_where = borrowing_jit(rebind_globals(
+            _autoreset.reset_where, stream_start=emitter.start, reset_rows=self._reset))
 
     def serial(self, rows: np.ndarray, *args: object) -> None:
         """Every block on the calling thread."""
@@ -511,6 +520,11 @@ class StepKernel:
     def reset_rows(self, rows: np.ndarray, *args: object) -> None:
         """Start new episodes in ``rows`` (:func:`_reset_rows`'s arguments)."""
         self._reset(rows, *args)
+
+    def reset_where(self, done: np.ndarray, *args: object) -> int:
+        """Draw for and start the rows where ``done`` in one compiled call
+        (:func:`wmr_gym._autoreset.reset_where`'s arguments); returns their number."""
+        return self._reset_where(done, *args)
 
     def __call__(self, n_rows: int, rows: np.ndarray, *args: object) -> None:
         if n_rows >= PARALLEL_MIN_ROWS and threads() > 1:

@@ -18,11 +18,14 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from wmr_gym._jit import jit
+from wmr_gym._jit import borrowing_jit, jit
 
-__all__ = ["uniforms", "GeneratorBank"]
+__all__ = ["uniforms", "GeneratorBank", "NEXT_DOUBLE", "draw_rows"]
 
-_NEXT_DOUBLE = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_void_p)(
+#: numpy's PCG64 ``next_double`` (a ctypes function of a bit generator's state
+#: address), for compiled code: pass it as an argument (a global would keep the
+#: function out of numba's disk cache).
+NEXT_DOUBLE = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_void_p)(
     ctypes.cast(np.random.PCG64().ctypes.next_double, ctypes.c_void_p).value)
 
 
@@ -37,6 +40,19 @@ def _draw(next_double, states, out):  # pragma: no cover - compiled
             out[b, j] = next_double(states[b])
 
 
+@borrowing_jit
+def draw_rows(next_double, addresses, rows, head, tail):  # pragma: no cover - compiled
+    """For each ``rows[b]``, what ``rng.random(head.shape[1] + tail.shape[1])`` of
+    the PCG64 bit generator at ``addresses[rows[b]]`` would draw, split into
+    ``head[b]`` and ``tail[b]`` (``next_double`` is :data:`NEXT_DOUBLE`)."""
+    for b in range(rows.size):
+        state = addresses[rows[b]]
+        for j in range(head.shape[1]):
+            head[b, j] = next_double(state)
+        for j in range(tail.shape[1]):
+            tail[b, j] = next_double(state)
+
+
 def _states(rngs: Sequence[np.random.Generator]) -> NDArray[np.uint64] | None:
     """State addresses of the generators' PCG64 bit generators (``None`` unless all are)."""
     if not all(type(rng.bit_generator) is np.random.PCG64 for rng in rngs):
@@ -47,7 +63,7 @@ def _states(rngs: Sequence[np.random.Generator]) -> NDArray[np.uint64] | None:
 def _draw_states(states: NDArray[np.uint64], n: int) -> NDArray[np.float64]:
     """``n`` uniforms from each PCG64 bit generator at the addresses ``states``."""
     out = np.empty((states.size, n))
-    _draw(_NEXT_DOUBLE, states, out)
+    _draw(NEXT_DOUBLE, states, out)
     return out
 
 
@@ -96,6 +112,12 @@ class GeneratorBank:
 
     def __len__(self) -> int:
         return len(self.generators)
+
+    @property
+    def addresses(self) -> NDArray[np.uint64] | None:
+        """The state address of each row's PCG64 bit generator (for
+        :func:`draw_rows`); ``None`` unless every generator runs on PCG64."""
+        return self._addresses
 
     def uniforms(self, rows: NDArray[np.int64], n: int) -> NDArray[np.float64]:
         """``uniforms([generators[i] for i in rows], n)``, shape ``(len(rows), n)``."""

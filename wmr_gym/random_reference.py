@@ -24,7 +24,6 @@ tables are, bit for bit, what the env sees.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -48,10 +47,12 @@ from wmr_gym.reference import (
     Reference,
     StreamedDistribution,
     StreamEmitter,
+    StreamStarter,
     flat_sample_scalar,
 )
 
-__all__ = ["RandomSmoothReference", "RandomSmoothFamily", "STATE_SIZE", "emit_sample", "emit_rows"]
+__all__ = ["RandomSmoothReference", "RandomSmoothFamily", "STATE_SIZE", "emit_sample", "emit_rows",
+           "start_rows"]
 
 Arr = NDArray[np.float64]
 
@@ -416,12 +417,24 @@ def _is_uniform(t: NDArray[np.float64]) -> bool:
     return bool(_uniform_grid(np.ascontiguousarray(t, dtype=np.float64)))
 
 
-class _StreamStarter:
+_start_streams_serial = _start_streams.serial
+
+
+@borrowing_jit
+def start_rows(u, rows, args):  # pragma: no cover - compiled
+    """:func:`_start_streams` on the calling thread, its fixed arguments
+    ``args = (head, tail)`` around ``rows`` (:attr:`_StreamStarter.args`)."""
+    head, tail = args
+    _start_streams_serial(u, *head, rows, *tail)
+
+
+class _StreamStarter(StreamStarter):
     """The callable of :meth:`RandomSmoothFamily.stream_starter` (picklable)."""
 
     def __init__(self, n_uniforms: int, n_samples: int, head: tuple[Any, ...],
                  tail: tuple[Any, ...]) -> None:
         self.n_uniforms, self.n_samples, self.head, self.tail = n_uniforms, n_samples, head, tail
+        self.args = (head, tail)
 
     def __call__(self, u: NDArray[np.float64], rows: NDArray[np.int64]) -> None:
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
@@ -476,8 +489,8 @@ class RandomSmoothFamily(StreamedDistribution):
 
     @property
     def stream_emitter(self) -> StreamEmitter:
-        """:func:`emit_sample` and :func:`emit_rows`."""
-        return StreamEmitter(emit_sample, emit_rows)
+        """:func:`emit_sample`, :func:`emit_rows` and :func:`start_rows`."""
+        return StreamEmitter(emit_sample, emit_rows, start_rows)
 
     def _params(self, u: NDArray[np.float64]) -> tuple[NDArray[Any], ...]:
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
@@ -506,7 +519,7 @@ class RandomSmoothFamily(StreamedDistribution):
 
     def stream_starter(self, t: NDArray[np.float64], n_samples: int, state: NDArray[np.float64],
                        out: NDArray[np.float64], keep: NDArray[np.float64] | None = None
-                       ) -> Callable[[NDArray[np.float64], NDArray[np.int64]], None]:
+                       ) -> StreamStarter:
         """:meth:`start_streams` with all but ``u`` and ``rows`` fixed and checked once
         (the simulator calls it at every reset)."""
         width = out.shape[1]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import abc
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -21,6 +21,7 @@ from wmr_gym._jit import TABLE_PARALLEL_ROWS, batched, jit, lane_jit
 from wmr_gym.kinematics import wrap_angle_scalar
 
 __all__ = ["Reference", "ReferenceDistribution", "StreamedDistribution", "StreamEmitter",
+           "StreamStarter",
            "flatness", "STOP_SPEED", "TABLE_COLUMNS", "REF_COLUMNS", "EMIT_TIME", "EMIT_GO",
            "EMIT_SAMPLE", "EMIT_SCRATCH", "EMIT_SCRATCH_COLUMNS"]
 
@@ -340,10 +341,32 @@ class StreamEmitter(NamedTuple):
         :data:`REF_COLUMNS`; the samples of the others are not used). The
         numbers are the ones ``sample`` gives, bit for bit; the run is what lets
         a loop over the rows vectorize.
+    start : compiled ``(u, rows, args)``
+        Start the streams ``rows`` from the uniforms ``u`` ``(m, n_uniforms)``
+        on the calling thread, as the family's starter
+        (:meth:`StreamedDistribution.stream_starter`) does when called with
+        ``(u, rows)``; ``args`` is that starter's :attr:`StreamStarter.args`.
+        The simulator's compiled autoreset calls it (see
+        :meth:`~wmr_gym.simulator.TrackingSimulator.reset_where`).
     """
 
     sample: Any
     rows: Any
+    start: Any
+
+
+class StreamStarter(abc.ABC):
+    """What :meth:`StreamedDistribution.stream_starter` returns: a callable
+    ``start(u, rows)`` with the simulator's arrays bound, and those bound
+    arguments as :attr:`args` for the family's compiled
+    :attr:`StreamEmitter.start` (which does the same with no Python call)."""
+
+    #: The fixed arguments of the family's compiled ``StreamEmitter.start`` (a tuple).
+    args: tuple[Any, ...]
+
+    @abc.abstractmethod
+    def __call__(self, u: NDArray[np.float64], rows: NDArray[np.int64]) -> None:
+        """Start the streams ``rows`` from the uniforms ``u`` ``(m, n_uniforms)``."""
 
 
 class StreamedDistribution(ReferenceDistribution):
@@ -371,9 +394,10 @@ class StreamedDistribution(ReferenceDistribution):
     def stream_starter(self, t: NDArray[np.float64], n_samples: int,
                        state: NDArray[np.float64], out: NDArray[np.float64],
                        keep: NDArray[np.float64] | None = None
-                       ) -> Callable[[NDArray[np.float64], NDArray[np.int64]], None]:
+                       ) -> StreamStarter:
         """A callable ``start(u, rows)`` that draws the references of ``u``
         ``(m, n_uniforms)``, starts their streams in ``state[:, rows]`` and emits
         the samples ``n < n_samples`` of the uniform grid ``t`` into
         ``out[rows, n & (W - 1)]`` (a ring of ``W`` samples); ``u`` is kept in
-        ``keep[rows]`` when given."""
+        ``keep[rows]`` when given. Its :attr:`~StreamStarter.args` are what the
+        emitter's compiled ``start`` takes to do the same."""

@@ -17,7 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym import _kernel
-from wmr_gym._random import GeneratorBank, uniforms
+from wmr_gym._jit import PARALLEL_MIN_ROWS
+from wmr_gym._random import NEXT_DOUBLE, GeneratorBank, uniforms
 from wmr_gym.config import TrackingConfig
 from wmr_gym.reference import Reference, StreamedDistribution
 from wmr_gym.state import (
@@ -35,7 +36,8 @@ from wmr_gym.state import (
     row_info,
 )
 
-__all__ = ["TrackingSimulator", "MAX_ENVS", "MAX_TABLE_BYTES", "POSTURE_PARAMS"]
+__all__ = ["TrackingSimulator", "MAX_ENVS", "MAX_TABLE_BYTES", "POSTURE_PARAMS",
+           "COMPILED_RESET_ROWS"]
 
 #: The kernel parameters that only the posture task's stage reads.
 POSTURE_PARAMS = ("goal_tolerance_xy", "goal_tolerance_theta", "dwell_steps", "time_cost",
@@ -46,6 +48,10 @@ MAX_ENVS = 1 << 24
 
 #: Most memory [bytes] for the reference tables of a distribution that is not streamed.
 MAX_TABLE_BYTES = 4 << 30
+
+#: Most rows that :meth:`TrackingSimulator.reset_where` starts in one compiled call on
+#: the calling thread (more go through :meth:`~TrackingSimulator.reset`'s threaded builds).
+COMPILED_RESET_ROWS = PARALLEL_MIN_ROWS
 
 #: ``sys.getrefcount`` of an output that only the simulator holds, in the loop
 #: of ``new_outputs``: its tuple of outputs, the loop's variable and the call's
@@ -101,6 +107,7 @@ class TrackingSimulator:
         self.slip[:] = 1.0
         self.new_outputs(zeros=True)
         self.all_rows = np.arange(n, dtype=np.int64)
+        self._reset_scratch: tuple[NDArray[Any], ...] | None = None  # of reset_where
         self.params = self.kernel_params()
 
     def _init_reference(self, n: int) -> None:
@@ -131,9 +138,13 @@ class TrackingSimulator:
         self.emitter = ref.stream_emitter if self.streamed else _kernel.NO_STREAM
         self.streams = np.zeros((ref.stream_state_size, n) if self.streamed else (0, 1))
         self.ref_u = np.zeros((n, 0 if isinstance(ref, Reference) else ref.n_uniforms))
+        #: The stream starter's arguments for the compiled autoreset (``None``: a
+        #: table per row, which only Python draws; see :meth:`reset_where`).
+        self._reset_args: tuple[Any, ...] | None = () if isinstance(ref, Reference) else None
         if self.streamed:
             self._start_streams = ref.stream_starter(self._grid, self._horizon + 1, self.streams,
                                                      self.ref_table, self.ref_u)
+            self._reset_args = self._start_streams.args
 
     def new_outputs(self, zeros: bool = False) -> None:
         """Give the next steps and resets new output arrays to write.
@@ -273,6 +284,49 @@ class TrackingSimulator:
             self.ref_u[rows] = u[:, 6:]
         self._step_kernel.reset_rows(rows, u, poses, given, self._st, self.ref_table,
                                      self.params, self._out)
+
+    def reset_where(self, done: NDArray[np.bool_], rngs: GeneratorBank) -> None:
+        """Start new episodes in the rows where ``done``: what
+        ``reset(np.flatnonzero(done), rngs)`` does, with the same numbers.
+
+        For up to :data:`COMPILED_RESET_ROWS` rows, of a reference that is
+        streamed or fixed and generators on PCG64, it is one compiled call
+        (:mod:`wmr_gym._autoreset`; the Python calls it saves took about a sixth
+        of a vector env's step at 4096 rows); otherwise it is that call.
+
+        Parameters
+        ----------
+        done : ndarray of bool, shape (num_envs,)
+        rngs : GeneratorBank
+            The rows' generators, indexed by row.
+
+        Raises
+        ------
+        ValueError
+            If ``done`` or ``rngs`` does not match the rows (nothing is drawn).
+        """
+        n = self.num_envs
+        if not (type(done) is np.ndarray and done.dtype == np.bool_ and done.shape == (n,)):
+            raise ValueError(f"reset_where: done must be a bool array of shape ({n},), got "
+                             f"{type(done).__name__} {getattr(done, 'shape', '')}")
+        if not (isinstance(rngs, GeneratorBank) and len(rngs) == n):
+            raise ValueError(f"reset_where: rngs must be a GeneratorBank of {n} generators, "
+                             f"got {type(rngs).__name__}")
+        addresses = rngs.addresses
+        if self._reset_args is not None and addresses is not None:
+            if self._reset_scratch is None:
+                k = min(n, COMPILED_RESET_ROWS)
+                self._reset_scratch = (np.zeros(k, dtype=np.int64), np.zeros((k, 6)),
+                                       np.zeros((k, self.ref_u.shape[1])), np.zeros((k, 3)))
+            m = self._step_kernel.reset_where(
+                np.ascontiguousarray(done), COMPILED_RESET_ROWS, NEXT_DOUBLE, addresses, False,
+                *self._reset_scratch, self._reset_args, self._st, self.ref_table, self.params,
+                self._out)
+            if m <= COMPILED_RESET_ROWS:
+                return
+        rows = np.flatnonzero(done)
+        if rows.size:
+            self.reset(rows, rngs)
 
     def step(self, actions: NDArray[Any], rows: NDArray[np.int64] | None = None) -> None:
         """Advance ``rows`` (all by default) by one control period.

@@ -147,8 +147,8 @@ class UnicycleVectorEnv(VectorEnv):
         # every row steps (the kernel's blocks stay whole runs of rows); a finished row
         # under next-step autoreset then starts anew, which overwrites all that its step wrote
         sim.step(acts)
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._needs_reset.any():
-            sim.reset(np.flatnonzero(self._needs_reset), self._bank)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            sim.reset_where(self._needs_reset, self._bank)
         obs, rewards, terminated, truncated = sim.obs, sim.reward, sim.terminated, sim.truncated
         done = terminated | truncated
         infos = self._infos()
@@ -162,7 +162,7 @@ class UnicycleVectorEnv(VectorEnv):
                 ("final", "_final"))}
             infos["_final_info"] = done.copy()
             sim.new_outputs()  # the reset must not write into the infos above
-            sim.reset(rows, self._bank)
+            sim.reset_where(done, self._bank)
             obs[rows] = sim.obs[rows]  # obs is no output of the simulator any more
         self._needs_reset = done
         return obs, rewards, terminated, truncated, infos

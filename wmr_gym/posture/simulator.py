@@ -51,6 +51,7 @@ class PostureSimulator(TrackingSimulator):
         self.emitter = _kernel.NO_STREAM
         self.streams = np.zeros((0, 1))
         self.ref_u = np.zeros((n, self.config.goals.n_uniforms))
+        self._reset_args = None  # the goals are drawn in Python: reset_where calls reset
 
     def kernel_params(self) -> NDArray[np.float64]:
         """Every field of :class:`~wmr_gym.state.KernelParams` that the posture stage reads."""
