@@ -5,8 +5,9 @@
 Runs the native vector env (default config, uniformly random actions,
 next-step autoreset) for ``--seconds`` and times its parts with
 ``time.perf_counter`` around each: the step kernel (``sim.step``), the reset
-of the rows that ended (``sim.reset``, and inside it the streams' start and
-the reset kernel), the info dict, the action check and ``new_outputs``.
+of the rows that ended (``sim.reset_where``, and inside it the compiled
+autoreset, or the Python reset when many rows end at once), the info dict,
+the action check and ``new_outputs``.
 Prints microseconds per step and each part's share of the step, quiet and
 with one core busy (a process this script starts, as ``wmr-gym bench`` does).
 The wrappers add their own cost (about a microsecond each): read the shares,
@@ -47,9 +48,9 @@ def step_parts(rows: int, seconds: float, contended: bool) -> None:
     sim = env.sim
     totals: dict[str, list[float]] = defaultdict(list)
     parts = ((sim, "step", "kernel (sim.step)"),
-             (sim, "reset", "reset of the rows that ended (sim.reset)"),
-             (sim, "_start_streams", "  their streams' start"),
-             (sim._step_kernel, "reset_rows", "  the reset kernel"),
+             (sim, "reset_where", "reset of the rows that ended (sim.reset_where)"),
+             (sim._step_kernel, "reset_where", "  the compiled autoreset"),
+             (sim, "reset", "  the Python reset (many rows)"),
              (env, "_infos", "info dict"),
              (sim, "new_outputs", "new_outputs"))
     for obj, name, label in parts:  # instance attributes shadow the methods of this env only

@@ -136,6 +136,32 @@ def test_outputs_nobody_holds_are_reused():
     assert sim.ref_now is not view.base
 
 
+def test_infos_are_new_dicts_and_what_they_hold_is_never_written_again():
+    """The simulator keeps the info's views from step to step; a user's dict, a
+    view or a nested dict kept from one step keeps its values, and a dict the
+    user changes does not change the next steps' infos."""
+    venv = gym.make_vec(ENV_ID, num_envs=8, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    a = np.zeros((8, 2), np.float32)
+    first = venv.step(a)[4]
+    first["reward_terms"]["mine"] = 1
+    first.pop("pose")
+    second = venv.step(a)[4]
+    assert "pose" in second and "mine" not in second["reward_terms"]
+    kept = {"view": second["reference_pose"], "terms": second["reward_terms"],
+            "row": second["reward_terms"]["tracking"]}
+    copies = copy.deepcopy(kept)
+    del first, second
+    for _ in range(3):
+        info = venv.step(a)[4]
+        assert info["reference_pose"] is not kept["view"]
+        assert info["reward_terms"]["tracking"] is not kept["row"]
+    np.testing.assert_array_equal(kept["view"], copies["view"])
+    np.testing.assert_array_equal(kept["row"], copies["row"])
+    for name, row in kept["terms"].items():
+        np.testing.assert_array_equal(row, copies["terms"][name])
+
+
 def test_module_id_registers_in_a_fresh_process_as_rllib_runners_need():
     """An RLlib env runner is a fresh process that has not imported ``wmr_gym``: there
     the plain id is unknown, and the ``module:Id`` form imports the package first and

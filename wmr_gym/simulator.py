@@ -157,10 +157,21 @@ class TrackingSimulator:
         Arrays that nothing but the simulator refers to any more (no returned
         array, view or info holds them) are kept instead of new ones.
         """
-        if not zeros and all(sys.getrefcount(a) <= _OWN_REFS for a in self._out):
+        if not zeros and self._nobody_holds_outputs():
             return  # nobody else holds the current ones: writing them again is invisible
         self._out = tuple(allocate(Outputs, OUTPUT_SPECS, self.num_envs, self._sizes,
                                    np.zeros if zeros else np.empty))
+        self._info: dict[str, Any] | None = None  # batch_info's entries: made anew for these
+        self._info_holds: tuple[int, ...] = (0,) * len(self._out)  # their references to each
+        self._info_views: tuple[NDArray[Any], ...] = ()  # the entries that are views
+
+    def _nobody_holds_outputs(self) -> bool:
+        """Whether only the simulator, and :meth:`batch_info`'s own entries, refer to
+        the current outputs and to those entries' views of them."""
+        counts = [sys.getrefcount(a) for a in self._out]  # (no zip: its tuple holds one more)
+        return (all(c <= _OWN_REFS + held for c, held in zip(counts, self._info_holds,
+                                                              strict=True))
+                and all(sys.getrefcount(v) <= _OWN_REFS + 1 for v in self._info_views))
 
     @property
     def st(self) -> State:
@@ -372,8 +383,28 @@ class TrackingSimulator:
 
     def batch_info(self) -> dict[str, Any]:
         """The ``info`` arrays of all rows (:data:`~wmr_gym.state.INFO_SPECS`): the
-        current outputs themselves, not copies (see :meth:`new_outputs`)."""
-        return batch_info(self._out, self._plan)
+        current outputs themselves and views of them, not copies (see
+        :meth:`new_outputs`).
+
+        A new dict at each call (its nested dicts too), whose arrays and views
+        are the same objects until :meth:`new_outputs` gives new arrays: the
+        simulator keeps them (making them anew took about a twentieth of a
+        vector env's step at 4096 rows), and counts them when it checks
+        whether anyone else holds the outputs.
+        """
+        if self._info is None:
+            info = batch_info(self._out, self._plan)
+            values = [v for value in info.values()
+                      for v in (value.values() if isinstance(value, dict) else (value,))]
+            holds = [0] * len(self._out)
+            for j, a in enumerate(self._out):
+                holds[j] = sum(v is a or v.base is a for v in values)
+            self._info, self._info_holds = info, tuple(holds)
+            # a view is held by its dict, this tuple and the check's loop and call (one
+            # more than an output: _OWN_REFS + 1)
+            self._info_views = tuple(v for v in values if v.base is not None)
+        return {key: dict(value) if isinstance(value, dict) else value
+                for key, value in self._info.items()}
 
 
 _OBS, _REWARD, _TERMINATED, _TRUNCATED = (Outputs._fields.index(name) for name in
