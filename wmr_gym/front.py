@@ -89,7 +89,8 @@ def check_action(action: ArrayLike, batch: tuple[int, ...] = ()) -> NDArray[np.f
             a = np.asarray(action)
         except (TypeError, ValueError) as exc:  # ragged sequences
             raise ValueError(f"action: expected {(*batch, 2)} real numbers, got "
-                             f"{type(action).__name__} {action!r} ({exc})") from None
+                             f"{type(action).__name__} {action!r} ({exc}); the env state is "
+                             f"unchanged") from None
     shape = (*batch, 2)
     if a.dtype.kind not in "iuf":
         raise ValueError(f"action: expected {shape} real numbers, got dtype {a.dtype} "

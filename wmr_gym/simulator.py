@@ -319,7 +319,8 @@ class TrackingSimulator:
         n = self.num_envs
         if not (type(done) is np.ndarray and done.dtype == np.bool_ and done.shape == (n,)):
             raise ValueError(f"reset_where: done must be a bool array of shape ({n},), got "
-                             f"{type(done).__name__} {getattr(done, 'shape', '')}")
+                             f"{type(done).__name__} of dtype {getattr(done, 'dtype', None)} "
+                             f"and shape {getattr(done, 'shape', None)}")
         if not (isinstance(rngs, GeneratorBank) and len(rngs) == n):
             raise ValueError(f"reset_where: rngs must be a GeneratorBank of {n} generators, "
                              f"got {type(rngs).__name__}")
