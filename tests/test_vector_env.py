@@ -162,6 +162,35 @@ def test_infos_are_new_dicts_and_what_they_hold_is_never_written_again():
         np.testing.assert_array_equal(row, copies["terms"][name])
 
 
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copied_vector_env_steps_and_reports_as_the_original(how):
+    import pickle
+
+    venv = UnicycleTrackingVectorEnv(4, max_position_error=0.4)  # episodes end often
+    venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    venv.step(rng.uniform(-1, 1, (4, 2)))
+    twin = copy.deepcopy(venv) if how == "deepcopy" else pickle.loads(pickle.dumps(venv))
+    for _ in range(40):
+        a = rng.uniform(-1, 1, (4, 2))
+        ours, theirs = venv.step(a), twin.step(a)
+        for x, y in zip(ours[:4], theirs[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        for key in ("pose", "reference_pose", "reference_velocity", "error", "time"):
+            np.testing.assert_array_equal(ours[4][key], theirs[4][key])
+            np.testing.assert_array_equal(theirs[4][key], _info_now(twin, key))
+        for name, row in theirs[4]["reward_terms"].items():
+            np.testing.assert_array_equal(row, ours[4]["reward_terms"][name])
+
+
+def _info_now(venv, key):
+    """The info entry ``key`` made anew from the simulator's current outputs."""
+    from wmr_gym.state import batch_info
+
+    sim = venv.unwrapped.sim
+    return batch_info(sim._out, sim._plan)[key]
+
+
 def test_module_id_registers_in_a_fresh_process_as_rllib_runners_need():
     """An RLlib env runner is a fresh process that has not imported ``wmr_gym``: there
     the plain id is unknown, and the ``module:Id`` form imports the package first and

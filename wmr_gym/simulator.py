@@ -165,6 +165,14 @@ class TrackingSimulator:
         self._info_holds: tuple[int, ...] = (0,) * len(self._out)  # their references to each
         self._info_views: tuple[NDArray[Any], ...] = ()  # the entries that are views
 
+    def __getstate__(self) -> dict[str, Any]:
+        """A copy or pickle leaves :meth:`batch_info`'s kept entries behind: copied, its
+        views would no longer look into the copy's outputs."""
+        state = self.__dict__.copy()
+        state["_info"], state["_info_views"] = None, ()
+        state["_info_holds"] = (0,) * len(self._out)
+        return state
+
     def _nobody_holds_outputs(self) -> bool:
         """Whether only the simulator, and :meth:`batch_info`'s own entries, refer to
         the current outputs and to those entries' views of them."""
