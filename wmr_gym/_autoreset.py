@@ -3,9 +3,9 @@
 Between two steps, the vector env starts new episodes in the rows that ended
 (about 14 of 4096 per step in the default config). As a sequence of Python
 calls (find the rows, draw their uniforms, start their reference streams, run
-the reset kernel) that took about a sixth of a step: each call is cheap alone,
-but the step kernel has just pushed the interpreter's code and data out of
-the caches. :func:`reset_where` does all of it in compiled code, with the
+the reset kernel) that took about a sixth of a step: about 19 µs for 14 rows
+when timed alone, about three times that right after the step kernel.
+:func:`reset_where` does all of it in compiled code, with the
 same numbers: the uniforms are drawn by numpy's own PCG64 ``next_double``
 (:func:`wmr_gym._random.draw_rows`), the streams started by the family's
 compiled starter (:attr:`~wmr_gym.reference.StreamEmitter.start`) and the
