@@ -11,7 +11,7 @@ import math
 import numbers
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -161,25 +161,22 @@ class TrackingSimulator:
             return  # nobody else holds the current ones: writing them again is invisible
         self._out = tuple(allocate(Outputs, OUTPUT_SPECS, self.num_envs, self._sizes,
                                    np.zeros if zeros else np.empty))
-        self._info: dict[str, Any] | None = None  # batch_info's entries: made anew for these
-        self._info_holds: tuple[int, ...] = (0,) * len(self._out)  # their references to each
-        self._info_views: tuple[NDArray[Any], ...] = ()  # the entries that are views
+        self._kept_info: _KeptInfo | None = None  # batch_info's entries: made anew for these
 
     def __getstate__(self) -> dict[str, Any]:
         """A copy or pickle leaves :meth:`batch_info`'s kept entries behind: copied, its
         views would no longer look into the copy's outputs."""
-        state = self.__dict__.copy()
-        state["_info"], state["_info_views"] = None, ()
-        state["_info_holds"] = (0,) * len(self._out)
-        return state
+        return {**self.__dict__, "_kept_info": None}
 
     def _nobody_holds_outputs(self) -> bool:
         """Whether only the simulator, and :meth:`batch_info`'s own entries, refer to
         the current outputs and to those entries' views of them."""
+        kept = self._kept_info
+        holds = (0,) * len(self._out) if kept is None else kept.holds
         counts = [sys.getrefcount(a) for a in self._out]  # (no zip: its tuple holds one more)
-        return (all(c <= _OWN_REFS + held for c, held in zip(counts, self._info_holds,
-                                                              strict=True))
-                and all(sys.getrefcount(v) <= _OWN_REFS + 1 for v in self._info_views))
+        return (all(c <= _OWN_REFS + held for c, held in zip(counts, holds, strict=True))
+                and (kept is None
+                     or all(sys.getrefcount(v) <= _OWN_REFS + 1 for v in kept.views)))
 
     @property
     def st(self) -> State:
@@ -401,19 +398,25 @@ class TrackingSimulator:
         vector env's step at 4096 rows), and counts them when it checks
         whether anyone else holds the outputs.
         """
-        if self._info is None:
+        if self._kept_info is None:
             info = batch_info(self._out, self._plan)
             values = [v for value in info.values()
                       for v in (value.values() if isinstance(value, dict) else (value,))]
-            holds = [0] * len(self._out)
-            for j, a in enumerate(self._out):
-                holds[j] = sum(v is a or v.base is a for v in values)
-            self._info, self._info_holds = info, tuple(holds)
-            # a view is held by its dict, this tuple and the check's loop and call (one
-            # more than an output: _OWN_REFS + 1)
-            self._info_views = tuple(v for v in values if v.base is not None)
+            # a view is held by its dict, the views' tuple and the check's loop and call
+            # (one more than an output: _OWN_REFS + 1)
+            self._kept_info = _KeptInfo(
+                info, tuple(sum(v is a or v.base is a for v in values) for a in self._out),
+                tuple(v for v in values if v.base is not None))
         return {key: dict(value) if isinstance(value, dict) else value
-                for key, value in self._info.items()}
+                for key, value in self._kept_info.info.items()}
+
+
+class _KeptInfo(NamedTuple):
+    """:meth:`TrackingSimulator.batch_info`'s entries for the current outputs."""
+
+    info: dict[str, Any]  # the entries (nested dicts too), copied into each call's dict
+    holds: tuple[int, ...]  # how many of them refer to each output (itself or a view's base)
+    views: tuple[NDArray[Any], ...]  # the entries that are views
 
 
 _OBS, _REWARD, _TERMINATED, _TRUNCATED = (Outputs._fields.index(name) for name in
