@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from wmr_gym._jit import borrowing_jit, jit
+from wmr_gym._jit import borrowing_jit
 
 __all__ = ["uniforms", "GeneratorBank", "NEXT_DOUBLE", "draw_rows"]
 
@@ -32,19 +32,15 @@ NEXT_DOUBLE = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_void_p)(
 #: Below this many generators the Python calls cost less than reaching the C function.
 _FEW = 4
 
-
-@jit
-def _draw(next_double, states, out):  # pragma: no cover - compiled
-    for b in range(states.size):
-        for j in range(out.shape[1]):
-            out[b, j] = next_double(states[b])
+_NO_TAIL = np.empty((0, 0))  # draw_rows' tail when all of a row's draws go to its head
 
 
 @borrowing_jit
 def draw_rows(next_double, addresses, rows, head, tail):  # pragma: no cover - compiled
     """For each ``rows[b]``, what ``rng.random(head.shape[1] + tail.shape[1])`` of
     the PCG64 bit generator at ``addresses[rows[b]]`` would draw, split into
-    ``head[b]`` and ``tail[b]`` (``next_double`` is :data:`NEXT_DOUBLE`)."""
+    ``head[b]`` and ``tail[b]`` (``next_double`` is :data:`NEXT_DOUBLE`; a
+    ``tail`` of no columns may have no rows either)."""
     for b in range(rows.size):
         state = addresses[rows[b]]
         for j in range(head.shape[1]):
@@ -63,7 +59,7 @@ def _states(rngs: Sequence[np.random.Generator]) -> NDArray[np.uint64] | None:
 def _draw_states(states: NDArray[np.uint64], n: int) -> NDArray[np.float64]:
     """``n`` uniforms from each PCG64 bit generator at the addresses ``states``."""
     out = np.empty((states.size, n))
-    _draw(NEXT_DOUBLE, states, out)
+    draw_rows(NEXT_DOUBLE, states, np.arange(states.size), out, _NO_TAIL)
     return out
 
 
