@@ -433,13 +433,14 @@ class _StreamStarter(StreamStarter):
 
     def __init__(self, n_uniforms: int, n_samples: int, head: tuple[Any, ...],
                  tail: tuple[Any, ...]) -> None:
-        self.n_uniforms, self.n_samples, self.head, self.tail = n_uniforms, n_samples, head, tail
+        self.n_uniforms, self.n_samples = n_uniforms, n_samples
         self.args = (head, tail)
 
     def __call__(self, u: NDArray[np.float64], rows: NDArray[np.int64]) -> None:
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, self.n_uniforms)
         rows = np.asarray(rows, dtype=np.int64)
-        _start_streams(rows.size * self.n_samples, u, *self.head, rows, *self.tail)
+        head, tail = self.args
+        _start_streams(rows.size * self.n_samples, u, *head, rows, *tail)
 
 
 class RandomSmoothFamily(StreamedDistribution):
