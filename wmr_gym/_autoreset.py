@@ -27,7 +27,7 @@ def reset_where(done, max_rows, next_double, addresses, given, rows, u, u_ref, p
 
     With more than ``max_rows`` such rows (or none) nothing is drawn or written:
     the caller resets them itself (the threaded builds serve many rows).
-    ``rows``, ``u`` ``(>= max_rows, 6)``, ``u_ref`` ``(>= max_rows, n_uniforms)``
+    ``rows``, ``u`` ``(>= max_rows, RESET_UNIFORMS)``, ``u_ref`` ``(>= max_rows, n_uniforms)``
     and ``poses`` ``(>= max_rows, 3)`` are scratch; ``addresses`` are the rows'
     PCG64 states (:attr:`~wmr_gym._random.GeneratorBank.addresses`), ``args``
     the stream starter's (:attr:`~wmr_gym.reference.StreamStarter.args`);

@@ -70,7 +70,11 @@ from wmr_gym.reward import reward_scalar
 from wmr_gym.state import LAYOUT_DIGEST, O, P, S
 
 __all__ = ["REF_COLUMNS", "SLAB_COLUMNS", "TRACKING_STAGE", "NO_STREAM", "StepKernel", "TaskStage",
-           "step_kernel", "measure", "observe_error", "kernel_table", "no_stream", "work_slabs"]
+           "step_kernel", "measure", "observe_error", "kernel_table", "no_stream", "work_slabs",
+           "RESET_UNIFORMS"]
+
+#: Uniforms per row that a reset (:func:`_reset_rows`) reads, before the reference's own.
+RESET_UNIFORMS = 6
 
 
 _CH_V, _CH_W, _CH_X, _CH_Y, _CH_TH = (NOISE_CHANNELS.index(c)
@@ -256,7 +260,7 @@ def _observe_rows(rows, st, ref, par, out):  # pragma: no cover - compiled per t
 
 
 def _reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover - compiled
-    """Start new episodes in ``rows`` from the uniforms ``u`` ``(m, >= 6)``.
+    """Start new episodes in ``rows`` from the uniforms ``u`` ``(m, >= RESET_UNIFORMS)``.
 
     ``u[:, 0:3]``: initial offset radius, direction and heading; ``u[:, 3:5]``:
     slip on v and omega; ``u[:, 5]``: the 53-bit noise key. With ``given``

@@ -291,13 +291,14 @@ class TrackingSimulator:
             poses = np.zeros((rows.size, 3))
         ref = self.config.reference
         n_ref = 0 if isinstance(ref, Reference) else ref.n_uniforms
-        u = (rngs.uniforms(rows, 6 + n_ref) if isinstance(rngs, GeneratorBank)
-             else uniforms(rngs, 6 + n_ref))
+        own = _kernel.RESET_UNIFORMS
+        u = (rngs.uniforms(rows, own + n_ref) if isinstance(rngs, GeneratorBank)
+             else uniforms(rngs, own + n_ref))
         if self.streamed:
-            self._start_streams(u[:, 6:], rows)
+            self._start_streams(u[:, own:], rows)
         elif not isinstance(ref, Reference):
-            self.ref_table[rows] = _kernel.kernel_table(ref.table(u[:, 6:], self._grid))
-            self.ref_u[rows] = u[:, 6:]
+            self.ref_table[rows] = _kernel.kernel_table(ref.table(u[:, own:], self._grid))
+            self.ref_u[rows] = u[:, own:]
         self._step_kernel.reset_rows(rows, u, poses, given, self._st, self.ref_table,
                                      self.params, self._out)
 
@@ -333,7 +334,8 @@ class TrackingSimulator:
         if self._reset_args is not None and addresses is not None:
             if self._reset_scratch is None:
                 k = min(n, COMPILED_RESET_ROWS)
-                self._reset_scratch = (np.zeros(k, dtype=np.int64), np.zeros((k, 6)),
+                self._reset_scratch = (np.zeros(k, dtype=np.int64),
+                                       np.zeros((k, _kernel.RESET_UNIFORMS)),
                                        np.zeros((k, self.ref_u.shape[1])), np.zeros((k, 3)))
             m = self._step_kernel.reset_where(
                 np.ascontiguousarray(done), COMPILED_RESET_ROWS, NEXT_DOUBLE, addresses, False,

@@ -149,16 +149,17 @@ class PostureSimulator(TrackingSimulator):
         start, goal = given.get("initial_pose"), given.get("goal_pose", fixed)
         self.check_reset(start, given.get("goal_pose"))
         n_u = c.goals.n_uniforms
-        u = rngs.uniforms(rows, 6 + n_u) if isinstance(rngs, GeneratorBank) else uniforms(
-            rngs, 6 + n_u)
-        relative = c.goals.relative(u[:, 6:])
+        own = _kernel.RESET_UNIFORMS
+        u = rngs.uniforms(rows, own + n_u) if isinstance(rngs, GeneratorBank) else uniforms(
+            rngs, own + n_u)
+        relative = c.goals.relative(u[:, own:])
         if start is None and goal is None:
             start = np.zeros((rows.size, 3))
         if goal is None:
             goal = compose(start, relative)
         elif start is None:
             start = compose(goal, invert(relative))
-        self.ref_u[rows] = u[:, 6:]
+        self.ref_u[rows] = u[:, own:]
         table = np.zeros((rows.size, 5))
         table[:, :3] = goal
         self.ref_table[rows, 0] = _kernel.kernel_table(table)
