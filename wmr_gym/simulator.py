@@ -268,8 +268,8 @@ class TrackingSimulator:
         """Start new episodes in ``rows``, one generator per row (``rngs[j]`` for
         ``rows[j]``, or a :class:`~wmr_gym._random.GeneratorBank` indexed by row).
 
-        Each generator draws what one call ``rng.random(6 + m)`` would
-        (:func:`wmr_gym._random.uniforms`, the same numbers): initial offset
+        Each generator draws what one call ``rng.random(RESET_UNIFORMS + m)``
+        would (:meth:`episode_uniforms`, the same numbers): initial offset
         radius, direction and heading; slip on v and omega; the 53-bit noise
         key; then the ``m`` uniforms of the reference when it is a
         distribution (``m = 0`` otherwise).
@@ -292,8 +292,7 @@ class TrackingSimulator:
         ref = self.config.reference
         n_ref = 0 if isinstance(ref, Reference) else ref.n_uniforms
         own = _kernel.RESET_UNIFORMS
-        u = (rngs.uniforms(rows, own + n_ref) if isinstance(rngs, GeneratorBank)
-             else uniforms(rngs, own + n_ref))
+        u = self.episode_uniforms(rows, rngs, n_ref)
         if self.streamed:
             self._start_streams(u[:, own:], rows)
         elif not isinstance(ref, Reference):
@@ -301,6 +300,17 @@ class TrackingSimulator:
             self.ref_u[rows] = u[:, own:]
         self._step_kernel.reset_rows(rows, u, poses, given, self._st, self.ref_table,
                                      self.params, self._out)
+
+    @staticmethod
+    def episode_uniforms(rows: NDArray[np.int64],
+                         rngs: Sequence[np.random.Generator] | GeneratorBank, n_ref: int
+                         ) -> NDArray[np.float64]:
+        """The uniforms ``(m, RESET_UNIFORMS + n_ref)`` that a reset of ``rows``
+        draws (:data:`~wmr_gym._kernel.RESET_UNIFORMS` of its own, then ``n_ref``
+        of the task's reference), from ``rngs[j]`` for ``rows[j]`` or a
+        :class:`~wmr_gym._random.GeneratorBank` indexed by row."""
+        n = _kernel.RESET_UNIFORMS + n_ref
+        return rngs.uniforms(rows, n) if isinstance(rngs, GeneratorBank) else uniforms(rngs, n)
 
     def reset_where(self, done: NDArray[np.bool_], rngs: GeneratorBank) -> None:
         """Start new episodes in the rows where ``done``: what

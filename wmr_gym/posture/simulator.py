@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym import _kernel
-from wmr_gym._random import GeneratorBank, uniforms
+from wmr_gym._random import GeneratorBank
 from wmr_gym.posture.config import PostureConfig
 from wmr_gym.posture.goals import compose, invert
 from wmr_gym.posture.stage import POSTURE, POSTURE_STAGE
@@ -148,10 +148,8 @@ class PostureSimulator(TrackingSimulator):
         fixed = None if c.goal is None else np.broadcast_to(np.asarray(c.goal), (rows.size, 3))
         start, goal = given.get("initial_pose"), given.get("goal_pose", fixed)
         self.check_reset(start, given.get("goal_pose"))
-        n_u = c.goals.n_uniforms
         own = _kernel.RESET_UNIFORMS
-        u = rngs.uniforms(rows, own + n_u) if isinstance(rngs, GeneratorBank) else uniforms(
-            rngs, own + n_u)
+        u = self.episode_uniforms(rows, rngs, c.goals.n_uniforms)
         relative = c.goals.relative(u[:, own:])
         if start is None and goal is None:
             start = np.zeros((rows.size, 3))
