@@ -25,7 +25,7 @@ def reset_where(done, max_rows, next_double, addresses, given, rows, u, u_ref, p
     """Start new episodes in the rows ``i`` with ``done[i]``, as the simulator's
     ``reset(np.flatnonzero(done), bank)`` does; returns how many rows that is.
 
-    With more than ``max_rows`` such rows (or none) nothing is drawn or written:
+    With more than ``max_rows`` such rows (or none) nothing is drawn and no state written:
     the caller resets them itself (the threaded builds serve many rows).
     ``rows``, ``u`` ``(>= max_rows, RESET_UNIFORMS)``, ``u_ref`` ``(>= max_rows, n_uniforms)``
     and ``poses`` ``(>= max_rows, 3)`` are scratch; ``addresses`` are the rows'
@@ -34,15 +34,13 @@ def reset_where(done, max_rows, next_double, addresses, given, rows, u, u_ref, p
     ``given`` is False (it types the reset kernel's flag as the Python path does).
     """
     m = 0
-    for i in range(done.size):
-        m += 1 if done[i] else 0
+    for i in range(done.size):  # the rows, counted beyond what the scratch holds
+        if done[i]:
+            if m < max_rows:
+                rows[m] = i
+            m += 1
     if m == 0 or m > max_rows:
         return m
-    m = 0
-    for i in range(done.size):
-        if done[i]:
-            rows[m] = i
-            m += 1
     draw_rows(next_double, addresses, rows[:m], u[:m], u_ref[:m])
     stream_start(u_ref[:m], rows[:m], args)  # noqa: F821 - bound per family
     reset_rows(rows[:m], u[:m], poses[:m], given, st, ref, par, out)  # noqa: F821 - bound
