@@ -8,6 +8,7 @@ nav:
   - Architecture: architecture.md
   - The loop a robot runs: robot_loop.md
   - Benchmark protocol: protocol.md
+  - Reproducibility: reproducibility.md
   - API: api.md
 plugins:
   - search

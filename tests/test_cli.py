@@ -155,20 +155,54 @@ def test_evaluate_your_own_policy_against_the_committed_results(tmp_path):
     assert res.returncode == 0, res.stderr[-2000:]
     assert "NonlinearController / best baseline" in res.stdout
     assert "nonlinear (reference)" in res.stdout
-    from wmr_gym.evaluation.compare import read_results
+    config = __import__("json").loads((out / "config.json").read_text())
+    assert {"python", "numpy", "numba", "gymnasium", "cpu", "numpy_simd",
+            "numba_cpu"} <= set(config["versions"])
+    _assert_reproduces_committed_nonlinear(out)
+
+
+#: numpy without its AVX2 and AVX-512 loops, numba compiling for a generic x86-64 CPU.
+SECOND_CODE_PATH = {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR",
+                    "NUMBA_CPU_NAME": "generic"}
+
+
+def _assert_reproduces_committed_nonlinear(out):
+    """The default-gain law's caveats rows in ``out`` are the committed ones: bit for
+    bit on the reference's CPU and stack, else within the cross-CPU tolerance."""
+    import json
+
+    from wmr_gym.evaluation.compare import metrics_agree, read_results, reference_rtol
 
     ours = read_results(out / "results.csv")
-    ref = {(r["scenario"], r["seed"]): r for r in
-           read_results(ROOT / "baselines" / "report" / "results.csv")
+    committed = ROOT / "baselines" / "report"
+    rtol = reference_rtol(json.loads((committed / "config.json").read_text())["versions"])
+    ref = {(r["scenario"], r["seed"]): r for r in read_results(committed / "results.csv")
            if r["suite"] == "caveats" and r["policy"] == "nonlinear"}
     assert len(ours) == len(ref) > 0
-    for row in ours:  # the law with default gains reproduces the committed rows exactly
+    metrics = ("position_rmse", "heading_rmse", "max_error", "final_error", "iae", "itae",
+               "effort", "smoothness", "success")
+    for row in ours:
         theirs = ref[(row["scenario"], row["seed"])]
-        for key in ("position_rmse", "heading_rmse", "max_error", "final_error", "iae",
-                    "effort", "smoothness", "success"):
-            assert row[key] == theirs[key], (row["scenario"], key)
-    config = __import__("json").loads((out / "config.json").read_text())
-    assert {"python", "numpy", "numba", "gymnasium", "cpu"} <= set(config["versions"])
+        assert not metrics_agree(row, theirs, metrics, rtol), (row["scenario"], rtol)
+
+
+@pytest.mark.slow(seconds=25)
+def test_evaluate_on_a_second_code_path_reproduces_the_committed_results(tmp_path):
+    """The CPU-dependent code paths switched to their generic ones (what another x86-64
+    CPU may run) give the committed numbers within :data:`CROSS_CPU_RTOL`."""
+    import json
+    import os
+
+    out = tmp_path / "e"
+    env = {**os.environ, **SECOND_CODE_PATH, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    res = subprocess.run([sys.executable, "-m", "wmr_gym.cli", "evaluate", "--policy",
+                          "wmr_gym.controllers:NonlinearController", "--suites", "caveats",
+                          "--no-progress", "--out", str(out)], capture_output=True, text=True,
+                         timeout=600, env=env, cwd=ROOT)
+    assert res.returncode == 0, res.stderr[-2000:]
+    versions = json.loads((out / "config.json").read_text())["versions"]
+    assert versions["numpy_simd"] == "baseline" and versions["numba_cpu"] == "generic"
+    _assert_reproduces_committed_nonlinear(out)
 
 
 def test_leaderboard_is_generated_from_committed_results(tmp_path):

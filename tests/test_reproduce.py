@@ -1,7 +1,9 @@
-"""The main job reproduces the committed reference report: the analytical laws exactly
-(all but the timing column), the agents within a stated tolerance on the aggregates."""
+"""The main job reproduces the committed reference report: the analytical laws bit for bit
+on the reference's CPU and software stack and within ``CROSS_CPU_RTOL`` on another CPU (all
+but the timing column), the agents within a stated tolerance on the aggregates."""
 
 import csv
+import json
 import subprocess
 import sys
 from collections import defaultdict
@@ -11,6 +13,7 @@ import numpy as np
 import pytest
 
 from wmr_gym.controllers import BASELINES
+from wmr_gym.evaluation.compare import metrics_agree, reference_rtol
 from wmr_gym.evaluation.posture import POSTURE_BASELINES, TRACKING_CAVEAT_LAWS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,14 +54,25 @@ def _aggregates(rows, metric, stat=np.median):
     return {k: float(stat(v)) for k, v in cells.items()}
 
 
-def _compare(fresh, reference, laws, metric, success):
+def _numeric(value):
+    try:
+        float(value)
+    except ValueError:
+        return False
+    return True
+
+
+def _compare(fresh, reference, laws, metric, success, rtol):
     assert [_key(r) for r in fresh] == [_key(r) for r in reference]
     by_key = {_key(r): r for r in reference}
     for row in fresh:
-        if row["policy"] in laws:  # bit for bit, every column but the timing
+        if row["policy"] in laws:  # every column but the timing, numbers within rtol
             ref = by_key[_key(row)]
-            assert {k: v for k, v in row.items() if k not in TIMING} == {
-                k: v for k, v in ref.items() if k not in TIMING}, _key(row)
+            assert row.keys() == ref.keys(), _key(row)
+            numbers = [k for k, v in ref.items() if k not in TIMING and _numeric(v)]
+            texts = [k for k in ref if k not in TIMING and k not in numbers]
+            assert [row[k] for k in texts] == [ref[k] for k in texts], _key(row)
+            assert not metrics_agree(row, ref, numbers, rtol), (_key(row), rtol)
     agents = [r for r in fresh if r["policy"] not in laws]
     ref_agents = [r for r in reference if r["policy"] not in laws]
     new, old = _aggregates(agents, metric), _aggregates(ref_agents, metric)
@@ -84,11 +98,14 @@ def test_main_job_reproduces_the_committed_reference(tmp_path):
                           "--no-progress", "--out", str(out), "--agents", *map(str, agents)],
                          capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
+    # bit for bit where this machine is the reference's, else within the cross-CPU tolerance
+    rtol = reference_rtol(json.loads((REFERENCE / "config.json").read_text())["versions"])
     _compare(_read(out / "results.csv"), _only(_read(REFERENCE / "results.csv")),
-             set(BASELINES), "position_rmse", "success")
+             set(BASELINES), "position_rmse", "success", rtol)
     _compare(_read(out / "posture_results.csv"),
              _only(_read(REFERENCE / "posture_results.csv")),
-             {*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS}, "final_position_error", "success")
+             {*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS}, "final_position_error", "success",
+             rtol)
     text = (out / "report.md").read_text()
     assert "## Aggregate statistics (standard suite)" in text and (out / "profiles.png").is_file()
     assert "## Posture regulation" in text

@@ -225,4 +225,19 @@ def software_versions() -> dict[str, str]:
     except OSError:
         pass
     out["cpu"] = cpu
+    out.update(code_paths())
     return out
+
+
+def code_paths() -> dict[str, str]:
+    """The code paths the CPU selects (docs/reproducibility.md): numpy's enabled
+    SIMD dispatch targets (``X86_V3`` is AVX2 + FMA, ``X86_V4`` AVX-512) and the
+    CPU numba compiles for (``host`` unless ``NUMBA_CPU_NAME`` names one)."""
+    import numba
+
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+        simd = " ".join(t for t in __cpu_dispatch__ if __cpu_features__.get(t)) or "baseline"
+    except ImportError:  # numpy < 2: no such names; say so rather than guess
+        simd = "unknown"
+    return {"numpy_simd": simd, "numba_cpu": numba.config.CPU_NAME or "host"}

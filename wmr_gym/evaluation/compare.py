@@ -39,7 +39,8 @@ from wmr_gym.evaluation.scenarios import Scenario
 from wmr_gym.outputs import software_versions
 
 __all__ = ["load_policy", "read_results", "check_reference", "comparison_table",
-           "write_results", "EVALUATION_KIND"]
+           "write_results", "EVALUATION_KIND", "CROSS_CPU_RTOL", "metrics_agree",
+           "reference_rtol"]
 
 #: The kind of output folder an evaluation is (:mod:`wmr_gym.outputs`).
 EVALUATION_KIND = "evaluation"
@@ -47,6 +48,39 @@ EVALUATION_KIND = "evaluation"
 #: Columns of the results table before the metrics.
 KEY_COLUMNS = ("suite", "policy", "scenario", "trajectory", "conditions", "initial_error",
                "episode", "seed")
+
+
+#: Relative tolerance within which the laws' metrics agree across CPUs
+#: (docs/reproducibility.md): numpy's and numba's code paths differ in the last bits
+#: (measured: at most 5.8e-15 between an AVX-512 and an AVX2 machine).
+CROSS_CPU_RTOL = 1e-12
+
+
+def metrics_agree(row: Mapping[str, Any], reference: Mapping[str, Any],
+                  metrics: Sequence[str], rtol: float = CROSS_CPU_RTOL) -> list[str]:
+    """The ``metrics`` in which ``row`` and ``reference`` differ by more than
+    ``rtol`` relative (values as numbers or as their CSV text; ``inf`` equals ``inf``).
+
+    ``rtol=0`` asks for the same numbers bit for bit, as on one CPU and software stack.
+    """
+    differ = []
+    for key in metrics:
+        a, b = float(row[key]), float(reference[key])
+        if a != b and not abs(a - b) <= rtol * max(abs(a), abs(b)):
+            differ.append(key)
+    return differ
+
+
+#: What must match for two result tables to agree bit for bit: the same CPU model, code
+#: paths (:func:`wmr_gym.outputs.code_paths`) and numeric software.
+SAME_STACK_KEYS = ("cpu", "numpy_simd", "numba_cpu", "python", "numpy", "numba")
+
+
+def reference_rtol(versions: Mapping[str, Any], rtol: float = CROSS_CPU_RTOL) -> float:
+    """0 (bit for bit) where ``versions`` (a results ``config.json``'s) name this
+    machine's CPU, code paths and software, else ``rtol``."""
+    here = software_versions()
+    return 0.0 if all(versions.get(k) == here.get(k) for k in SAME_STACK_KEYS) else rtol
 
 
 def _from_object(obj: Any, spec: str) -> PolicyFactory:

@@ -180,15 +180,18 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
           "initial poses, references, slip factors and noise.", "",
           "Suite run times (measured in this run): " + ", ".join(
               f"{k} {v:.1f} s" for k, v in timings.items()) + ".", "",
-          "Reproducibility: with the versions in `config.json`, the analytical laws' rows "
-          "of `results.csv` and `posture_results.csv` come out bit for bit the same on any "
-          "run (all columns but `compute_us`, a measured time). The agents' rows can differ "
+          "Reproducibility (docs/reproducibility.md): with the versions and code paths "
+          "in `config.json`, the analytical laws' rows of `results.csv` and "
+          "`posture_results.csv` come out bit for bit the same on the same CPU (all "
+          "columns but `compute_us`, a measured time), and within 1e-12 relative on "
+          "another x86-64 CPU. The agents' rows can differ "
           "across CPUs and torch builds: their networks' floating-point rounding depends on "
           "the kernels torch picks for the CPU, and the closed loop amplifies a difference "
           "in the last digit of one action into a different episode. "
           "`tests/test_reproduce.py` runs the main job and compares it with the committed "
-          "reference: the laws exactly, the agents' medians per suite and conditions within "
-          "5 % and their success rates within 5 points.", ""]
+          "reference: the laws exactly on the same CPU and within 1e-12 on another, the "
+          "agents' medians per suite and conditions within 5 % and their success rates "
+          "within 5 points.", ""]
     if agents:
         md += ["Agents (SB3, observation normalized with their saved VecNormalize "
                "statistics): " + ", ".join(
