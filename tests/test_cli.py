@@ -58,7 +58,7 @@ def test_every_subcommand_explains_its_options(command, words):
     (["evaluate", "--policy", "wmr_gym.controllers:NonlinearController", "--threads", "-1"],
      "--threads: must be >= 1, got -1"),
     (["evaluate", "no/such/agent"], "no agent config"),
-    (["train", "--algo", "ppo", "--conf", "missing.yml"], "--conf: no hyperparameter file"),
+    (["train", "--algo", "ppo", "--conf", "missing.yml"], "--conf: not found at missing.yml"),
     (["bench", "--rounds", "0"], "--rounds"),
     (["frobnicate"], "invalid choice"),
 ])
@@ -77,7 +77,7 @@ def test_errors_are_one_line_before_any_work(args, message):
     (["--runs", "ppo:2", "sac:1", "--minutes", "ppo:5"], "--minutes: no budget for ['sac']"),
     (["--minutes", "0"], "--minutes"),
     (["--conditions", "stormy"], "--conditions: unknown preset"),
-    (["--conf-dir", "nowhere"], "conf: no hyperparameter file"),
+    (["--conf-dir", "nowhere"], "--conf-dir: not found at nowhere"),
 ])
 def test_a_bad_sweep_is_refused_before_ray_starts(tmp_path, args, message):
     pytest.importorskip("ray.tune")
@@ -144,7 +144,58 @@ def test_a_bad_policy_is_named_before_any_work(tmp_path):
         assert not (tmp_path / "e").exists()
     res = _run("evaluate", "--policy", "wmr_gym.controllers:NonlinearController",
                "--reference", str(tmp_path / "none.csv"), timeout=120)
-    assert res.returncode == 2 and "no results table" in res.stderr
+    assert res.returncode == 2 and f"not found at {tmp_path / 'none.csv'}" in res.stderr
+    for policies, message in ((["bogus"], "--policies: 'bogus' has no results"),
+                              (["nonlinear", "pid"], "'pid'")):
+        res = _run("evaluate", "--policy", "wmr_gym.controllers:NonlinearController",
+                   "--policies", *policies, "--out", str(tmp_path / "e"), timeout=120)
+        assert res.returncode == 2 and message in res.stderr, (policies, res.stderr)
+        assert not (tmp_path / "e").exists()
+
+
+MY_TRACKER = '''
+from wmr_gym.controllers import NonlinearController
+
+
+class MyTracker(NonlinearController):
+    """The nonlinear law, as a user's own module in their own folder."""
+'''
+
+
+@pytest.mark.slow(seconds=20)
+def test_evaluate_a_tracker_in_the_current_folder_outside_the_clone(tmp_path):
+    """From a folder that is not the clone, with the user's module there: the module is
+    imported from the current folder and the reference ships with the package; the
+    comparison names the best law of every gain set and the committed agents."""
+    (tmp_path / "mytracker.py").write_text(MY_TRACKER)
+    res = _run("evaluate", "--policy", "mytracker:MyTracker", "--suites", "caveats",
+               "--policies", "nonlinear", "point_b_tuned", "ppo", "--no-progress",
+               cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "| point_b_tuned (reference) |" in res.stdout and "| ppo (reference) |" in res.stdout
+    assert "| MyTracker / best law |" in res.stdout and "| MyTracker / best agent |" in res.stdout
+    assert "reference: wmr_gym:data/reference/results.csv" in res.stdout
+    out = tmp_path / "wmr-gym-evaluation"
+    config = __import__("json").loads((out / "config.json").read_text())
+    assert config["baselines"] == ["nonlinear", "point_b_tuned", "ppo"]
+    assert config["reference"] == "wmr_gym:data/reference/results.csv"
+    assert (out / "results.csv").is_file()
+
+
+def test_the_package_ships_the_data_the_commands_read():
+    from wmr_gym.package_data import (
+        AGENTS_REPORT,
+        HYPERPARAMS,
+        PRETRAINED,
+        REFERENCE_REPORT,
+        TUNED_GAINS,
+    )
+
+    for folder in (REFERENCE_REPORT, AGENTS_REPORT):
+        assert (folder / "results.csv").is_file() and (folder / "config.json").is_file()
+    assert (REFERENCE_REPORT / "posture_results.csv").is_file() and TUNED_GAINS.is_file()
+    assert {f"{a}.yml" for a in ("ppo", "sac", "td3")} <= {p.name for p in HYPERPARAMS.iterdir()}
+    assert len(list(PRETRAINED.glob("*/best_model.zip"))) == 12
 
 
 @pytest.mark.slow
@@ -153,8 +204,9 @@ def test_evaluate_your_own_policy_against_the_committed_results(tmp_path):
     res = _run("evaluate", "--policy", "wmr_gym.controllers:NonlinearController",
                "--suites", "caveats", "--no-progress", "--out", str(out))
     assert res.returncode == 0, res.stderr[-2000:]
-    assert "NonlinearController / best baseline" in res.stdout
-    assert "nonlinear (reference)" in res.stdout
+    assert "NonlinearController / best law" in res.stdout
+    assert "NonlinearController / best agent" in res.stdout
+    assert "nonlinear (reference)" in res.stdout and "kanayama_tuned (reference)" in res.stdout
     config = __import__("json").loads((out / "config.json").read_text())
     assert {"python", "numpy", "numba", "gymnasium", "cpu", "numpy_simd",
             "numba_cpu"} <= set(config["versions"])
@@ -198,7 +250,7 @@ def test_evaluate_on_a_second_code_path_reproduces_the_committed_results(tmp_pat
     res = subprocess.run([sys.executable, "-m", "wmr_gym.cli", "evaluate", "--policy",
                           "wmr_gym.controllers:NonlinearController", "--suites", "caveats",
                           "--no-progress", "--out", str(out)], capture_output=True, text=True,
-                         timeout=600, env=env, cwd=ROOT)
+                         timeout=600, env=env, cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-2000:]
     versions = json.loads((out / "config.json").read_text())["versions"]
     assert versions["numpy_simd"] == "baseline" and versions["numba_cpu"] == "generic"

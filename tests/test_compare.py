@@ -6,7 +6,12 @@ import pytest
 import wmr_gym
 from wmr_gym.controllers import NonlinearController
 from wmr_gym.evaluation import Scenario
-from wmr_gym.evaluation.compare import check_reference, comparison_table, load_policy
+from wmr_gym.evaluation.compare import (
+    check_compared,
+    check_reference,
+    comparison_table,
+    load_policy,
+)
 
 
 class Straight:
@@ -43,4 +48,23 @@ def test_reference_must_cover_the_scenarios_and_seeds():
         check_reference(rows, {"standard": [sc]}, 1)
     mine = [{**r, "policy": "mine", "position_rmse": 0.05} for r in rows[:2]]
     text = comparison_table(mine, rows, ["mine"], ["nonlinear", "point_b"])
-    assert "| mine / best baseline | 0.50 vs point_b |" in text
+    assert "| mine / best law | 0.50 vs point_b |" in text and "best agent" not in text
+
+
+def test_the_comparison_takes_tuned_laws_and_pools_agents_seeds():
+    sc = Scenario("line/ideal/small", "line", "ideal", "small", episodes=2)
+    values = {"nonlinear": 0.2, "point_b_tuned": 0.1, "ppo_s0": 0.04, "ppo_s1": 0.08,
+              "feedforward": 0.01}
+    rows = [{"suite": "standard", "scenario": sc.name, "seed": s, "policy": p,
+             "conditions": "ideal", "position_rmse": v}
+            for s in (0, 1) for p, v in values.items()]
+    found = check_reference(rows, {"standard": [sc]}, 0)
+    assert found == ["feedforward", "nonlinear", "point_b_tuned", "ppo"]  # laws first
+    assert check_compared(None, found, "x.csv") == found
+    with pytest.raises(ValueError, match="'pid' has no results in x.csv"):
+        check_compared(["nonlinear", "pid"], found, "x.csv")
+    mine = [{**r, "policy": "mine", "position_rmse": 0.05} for r in rows[:2]]
+    text = comparison_table(mine, rows, ["mine"], found)
+    # the open loop is no law to beat; the agent's seeds pool (median of 0.04, 0.08 x 2)
+    assert "| mine / best law | 0.50 vs point_b_tuned |" in text
+    assert "| mine / best agent | 0.83 vs ppo |" in text

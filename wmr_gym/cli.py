@@ -38,14 +38,17 @@ def _add_report_options(p: argparse.ArgumentParser, default_suites: Sequence[str
     p.add_argument("--suites", nargs="+", default=list(default_suites), choices=SUITE_NAMES,
                    metavar="SUITE", help=f"suites to run, of {', '.join(SUITE_NAMES)} "
                    f"(default: {' '.join(default_suites)})")
-    p.add_argument("--policies", nargs="+", default=list(BASELINES), metavar="LAW",
-                   help=f"analytical baselines, of {', '.join(BASELINES)} (default: all)")
+    p.add_argument("--policies", nargs="+", default=None, metavar="LAW",
+                   help=f"analytical baselines to run, of {', '.join(BASELINES)} (default: "
+                   "all); with evaluate --policy: the reference's policies to compare with, "
+                   "laws with default or tuned gains (e.g. point_b_tuned) or agents (e.g. "
+                   "ppo, pooled over its seeds) (default: every one)")
     p.add_argument("--seed", type=int, default=0,
                    help="first seed; every policy sees the same seeds (default 0)")
     p.add_argument("--out", type=Path, metavar="DIR",
-                   help="report folder (default: wmr-gym-report): new, empty or a report "
-                        "written before (replaced atomically); a folder with other files is "
-                        "refused")
+                   help="output folder (default: wmr-gym-report; evaluate --policy: "
+                        "wmr-gym-evaluation): new, empty or one written before by the same "
+                        "command (replaced atomically); a folder with other files is refused")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
     _add_threads_option(p, ": the suites' batches are small, and a second thread would wait "
                         "whenever another process holds a core")
@@ -91,9 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_report_options(rep, SUITE_NAMES)
     rep.add_argument("--agents", nargs="+", type=Path, metavar="DIR",
                      help="agent directories (default: every one in --pretrained)")
-    rep.add_argument("--pretrained", type=Path, default=Path("agents/pretrained"),
-                     metavar="DIR", help="where the default agents are "
-                     "(default: agents/pretrained; none without the rl extra)")
+    rep.add_argument("--pretrained", type=Path, default=None,
+                     metavar="DIR", help="where the default agents are (default: the "
+                     "committed agents that ship with wmr-gym; none without the rl extra)")
     rep.add_argument("--no-agents", action="store_true", help="baselines only")
 
     ev = sub.add_parser("evaluate", help="evaluate your tracker or agents against the "
@@ -107,10 +110,13 @@ def build_parser() -> argparse.ArgumentParser:
                     help="agent directories written by `wmr-gym train`")
     ev.add_argument("--policy", nargs="+", default=[], metavar="SPEC",
                     help="module:attr (a class with for_env(env) or predict(obs), an object "
-                    "with predict, or a factory f(env)), an agent directory or an .onnx file")
-    ev.add_argument("--reference", type=Path, default=Path("baselines/report/results.csv"),
-                    metavar="CSV", help="committed results to compare with "
-                    "(default: baselines/report/results.csv)")
+                    "with predict, or a factory f(env)), an agent directory or an .onnx "
+                    "file; the module is imported from the current folder first, as "
+                    "`python -m` would")
+    ev.add_argument("--reference", type=Path, default=None,
+                    metavar="CSV", help="results to compare with (default: the committed "
+                    "reference that ships with wmr-gym, every law with default and tuned "
+                    "gains and the pretrained agents)")
     ev.add_argument("--model", default="best_model",
                     help="best_model (default), model (final) or a checkpoint stem")
     _add_report_options(ev, ("standard",))
@@ -121,7 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "evaluations.csv and config.json into --out.")
     tr.add_argument("--algo", required=True, choices=ALGORITHMS)
     tr.add_argument("--conf", type=Path, metavar="FILE",
-                    help="YAML file (default: agents/hyperparams/ALGO.yml)")
+                    help="YAML file (default: the committed ALGO.yml that ships with "
+                    "wmr-gym, agents/hyperparams/ in a clone)")
     tr.add_argument("--task", choices=["tracking", "posture"], default="tracking",
                     help="the env: wmr_gym/UnicycleTracking-v0 (default) or "
                     "wmr_gym/UnicyclePosture-v0; the file's entry of that id is used")
@@ -171,7 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "presets (median position RMSE, CI, success) from report folders, "
                         "with the commit and the command of each row.")
     lb.add_argument("reports", nargs="*", type=Path, metavar="REPORT_DIR",
-                    help="report folders (default: baselines/report agents/report)")
+                    help="report folders (default: the committed reports that ship with "
+                    "wmr-gym, baselines/report and agents/report in a clone)")
     lb.add_argument("--out", type=Path, metavar="FILE", default=Path("LEADERBOARD.md"),
                     help="the page to write (default: LEADERBOARD.md)")
 
@@ -217,9 +225,9 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--minutes", nargs="+", default=["20"], metavar="[ALGO:]M",
                     help="seeds, hparams: wall-clock budget per run [min], one for all or per "
                     "algorithm, e.g. 20 or ppo:20 sac:12 (default 20)")
-    sw.add_argument("--conf-dir", type=Path, default=Path("agents") / "hyperparams",
+    sw.add_argument("--conf-dir", type=Path, default=None,
                     metavar="DIR", help="seeds, hparams: the ALGO.yml hyperparameter files "
-                    "(default agents/hyperparams)")
+                    "(default: the committed ones that ship with wmr-gym)")
     sw.add_argument("--runs-dir", type=Path, metavar="DIR",
                     help="seeds, hparams: parent of the run directories (default DIR/runs)")
     sw.add_argument("--out", type=Path, default=Path("wmr-gym-sweep"), metavar="DIR",
@@ -240,6 +248,7 @@ def _command_line(argv: Sequence[str], prog: str) -> str:
 
 def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
             prog: str) -> int:
+    from wmr_gym.controllers import BASELINES
     from wmr_gym.evaluation.report import REPORT_KIND, generate_report, resolve_inputs
     from wmr_gym.outputs import check_output_dir
 
@@ -248,14 +257,16 @@ def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Seq
     if args.command == "evaluate" and not args.agents:
         parser.error("give agent directories or --policy SPEC")
     args.out = args.out or Path("wmr-gym-report")
-    if args.command == "report":
-        dirs = [] if args.no_agents else (args.agents or _pretrained(args.pretrained))
-        title = "Evaluation report: analytical baselines" + (" and SB3 agents" if dirs else "")
-        model = "best_model"
-    else:
-        dirs, model = args.agents, args.model
-        title = "Agents against the analytical baselines"
     try:  # everything is checked before any work starts
+        if args.command == "report":
+            dirs = [] if args.no_agents else (args.agents or _pretrained(args.pretrained))
+            title = ("Evaluation report: analytical baselines"
+                     + (" and SB3 agents" if dirs else ""))
+            model = "best_model"
+        else:
+            dirs, model = args.agents, args.model
+            title = "Agents against the analytical baselines"
+        args.policies = args.policies or list(BASELINES)
         _check_threads(args.threads)
         check_output_dir(args.out, REPORT_KIND)
         policies, suites = resolve_inputs(args.suites, args.policies, dirs, model)
@@ -272,6 +283,7 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
              prog: str) -> int:
     from wmr_gym.evaluation.compare import (
         EVALUATION_KIND,
+        check_compared,
         check_reference,
         comparison_table,
         load_policy,
@@ -281,8 +293,10 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
     from wmr_gym.evaluation.harness import run_suite
     from wmr_gym.evaluation.scenarios import get_suite
     from wmr_gym.outputs import check_output_dir, replace_output_dir
+    from wmr_gym.package_data import REFERENCE_RESULTS, shown
 
     out = args.out or Path("wmr-gym-evaluation")
+    reference_file = args.reference or REFERENCE_RESULTS
     try:  # everything is checked before any work starts
         _check_threads(args.threads)
         if "posture" in args.suites:
@@ -294,13 +308,17 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
         policies = {}
         for spec in [*args.policy, *map(str, args.agents)]:
             name, factory = load_policy(spec)
-            if name in policies or name in args.policies:
+            if name in policies:
                 raise ValueError(f"--policy {spec}: the name {name!r} is taken")
             policies[name] = factory
         suites = {s: get_suite(s) for s in args.suites}
-        reference = read_results(args.reference)
-        baselines = [b for b in check_reference(reference, suites, args.seed)
-                     if b in args.policies]
+        reference = read_results(reference_file)
+        baselines = check_compared(args.policies, check_reference(reference, suites,
+                                                                  args.seed),
+                                   shown(reference_file))
+        taken = sorted(set(policies) & set(baselines))
+        if taken:
+            raise ValueError(f"--policy: the name {taken[0]!r} is a reference policy's")
     except (ValueError, FileNotFoundError, ImportError) as exc:
         parser.error(str(exc))
     _use_threads(args.threads)
@@ -310,21 +328,27 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
                                   progress=not args.no_progress)
         rows += suite_rows
         print(f"\n## {suite} suite: median position RMSE [m] (95% CI); reference: "
-              f"{args.reference}\n")
+              f"{shown(reference_file)}\n")
         print(comparison_table(suite_rows, reference, list(policies), baselines))
     config = {"command": _command_line(argv, prog), "seed": args.seed,
               "policies": {n: s for n, s in zip(policies, [*args.policy,
                                                            *map(str, args.agents)],
                                                 strict=True)},
               "suites": {s: [sc.to_dict() for sc in scs] for s, scs in suites.items()},
-              "reference": str(args.reference), "baselines": baselines}
+              "reference": shown(reference_file), "baselines": baselines}
     replace_output_dir(out, EVALUATION_KIND, lambda folder: write_results(folder, rows, config))
     print(f"\nresults written to {out}/results.csv and {out}/config.json")
     return 0
 
 
-def _pretrained(folder: Path) -> list[Path]:
-    """Agent directories in ``folder`` (none without the rl extra)."""
+def _pretrained(folder: Path | None) -> list[Path]:
+    """Agent directories in ``folder`` (default: the committed agents; none without the
+    rl extra)."""
+    from wmr_gym.package_data import PRETRAINED
+
+    folder = PRETRAINED if folder is None else folder
+    if not folder.is_dir():
+        raise FileNotFoundError(f"--pretrained: not found at {folder}")
     try:
         import stable_baselines3  # noqa: F401
     except ImportError:
@@ -344,14 +368,14 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         parser.error(f"train needs the rl extra (pip install 'wmr-gym[rl]'): {exc}")
     from wmr_gym import ENV_ID, POSTURE_ENV_ID
     from wmr_gym.outputs import portable_path
+    from wmr_gym.package_data import HYPERPARAMS, require_file
 
     env_id = args.env or (POSTURE_ENV_ID if args.task == "posture" else ENV_ID)
     root = getattr(args, "agents_dir", None) or Path("agents")  # a clone's agents/ folder
     out = args.out or root / "runs" / args.algo
-    conf = args.conf or root / "hyperparams" / f"{args.algo}.yml"
+    conf = args.conf or HYPERPARAMS / f"{args.algo}.yml"
     try:  # before any work: an existing run is continued with --resume, never overwritten
-        if not conf.is_file():
-            raise ValueError(f"--conf: no hyperparameter file at {conf}")
+        require_file(conf, "--conf")
         check_run_dir(out, args.resume)
         _check_threads(args.threads)
         if args.env and args.task != "tracking":
@@ -428,7 +452,7 @@ def _leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
     from wmr_gym.evaluation.leaderboard import DEFAULT_REPORTS, leaderboard_markdown
     from wmr_gym.outputs import atomic_write_text
 
-    reports = args.reports or [Path(r) for r in DEFAULT_REPORTS]
+    reports = args.reports or list(DEFAULT_REPORTS)
     try:
         if args.out.exists() and not args.out.is_file():
             raise ValueError(f"--out: {args.out} is not a file")
@@ -504,6 +528,8 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         from wmr_gym.sb3.sweeps import sweep_hyperparams, sweep_seeds
     except ImportError as exc:
         parser.error(f"sweep {args.what} needs the rl extra too: {exc}")
+    from wmr_gym.package_data import HYPERPARAMS, require_file
+
     runs_dir = args.runs_dir or args.out / "runs"
     try:
         runs = {}
@@ -514,7 +540,9 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
                                  f"got {item!r}")
             runs[algo] = range(args.first_seed, args.first_seed + int(count))
         minutes = _per_algo(args.minutes, list(runs) if args.what == "seeds" else [args.algo])
-        conf = {a: args.conf_dir / f"{a}.yml" for a in ALGORITHMS}
+        conf_dir = args.conf_dir or HYPERPARAMS
+        conf = {a: require_file(conf_dir / f"{a}.yml", "--conf-dir")
+                for a in (runs if args.what == "seeds" else [args.algo])}
         if args.what == "seeds":
             rows = sweep_seeds(runs, minutes, conf, runs_dir, args.out,
                                conditions=args.conditions, address=args.address,
@@ -525,7 +553,7 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
             rows = sweep_hyperparams(args.algo, args.trials, minutes[args.algo],
                                      conf[args.algo], runs_dir, args.out, seed=args.first_seed,
                                      conditions=args.conditions, address=args.address)
-    except ValueError as exc:
+    except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
     table = args.out / ("seeds.csv" if args.what == "seeds" else f"hparams-{args.algo}.csv")
     for row in rows:

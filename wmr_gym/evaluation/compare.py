@@ -2,12 +2,15 @@
 
 ``wmr-gym evaluate --policy my_pkg.my_module:MyTracker --suites standard``
 runs a policy on the same scenarios and seeds as the committed baselines and
-compares it with their results (``baselines/report/results.csv``) without
-running the baselines again.
+compares it with their results (the committed reference, ``baselines/report/results.csv``
+in a clone, shipped with the package as :data:`wmr_gym.package_data.REFERENCE_RESULTS`):
+every law with default and tuned gains and the pretrained agents, without running them
+again.
 
 A policy is named by one of:
 
-* ``module:attr``: a class with ``for_env(env)`` (like the controllers of
+* ``module:attr`` (the module imported from the current folder first, as
+  ``python -m`` would): a class with ``for_env(env)`` (like the controllers of
   :mod:`wmr_gym.controllers`), a class or object with ``predict(obs)``
   (returning ``(action, state)`` as in SB3), or a function ``f(env)`` that
   returns such an object;
@@ -28,18 +31,19 @@ import csv
 import importlib
 import inspect
 import json
+import os
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from wmr_gym.controllers import BASELINES
-from wmr_gym.evaluation.harness import PolicyFactory
+from wmr_gym.evaluation.harness import PolicyFactory, is_law, policy_group
 from wmr_gym.evaluation.metrics import METRICS, median_ci
 from wmr_gym.evaluation.scenarios import Scenario
 from wmr_gym.outputs import software_versions
 
 __all__ = ["load_policy", "read_results", "check_reference", "comparison_table",
-           "write_results", "EVALUATION_KIND", "CROSS_CPU_RTOL", "metrics_agree",
+           "write_results", "check_compared", "EVALUATION_KIND", "CROSS_CPU_RTOL", "metrics_agree",
            "reference_rtol"]
 
 #: The kind of output folder an evaluation is (:mod:`wmr_gym.outputs`).
@@ -132,6 +136,9 @@ def load_policy(spec: str) -> tuple[str, PolicyFactory]:
     if not sep or not module_name or not attr:
         raise ValueError(f"--policy {spec}: expected module:attr, an agent directory or an "
                          f".onnx file")
+    here = os.getcwd()
+    if here not in sys.path and "" not in sys.path:  # as `python -m` would: the current folder
+        sys.path.insert(0, here)
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
@@ -148,7 +155,7 @@ def read_results(path: str | Path) -> list[dict[str, Any]]:
     """The rows of a ``results.csv`` (metrics and numbers as floats and ints)."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: no results table")
+        raise FileNotFoundError(f"results table not found at {path}")
     with path.open(newline="") as fh:
         reader = csv.DictReader(fh)
         missing = [c for c in (*KEY_COLUMNS, "position_rmse") if c not in (reader.fieldnames
@@ -167,32 +174,54 @@ def read_results(path: str | Path) -> list[dict[str, Any]]:
 
 def check_reference(reference: Sequence[Mapping[str, Any]],
                     suites: Mapping[str, Sequence[Scenario]], seed: int) -> list[str]:
-    """The baselines that the reference holds for every scenario and seed of
-    ``suites``; ``ValueError`` naming the first scenario it lacks."""
+    """The policies of the reference that it holds for every scenario and seed of
+    ``suites``: laws with default and tuned gains, and agents, each training run of a
+    seed sweep pooled into its algorithm (``ppo_s0`` ... into ``ppo``). The laws come
+    first. ``ValueError`` naming the first scenario with no law's results."""
     have: dict[tuple[str, str, int], set[str]] = {}
     for r in reference:
-        have.setdefault((r["suite"], r["scenario"], int(r["seed"])), set()).add(r["policy"])
-    baselines: set[str] | None = None
+        have.setdefault((r["suite"], r["scenario"], int(r["seed"])), set()).add(
+            policy_group(r["policy"]))
+    common: set[str] | None = None
     for suite, scenarios in suites.items():
         for sc in scenarios:
             for k in range(sc.episodes):
-                got = {p for p in have.get((suite, sc.name, seed + k), set()) if p in BASELINES}
-                if not got:
+                got = have.get((suite, sc.name, seed + k), set())
+                if not any(is_law(p) for p in got):
                     raise ValueError(f"--reference: no baseline results for {suite}/{sc.name} "
                                      f"with seed {seed + k}; run the baselines on these suites "
                                      f"and seed, or choose another reference")
-                baselines = got if baselines is None else baselines & got
-    return sorted(baselines or ())
+                common = got if common is None else common & got
+    return sorted(common or (), key=lambda p: (not is_law(p), p))
+
+
+def check_compared(names: Sequence[str] | None, available: Sequence[str],
+                   reference: str) -> list[str]:
+    """The reference policies to compare with: ``names`` (``--policies``), each one of
+    ``available``, or all of them; ``ValueError`` naming the first unknown one."""
+    if names is None:
+        return list(available)
+    for name in names:
+        if name not in available:
+            raise ValueError(f"--policies: {name!r} has no results in {reference} for "
+                             f"these suites and seed; choose from {list(available)}")
+    return list(dict.fromkeys(names))
 
 
 def comparison_table(rows: Sequence[Mapping[str, Any]], reference: Sequence[Mapping[str, Any]],
                      policies: Sequence[str], baselines: Sequence[str],
                      metric: str = "position_rmse") -> str:
-    """Markdown table: median ``metric`` (95% CI) of each policy and baseline per
-    conditions preset, and each policy's ratio to the best baseline there."""
+    """Markdown table: median ``metric`` (95% CI) of each policy and each reference
+    policy per conditions preset, and each policy's ratio to the best law and to the
+    best agent among ``baselines`` there.
+
+    ``baselines`` name laws (default or tuned gains) and agents of ``reference``; an
+    agent's training runs ``<algo>_s<seed>`` are pooled (:func:`policy_group`).
+    """
     scen = {(r["suite"], r["scenario"], r["seed"]) for r in rows}
-    ref = [r for r in reference
-           if r["policy"] in baselines and (r["suite"], r["scenario"], r["seed"]) in scen]
+    ref = [{**r, "policy": policy_group(r["policy"])} for r in reference
+           if policy_group(r["policy"]) in baselines
+           and (r["suite"], r["scenario"], r["seed"]) in scen]
     everything = [*rows, *ref]
     conditions = [c for c in ("ideal", "realistic", "harsh")
                   if any(r["conditions"] == c for r in everything)]
@@ -210,14 +239,19 @@ def comparison_table(rows: Sequence[Mapping[str, Any]], reference: Sequence[Mapp
             else:
                 cells.append("–")
         lines.append(f"| {p}{'' if p in policies else ' (reference)'} | {' | '.join(cells)} |")
+    groups = (("best law", [b for b in baselines if is_law(b) and b != "feedforward"]),
+              ("best agent", [b for b in baselines if not is_law(b)]))
     for p in policies:
-        cells = []
-        for c in conditions:
-            best = min((b for b in baselines if (b, c) in med), key=lambda b: med[(b, c)],
-                       default=None)
-            cells.append("–" if best is None or (p, c) not in med else
-                         f"{med[(p, c)] / med[(best, c)]:.2f} vs {best}")
-        lines.append(f"| {p} / best baseline | {' | '.join(cells)} |")
+        for label, members in groups:
+            if not members:
+                continue
+            cells = []
+            for c in conditions:
+                best = min((b for b in members if (b, c) in med), key=lambda b: med[(b, c)],
+                           default=None)
+                cells.append("–" if best is None or (p, c) not in med else
+                             f"{med[(p, c)] / med[(best, c)]:.2f} vs {best}")
+            lines.append(f"| {p} / {label} | {' | '.join(cells)} |")
     return "\n".join(lines)
 
 

@@ -20,11 +20,13 @@ import numpy as np
 
 from wmr_gym.evaluation.compare import read_results
 from wmr_gym.evaluation.metrics import median_ci
+from wmr_gym.package_data import AGENTS_REPORT, REFERENCE_REPORT
 
 __all__ = ["leaderboard_markdown", "DEFAULT_REPORTS"]
 
-#: The committed reports the default leaderboard is made from.
-DEFAULT_REPORTS = ("baselines/report", "agents/report")
+#: The committed reports the default leaderboard is made from (``baselines/report`` and
+#: ``agents/report``, shipped with the package).
+DEFAULT_REPORTS = (REFERENCE_REPORT, AGENTS_REPORT)
 
 PRESETS = ("ideal", "realistic", "harsh")
 
@@ -46,7 +48,7 @@ def leaderboard_markdown(reports: Sequence[str | Path], suite: str = "standard")
         results = folder / "results.csv"
         config_file = folder / "config.json"
         if not config_file.is_file():
-            raise FileNotFoundError(f"{config_file}: no report config")
+            raise FileNotFoundError(f"report config not found at {config_file}")
         rows = [r for r in read_results(results) if r["suite"] == suite]
         command = json.loads(config_file.read_text()).get("command", "")
         commit = _commit(results)
