@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         import ray
     except ImportError:
         parser.error("needs Ray RLlib: make rllib (a venv of its own, .venv-rllib)")
-    from wmr_gym.conditions import CONDITIONS
+    from wmr_gym.robot.conditions import CONDITIONS
 
     if args.conditions not in CONDITIONS:
         parser.error(f"--conditions: choose from {sorted(CONDITIONS)}")

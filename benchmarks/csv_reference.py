@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import wmr_gym  # noqa: F401 (registers the env)
-from wmr_gym.splines import (
+from wmr_gym.references.splines import (
     SplineReference,
     _natural_second_derivatives,
     dense_second_derivatives,

@@ -22,7 +22,7 @@ import torch
 
 import wmr_gym
 from wmr_gym.controllers import NonlinearController
-from wmr_gym.onnx_policy import OnnxPolicy
+from wmr_gym.controllers.onnx_policy import OnnxPolicy
 from wmr_gym.sb3 import load_agent
 from wmr_gym.sb3.export import export_onnx
 

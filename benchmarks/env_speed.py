@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/env_speed.py [--mode quiet|contended|both] [--rounds N]
 
-The same as ``wmr-gym bench`` (see ``wmr_gym/bench.py``).
+The same as ``wmr-gym bench`` (see ``wmr_gym/evaluation/bench.py``).
 """
 
 import sys

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from wmr_gym.bench import busy_core
+from wmr_gym.evaluation.bench import busy_core
 from wmr_gym.sb3 import load_agent
 
 

@@ -26,8 +26,8 @@ import gymnasium as gym
 import numpy as np
 
 import wmr_gym
-import wmr_gym.vector_env as vector_env
-from wmr_gym.bench import MODES, busy_core
+import wmr_gym.envs.vector_env as vector_env
+from wmr_gym.evaluation.bench import MODES, busy_core
 
 
 def _timed(fn: Callable[..., Any], label: str, totals: dict[str, list[float]]

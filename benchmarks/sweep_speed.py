@@ -25,7 +25,7 @@ def main() -> None:
         parser.error("--trials must be >= 2 and --episodes >= 1")
     import ray
 
-    from wmr_gym.evaluation.tuning import tune_gains
+    from wmr_gym.sweeps.gains import tune_gains
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     rates = {}

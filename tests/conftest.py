@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import wmr_gym  # noqa: F401  (registers the env)
-from wmr_gym.reference import Reference, ReferenceDistribution
+from wmr_gym.references.base import Reference, ReferenceDistribution
 
 
 def _expected_seconds(item):

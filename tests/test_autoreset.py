@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from wmr_gym import UnicycleTrackingVectorEnv
-from wmr_gym.posture import UnicyclePostureVectorEnv
-from wmr_gym.simulator import COMPILED_RESET_ROWS
+from wmr_gym.sim.simulator import COMPILED_RESET_ROWS
+from wmr_gym.tasks.posture import UnicyclePostureVectorEnv
 
 
 def _snapshot(env):
@@ -75,7 +75,7 @@ def test_many_rows_and_other_generators_take_the_python_reset():
     _assert_same(_snapshot(ours), _snapshot(ref))
 
     small = [UnicycleTrackingVectorEnv(6) for _ in range(2)]
-    from wmr_gym._random import GeneratorBank
+    from wmr_gym.core.rng import GeneratorBank
 
     for env in small:
         env.reset(seed=2)

@@ -183,7 +183,7 @@ def test_evaluate_a_tracker_in_the_current_folder_outside_the_clone(tmp_path):
 
 
 def test_the_package_ships_the_data_the_commands_read():
-    from wmr_gym.package_data import (
+    from wmr_gym.core.package_data import (
         AGENTS_REPORT,
         HYPERPARAMS,
         PRETRAINED,

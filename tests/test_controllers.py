@@ -11,7 +11,7 @@ from wmr_gym.controllers import (
     NonlinearController,
     PointBController,
 )
-from wmr_gym.kinematics import point_b
+from wmr_gym.robot.kinematics import point_b
 
 FREE = {"conditions": "ideal", "v_max": 50.0, "omega_max": 50.0, "warn_infeasible": False}
 

@@ -96,7 +96,7 @@ def test_action_conversion_both_ways():
 
 
 def test_requested_command_is_before_the_limits():
-    from wmr_gym.actions import ActionMap
+    from wmr_gym.robot.actions import ActionMap
 
     amap = ActionMap(v_max=1.0, omega_max=2.0, mode="residual", residual_scale=0.5)
     ff = np.array([[0.9, 1.5], [0.2, 0.0]])

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from wmr_gym.kinematics import error_dynamics, tracking_error, unicycle_step
-from wmr_gym.trajectories import FigureEightReference
+from wmr_gym.references.analytic import FigureEightReference
+from wmr_gym.robot.kinematics import error_dynamics, tracking_error, unicycle_step
 
 
 def test_error_derivative_matches_closed_form():

@@ -82,8 +82,8 @@ def test_metrics_closed_forms():
 
 
 def test_saturation_counts_limits_not_float32_rounding():
-    from wmr_gym.actions import ActionMap
     from wmr_gym.evaluation.harness import saturated
+    from wmr_gym.robot.actions import ActionMap
 
     amap = ActionMap(v_max=1.0, omega_max=2.0, mode="residual", residual_scale=0.5)
     ff = np.array([[0.1 + 1e-3 / 3, 0.7], [0.9, 0.0], [0.3, 0.0]])  # not float32 numbers

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from numba import prange
 
-from wmr_gym import _kernel
-from wmr_gym._jit import PARALLEL_MIN_ROWS, batched
-from wmr_gym.random_reference import RandomSmoothFamily, _start_streams
+from wmr_gym.core.jit import PARALLEL_MIN_ROWS, batched
+from wmr_gym.references.random_smooth import RandomSmoothFamily, _start_streams
+from wmr_gym.sim import kernel as _kernel
 
 
 def test_parallel_build_has_its_own_cache_entry():
@@ -66,7 +66,7 @@ def test_rebound_builds_are_named_by_their_helpers_source_and_layout(tmp_path, m
     import importlib
     import sys
 
-    from wmr_gym._jit import rebind_globals
+    from wmr_gym.core.jit import rebind_globals
 
     def kernel():  # pragma: no cover - never called
         return helper()  # noqa: F821

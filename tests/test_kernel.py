@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import wmr_gym
-from wmr_gym import _kernel
-from wmr_gym._trig import SMALL_ANGLE, TINY_ANGLE, sinc_cos_poly_scalar, sinc_cos_scalar
+from wmr_gym.core.trig import SMALL_ANGLE, TINY_ANGLE, sinc_cos_poly_scalar, sinc_cos_scalar
+from wmr_gym.sim import kernel as _kernel
 
 
 @pytest.mark.parametrize("a", [0.0, 1e-9, -0.05, TINY_ANGLE, -0.17, SMALL_ANGLE])
@@ -56,10 +56,10 @@ def _plain_period(sim, i, a):
     the kernel's order: action map, saturation, delay, then per substep the lag and
     acceleration limits, slip, process noise and the exact step. Returns the pose,
     the heading's (cos, sin) and the executed and applied velocities."""
-    from wmr_gym.actions import action_to_command_scalar
-    from wmr_gym.kinematics import saturation_factor_scalar, unicycle_step_cs_scalar
-    from wmr_gym.noise import NOISE_CHANNELS, normal_scalar
-    from wmr_gym.state import P
+    from wmr_gym.robot.actions import action_to_command_scalar
+    from wmr_gym.robot.kinematics import saturation_factor_scalar, unicycle_step_cs_scalar
+    from wmr_gym.robot.noise import NOISE_CHANNELS, normal_scalar
+    from wmr_gym.sim.state import P
 
     par = sim.params
     vd, wd = sim.reference_rows(np.array([i]))[0, 3:5]

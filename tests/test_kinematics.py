@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from wmr_gym.kinematics import (
+from wmr_gym.robot.kinematics import (
     body_velocity,
     point_b,
     saturate_velocity,

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from wmr_gym.noise import gaussian
+from wmr_gym.robot.noise import gaussian
 
 
 def test_moments_and_bounds():

@@ -11,8 +11,8 @@ pytest.importorskip("stable_baselines3")
 pytest.importorskip("onnxruntime")
 pytest.importorskip("onnx")
 
+from wmr_gym.controllers.onnx_policy import OnnxPolicy  # noqa: E402
 from wmr_gym.evaluation import Scenario, run_episodes  # noqa: E402
-from wmr_gym.onnx_policy import OnnxPolicy  # noqa: E402
 from wmr_gym.sb3 import load_agent, make_sb3_vec_env  # noqa: E402
 from wmr_gym.sb3.export import export_onnx  # noqa: E402
 
@@ -60,7 +60,7 @@ def test_runs_without_torch(tmp_path):
         "import sys, numpy as np\n"
         "sys.modules['torch'] = None  # any import of torch fails\n"
         "sys.modules['stable_baselines3'] = None\n"
-        "from wmr_gym.onnx_policy import OnnxPolicy\n"
+        "from wmr_gym.controllers.onnx_policy import OnnxPolicy\n"
         f"p = OnnxPolicy({str(path)!r})\n"
         f"a = p.predict(np.load({str(tmp_path / 'obs.npy')!r}))[0]\n"
         f"assert np.allclose(a, np.load({str(tmp_path / 'ref.npy')!r}), atol=1e-5)\n"

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from wmr_gym import outputs
-from wmr_gym.outputs import MANIFEST, check_output_dir, replace_output_dir
+from wmr_gym.core import outputs
+from wmr_gym.core.outputs import MANIFEST, check_output_dir, replace_output_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -81,7 +81,7 @@ def test_old_output_survives_a_failing_run_and_a_failing_swap(tmp_path, monkeypa
 @pytest.mark.slow
 def test_a_killed_run_is_cleaned_up_by_the_next(tmp_path):
     out = tmp_path / "report"
-    script = (f"import os, pathlib, signal; from wmr_gym.outputs import replace_output_dir\n"
+    script = (f"import os, pathlib, signal; from wmr_gym.core.outputs import replace_output_dir\n"
               f"def w(folder):\n"
               f"    (folder / 'report.md').write_text('x')\n"
               f"    os.kill(os.getpid(), signal.SIGKILL)\n"
@@ -154,7 +154,7 @@ def test_versions_name_the_software_that_makes_the_numbers(monkeypatch):
 
     import numpy as np
 
-    from wmr_gym.outputs import software_versions
+    from wmr_gym.core.outputs import software_versions
 
     monkeypatch.delitem(sys.modules, "ray", raising=False)
     versions = software_versions()

@@ -46,7 +46,7 @@ def test_posture_agent_beats_the_laws_under_harsh_conditions():
 
 def test_posture_agent_exports_to_onnx(tmp_path):
     pytest.importorskip("onnxruntime")
-    from wmr_gym.onnx_policy import OnnxPolicy
+    from wmr_gym.controllers.onnx_policy import OnnxPolicy
     from wmr_gym.sb3.export import export_onnx
 
     agent = load_agent(AGENT)

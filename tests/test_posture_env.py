@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from wmr_gym import POSTURE_ENV_ID
-from wmr_gym.posture import (
+from wmr_gym.tasks.posture import (
     GOALS,
     GoalDistribution,
     UnicyclePostureEnv,

@@ -94,7 +94,7 @@ def test_factories_know_the_posture_laws_and_the_caveat():
     with pytest.raises(ValueError, match="unknown posture policy"):
         posture_baseline_factories(["polar", "pid"])
     sc = PostureScenario("x", gains={"polar": {"k1": 0.5}})
-    from wmr_gym.posture import UnicyclePostureEnv
+    from wmr_gym.tasks.posture import UnicyclePostureEnv
 
     law = factories["polar"](UnicyclePostureEnv(), sc)
     assert law.k1 == 0.5

@@ -4,7 +4,7 @@ import copy
 
 import numpy as np
 
-from wmr_gym._random import uniforms
+from wmr_gym.core.rng import uniforms
 
 
 def test_uniforms_equal_rng_random_and_advance_the_generators_alike():
@@ -26,7 +26,7 @@ def test_other_bit_generators_fall_back_to_generator_random():
 def test_generator_bank_draws_by_row_and_survives_pickling():
     import pickle
 
-    from wmr_gym._random import GeneratorBank
+    from wmr_gym.core.rng import GeneratorBank
 
     bank = GeneratorBank([np.random.default_rng(s) for s in range(5)])
     twins = copy.deepcopy(list(bank.generators))

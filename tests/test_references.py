@@ -4,11 +4,7 @@ import numpy as np
 import pytest
 
 from wmr_gym import FAMILIES, check_feasibility, make_reference
-from wmr_gym.kinematics import unicycle_step
-from wmr_gym.reference import flatness
-from wmr_gym.robots import PIONEER_3DX, TURTLEBOT3_BURGER
-from wmr_gym.splines import SplineReference
-from wmr_gym.trajectories import (
+from wmr_gym.references.analytic import (
     CircleReference,
     LineReference,
     RandomSmoothFamily,
@@ -16,6 +12,10 @@ from wmr_gym.trajectories import (
     SquareReference,
     StopAndGoReference,
 )
+from wmr_gym.references.base import flatness
+from wmr_gym.references.splines import SplineReference
+from wmr_gym.robot.kinematics import unicycle_step
+from wmr_gym.robot.profiles import PIONEER_3DX, TURTLEBOT3_BURGER
 
 
 def integrate_feedforward(tab, dt):

@@ -46,7 +46,7 @@ def test_law_loop_gives_the_env_observation_and_command():
 def test_agent_loop_gives_the_exported_agents_actions(tmp_path):
     pytest.importorskip("stable_baselines3")
     pytest.importorskip("onnxruntime")
-    from wmr_gym.onnx_policy import OnnxPolicy
+    from wmr_gym.controllers.onnx_policy import OnnxPolicy
     from wmr_gym.sb3 import load_agent
     from wmr_gym.sb3.export import export_onnx
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import wmr_gym
-from wmr_gym import _kernel
-from wmr_gym._schedule import FastestOf, set_threads, threads, usable_cores
+from wmr_gym.core.schedule import FastestOf, set_threads, threads, usable_cores
+from wmr_gym.sim import kernel as _kernel
 
 
 class FakeClock:

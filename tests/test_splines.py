@@ -6,7 +6,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from wmr_gym.splines import (
+from wmr_gym.references.splines import (
     SplineReference,
     _natural_second_derivatives,
     dense_second_derivatives,

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 import wmr_gym
-from wmr_gym import _kernel, state
-from wmr_gym.state import INFO_SPECS, OUTPUT_SPECS, STATE_SPECS, KernelParams, make_params
+from wmr_gym.sim import kernel as _kernel
+from wmr_gym.sim import state
+from wmr_gym.sim.state import INFO_SPECS, OUTPUT_SPECS, STATE_SPECS, KernelParams, make_params
 
 CONFIGS = [
     {},
@@ -27,7 +28,7 @@ CASES = [(wmr_gym.ENV_ID, opts) for opts in CONFIGS] + [
 
 
 def test_every_parameter_reaches_the_kernel():
-    from wmr_gym.posture import stage
+    from wmr_gym.tasks.posture import stage
 
     # the tracking and posture stages together read every parameter
     source = inspect.getsource(_kernel) + inspect.getsource(stage)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from wmr_gym import UnicycleTrackingEnv
-from wmr_gym.kinematics import tracking_error, wrap_angle
-from wmr_gym.random_reference import STATE_SIZE, RandomSmoothFamily
+from wmr_gym.references.random_smooth import STATE_SIZE, RandomSmoothFamily
+from wmr_gym.robot.kinematics import tracking_error, wrap_angle
 
 
 def test_env_streams_exactly_the_table_of_the_drawn_reference():
@@ -70,9 +70,9 @@ def test_the_block_emitter_is_the_sample_emitter_bit_for_bit():
     """emit_rows over a run of streams gives emit_sample's numbers row by row, bit for
     bit, also for rows that must not advance (go = 0), turns beyond the series'
     range and stops (both evaluated again with libm)."""
-    from wmr_gym import _kernel
-    from wmr_gym import random_reference as rr
-    from wmr_gym.reference import EMIT_GO, EMIT_SAMPLE, EMIT_TIME
+    from wmr_gym.references import random_smooth as rr
+    from wmr_gym.references.base import EMIT_GO, EMIT_SAMPLE, EMIT_TIME
+    from wmr_gym.sim import kernel as _kernel
 
     fam = RandomSmoothFamily(reverse_prob=0.5)
     n, i0, m = 300, 17, 256

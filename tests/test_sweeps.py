@@ -6,11 +6,11 @@ from pathlib import Path
 
 import pytest
 
-from wmr_gym.outputs import portable_path
+from wmr_gym.core.outputs import portable_path
 
 pytest.importorskip("stable_baselines3")
 
-from wmr_gym.sb3.sweeps import HYPERPARAM_SPACES, _hyperparam_entry, train_run  # noqa: E402
+from wmr_gym.sweeps.training import HYPERPARAM_SPACES, _hyperparam_entry, train_run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = {a: ROOT / "agents" / "hyperparams" / f"{a}.yml" for a in ("ppo", "sac", "td3")}
@@ -45,7 +45,7 @@ def test_an_unfinished_run_without_checkpoints_is_refused(tmp_path):
 @pytest.mark.slow(seconds=16)
 def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
     pytest.importorskip("ray.tune")
-    from wmr_gym.sb3.sweeps import sweep_seeds
+    from wmr_gym.sweeps.training import sweep_seeds
 
     runs_dir, out = tmp_path / "runs", tmp_path / "sweep"
     rows = sweep_seeds({"ppo": [0, 1]}, {"ppo": None}, CONF, runs_dir, out,
@@ -74,7 +74,7 @@ def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
 @pytest.mark.slow
 def test_a_hyperparameter_search_trains_what_it_sampled(tmp_path):
     pytest.importorskip("ray.tune")
-    from wmr_gym.sb3.sweeps import sweep_hyperparams
+    from wmr_gym.sweeps.training import sweep_hyperparams
 
     runs_dir, out = tmp_path / "runs", tmp_path / "sweep"
     rows = sweep_hyperparams("ppo", 2, None, CONF["ppo"], runs_dir, out, overrides=TINY,

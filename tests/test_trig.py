@@ -5,7 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from wmr_gym._trig import SMALL_ANGLE, SMALL_SLOPE, TINY_ANGLE, atan2_small_scalar, sinc_cos_scalar
+from wmr_gym.core.trig import (
+    SMALL_ANGLE,
+    SMALL_SLOPE,
+    TINY_ANGLE,
+    atan2_small_scalar,
+    sinc_cos_scalar,
+)
 
 
 def test_sinc_and_cos_match_libm_to_rounding():

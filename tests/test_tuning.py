@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from wmr_gym.controllers import BASELINES, NonlinearController, PointBController
-from wmr_gym.env import UnicycleTrackingEnv
+from wmr_gym.envs.env import UnicycleTrackingEnv
 from wmr_gym.evaluation.harness import baseline_factories, is_law, tuned_preset
 from wmr_gym.evaluation.scenarios import Scenario
-from wmr_gym.evaluation.tuning import (
+from wmr_gym.sweeps.gains import (
     GAIN_SPACES,
     TUNED_GAINS_FILE,
     TUNING_SEED,
@@ -80,7 +80,7 @@ def test_tuned_factories_pick_the_scenarios_preset():
 @pytest.mark.slow
 def test_a_small_sweep_on_ray_writes_its_table_and_resumes(tmp_path):
     pytest.importorskip("ray.tune")
-    from wmr_gym.evaluation.tuning import sweep_gains
+    from wmr_gym.sweeps.gains import sweep_gains
 
     out = tmp_path / "sweep"
     result = sweep_gains(["nonlinear"], ["ideal"], 3, out, episodes=1, progress=False)

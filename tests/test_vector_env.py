@@ -185,7 +185,7 @@ def test_a_copied_vector_env_steps_and_reports_as_the_original(how):
 
 def _info_now(venv, key):
     """The info entry ``key`` made anew from the simulator's current outputs."""
-    from wmr_gym.state import batch_info
+    from wmr_gym.sim.state import batch_info
 
     sim = venv.unwrapped.sim
     return batch_info(sim._out, sim._plan)[key]

@@ -9,20 +9,20 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-from wmr_gym._schedule import set_threads, threads
-from wmr_gym.actions import ActionMap
-from wmr_gym.conditions import CONDITIONS, INITIAL_ERRORS, Conditions, InitialError
-from wmr_gym.config import FAMILIES, TrackingConfig, make_config, make_reference
-from wmr_gym.env import UnicycleTrackingEnv
-from wmr_gym.feasibility import FeasibilityReport, check_feasibility
-from wmr_gym.kinematics import tracking_error, unicycle_step, wrap_angle
-from wmr_gym.observation import ObservationConfig, ObservationLayout
-from wmr_gym.posture import UnicyclePostureEnv, UnicyclePostureVectorEnv
-from wmr_gym.reference import Reference, ReferenceDistribution
-from wmr_gym.reward import RewardConfig
-from wmr_gym.robots import ROBOTS, RobotProfile
-from wmr_gym.splines import SplineReference
-from wmr_gym.vector_env import UnicycleTrackingVectorEnv
+from wmr_gym.core.schedule import set_threads, threads
+from wmr_gym.envs.env import UnicycleTrackingEnv
+from wmr_gym.envs.vector_env import UnicycleTrackingVectorEnv
+from wmr_gym.references.base import Reference, ReferenceDistribution
+from wmr_gym.references.feasibility import FeasibilityReport, check_feasibility
+from wmr_gym.references.splines import SplineReference
+from wmr_gym.robot.actions import ActionMap
+from wmr_gym.robot.conditions import CONDITIONS, INITIAL_ERRORS, Conditions, InitialError
+from wmr_gym.robot.kinematics import tracking_error, unicycle_step, wrap_angle
+from wmr_gym.robot.profiles import ROBOTS, RobotProfile
+from wmr_gym.tasks.posture import UnicyclePostureEnv, UnicyclePostureVectorEnv
+from wmr_gym.tasks.tracking.config import FAMILIES, TrackingConfig, make_config, make_reference
+from wmr_gym.tasks.tracking.observation import ObservationConfig, ObservationLayout
+from wmr_gym.tasks.tracking.reward import RewardConfig
 
 __version__ = "0.1.0"
 
@@ -65,9 +65,9 @@ ENV_ID = "wmr_gym/UnicycleTracking-v0"
 POSTURE_ENV_ID = "wmr_gym/UnicyclePosture-v0"
 
 for _id, _single, _vector in (
-        (ENV_ID, "wmr_gym.env:UnicycleTrackingEnv",
-         "wmr_gym.vector_env:UnicycleTrackingVectorEnv"),
-        (POSTURE_ENV_ID, "wmr_gym.posture.env:UnicyclePostureEnv",
-         "wmr_gym.posture.env:UnicyclePostureVectorEnv")):
+        (ENV_ID, "wmr_gym.envs.env:UnicycleTrackingEnv",
+         "wmr_gym.envs.vector_env:UnicycleTrackingVectorEnv"),
+        (POSTURE_ENV_ID, "wmr_gym.envs.posture:UnicyclePostureEnv",
+         "wmr_gym.envs.posture:UnicyclePostureVectorEnv")):
     if _id not in registry:
         register(id=_id, entry_point=_single, vector_entry_point=_vector)

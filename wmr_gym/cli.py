@@ -80,7 +80,7 @@ def _use_threads(n: int) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``wmr-gym`` parser with its subcommands."""
-    from wmr_gym.bench import MODES
+    from wmr_gym.evaluation.bench import MODES
     from wmr_gym.sb3.agent import ALGORITHMS
 
     parser = argparse.ArgumentParser(prog="wmr-gym", description="The project's main jobs: "
@@ -162,7 +162,8 @@ def build_parser() -> argparse.ArgumentParser:
     ex = sub.add_parser("export", help="export an agent to ONNX (normalization inside)",
                         description="Write a trained agent as one ONNX graph from the raw "
                         "observation to the action, its VecNormalize statistics inside; run "
-                        "it with wmr_gym.onnx_policy.OnnxPolicy (onnxruntime, no torch). "
+                        "it with wmr_gym.controllers.onnx_policy.OnnxPolicy (onnxruntime, no "
+                        "torch). "
                         "Checks that its actions equal the SB3 model's on observations of "
                         "the agent's own env.")
     ex.add_argument("agent", type=Path, metavar="AGENT_DIR", help="agent directory")
@@ -249,8 +250,8 @@ def _command_line(argv: Sequence[str], prog: str) -> str:
 def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
             prog: str) -> int:
     from wmr_gym.controllers import BASELINES
+    from wmr_gym.core.outputs import check_output_dir
     from wmr_gym.evaluation.report import REPORT_KIND, generate_report, resolve_inputs
-    from wmr_gym.outputs import check_output_dir
 
     if args.command == "evaluate" and args.policy:
         return _compare(args, parser, argv, prog)
@@ -281,6 +282,8 @@ def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Seq
 
 def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
              prog: str) -> int:
+    from wmr_gym.core.outputs import check_output_dir, replace_output_dir
+    from wmr_gym.core.package_data import REFERENCE_RESULTS, shown
     from wmr_gym.evaluation.compare import (
         EVALUATION_KIND,
         check_compared,
@@ -292,8 +295,6 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
     )
     from wmr_gym.evaluation.harness import run_suite
     from wmr_gym.evaluation.scenarios import get_suite
-    from wmr_gym.outputs import check_output_dir, replace_output_dir
-    from wmr_gym.package_data import REFERENCE_RESULTS, shown
 
     out = args.out or Path("wmr-gym-evaluation")
     reference_file = args.reference or REFERENCE_RESULTS
@@ -344,7 +345,7 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
 def _pretrained(folder: Path | None) -> list[Path]:
     """Agent directories in ``folder`` (default: the committed agents; none without the
     rl extra)."""
-    from wmr_gym.package_data import PRETRAINED
+    from wmr_gym.core.package_data import PRETRAINED
 
     folder = PRETRAINED if folder is None else folder
     if not folder.is_dir():
@@ -367,8 +368,8 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
     except ImportError as exc:
         parser.error(f"train needs the rl extra (pip install 'wmr-gym[rl]'): {exc}")
     from wmr_gym import ENV_ID, POSTURE_ENV_ID
-    from wmr_gym.outputs import portable_path
-    from wmr_gym.package_data import HYPERPARAMS, require_file
+    from wmr_gym.core.outputs import portable_path
+    from wmr_gym.core.package_data import HYPERPARAMS, require_file
 
     env_id = args.env or (POSTURE_ENV_ID if args.task == "posture" else ENV_ID)
     root = getattr(args, "agents_dir", None) or Path("agents")  # a clone's agents/ folder
@@ -414,7 +415,7 @@ def _export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         import onnxruntime  # noqa: F401
 
-        from wmr_gym.onnx_policy import OnnxPolicy
+        from wmr_gym.controllers.onnx_policy import OnnxPolicy
         from wmr_gym.sb3 import load_agent
         from wmr_gym.sb3.export import export_onnx
     except ImportError as exc:
@@ -449,8 +450,8 @@ def _export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
 
 def _leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from wmr_gym.core.outputs import atomic_write_text
     from wmr_gym.evaluation.leaderboard import DEFAULT_REPORTS, leaderboard_markdown
-    from wmr_gym.outputs import atomic_write_text
 
     reports = args.reports or list(DEFAULT_REPORTS)
     try:
@@ -470,7 +471,7 @@ def _leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
 def _bench(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.seconds <= 0 or args.rounds < 1 or args.num_envs < 1:
         parser.error("--seconds must be > 0, --rounds and --num-envs >= 1")
-    from wmr_gym.bench import MODES, run
+    from wmr_gym.evaluation.bench import MODES, run
 
     for contended in MODES[args.mode]:
         run(args.num_envs, args.seconds, args.rounds, contended)
@@ -514,7 +515,7 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         import ray.tune  # noqa: F401
     except ImportError as exc:
         parser.error(f"sweep needs the ray extra (pip install 'wmr-gym[ray]'): {exc}")
-    from wmr_gym.conditions import CONDITIONS
+    from wmr_gym.robot.conditions import CONDITIONS
 
     bad = sorted(set(args.conditions or ()) - set(CONDITIONS))
     if bad:
@@ -525,10 +526,10 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         return _sweep_gains(args, parser)
     try:
         from wmr_gym.sb3.agent import ALGORITHMS
-        from wmr_gym.sb3.sweeps import sweep_hyperparams, sweep_seeds
+        from wmr_gym.sweeps.training import sweep_hyperparams, sweep_seeds
     except ImportError as exc:
         parser.error(f"sweep {args.what} needs the rl extra too: {exc}")
-    from wmr_gym.package_data import HYPERPARAMS, require_file
+    from wmr_gym.core.package_data import HYPERPARAMS, require_file
 
     runs_dir = args.runs_dir or args.out / "runs"
     try:
@@ -585,7 +586,7 @@ def _per_algo(items: Sequence[str], algos: Sequence[str]) -> dict[str, float]:
 
 
 def _sweep_gains(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from wmr_gym.evaluation.tuning import GAIN_SPACES, sweep_gains
+    from wmr_gym.sweeps.gains import GAIN_SPACES, sweep_gains
 
     unknown = sorted(set(args.laws) - set(GAIN_SPACES))
     if unknown:

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym.actions import ActionMap
-from wmr_gym.observation import ObservationLayout
+from wmr_gym.robot.actions import ActionMap
+from wmr_gym.tasks.tracking.observation import ObservationLayout
 
 __all__ = ["Controller"]
 
@@ -49,7 +49,7 @@ class Controller(abc.ABC):
             A wmr_gym env.
         gains : {None, "tuned"}
             ``"tuned"``: start from the committed tuned gains of this law for
-            ``conditions`` (:func:`wmr_gym.evaluation.tuning.tuned_gains`);
+            ``conditions`` (:func:`wmr_gym.sweeps.gains.tuned_gains`);
             ``None``: from the defaults.
         conditions : str, optional
             The preset whose tuned gains to use.
@@ -69,7 +69,7 @@ class Controller(abc.ABC):
                 raise ValueError(f"{cls.__name__}.for_env: gains='tuned' needs conditions=, "
                                  "the preset the gains were tuned for")
             from wmr_gym.controllers import BASELINES
-            from wmr_gym.evaluation.tuning import tuned_gains
+            from wmr_gym.sweeps.gains import tuned_gains
 
             names = [n for n, c in BASELINES.items() if c is cls]
             if not names:

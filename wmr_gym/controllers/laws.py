@@ -11,9 +11,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym.actions import ActionMap
 from wmr_gym.controllers.base import Controller
-from wmr_gym.observation import ObservationLayout
+from wmr_gym.robot.actions import ActionMap
+from wmr_gym.tasks.tracking.observation import ObservationLayout
 
 __all__ = [
     "FeedforwardController",

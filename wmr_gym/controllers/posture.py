@@ -1,6 +1,6 @@
 """Posture-regulation laws (docs/math.md, posture regulation): goal error in, action out.
 
-Every law reads the posture observation (:class:`~wmr_gym.posture.PostureLayout`):
+Every law reads the posture observation (:class:`~wmr_gym.tasks.posture.PostureLayout`):
 the goal error ``e = (e1, e2, e3)`` in the robot frame and its polar
 coordinates ``rho = hypot(e1, e2)``, ``gamma = atan2(e2, e1)`` (bearing of
 the goal from the heading) and ``delta = wrap(gamma - e3)``. The polar and
@@ -19,10 +19,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym.actions import ActionMap
 from wmr_gym.controllers.base import Controller
 from wmr_gym.controllers.laws import sinc
-from wmr_gym.kinematics import wrap_angle
+from wmr_gym.robot.actions import ActionMap
+from wmr_gym.robot.kinematics import wrap_angle
 
 __all__ = ["PostureController", "CartesianRegulator", "PolarRegulator", "MoveToPoseController"]
 

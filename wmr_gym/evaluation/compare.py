@@ -3,7 +3,7 @@
 ``wmr-gym evaluate --policy my_pkg.my_module:MyTracker --suites standard``
 runs a policy on the same scenarios and seeds as the committed baselines and
 compares it with their results (the committed reference, ``baselines/report/results.csv``
-in a clone, shipped with the package as :data:`wmr_gym.package_data.REFERENCE_RESULTS`):
+in a clone, shipped with the package as :data:`wmr_gym.core.package_data.REFERENCE_RESULTS`):
 every law with default and tuned gains and the pretrained agents, without running them
 again.
 
@@ -37,16 +37,16 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from wmr_gym.core.outputs import software_versions
 from wmr_gym.evaluation.harness import PolicyFactory, is_law, policy_group
 from wmr_gym.evaluation.metrics import METRICS, median_ci
 from wmr_gym.evaluation.scenarios import Scenario
-from wmr_gym.outputs import software_versions
 
 __all__ = ["load_policy", "read_results", "check_reference", "comparison_table",
            "write_results", "check_compared", "EVALUATION_KIND", "CROSS_CPU_RTOL", "metrics_agree",
            "reference_rtol"]
 
-#: The kind of output folder an evaluation is (:mod:`wmr_gym.outputs`).
+#: The kind of output folder an evaluation is (:mod:`wmr_gym.core.outputs`).
 EVALUATION_KIND = "evaluation"
 
 #: Columns of the results table before the metrics.
@@ -76,7 +76,7 @@ def metrics_agree(row: Mapping[str, Any], reference: Mapping[str, Any],
 
 
 #: What must match for two result tables to agree bit for bit: the same CPU model, code
-#: paths (:func:`wmr_gym.outputs.code_paths`) and numeric software.
+#: paths (:func:`wmr_gym.core.outputs.code_paths`) and numeric software.
 SAME_STACK_KEYS = ("cpu", "numpy_simd", "numba_cpu", "python", "numpy", "numba")
 
 
@@ -123,7 +123,7 @@ def load_policy(spec: str) -> tuple[str, PolicyFactory]:
     """
     path = Path(spec)
     if path.suffix == ".onnx":
-        from wmr_gym.onnx_policy import OnnxPolicy
+        from wmr_gym.controllers.onnx_policy import OnnxPolicy
 
         policy = OnnxPolicy(path)
         return policy.name, policy

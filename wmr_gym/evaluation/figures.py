@@ -149,7 +149,7 @@ def animation(path: Path, policy: Any, env_kwargs: Mapping[str, Any] | None = No
     """
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    from wmr_gym.env import UnicycleTrackingEnv
+    from wmr_gym.envs.env import UnicycleTrackingEnv
 
     env = UnicycleTrackingEnv(trajectory="figure_eight", conditions="realistic",
                               initial_error="large", render_mode="rgb_array",

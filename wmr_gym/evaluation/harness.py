@@ -17,10 +17,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym.controllers import BASELINES, PointBController
-from wmr_gym.env import UnicycleTrackingEnv
+from wmr_gym.envs.env import UnicycleTrackingEnv
+from wmr_gym.envs.vector_env import UnicycleTrackingVectorEnv
 from wmr_gym.evaluation.metrics import episode_metrics
 from wmr_gym.evaluation.scenarios import Scenario
-from wmr_gym.vector_env import UnicycleTrackingVectorEnv
 
 __all__ = ["POLICY_ENV_KEYS", "TUNED_SUFFIX", "PolicyFactory", "Trace", "baseline_factories",
            "is_law", "policy_group", "run_episodes", "run_episodes_loop", "run_suite",
@@ -76,7 +76,7 @@ def policy_group(name: str) -> str:
 def tuned_preset(scenario: Scenario | None) -> str:
     """The preset whose tuned gains a scenario's law uses: its conditions when they
     name a preset, ``"realistic"`` for the robustness sweeps' own conditions."""
-    from wmr_gym.conditions import CONDITIONS
+    from wmr_gym.robot.conditions import CONDITIONS
 
     cond = getattr(scenario, "conditions", None)
     return cond if isinstance(cond, str) and cond in CONDITIONS else "realistic"
@@ -112,7 +112,7 @@ def baseline_factories(names: Sequence[str] | None = None, tuned: bool = False
         return factory
 
     if tuned:
-        from wmr_gym.evaluation.tuning import GAIN_SPACES
+        from wmr_gym.sweeps.gains import GAIN_SPACES
 
         return {f"{name}{TUNED_SUFFIX}": make(name) for name in names if name in GAIN_SPACES}
     return {name: make(name) for name in names}
@@ -122,7 +122,7 @@ def saturated(action: NDArray[np.float64], requested: NDArray[np.float64],
               applied: NDArray[np.float64]) -> NDArray[np.bool_]:
     """Whether the limits changed each row's command ``(n,)``: the action left
     ``[-1, 1]``, or the applied command differs from the one it asked for
-    (:meth:`~wmr_gym.actions.ActionMap.request`: the box and the wheel limits).
+    (:meth:`~wmr_gym.robot.actions.ActionMap.request`: the box and the wheel limits).
 
     ``requested`` must come from the feedforward the env used (float64, e.g.
     ``info["reference_velocity"]`` before the step), not from the float32

@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from wmr_gym.core.package_data import AGENTS_REPORT, REFERENCE_REPORT
 from wmr_gym.evaluation.compare import read_results
 from wmr_gym.evaluation.metrics import median_ci
-from wmr_gym.package_data import AGENTS_REPORT, REFERENCE_REPORT
 
 __all__ = ["leaderboard_markdown", "DEFAULT_REPORTS"]
 

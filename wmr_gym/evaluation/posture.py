@@ -2,7 +2,7 @@
 
 Every policy sees the same seeds, so the same start poses, goals, slip
 factors and noise. Episodes of a scenario run as one batch of the native
-vector env (:class:`~wmr_gym.posture.UnicyclePostureVectorEnv`).
+vector env (:class:`~wmr_gym.tasks.posture.UnicyclePostureVectorEnv`).
 """
 
 from __future__ import annotations
@@ -15,19 +15,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wmr_gym._validation import require
-from wmr_gym.conditions import get_conditions
 from wmr_gym.controllers import (
     BASELINES,
     CartesianRegulator,
     MoveToPoseController,
     PolarRegulator,
 )
+from wmr_gym.core.validation import require
+from wmr_gym.envs.posture import UnicyclePostureVectorEnv
 from wmr_gym.evaluation.harness import saturated, scenario_env_kwargs
 from wmr_gym.evaluation.scenarios import check_scenario
-from wmr_gym.posture.env import UnicyclePostureVectorEnv
-from wmr_gym.posture.goals import get_goals
-from wmr_gym.robots import get_robot
+from wmr_gym.robot.conditions import get_conditions
+from wmr_gym.robot.profiles import get_robot
+from wmr_gym.tasks.posture.goals import get_goals
 
 __all__ = ["POSTURE_BASELINES", "POSTURE_METRICS", "POSTURE_POLICY_ENV_KEYS", "PostureScenario",
            "PostureTrace", "TRACKING_CAVEAT_LAWS", "posture_baseline_factories",
@@ -68,10 +68,10 @@ class PostureScenario:
     name
         Unique label.
     goals
-        Preset name of :data:`~wmr_gym.posture.GOALS` or a dict of
-        :class:`~wmr_gym.posture.GoalDistribution` fields.
+        Preset name of :data:`~wmr_gym.tasks.posture.GOALS` or a dict of
+        :class:`~wmr_gym.tasks.posture.GoalDistribution` fields.
     conditions
-        Preset name or dict of :class:`~wmr_gym.conditions.Conditions` fields.
+        Preset name or dict of :class:`~wmr_gym.robot.conditions.Conditions` fields.
     robot
         Robot profile name.
     duration

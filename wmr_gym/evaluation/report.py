@@ -21,6 +21,12 @@ import numpy as np
 
 from wmr_gym import ENV_ID, POSTURE_ENV_ID
 from wmr_gym.controllers import BASELINES
+from wmr_gym.core.outputs import (
+    check_output_dir,
+    portable_path,
+    replace_output_dir,
+    software_versions,
+)
 from wmr_gym.evaluation.figures import (
     CONDITIONS_ORDER,
     animation,
@@ -43,18 +49,12 @@ from wmr_gym.evaluation.posture import POSTURE_BASELINES, posture_baseline_facto
 from wmr_gym.evaluation.posture_report import posture_section, run_posture_suite
 from wmr_gym.evaluation.scenarios import Scenario, get_suite
 from wmr_gym.evaluation.stats_report import OPEN_LOOP, seeds_section, statistics_section
-from wmr_gym.evaluation.tuning import TUNED_GAINS_FILE
-from wmr_gym.outputs import (
-    check_output_dir,
-    portable_path,
-    replace_output_dir,
-    software_versions,
-)
+from wmr_gym.sweeps.gains import TUNED_GAINS_FILE
 
 __all__ = ["REPORT_KIND", "agent_comparison", "generate_report", "mean_table", "resolve_inputs",
            "table"]
 
-#: The kind of output folder a report is (:mod:`wmr_gym.outputs`).
+#: The kind of output folder a report is (:mod:`wmr_gym.core.outputs`).
 REPORT_KIND = "report"
 
 Rows = Sequence[Mapping[str, Any]]
@@ -291,7 +291,7 @@ def generate_report(policies: Mapping[str, PolicyFactory], suites: Mapping[str, 
     """Run every suite for every policy and write the report into ``out``.
 
     ``out`` must be new, empty or a report that this function wrote (checked
-    before any work, see :func:`wmr_gym.outputs.check_output_dir`); the old
+    before any work, see :func:`wmr_gym.core.outputs.check_output_dir`); the old
     report is replaced atomically and survives any failure of the new run.
 
     Returns

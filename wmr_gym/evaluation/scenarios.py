@@ -7,10 +7,10 @@ import inspect
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from wmr_gym._validation import check_integer, check_positive, from_mapping, require
-from wmr_gym.conditions import get_conditions, get_initial_error
-from wmr_gym.config import FAMILIES
-from wmr_gym.robots import get_robot
+from wmr_gym.core.validation import check_integer, check_positive, from_mapping, require
+from wmr_gym.robot.conditions import get_conditions, get_initial_error
+from wmr_gym.robot.profiles import get_robot
+from wmr_gym.tasks.tracking.config import FAMILIES
 
 __all__ = ["Scenario", "SUITES", "ROBUSTNESS_AXES", "SELECTION_FAMILIES", "check_scenario",
            "get_suite",
@@ -45,11 +45,11 @@ class Scenario:
     name
         Unique label.
     trajectory
-        Family name (see :data:`~wmr_gym.config.FAMILIES`).
+        Family name (see :data:`~wmr_gym.tasks.tracking.config.FAMILIES`).
     conditions
-        Preset name or dict of :class:`~wmr_gym.conditions.Conditions` fields.
+        Preset name or dict of :class:`~wmr_gym.robot.conditions.Conditions` fields.
     initial_error
-        Preset name or dict of :class:`~wmr_gym.conditions.InitialError` fields.
+        Preset name or dict of :class:`~wmr_gym.robot.conditions.InitialError` fields.
     robot
         Robot profile name.
     duration

@@ -5,7 +5,7 @@ The graph maps the *raw* observation ``(batch, n_obs)`` to the action
 with the agent's ``VecNormalize`` statistics, then the policy's deterministic
 action (PPO: the Gaussian's mean; SAC: ``tanh`` of the actor's mean; TD3: the
 actor), clipped to ``[-1, 1]``: what :meth:`~wmr_gym.sb3.Agent.predict`
-returns. Run it with :class:`wmr_gym.onnx_policy.OnnxPolicy` (onnxruntime, no
+returns. Run it with :class:`wmr_gym.controllers.onnx_policy.OnnxPolicy` (onnxruntime, no
 torch). Needs the ``rl`` and ``onnx`` extras.
 """
 
@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from wmr_gym.onnx_policy import METADATA_KEY
-from wmr_gym.outputs import atomic_path, portable_path
+from wmr_gym.controllers.onnx_policy import METADATA_KEY
+from wmr_gym.core.outputs import atomic_path, portable_path
 from wmr_gym.sb3.agent import Agent
 
 __all__ = ["export_onnx"]
@@ -59,7 +59,7 @@ def export_onnx(agent: Agent, path: str | Path) -> Path:
     """Write ``agent`` as one ONNX graph to ``path`` (atomically); returns it.
 
     The graph's metadata holds the agent's name and env options, so
-    :class:`~wmr_gym.onnx_policy.OnnxPolicy` runs it in the harness with the
+    :class:`~wmr_gym.controllers.onnx_policy.OnnxPolicy` runs it in the harness with the
     env it was trained on.
     """
     import onnx

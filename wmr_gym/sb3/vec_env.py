@@ -6,7 +6,7 @@ finished row is reset at once (same-step autoreset) and its last observation
 is kept in ``info["terminal_observation"]``, with
 ``info["TimeLimit.truncated"]`` telling a time-out from a failure.
 :class:`SB3VecEnv` provides exactly that on top of one or more
-:class:`~wmr_gym.vector_env.UnicycleTrackingVectorEnv` groups, so that PPO,
+:class:`~wmr_gym.envs.vector_env.UnicycleTrackingVectorEnv` groups, so that PPO,
 SAC or TD3 can step thousands of robots through one compiled kernel.
 """
 
@@ -19,8 +19,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
-from wmr_gym.front import check_action
-from wmr_gym.vector_env import UnicycleVectorEnv
+from wmr_gym.envs.front import check_action
+from wmr_gym.envs.vector_env import UnicycleVectorEnv
 
 try:  # the rl extra
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices

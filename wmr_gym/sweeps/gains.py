@@ -1,0 +1,238 @@
+"""Gain tuning of the analytical laws on Ray Tune with an Optuna search.
+
+For each law and conditions preset, :func:`tune_gains` searches the law's
+gains within :data:`GAIN_SPACES` on the scenarios the agents are
+model-selected on (:func:`~wmr_gym.evaluation.scenarios.selection_scenarios`),
+with seeds disjoint from the report's, and the same number of trials for every
+law. The objective is the median position RMSE over those episodes, a lost
+episode counted as infinitely bad (so the median moves only when more than
+half are lost). :func:`sweep_gains` runs every (law, preset) and writes one
+tidy table of trials and the tuned gains (``wmr_gym/data/tuned_gains.json``),
+which :func:`tuned_gains` and ``Controller.for_env(env, gains="tuned",
+conditions=...)`` load by name.
+
+Ray starts a local instance by default (``address=None``) or joins a cluster
+(``address="ray://host:10001"`` or ``"auto"``); an interrupted sweep resumes
+from its experiment folder.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import datetime
+import functools
+import json
+import math
+import os
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wmr_gym.core.outputs import atomic_write_text, software_versions
+
+__all__ = ["GAIN_SPACES", "TUNED_GAINS_FILE", "TUNING_SEED", "fit_or_resume", "gain_objective",
+           "init_ray", "sweep_gains", "tune_gains", "tuned_gains"]
+
+#: Where the committed tuned gains live (package data).
+TUNED_GAINS_FILE = Path(__file__).resolve().parents[1] / "data" / "tuned_gains.json"
+
+#: First seed of the tuning episodes: disjoint from the report's (0 ..) and from the
+#: agents' held-out evaluation (10000 ..).
+TUNING_SEED = 20_000
+
+#: Bounds of every tuned gain: ``(low, high, log scale)``, in the gain's units.
+GAIN_SPACES: Mapping[str, Mapping[str, tuple[float, float, bool]]] = {
+    # damping (-), natural frequency a [rad/s]: poles -2 zeta a, -zeta a +- j a sqrt(1 - zeta^2)
+    "linearized": {"zeta": (0.3, 0.95, False), "a": (0.5, 6.0, True)},
+    # damping (-), b [rad^2/m^2]: k1 = k3 = 2 zeta sqrt(omega_d^2 + b v_d^2), k2 = b
+    "nonlinear": {"zeta": (0.3, 0.95, False), "b": (0.5, 60.0, True)},
+    # offset of B [m] (a robot's size), gains [1/s] below the 20 Hz sampling rate
+    "point_b": {"b": (0.05, 0.8, False), "k1": (0.3, 8.0, True), "k2": (0.3, 8.0, True)},
+    # kx [1/s], ky [1/m^2], ktheta [1/m]
+    "kanayama": {"kx": (0.3, 8.0, True), "ky": (0.5, 40.0, True), "ktheta": (0.5, 12.0, True)},
+}
+
+
+def gain_objective(law: str, gains: Mapping[str, float], conditions: str, episodes: int = 8,
+                   seed: int = TUNING_SEED) -> float:
+    """Median position RMSE [m] of ``law`` with ``gains`` on the selection scenarios
+    of ``conditions`` (a lost episode counts as ``inf``)."""
+    from wmr_gym.evaluation.harness import baseline_factories, run_episodes
+    from wmr_gym.evaluation.scenarios import selection_scenarios
+
+    factory = baseline_factories([law])[law]
+    values = []
+    for sc in selection_scenarios(conditions, episodes=episodes):
+        sc = dataclasses.replace(sc, gains={law: dict(gains)})
+        metrics, _ = run_episodes(factory, sc, seed)
+        values += [m["position_rmse"] if m["success"] else math.inf for m in metrics]
+    return float(np.median(values))
+
+
+def _trial(config: dict[str, Any]) -> dict[str, float]:  # runs in a Ray worker
+    from wmr_gym import set_threads
+
+    set_threads(1)  # one core per trial: Ray runs the trials side by side
+    gains = {k: v for k, v in config.items() if not k.startswith("_")}
+    t0 = time.perf_counter()
+    objective = gain_objective(config["_law"], gains, config["_conditions"],
+                               config["_episodes"], config["_seed"])
+    return {"objective": objective if math.isfinite(objective) else 1e9,
+            "seconds": time.perf_counter() - t0}
+
+
+def init_ray(address: str | None = None) -> int:
+    """Join the Ray cluster at ``address``, or start a local instance with every core
+    (``address=None``); returns the cluster's CPUs (at least 1)."""
+    import ray
+
+    ray.init(address=address, include_dashboard=False, log_to_driver=False,
+             ignore_reinit_error=True, **({} if address else {"num_cpus": os.cpu_count()}))
+    return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
+def fit_or_resume(trainable: Any, storage: Path, name: str, param_space: Mapping[str, Any],
+                  tune_config: Any, verbose: int = 0) -> Any:
+    """Run the Ray Tune experiment ``storage/name`` of ``trainable`` (one CPU a trial),
+    or resume it (its errored trials restarted) if it exists; returns its results."""
+    from ray import tune
+
+    trainable = tune.with_resources(trainable, {"cpu": 1})
+    path = storage.resolve() / name
+    if tune.Tuner.can_restore(str(path)):
+        tuner = tune.Tuner.restore(str(path), trainable, resume_errored=True,
+                                   restart_errored=True)
+    else:
+        tuner = tune.Tuner(trainable, param_space=dict(param_space), tune_config=tune_config,
+                           run_config=tune.RunConfig(storage_path=str(storage.resolve()),
+                                                     name=name, verbose=verbose))
+    return tuner.fit()
+
+
+def tune_gains(law: str, conditions: str, trials: int, storage: Path, *, episodes: int = 8,
+               seed: int = TUNING_SEED, search_seed: int = 0, concurrent: int | None = None
+               ) -> list[dict[str, Any]]:
+    """Search ``law``'s gains for ``conditions`` with ``trials`` Optuna (TPE) trials on
+    Ray Tune; the experiment lives in ``storage/<law>-<conditions>`` and resumes.
+
+    ``concurrent`` trials run at once (default: one per CPU of the Ray cluster;
+    left to Ray, the searcher's trials ran one at a time here).
+
+    Returns one dict per trial: the gains, ``objective`` [m], ``seconds`` (its
+    own compute) and ``start``, ``end`` (Unix times).
+    """
+    import ray
+    from ray import tune
+    from ray.tune.search.optuna import OptunaSearch
+
+    if concurrent is None:
+        concurrent = max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+    space: dict[str, Any] = {
+        name: (tune.loguniform(lo, hi) if log else tune.uniform(lo, hi))
+        for name, (lo, hi, log) in GAIN_SPACES[law].items()}
+    space.update({"_law": law, "_conditions": conditions, "_episodes": episodes,
+                  "_seed": seed})
+    grid = fit_or_resume(_trial, storage, f"{law}-{conditions}", space, tune.TuneConfig(
+        search_alg=OptunaSearch(metric="objective", mode="min", seed=search_seed),
+        num_samples=trials, max_concurrent_trials=concurrent,
+        reuse_actors=True))  # a worker keeps its imports and compiled kernels
+    out = []
+    for result in grid:
+        if result.metrics is None or "objective" not in result.metrics:
+            continue
+        gains = {k: float(result.config[k]) for k in GAIN_SPACES[law]}
+        end = float(result.metrics["timestamp"])
+        out.append({**gains, "objective": float(result.metrics["objective"]),
+                    "seconds": float(result.metrics["seconds"]),
+                    "start": end - float(result.metrics["time_total_s"]), "end": end})
+    return out
+
+
+def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out: Path, *,
+                episodes: int = 8, address: str | None = None, gains_file: Path | None = None,
+                progress: bool = True) -> dict[str, Any]:
+    """Tune every law for every preset with the same budget; write ``out/trials.csv``
+    (one row per trial) and the tuned gains (``gains_file``, default
+    ``out/tuned_gains.json``). Returns the gains file's content."""
+    import ray
+
+    unknown = sorted(set(laws) - set(GAIN_SPACES))
+    if unknown:
+        raise ValueError(f"laws: no gain space for {unknown}; tunable: {sorted(GAIN_SPACES)}")
+    if trials < 1:
+        raise ValueError(f"trials: must be >= 1, got {trials}")
+    out.mkdir(parents=True, exist_ok=True)
+    init_ray(address)
+    rows: list[dict[str, Any]] = []
+    result: dict[str, Any] = {
+        "search": "Optuna TPE (ray.tune.search.optuna.OptunaSearch), seed 0",
+        "budget": {"trials_per_law_and_preset": trials, "episodes_per_scenario": episodes},
+        "objective": "median position RMSE [m] over the selection scenarios (figure-eight, "
+                     "square, spline, stop-and-go x small and large initial errors), a lost "
+                     "episode counted as infinite",
+        "seeds": f"{TUNING_SEED} .. {TUNING_SEED + episodes - 1} (the report uses 0 .., the "
+                 "agents' held-out evaluation 10000 ..)",
+        "bounds": {law: {k: list(v[:2]) for k, v in GAIN_SPACES[law].items()} for law in laws},
+        "date": datetime.date.today().isoformat(), "versions": software_versions(),
+        "ray_cpus": int(ray.cluster_resources().get("CPU", 0)), "gains": {}, "objective_m": {},
+        "default_objective_m": {}, "wall_time_s": {}, "trial_seconds": {}}
+    for cond in conditions:
+        for law in laws:
+            trials_out = tune_gains(law, cond, trials, out / "ray", episodes=episodes)
+            # from the trials' own times: right for a resumed experiment too
+            wall = max(r["end"] for r in trials_out) - min(r["start"] for r in trials_out)
+            best = min(trials_out, key=lambda r: r["objective"])
+            default = gain_objective(law, {}, cond, episodes)
+            result["gains"].setdefault(cond, {})[law] = {k: best[k] for k in GAIN_SPACES[law]}
+            result["objective_m"].setdefault(cond, {})[law] = best["objective"]
+            result["default_objective_m"].setdefault(cond, {})[law] = default
+            result["wall_time_s"].setdefault(cond, {})[law] = round(wall, 1)
+            result["trial_seconds"].setdefault(cond, {})[law] = round(
+                sum(r["seconds"] for r in trials_out), 1)
+            rows += [{"law": law, "conditions": cond, "trial": i,
+                      **{k: v for k, v in r.items() if k not in ("start", "end")}}
+                     for i, r in enumerate(trials_out)]
+            if progress:
+                print(f"{law:10s} {cond:9s} {len(trials_out)} trials in {wall:6.1f} s: "
+                      f"{best['objective']:.4f} m (default gains {default:.4f} m)", flush=True)
+    fields = sorted({k for r in rows for k in r}, key=lambda k: (k not in ("law", "conditions",
+                                                                          "trial"), k))
+    with open(out / "trials.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    atomic_write_text(gains_file or out / "tuned_gains.json", json.dumps(result, indent=1))
+    return result
+
+
+@functools.lru_cache(maxsize=8)
+def _read_gains(path: str, mtime_ns: int, size: int) -> dict[str, Any]:
+    """The parsed gains file, once per version of it (a report builds a law for every
+    scenario)."""
+    return json.loads(Path(path).read_text())
+
+
+def tuned_gains(law: str, conditions: str, path: Path | None = None) -> dict[str, float]:
+    """The committed tuned gains of ``law`` (a :data:`~wmr_gym.controllers.BASELINES`
+    name) for a conditions preset.
+
+    Raises
+    ------
+    ValueError
+        If the file holds no gains for that law and preset.
+    """
+    path = path or TUNED_GAINS_FILE
+    if not path.is_file():
+        raise ValueError(f"gains='tuned': no tuned gains at {path}; run `wmr-gym sweep gains`")
+    stat = path.stat()
+    data = _read_gains(str(path), stat.st_mtime_ns, stat.st_size)
+    try:
+        return dict(data["gains"][conditions][law])
+    except KeyError:
+        raise ValueError(f"gains='tuned': {path.name} has no gains of {law!r} for conditions "
+                         f"{conditions!r} (it has {sorted(data.get('gains', {}))})") from None
