@@ -26,6 +26,7 @@ rllib: $(RLLIB_VENV)/.installed
 
 test: $(VENV)/.installed $(RLLIB_VENV)/.installed
 	$(VENV)/bin/ruff check wmr_gym tests baselines benchmarks agents
+	$(VENV)/bin/lint-imports
 	$(PY) -m pytest -q -n 2 --dist worksteal
 	$(RLLIB_VENV)/bin/python -m pytest -q -p no:cacheprovider tests/test_rllib.py
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from wmr_gym import UnicycleTrackingVectorEnv
+from wmr_gym.envs.posture import UnicyclePostureVectorEnv
 from wmr_gym.sim.simulator import COMPILED_RESET_ROWS
-from wmr_gym.tasks.posture import UnicyclePostureVectorEnv
 
 
 def _snapshot(env):

@@ -7,13 +7,15 @@ from numba import prange
 from wmr_gym.core.jit import PARALLEL_MIN_ROWS, batched
 from wmr_gym.references.random_smooth import RandomSmoothFamily, _start_streams
 from wmr_gym.sim import kernel as _kernel
+from wmr_gym.tasks.tracking.stage import TRACKING_STAGE
 
 
 def test_parallel_build_has_its_own_cache_entry():
     # numba keys its disk cache by name and line only: with one name the parallel
     # dispatcher loaded the serial machine code and never used a second thread
-    kernels = [(k._serial, k._team) for k in (_kernel.step_kernel(),
-                                               _kernel.step_kernel(RandomSmoothFamily().stream_emitter))]
+    kernels = [(k._serial, k._team) for k in (
+        _kernel.step_kernel(_kernel.NO_STREAM, TRACKING_STAGE),
+        _kernel.step_kernel(RandomSmoothFamily().stream_emitter, TRACKING_STAGE))]
     for serial, parallel in [*kernels, (_start_streams.serial, _start_streams.parallel)]:
         assert parallel.targetoptions.get("parallel") and not serial.targetoptions.get("parallel")
         assert (parallel._cache._cache_file._index_name
@@ -48,8 +50,9 @@ def test_kernel_builds_agree_and_run_without_reference_counting():
     venv.reset(seed=3)
     sims = [venv.unwrapped.sim, copy.deepcopy(venv.unwrapped.sim)]
     acts = np.random.default_rng(0).uniform(-1, 1, (20, n, 2)).astype(np.float32)
-    kernel = _kernel.step_kernel(sims[0].emitter)
-    assert kernel is _kernel.step_kernel(RandomSmoothFamily().stream_emitter)  # one per family
+    kernel = _kernel.step_kernel(sims[0].emitter, TRACKING_STAGE)
+    # one per family
+    assert kernel is _kernel.step_kernel(RandomSmoothFamily().stream_emitter, TRACKING_STAGE)
     for sim, build in zip(sims, (kernel.serial, kernel.team), strict=True):
         for a in acts:
             build(sim.all_rows, *sim.kernel_arguments(a))

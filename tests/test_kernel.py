@@ -31,7 +31,7 @@ def test_one_block_with_small_and_large_turns_lands_on_the_closed_form_arcs(team
     a = np.stack([np.linspace(-1.0, 1.0, n), np.linspace(1.0, -1.0, n)], axis=1)
     half = 0.5 * a[:, 1] * sim.config.robot.omega_max * 0.2
     assert (np.abs(half) > SMALL_ANGLE).sum() > 100 and (np.abs(half) <= TINY_ANGLE).sum() > 50
-    kernel = _kernel.step_kernel(sim.emitter)
+    kernel = _kernel.step_kernel(sim.emitter, sim.stage)
     (kernel.team if team else kernel.serial)(sim.all_rows, *sim.kernel_arguments(a))
     v, w = sim.command[:, 0], sim.command[:, 1]
     np.testing.assert_allclose(v, a[:, 0] * sim.config.robot.v_max, rtol=1e-15)
@@ -105,7 +105,7 @@ def test_the_vectorized_step_is_the_plain_functions_row_by_row(conditions, dt, m
                            action_mode=mode)
         env.reset(seed=5)
         sim = env.unwrapped.sim
-        kernel = _kernel.step_kernel(sim.emitter)
+        kernel = _kernel.step_kernel(sim.emitter, sim.stage)
         for _ in range(4):
             a = rng.uniform(-1.5, 1.5, (n, 2))
             expected = [_plain_period(sim, i, a[i]) for i in range(n)]
@@ -130,7 +130,7 @@ def test_rows_with_gaps_step_as_in_a_full_step_and_the_others_keep_their_state(t
     part = copy.deepcopy(full)
     rows = np.flatnonzero(np.random.default_rng(0).random(n) < 0.9)
     skipped = np.setdiff1d(np.arange(n), rows)
-    kernel = _kernel.step_kernel(full.emitter)
+    kernel = _kernel.step_kernel(full.emitter, full.stage)
     run = kernel.team if team else kernel.serial
     rng = np.random.default_rng(1)
     for _ in range(5):

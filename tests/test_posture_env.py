@@ -10,11 +10,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from wmr_gym import POSTURE_ENV_ID
+from wmr_gym.envs.posture import UnicyclePostureEnv, UnicyclePostureVectorEnv
 from wmr_gym.tasks.posture import (
     GOALS,
     GoalDistribution,
-    UnicyclePostureEnv,
-    UnicyclePostureVectorEnv,
     compose,
     invert,
     polar_coordinates,

@@ -12,8 +12,9 @@ from wmr_gym.controllers import (
     NonlinearController,
     PolarRegulator,
 )
+from wmr_gym.envs.posture import UnicyclePostureVectorEnv
 from wmr_gym.robot.kinematics import wrap_angle
-from wmr_gym.tasks.posture import UnicyclePostureVectorEnv, polar_coordinates, relative_pose
+from wmr_gym.tasks.posture import polar_coordinates, relative_pose
 
 N = 16
 ANGLES = np.linspace(-np.pi, np.pi, N, endpoint=False) + 0.1

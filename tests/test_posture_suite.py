@@ -17,7 +17,7 @@ from wmr_gym.evaluation.posture import (
     run_posture_episodes,
 )
 from wmr_gym.evaluation.posture_report import posture_comparison, run_posture_suite
-from wmr_gym.evaluation.scenarios import get_suite
+from wmr_gym.evaluation.suites import get_suite
 
 
 def test_suite_covers_every_preset_and_goal_distribution():
@@ -94,7 +94,7 @@ def test_factories_know_the_posture_laws_and_the_caveat():
     with pytest.raises(ValueError, match="unknown posture policy"):
         posture_baseline_factories(["polar", "pid"])
     sc = PostureScenario("x", gains={"polar": {"k1": 0.5}})
-    from wmr_gym.tasks.posture import UnicyclePostureEnv
+    from wmr_gym.envs.posture import UnicyclePostureEnv
 
     law = factories["polar"](UnicyclePostureEnv(), sc)
     assert law.k1 == 0.5

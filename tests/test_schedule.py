@@ -132,7 +132,7 @@ def test_team_and_serial_steps_are_identical_and_the_env_uses_both():
     venv.reset(seed=2)
     sim = venv.unwrapped.sim
     twin = copy.deepcopy(sim)
-    kernel = _kernel.step_kernel(sim.emitter)
+    kernel = _kernel.step_kernel(sim.emitter, sim.stage)
     acts = np.random.default_rng(0).uniform(-1, 1, (30, n, 2))
     for a in acts:
         kernel.team(sim.all_rows, *sim.kernel_arguments(a))
@@ -154,7 +154,7 @@ def test_set_threads_validates_and_one_thread_runs_serially():
         assert set_threads(1) == 1 and threads() == 1
         venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=_kernel.PARALLEL_MIN_ROWS)
         venv.reset(seed=0)
-        kernel = _kernel.step_kernel(venv.unwrapped.sim.emitter)
+        kernel = _kernel.step_kernel(venv.unwrapped.sim.emitter, venv.unwrapped.sim.stage)
         calls = kernel.choice.calls
         venv.step(np.zeros((_kernel.PARALLEL_MIN_ROWS, 2)))
         assert kernel.choice.calls == calls  # no choice to make

@@ -13,6 +13,8 @@ import wmr_gym
 from wmr_gym.sim import kernel as _kernel
 from wmr_gym.sim import state
 from wmr_gym.sim.state import INFO_SPECS, OUTPUT_SPECS, STATE_SPECS, KernelParams, make_params
+from wmr_gym.tasks.posture.stage import POSTURE
+from wmr_gym.tasks.tracking.stage import TRACKING
 
 CONFIGS = [
     {},
@@ -28,26 +30,38 @@ CASES = [(wmr_gym.ENV_ID, opts) for opts in CONFIGS] + [
 
 
 def test_every_parameter_reaches_the_kernel():
-    from wmr_gym.tasks.posture import stage
+    from wmr_gym.tasks.posture import stage as posture_stage
+    from wmr_gym.tasks.tracking import stage as tracking_stage
 
-    # the tracking and posture stages together read every parameter
-    source = inspect.getsource(_kernel) + inspect.getsource(stage)
+    # the shared kernel and the two tasks' stages together read every parameter
+    source = "".join(inspect.getsource(m) for m in (_kernel, tracking_stage, posture_stage))
     read = set(re.findall(r"par\[P\.(\w+)\]", source))
     assert read == set(KernelParams._fields), (
         f"declared but never read: {set(KernelParams._fields) - read}; "
         f"read but not declared: {read - set(KernelParams._fields)}")
+    # a task's own parameters are read by its stage (or by the reset, for the start)
+    for module, spec in ((tracking_stage, TRACKING), (posture_stage, POSTURE)):
+        own = set(re.findall(r"par\[P\.(\w+)\]", inspect.getsource(module)))
+        assert set(spec.params) - own <= {"start_position_min", "start_position_max",
+                                          "start_heading_max"}, spec.name
 
 
 def test_parameters_are_built_by_name_only():
     env = gym.make(wmr_gym.ENV_ID)
-    values = {f: 1.0 for f in KernelParams._fields}
-    par = make_params(values)
+    posture = set(POSTURE.params)
+    values = {f: 1.0 for f in KernelParams._fields if f not in posture}
+    par = make_params(values, TRACKING)
     assert par.shape == (len(KernelParams._fields),)
+    assert not par[[state.P.time_cost, state.P.max_distance]].any()  # posture's stay 0
     del values["lag_alpha"]
     with pytest.raises(ValueError, match="missing \\['lag_alpha'\\]"):
-        make_params(values)
+        make_params(values, TRACKING)
     with pytest.raises(ValueError, match="unknown \\['typo'\\]"):
-        make_params({**{f: 1.0 for f in KernelParams._fields}, "typo": 0.0})
+        make_params({**values, "lag_alpha": 1.0, "typo": 0.0}, TRACKING)
+    with pytest.raises(ValueError, match="another task's \\['time_cost'\\]"):
+        make_params({**values, "lag_alpha": 1.0, "time_cost": 0.0}, TRACKING)
+    with pytest.raises(ValueError, match="belong to 'tracking'"):
+        state.TaskSpec("mine", (), ("reward_scale",))
     sim = env.unwrapped.sim
     assert sim.params[state.P.dt] == sim.config.dt
     assert sim.params[state.P.substeps] == sim.config.conditions.substeps

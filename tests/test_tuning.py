@@ -10,16 +10,11 @@ import numpy as np
 import pytest
 
 from wmr_gym.controllers import BASELINES, NonlinearController, PointBController
+from wmr_gym.controllers.gains import GAIN_SPACES, TUNED_GAINS, tuned_gains
 from wmr_gym.envs.env import UnicycleTrackingEnv
 from wmr_gym.evaluation.harness import baseline_factories, is_law, tuned_preset
 from wmr_gym.evaluation.scenarios import Scenario
-from wmr_gym.sweeps.gains import (
-    GAIN_SPACES,
-    TUNED_GAINS_FILE,
-    TUNING_SEED,
-    gain_objective,
-    tuned_gains,
-)
+from wmr_gym.sweeps.gains import TUNING_SEED, gain_objective
 
 
 def test_gain_spaces_name_real_gains_within_sensible_bounds():
@@ -41,7 +36,7 @@ def test_objective_is_the_median_with_lost_episodes_worst():
 
 
 def test_committed_tuned_gains_load_by_name_and_lie_in_their_bounds():
-    data = json.loads(TUNED_GAINS_FILE.read_text())
+    data = json.loads(TUNED_GAINS.read_text())
     for key in ("search", "budget", "objective", "seeds", "date", "bounds", "wall_time_s"):
         assert key in data, key
     for cond in ("ideal", "realistic", "harsh"):

@@ -128,7 +128,7 @@ def test_numpy_scalars_are_numbers():
     ({"observation": {"preview_stride": 10**6}}, "preview_stride: must be at most 1000"),
     ({"conditions": {"substeps": 10**9}}, "substeps: must be at most 1000"),
     ({"conditions": {"delay_steps": 10**6}}, "delay_steps: must be at most 1000"),
-    ({"trajectory": "circle", "trajectory_kwargs": {"duration": 1e9}}, "dt: an episode of"),
+    ({"trajectory": "circle", "trajectory_kwargs": {"duration": 1e9}}, "trajectory: an episode of"),
     ({"conditions": {"loc_noise_theta": 10.0}}, "loc_noise_theta: must be at most"),
     ({"conditions": {"process_noise_v": 1e300}}, "process_noise_v: must be at most"),
     ({"initial_error": {"position_max": 1e9}}, "position_max: must be at most"),

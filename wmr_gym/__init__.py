@@ -10,21 +10,23 @@ from __future__ import annotations
 from gymnasium.envs.registration import register, registry
 
 from wmr_gym.core.schedule import set_threads, threads
+from wmr_gym.core.version import VERSION
 from wmr_gym.envs.env import UnicycleTrackingEnv
+from wmr_gym.envs.posture import UnicyclePostureEnv, UnicyclePostureVectorEnv
 from wmr_gym.envs.vector_env import UnicycleTrackingVectorEnv
 from wmr_gym.references.base import Reference, ReferenceDistribution
+from wmr_gym.references.families import FAMILIES, make_reference
 from wmr_gym.references.feasibility import FeasibilityReport, check_feasibility
 from wmr_gym.references.splines import SplineReference
 from wmr_gym.robot.actions import ActionMap
 from wmr_gym.robot.conditions import CONDITIONS, INITIAL_ERRORS, Conditions, InitialError
 from wmr_gym.robot.kinematics import tracking_error, unicycle_step, wrap_angle
 from wmr_gym.robot.profiles import ROBOTS, RobotProfile
-from wmr_gym.tasks.posture import UnicyclePostureEnv, UnicyclePostureVectorEnv
-from wmr_gym.tasks.tracking.config import FAMILIES, TrackingConfig, make_config, make_reference
+from wmr_gym.tasks.tracking.config import TrackingConfig, make_config
 from wmr_gym.tasks.tracking.observation import ObservationConfig, ObservationLayout
 from wmr_gym.tasks.tracking.reward import RewardConfig
 
-__version__ = "0.1.0"
+__version__ = VERSION
 
 __all__ = [
     "ENV_ID",

@@ -80,8 +80,8 @@ def _use_threads(n: int) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``wmr-gym`` parser with its subcommands."""
+    from wmr_gym.controllers.agent import ALGORITHMS
     from wmr_gym.evaluation.bench import MODES
-    from wmr_gym.sb3.agent import ALGORITHMS
 
     parser = argparse.ArgumentParser(prog="wmr-gym", description="The project's main jobs: "
                                      "benchmark reports, agent evaluation, training, speed.")
@@ -294,7 +294,7 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
         write_results,
     )
     from wmr_gym.evaluation.harness import run_suite
-    from wmr_gym.evaluation.scenarios import get_suite
+    from wmr_gym.evaluation.suites import get_suite
 
     out = args.out or Path("wmr-gym-evaluation")
     reference_file = args.reference or REFERENCE_RESULTS
@@ -525,7 +525,7 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
     if args.what == "gains":
         return _sweep_gains(args, parser)
     try:
-        from wmr_gym.sb3.agent import ALGORITHMS
+        from wmr_gym.controllers.agent import ALGORITHMS
         from wmr_gym.sweeps.training import sweep_hyperparams, sweep_seeds
     except ImportError as exc:
         parser.error(f"sweep {args.what} needs the rl extra too: {exc}")
@@ -586,7 +586,8 @@ def _per_algo(items: Sequence[str], algos: Sequence[str]) -> dict[str, float]:
 
 
 def _sweep_gains(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from wmr_gym.sweeps.gains import GAIN_SPACES, sweep_gains
+    from wmr_gym.controllers.gains import GAIN_SPACES
+    from wmr_gym.sweeps.gains import sweep_gains
 
     unknown = sorted(set(args.laws) - set(GAIN_SPACES))
     if unknown:

@@ -34,10 +34,6 @@ __all__ = [
 ]
 
 #: The baseline rows of the reports, by name.
-BASELINES = {
-    "feedforward": FeedforwardController,
-    "linearized": LinearizedController,
-    "nonlinear": NonlinearController,
-    "point_b": PointBController,
-    "kanayama": KanayamaController,
-}
+BASELINES = {law.name: law for law in (FeedforwardController, LinearizedController,
+                                        NonlinearController, PointBController,
+                                        KanayamaController)}

@@ -14,6 +14,12 @@ from wmr_gym.tasks.tracking.observation import ObservationLayout
 __all__ = ["Controller"]
 
 
+#: Env options a policy may set for its env (its observation, action mode, reward);
+#: the evaluation's scenario owns all others.
+POLICY_ENV_KEYS = ("observation", "action_mode", "residual_scale", "reward",
+                   "max_position_error")
+
+
 class Controller(abc.ABC):
     """A tracking law used as a policy.
 
@@ -33,6 +39,8 @@ class Controller(abc.ABC):
     #: Offset [m] ahead of the axle of the point this law makes track ``p_d``
     #: (0: the axle midpoint). Metrics measure the position error there.
     tracked_point_offset: float = 0.0
+    #: The law's name in the reports and the tuned-gains file (None: not a baseline).
+    name: str | None = None
 
     def __init__(self, layout: ObservationLayout, action_map: ActionMap) -> None:
         self.layout = layout
@@ -49,7 +57,7 @@ class Controller(abc.ABC):
             A wmr_gym env.
         gains : {None, "tuned"}
             ``"tuned"``: start from the committed tuned gains of this law for
-            ``conditions`` (:func:`wmr_gym.sweeps.gains.tuned_gains`);
+            ``conditions`` (:func:`wmr_gym.controllers.gains.tuned_gains`);
             ``None``: from the defaults.
         conditions : str, optional
             The preset whose tuned gains to use.
@@ -68,13 +76,11 @@ class Controller(abc.ABC):
             if conditions is None:
                 raise ValueError(f"{cls.__name__}.for_env: gains='tuned' needs conditions=, "
                                  "the preset the gains were tuned for")
-            from wmr_gym.controllers import BASELINES
-            from wmr_gym.sweeps.gains import tuned_gains
+            from wmr_gym.controllers.gains import tuned_gains
 
-            names = [n for n, c in BASELINES.items() if c is cls]
-            if not names:
+            if cls.name is None:
                 raise ValueError(f"{cls.__name__}.for_env: no tuned gains for this class")
-            values = {**tuned_gains(names[0], conditions), **values}
+            values = {**tuned_gains(cls.name, conditions), **values}
         elif conditions is not None:
             raise ValueError(f"{cls.__name__}.for_env: conditions= only goes with "
                              "gains='tuned'")

@@ -39,6 +39,9 @@ def _positive(owner: str, **values: float) -> None:
 class FeedforwardController(Controller):
     """Open loop: apply the nominal inputs ``(v_d, omega_d)`` and ignore ``e``."""
 
+    #: The law's name in the reports and the tuned-gains file.
+    name = "feedforward"
+
     def command(self, observation: ArrayLike) -> NDArray[np.float64]:
         _, _, _, v_d, w_d = self.split(observation)
         return np.stack([v_d, w_d], axis=-1)
@@ -70,6 +73,9 @@ class LinearizedController(Controller):
     v_min : float
         Speed floor [m/s] in ``k2``'s denominator.
     """
+
+    #: The law's name in the reports and the tuned-gains file.
+    name = "linearized"
 
     def __init__(self, layout: ObservationLayout, action_map: ActionMap, zeta: float = 0.7,
                  a: float = 2.0, scheduled: bool = False, b: float = 2.0,
@@ -118,6 +124,9 @@ class NonlinearController(Controller):
         Gain ``> 0`` [rad^2/m^2].
     """
 
+    #: The law's name in the reports and the tuned-gains file.
+    name = "nonlinear"
+
     def __init__(self, layout: ObservationLayout, action_map: ActionMap, zeta: float = 0.7,
                  b: float = 2.0) -> None:
         super().__init__(layout, action_map)
@@ -159,6 +168,9 @@ class PointBController(Controller):
         ``p_d``. ``"point"``: B itself follows ``p_d`` (a path for point B,
         square corners included); the axle then trails by ``b``.
     """
+
+    #: The law's name in the reports and the tuned-gains file.
+    name = "point_b"
 
     def __init__(self, layout: ObservationLayout, action_map: ActionMap, b: float = 0.3,
                  k1: float = 2.0, k2: float = 2.0, reference: str = "shifted") -> None:
@@ -209,6 +221,9 @@ class KanayamaController(Controller):
     ktheta : float
         [1/m]; ``ky = ktheta^2 / 4`` is critically damped.
     """
+
+    #: The law's name in the reports and the tuned-gains file.
+    name = "kanayama"
 
     def __init__(self, layout: ObservationLayout, action_map: ActionMap, kx: float = 2.0,
                  ky: float = 4.0, ktheta: float = 4.0) -> None:

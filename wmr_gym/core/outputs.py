@@ -204,9 +204,9 @@ def software_versions() -> dict[str, str]:
     import numba
     import numpy as np
 
-    import wmr_gym
+    from wmr_gym.core.version import VERSION
 
-    out = {"wmr_gym": wmr_gym.__version__, "python": platform.python_version(),
+    out = {"wmr_gym": VERSION, "python": platform.python_version(),
            "numpy": np.__version__, "numba": numba.__version__,
            "gymnasium": gymnasium.__version__}
     for name in ("torch", "stable_baselines3", "onnxruntime"):

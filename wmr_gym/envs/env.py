@@ -20,9 +20,10 @@ from wmr_gym.envs.front import (
     parse_pose_options,
 )
 from wmr_gym.robot.actions import ActionMap
-from wmr_gym.sim.simulator import TrackingSimulator
+from wmr_gym.sim.simulator import Simulator
 from wmr_gym.tasks.tracking.config import make_config
 from wmr_gym.tasks.tracking.observation import ObservationLayout
+from wmr_gym.tasks.tracking.simulator import TrackingSimulator
 
 __all__ = ["TrackingTask", "UnicycleEnv", "UnicycleTrackingEnv"]
 
@@ -52,7 +53,7 @@ class UnicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     env_options: tuple[str, ...]
     reset_options: tuple[str, ...]
     config_factory: Callable[..., Any]
-    simulator_class: type[TrackingSimulator]
+    simulator_class: type[Simulator]
     observation_space_of: Callable[[Any], Any]
 
     def __init__(self, render_mode: str | None = None, **options: Any) -> None:

@@ -22,7 +22,7 @@ from wmr_gym.envs.front import (
     parse_pose_options,
 )
 from wmr_gym.robot.actions import ActionMap
-from wmr_gym.sim.simulator import TrackingSimulator
+from wmr_gym.sim.simulator import Simulator
 from wmr_gym.tasks.tracking.observation import ObservationLayout
 
 __all__ = ["UnicycleVectorEnv", "UnicycleTrackingVectorEnv"]
@@ -42,7 +42,7 @@ class UnicycleVectorEnv(VectorEnv):
     env_options: tuple[str, ...]
     reset_options: tuple[str, ...]
     config_factory: Callable[..., Any]
-    simulator_class: type[TrackingSimulator]
+    simulator_class: type[Simulator]
     observation_space_of: Callable[[Any], Any]
 
     def __init__(self, num_envs: int = 1, autoreset_mode: AutoresetMode | str =
@@ -186,7 +186,7 @@ class UnicycleVectorEnv(VectorEnv):
 class UnicycleTrackingVectorEnv(TrackingTask, UnicycleVectorEnv):
     """``num_envs`` copies of :class:`~wmr_gym.envs.env.UnicycleTrackingEnv`, batched.
 
-    It runs the same :class:`~wmr_gym.sim.simulator.TrackingSimulator` kernel as
+    It runs the same :class:`~wmr_gym.tasks.tracking.simulator.TrackingSimulator` kernel as
     the single env: with ``reset(seed=s)``, row ``i`` follows exactly the
     trajectory of a single env reset with ``seed=s + i`` and given the same
     actions. The arrays that ``reset`` and ``step`` return (observations,

@@ -15,7 +15,8 @@ from wmr_gym.evaluation.posture import (
     posture_suite,
     run_posture_episodes,
 )
-from wmr_gym.evaluation.scenarios import SUITES, Scenario, get_suite, scenario_from_dict
+from wmr_gym.evaluation.scenarios import Scenario, scenario_from_dict
+from wmr_gym.evaluation.suites import SUITES, get_suite
 
 __all__ = [
     "METRICS",

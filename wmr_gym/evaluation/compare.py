@@ -128,7 +128,7 @@ def load_policy(spec: str) -> tuple[str, PolicyFactory]:
         policy = OnnxPolicy(path)
         return policy.name, policy
     if path.is_dir():
-        from wmr_gym.sb3 import load_agent
+        from wmr_gym.controllers.agent import load_agent
 
         agent = load_agent(path)
         return agent.name, agent

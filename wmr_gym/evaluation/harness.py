@@ -17,6 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym.controllers import BASELINES, PointBController
+from wmr_gym.controllers.base import POLICY_ENV_KEYS
+from wmr_gym.controllers.gains import GAIN_SPACES
 from wmr_gym.envs.env import UnicycleTrackingEnv
 from wmr_gym.envs.vector_env import UnicycleTrackingVectorEnv
 from wmr_gym.evaluation.metrics import episode_metrics
@@ -31,9 +33,6 @@ __all__ = ["POLICY_ENV_KEYS", "TUNED_SUFFIX", "PolicyFactory", "Trace", "baselin
 #: the env of each scenario is then built with them (see :func:`scenario_env_kwargs`).
 PolicyFactory = Callable[[Any, Scenario], Any]
 
-#: Env options a factory may set; the scenario owns all others.
-POLICY_ENV_KEYS = ("observation", "action_mode", "residual_scale", "reward",
-                   "max_position_error")
 
 
 def scenario_env_kwargs(factory: PolicyFactory, scenario: Any,
@@ -112,8 +111,6 @@ def baseline_factories(names: Sequence[str] | None = None, tuned: bool = False
         return factory
 
     if tuned:
-        from wmr_gym.sweeps.gains import GAIN_SPACES
-
         return {f"{name}{TUNED_SUFFIX}": make(name) for name in names if name in GAIN_SPACES}
     return {name: make(name) for name in names}
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from wmr_gym import ENV_ID, POSTURE_ENV_ID
 from wmr_gym.controllers import BASELINES
+from wmr_gym.controllers.gains import TUNED_GAINS
 from wmr_gym.core.outputs import (
     check_output_dir,
     portable_path,
@@ -47,9 +48,9 @@ from wmr_gym.evaluation.harness import (
 from wmr_gym.evaluation.metrics import METRICS, grid, median_ci
 from wmr_gym.evaluation.posture import POSTURE_BASELINES, posture_baseline_factories
 from wmr_gym.evaluation.posture_report import posture_section, run_posture_suite
-from wmr_gym.evaluation.scenarios import Scenario, get_suite
+from wmr_gym.evaluation.scenarios import Scenario
 from wmr_gym.evaluation.stats_report import OPEN_LOOP, seeds_section, statistics_section
-from wmr_gym.sweeps.gains import TUNED_GAINS_FILE
+from wmr_gym.evaluation.suites import get_suite
 
 __all__ = ["REPORT_KIND", "agent_comparison", "generate_report", "mean_table", "resolve_inputs",
            "table"]
@@ -272,10 +273,10 @@ def resolve_inputs(suites: Sequence[str], baselines: Sequence[str],
     """
     scenarios = {s: get_suite(s) for s in suites}
     policies: dict[str, PolicyFactory] = dict(baseline_factories(baselines))
-    if tuned and TUNED_GAINS_FILE.is_file():  # default and tuned rows side by side
+    if tuned and TUNED_GAINS.is_file():  # default and tuned rows side by side
         policies.update(baseline_factories(baselines, tuned=True))
     if agent_dirs:
-        from wmr_gym.sb3 import load_agent
+        from wmr_gym.controllers.agent import load_agent
 
         for d in agent_dirs:
             agent = load_agent(d, model)

@@ -7,14 +7,15 @@ import inspect
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from wmr_gym.controllers import BASELINES
 from wmr_gym.core.validation import check_integer, check_positive, from_mapping, require
+from wmr_gym.references.families import FAMILIES
 from wmr_gym.robot.conditions import get_conditions, get_initial_error
 from wmr_gym.robot.profiles import get_robot
-from wmr_gym.tasks.tracking.config import FAMILIES
 
-__all__ = ["Scenario", "SUITES", "ROBUSTNESS_AXES", "SELECTION_FAMILIES", "check_scenario",
-           "get_suite",
-           "robustness_axis", "scenario_from_dict", "selection_scenarios"]
+__all__ = ["Scenario", "ROBUSTNESS_AXES", "SELECTION_FAMILIES", "check_scenario",
+           "standard_suite", "caveats_suite", "robustness_suite", "robustness_axis",
+           "scenario_from_dict", "selection_scenarios"]
 
 
 def check_scenario(sc: Any, resolvers: tuple[tuple[str, Callable[[Any], Any]], ...]) -> None:
@@ -45,7 +46,7 @@ class Scenario:
     name
         Unique label.
     trajectory
-        Family name (see :data:`~wmr_gym.tasks.tracking.config.FAMILIES`).
+        Family name (see :data:`~wmr_gym.references.families.FAMILIES`).
     conditions
         Preset name or dict of :class:`~wmr_gym.robot.conditions.Conditions` fields.
     initial_error
@@ -94,8 +95,6 @@ class Scenario:
                 check_positive("Scenario", field, getattr(self, field))
         require(isinstance(self.trajectory_kwargs, Mapping), "Scenario", "trajectory_kwargs",
                 f"must be a dict, got {type(self.trajectory_kwargs).__name__}")
-        from wmr_gym.controllers import BASELINES  # the controllers import the env, not this
-
         for policy, gains in self.gains.items():
             require(policy in BASELINES, "Scenario", "gains",
                     f"unknown policy {policy!r}; choose from {sorted(BASELINES)}")
@@ -137,7 +136,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     return from_mapping(Scenario, data)
 
 
-def _standard() -> list[Scenario]:
+def standard_suite() -> list[Scenario]:
     out = []
     for family in ("line", "circle", "figure_eight", "sinusoid", "square", "spline",
                    "stop_and_go", "random"):
@@ -148,7 +147,7 @@ def _standard() -> list[Scenario]:
     return out
 
 
-def _caveats() -> list[Scenario]:
+def caveats_suite() -> list[Scenario]:
     return [
         # the linear design is local: from far away, with a = 1 close to |omega_d|
         # and no saturation to hide it, it degrades where the nonlinear law converges
@@ -164,7 +163,7 @@ def _caveats() -> list[Scenario]:
     ]
 
 
-def _robustness() -> list[Scenario]:
+def robustness_suite() -> list[Scenario]:
     out = []
     sweeps = {
         "loc_noise": [{"loc_noise_xy": x, "loc_noise_theta": x} for x in (0, .01, .03, .06, .1)],
@@ -214,22 +213,3 @@ def selection_scenarios(conditions: Any, episodes: int = 8, duration: float = 20
     return [Scenario(f"{fam}/{c}/{init}", fam, c, init, episodes=episodes, duration=duration,
                      point_b=fam == "square")
             for fam in SELECTION_FAMILIES for c in mix for init in ("small", "large")]
-
-
-def _posture() -> list[Any]:
-    from wmr_gym.evaluation.posture import posture_suite
-
-    return posture_suite()
-
-
-#: Suites by name; ``"posture"`` holds :class:`~wmr_gym.evaluation.posture.PostureScenario`\ s.
-SUITES: Mapping[str, Any] = {"standard": _standard, "caveats": _caveats,
-                             "robustness": _robustness, "posture": _posture}
-
-
-def get_suite(name: str) -> list[Any]:
-    """The scenarios of a suite (``"standard"``, ``"caveats"``, ``"robustness"``,
-    ``"posture"``)."""
-    if name not in SUITES:
-        raise ValueError(f"unknown suite {name!r}; choose from {sorted(SUITES)}")
-    return SUITES[name]()

@@ -347,7 +347,7 @@ class StreamEmitter(NamedTuple):
         (:meth:`StreamedDistribution.stream_starter`) does when called with
         ``(u, rows)``; ``args`` is that starter's :attr:`StreamStarter.args`.
         The simulator's compiled autoreset calls it (see
-        :meth:`~wmr_gym.sim.simulator.TrackingSimulator.reset_where`).
+        :meth:`~wmr_gym.sim.simulator.Simulator.reset_where`).
     """
 
     sample: Any

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from wmr_gym.references.base import Reference
+from wmr_gym.references.families import make_reference
 from wmr_gym.robot.profiles import RobotProfile, get_robot
 
 __all__ = ["FeasibilityIssue", "FeasibilityReport", "check_feasibility"]
@@ -76,8 +77,6 @@ def check_feasibility(reference: Reference | str, robot: RobotProfile | str | An
     path (with ``trajectory_kwargs``) and a profile name or dict, e.g.
     ``check_feasibility("figure_eight", "pioneer3dx")``.
     """
-    from wmr_gym.tasks.tracking.config import make_reference  # config imports this module
-
     robot = get_robot(robot)
     if not isinstance(reference, Reference):
         reference = make_reference(reference, robot, trajectory_kwargs)

@@ -7,7 +7,7 @@
   env configuration, usable as a policy by the evaluation harness.
 
 The names load their module on first use, so that importing a light
-submodule (``wmr_gym.sb3.agent.ALGORITHMS`` for the command's options) does
+module (``wmr_gym.controllers.agent.ALGORITHMS`` for the command's options) does
 not load SB3 and torch.
 """
 
@@ -16,9 +16,10 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-#: The submodule that defines each public name.
-_HOMES = {"Agent": "agent", "load_agent": "agent", "SB3VecEnv": "vec_env",
-          "make_sb3_vec_env": "vec_env"}
+#: The module that defines each public name (a saved agent is a policy, so it loads in
+#: :mod:`wmr_gym.controllers.agent`, below the evaluation that runs it).
+_HOMES = {"Agent": "wmr_gym.controllers.agent", "load_agent": "wmr_gym.controllers.agent",
+          "SB3VecEnv": "wmr_gym.sb3.vec_env", "make_sb3_vec_env": "wmr_gym.sb3.vec_env"}
 
 __all__ = sorted(_HOMES)
 
@@ -27,7 +28,7 @@ def __getattr__(name: str) -> Any:
     home = _HOMES.get(name)
     if home is None:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    value = getattr(importlib.import_module(home), name)
     globals()[name] = value  # later lookups skip this function
     return value
 

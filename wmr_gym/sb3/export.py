@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from wmr_gym.controllers.agent import Agent
 from wmr_gym.controllers.onnx_policy import METADATA_KEY
 from wmr_gym.core.outputs import atomic_path, portable_path
-from wmr_gym.sb3.agent import Agent
 
 __all__ = ["export_onnx"]
 

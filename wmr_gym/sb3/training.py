@@ -24,11 +24,11 @@ from typing import Any
 import numpy as np
 
 from wmr_gym import ENV_ID, POSTURE_ENV_ID
+from wmr_gym.controllers.agent import ALGORITHMS, Agent, _algorithms, companion_path
 from wmr_gym.core.outputs import atomic_path, atomic_write_text, portable_path, software_versions
 from wmr_gym.evaluation.harness import run_episodes
 from wmr_gym.evaluation.posture import PostureScenario, run_posture_episodes
 from wmr_gym.evaluation.scenarios import SELECTION_FAMILIES, Scenario, selection_scenarios
-from wmr_gym.sb3.agent import ALGORITHMS, Agent, _algorithms, companion_path
 from wmr_gym.sb3.hyperparams import TrainingSpec
 from wmr_gym.sb3.vec_env import make_sb3_vec_env
 

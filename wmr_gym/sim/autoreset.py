@@ -1,11 +1,9 @@
 """The vector env's autoreset in one compiled call.
 
 Between two steps, the vector env starts new episodes in the rows that ended
-(about 14 of 4096 per step in the default config). As a sequence of Python
-calls (find the rows, draw their uniforms, start their reference streams, run
-the reset kernel) that took about a sixth of a step: about 19 µs for 14 rows
-when timed alone, about three times that right after the step kernel.
-:func:`reset_where` does all of it in compiled code, with the
+(about 14 of 4096 per step in the default config). :func:`reset_where` finds
+the rows, draws their uniforms, starts their reference streams and runs the reset
+kernel in one compiled call instead of a sequence of Python calls, with the
 same numbers: the uniforms are drawn by numpy's own PCG64 ``next_double``
 (:func:`wmr_gym.core.rng.draw_rows`), the streams started by the family's
 compiled starter (:attr:`~wmr_gym.references.base.StreamEmitter.start`) and the
@@ -18,6 +16,16 @@ from __future__ import annotations
 from wmr_gym.core.rng import draw_rows
 
 __all__ = ["reset_where"]
+
+
+def _bound_per_build(*args: object) -> None:
+    """A name of :func:`reset_where`'s source that :class:`~wmr_gym.sim.kernel.StepKernel`
+    binds anew for each family and task: never called as it is."""
+    raise NotImplementedError("bound by StepKernel for each stream emitter and task stage")
+
+
+#: The family's compiled stream starter and the task's reset kernel, bound per build.
+stream_start = reset_rows = _bound_per_build
 
 
 def reset_where(done, max_rows, next_double, addresses, given, rows, u, u_ref, poses, args,
@@ -42,6 +50,6 @@ def reset_where(done, max_rows, next_double, addresses, given, rows, u, u_ref, p
     if m == 0 or m > max_rows:
         return m
     draw_rows(next_double, addresses, rows[:m], u[:m], u_ref[:m])
-    stream_start(u_ref[:m], rows[:m], args)  # noqa: F821 - bound per family
-    reset_rows(rows[:m], u[:m], poses[:m], given, st, ref, par, out)  # noqa: F821 - bound
+    stream_start(u_ref[:m], rows[:m], args)
+    reset_rows(rows[:m], u[:m], poses[:m], given, st, ref, par, out)
     return m

@@ -67,9 +67,8 @@ from wmr_gym.robot.kinematics import (
 from wmr_gym.robot.noise import NOISE_CHANNELS, normal_scalar
 from wmr_gym.sim import autoreset as _autoreset
 from wmr_gym.sim.state import LAYOUT_DIGEST, O, P, S
-from wmr_gym.tasks.tracking.reward import reward_scalar
 
-__all__ = ["REF_COLUMNS", "SLAB_COLUMNS", "TRACKING_STAGE", "NO_STREAM", "StepKernel", "TaskStage",
+__all__ = ["REF_COLUMNS", "SLAB_COLUMNS", "NO_STREAM", "StepKernel", "TaskStage",
            "step_kernel", "measure", "observe_error", "kernel_table", "no_stream", "work_slabs",
            "RESET_UNIFORMS"]
 
@@ -108,7 +107,8 @@ def _no_stream_start(u, rows, args):  # pragma: no cover - compiled
 #: The stream emitters of references that are whole tables.
 NO_STREAM = StreamEmitter(no_stream, _no_stream_rows, _no_stream_start)
 
-#: The stream emitters that :func:`_step_block` calls; :func:`step_kernel` binds them per family.
+#: The stream emitters that :func:`_step_block` calls; :class:`StepKernel` binds them per
+#: family (these defaults are the tables', which emit nothing).
 emit_stream, emit_stream_rows, _ = NO_STREAM
 
 #: Runs of fewer rows are emitted row by row (the passes' set-up would cost more).
@@ -169,55 +169,6 @@ def observe_error(obs, i, par, m1, m2, m3):
     obs[i, col + 2] = m3
 
 
-@borrowing_jit(inline="always")
-def _observe(i, k, c, s, st, ref, r, par, out):
-    """The tracking task's observation of row ``i`` at step ``k`` (see
-    :func:`measure`); returns ``cos e3`` (true)."""
-    cos_e3, m1, m2, m3, mx, my, mth, mc, ms = measure(i, k, c, s, st, ref, r, par, out)
-    last, mask = int(par[P.ref_last]), int(par[P.ref_mask])
-    kk = np.uint64(min(k, last) & mask)
-    obs = out[O.obs]
-    observe_error(obs, i, par, m1, m2, m3)
-    col = int(par[P.obs_feedforward])
-    obs[i, col] = min(par[P.v_d_bound], max(-par[P.v_d_bound], ref[r, kk, 3]))
-    obs[i, col + 1] = min(par[P.omega_d_bound], max(-par[P.omega_d_bound], ref[r, kk, 4]))
-    col = int(par[P.obs_preview])
-    pb = par[P.preview_bound]
-    stride = int(par[P.preview_stride])
-    for j in range(1, int(par[P.preview_steps]) + 1):
-        idx = np.uint64(min(k + j * stride, last) & mask)
-        p1, p2, p3 = tracking_error_cs_scalar(mx, my, mc, ms, mth, ref[r, idx, 0],
-                                              ref[r, idx, 1], ref[r, idx, 2])
-        obs[i, col], obs[i, col + 1] = min(pb, max(-pb, p1)), min(pb, max(-pb, p2))
-        obs[i, col + 2] = p3
-        col += 3
-    return cos_e3
-
-
-@borrowing_jit(inline="always")
-def _outcome(i, k, v, w, vd, wd, cos_e3, n_steps, st, par, out):
-    """The tracking task's reward, terms and episode end of row ``i`` after step
-    ``k``: ``(v, w)`` is the applied command, ``(vd, wd)`` the feedforward."""
-    e1, e2 = out[O.error][i, 0], out[O.error][i, 1]
-    vmax, wmax = par[P.v_max], par[P.omega_max]
-    prev_cmd, terms = st[S.prev_cmd], out[O.terms]
-    rw, t1, t2, t3, t4 = reward_scalar(
-        e1, e2, cos_e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
-        (w - prev_cmd[i, 1]) / wmax, par[P.reward_scale], par[P.reward_heading],
-        par[P.reward_effort], par[P.reward_smooth])
-    out[O.reward][i] = rw
-    terms[0, i], terms[1, i], terms[2, i], terms[3, i] = t1, t2, t3, t4
-    lost = math.sqrt(e1 * e1 + e2 * e2) > par[P.max_position_error]
-    out[O.terminated][i] = lost
-    out[O.truncated][i] = (not lost) and k >= n_steps
-    out[O.success][i] = False
-
-
-@borrowing_jit(inline="always")
-def _start(i, st, ref, r, par, out):  # pragma: no cover - compiled
-    """The tracking task has nothing to start beyond :func:`_reset_rows`."""
-
-
 class TaskStage(NamedTuple):
     """The compiled functions of a task, bound into the kernel by :class:`StepKernel`.
 
@@ -238,11 +189,16 @@ class TaskStage(NamedTuple):
     start: Any
 
 
-#: The trajectory-tracking task's stage.
-TRACKING_STAGE = TaskStage(_observe, _outcome, _start)
+def _bound_per_build(*args: object) -> None:
+    """A name of the kernel's source that every build binds anew (:class:`StepKernel`,
+    through :func:`~wmr_gym.core.jit.rebind_globals`): never called as it is."""
+    raise NotImplementedError("bound by StepKernel for each stream emitter and task stage")
 
-#: The stage that :func:`_step_block` calls; :class:`StepKernel` binds it per task.
-task_observe, task_outcome, task_start = TRACKING_STAGE
+
+#: The task stage that the kernel's source calls (:class:`TaskStage`'s fields) and the
+#: compiled kernels that call each other; :class:`StepKernel` binds each per build.
+task_observe = task_outcome = task_start = _bound_per_build
+step_block = observe_rows = _bound_per_build
 
 
 def _observe_rows(rows, st, ref, par, out):  # pragma: no cover - compiled per task
@@ -252,7 +208,7 @@ def _observe_rows(rows, st, ref, par, out):  # pragma: no cover - compiled per t
     for n in range(rows.size):
         i = rows[n]
         heading = st[S.heading]
-        task_observe(i, st[S.k][i], heading[i, 0], heading[i, 1], st, ref,  # noqa: F821
+        task_observe(i, st[S.k][i], heading[i, 0], heading[i, 1], st, ref,
                      0 if shared else i, par, out)
         if par[P.previous_action] > 0.0:
             col = int(par[P.obs_previous_action])
@@ -311,9 +267,9 @@ def _reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover -
         out[O.success][i] = False
         for j in range(out[O.terms].shape[0]):
             out[O.terms][j, i] = 0.0
-    observe_rows(rows, st, ref, par, out)  # noqa: F821
+    observe_rows(rows, st, ref, par, out)
     for n in range(rows.size):
-        task_start(rows[n], st, ref, 0 if shared else rows[n], par, out)  # noqa: F821
+        task_start(rows[n], st, ref, 0 if shared else rows[n], par, out)
 
 
 @borrowing_jit(inline="always")
@@ -353,7 +309,7 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
             ahead = k[np.uint64(i0 + j)] + 1 + horizon
             w[EMIT_TIME, j] = ahead * par[P.dt]
             w[EMIT_GO, j] = 1.0 if ahead <= last else 0.0
-        emit_stream_rows(streams, i0, m, w)  # noqa: F821
+        emit_stream_rows(streams, i0, m, w)
         for j in range(m):  # into the rings of the rows that emitted
             if w[EMIT_GO, j] > 0.0:
                 i = np.uint64(i0 + j)
@@ -439,13 +395,13 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
         out[O.executed][i, 0], out[O.executed][i, 1] = w[_EV, j], w[_EW, j]
         pose[i, 0], pose[i, 1], pose[i, 2] = w[_X, j], w[_Y, j], w[_TH, j]
         k[i] += 1
-        aux = task_observe(i, k[i], c, s, st, ref, r, par, out)  # noqa: F821
+        aux = task_observe(i, k[i], c, s, st, ref, r, par, out)
         a_v = min(1.0, max(-1.0, w[_AV, j]))
         a_w = min(1.0, max(-1.0, w[_AW, j]))
         if par[P.previous_action] > 0.0:
             col = int(par[P.obs_previous_action])
             obs[i, col], obs[i, col + 1] = a_v, a_w
-        task_outcome(i, k[i], v, om, w[_VD, j], w[_WD, j], aux, n_steps, st, par,  # noqa: F821
+        task_outcome(i, k[i], v, om, w[_VD, j], w[_WD, j], aux, n_steps, st, par,
                      out)
         prev_cmd[i, 0], prev_cmd[i, 1] = v, om
         prev_act[i, 0], prev_act[i, 1] = a_v, a_w
@@ -454,7 +410,7 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
 def _step_rows_serial(rows, actions, st, ref, streams, n_steps, par, work, out):  # pragma: no cover
     """Every block of ``rows`` on the calling thread."""
     for blk in range(-(-rows.size // _BLOCK)):
-        step_block(blk, rows, actions, st, ref, streams, n_steps, par, work[0],  # noqa: F821
+        step_block(blk, rows, actions, st, ref, streams, n_steps, par, work[0],
                    out)
 
 
@@ -469,7 +425,7 @@ def _step_rows_team(rows, actions, st, ref, streams, n_steps, par, work, out):  
     parts = min(blocks, work.shape[0])  # a run of blocks and a slab of its own for each
     for t in prange(parts):
         for blk in range(t * blocks // parts, (t + 1) * blocks // parts):
-            step_block(blk, rows, actions, st, ref, streams, n_steps, par,  # noqa: F821
+            step_block(blk, rows, actions, st, ref, streams, n_steps, par,
                        work[t], out)
 
 
@@ -487,7 +443,7 @@ class StepKernel:
     those of the rows that ended, with their draws (:mod:`wmr_gym.sim.autoreset`).
     """
 
-    def __init__(self, emitter: StreamEmitter, stage: TaskStage = TRACKING_STAGE) -> None:
+    def __init__(self, emitter: StreamEmitter, stage: TaskStage) -> None:
         self.emitter = emitter
         self.stage = stage
         names = {"emit_stream": emitter.sample, "emit_stream_rows": emitter.rows,
@@ -543,8 +499,7 @@ limit_to_usable_cores()
 _STEP_KERNELS: dict[tuple[StreamEmitter, TaskStage], StepKernel] = {}
 
 
-def step_kernel(emitter: StreamEmitter = NO_STREAM, stage: TaskStage = TRACKING_STAGE
-                ) -> StepKernel:
+def step_kernel(emitter: StreamEmitter, stage: TaskStage) -> StepKernel:
     """The step kernel whose streamed references are emitted by ``emitter`` (a
     family's :class:`~wmr_gym.references.base.StreamEmitter`; :data:`NO_STREAM` for
     tables) and whose task stage is ``stage``."""

@@ -1,6 +1,6 @@
 """Batched simulation state: the one engine behind the single and the vector env.
 
-:class:`TrackingSimulator` owns the state of ``num_envs`` robots as arrays,
+:class:`Simulator` owns the state of ``num_envs`` robots as arrays,
 draws each episode's randomness from the generator of the env that owns the
 row, and advances rows with the compiled kernel of :mod:`wmr_gym.sim.kernel`.
 """
@@ -18,12 +18,12 @@ from numpy.typing import NDArray
 
 from wmr_gym.core.jit import PARALLEL_MIN_ROWS
 from wmr_gym.core.rng import NEXT_DOUBLE, GeneratorBank, uniforms
+from wmr_gym.core.validation import require
 from wmr_gym.references.base import Reference, StreamedDistribution
 from wmr_gym.sim import kernel as _kernel
 from wmr_gym.sim.state import (
     OUTPUT_SPECS,
     STATE_SPECS,
-    TRACKING,
     ArraySpec,
     Outputs,
     State,
@@ -31,17 +31,25 @@ from wmr_gym.sim.state import (
     allocate,
     batch_info,
     info_plan,
-    make_params,
     row_info,
 )
-from wmr_gym.tasks.tracking.config import TrackingConfig
 
-__all__ = ["TrackingSimulator", "MAX_ENVS", "MAX_TABLE_BYTES", "POSTURE_PARAMS",
+__all__ = ["Simulator", "MAX_STEPS", "check_episode_steps", "MAX_ENVS", "MAX_TABLE_BYTES",
            "COMPILED_RESET_ROWS"]
 
-#: The kernel parameters that only the posture task's stage reads.
-POSTURE_PARAMS = ("goal_tolerance_xy", "goal_tolerance_theta", "dwell_steps", "time_cost",
-                  "success_bonus", "precision_weight", "obs_near", "obs_polar", "obs_trig")
+#: Most control periods in one episode (a week at 20 Hz is 1.2e7).
+MAX_STEPS = 10**7
+
+
+def check_episode_steps(field: str, duration: float, dt: float) -> None:
+    """``ValueError`` naming ``env.<field>`` unless an episode of ``duration`` [s] at
+    the control period ``dt`` [s] has between 1 and :data:`MAX_STEPS` periods."""
+    require(duration >= dt, "env", field, f"an episode of {duration} s is shorter than the "
+            f"control period dt = {dt} s")
+    require(duration / dt <= MAX_STEPS, "env", field,
+            f"an episode of {duration} s at dt = {dt} s has {duration / dt:.3g} control "
+            f"periods, more than {MAX_STEPS:.0e}")
+
 
 #: Most rows of one simulator (a bound with a sane use: 2^24 robots need GBs).
 MAX_ENVS = 1 << 24
@@ -49,8 +57,8 @@ MAX_ENVS = 1 << 24
 #: Most memory [bytes] for the reference tables of a distribution that is not streamed.
 MAX_TABLE_BYTES = 4 << 30
 
-#: Most rows that :meth:`TrackingSimulator.reset_where` starts in one compiled call on
-#: the calling thread (more go through :meth:`~TrackingSimulator.reset`'s threaded builds).
+#: Most rows that :meth:`Simulator.reset_where` starts in one compiled call on
+#: the calling thread (more go through :meth:`~Simulator.reset`'s threaded builds).
 COMPILED_RESET_ROWS = PARALLEL_MIN_ROWS
 
 #: ``sys.getrefcount`` of an output that only the simulator holds, in the loop
@@ -59,12 +67,14 @@ COMPILED_RESET_ROWS = PARALLEL_MIN_ROWS
 _OWN_REFS = 3
 
 
-class TrackingSimulator:
-    """State and physics of ``num_envs`` tracking robots.
+class Simulator:
+    """State and physics of ``num_envs`` robots, for the task its subclass declares.
 
-    The posture task's simulator (:class:`wmr_gym.tasks.posture.PostureSimulator`)
-    is a subclass: the same arrays, robot and kernel, another reference (the
-    goal), task stage and parameters.
+    A task's simulator (:class:`wmr_gym.tasks.tracking.Simulator`,
+    :class:`wmr_gym.tasks.posture.PostureSimulator`) sets :attr:`task` and
+    :attr:`stage` and builds its kernel parameters (:meth:`kernel_params`); the
+    arrays, the robot, the reference tables or streams and the kernel are this
+    class's.
 
     The arrays are declared once in :mod:`wmr_gym.sim.state`: :attr:`st` holds
     the per-row state (:data:`~wmr_gym.sim.state.STATE_SPECS`), :attr:`out` the
@@ -74,18 +84,19 @@ class TrackingSimulator:
 
     Parameters
     ----------
-    config : TrackingConfig
-        The task.
+    config
+        The task's config (:class:`~wmr_gym.tasks.tracking.config.TrackingConfig`,
+        :class:`~wmr_gym.tasks.posture.config.PostureConfig`).
     num_envs : int
         Number of robots (rows).
     """
 
-    #: The task's declaration (reward terms, info keys).
-    task: TaskSpec = TRACKING
+    #: The task's declaration (reward terms, parameters, info keys).
+    task: TaskSpec
     #: The task's compiled stage of the kernel.
-    stage: _kernel.TaskStage = _kernel.TRACKING_STAGE
+    stage: _kernel.TaskStage
 
-    def __init__(self, config: TrackingConfig, num_envs: int = 1) -> None:
+    def __init__(self, config: Any, num_envs: int = 1) -> None:
         if not (isinstance(num_envs, numbers.Integral) and not isinstance(num_envs, bool)
                 and num_envs >= 1):
             raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
@@ -189,36 +200,9 @@ class TrackingSimulator:
         return Outputs(*self._out)
 
     def kernel_params(self) -> NDArray[np.float64]:
-        """The kernel's parameter vector of this task: every field of
-        :class:`~wmr_gym.sim.state.KernelParams`, by name (the robot's, from
-        :meth:`robot_params`, and the task's)."""
-        c = self.config
-        rw, ob, layout = c.reward, c.observation, self.layout
-        return make_params({
-            **self.robot_params(),
-            "residual": c.action_mode == "residual",
-            "residual_scale": c.residual_scale,
-            "max_position_error": c.max_position_error,
-            "reward_scale": rw.position_scale,
-            "reward_heading": rw.heading_weight,
-            "reward_effort": rw.effort_weight,
-            "reward_smooth": rw.smoothness_weight,
-            "preview_steps": ob.preview_steps,
-            "preview_stride": ob.preview_stride,
-            "previous_action": ob.previous_action,
-            "obs_error": layout.error.start,
-            "obs_feedforward": layout.feedforward.start,
-            "obs_preview": layout.preview.start,
-            "obs_previous_action": layout.previous_action.start,
-            "error_bound": self.error_bound,
-            **dict(zip(("v_d_bound", "omega_d_bound", "preview_bound"), self.observation_bounds,
-                       strict=True)),
-            "start_position_min": c.initial_error.position_min,
-            "start_position_max": c.initial_error.position_max,
-            "start_heading_max": c.initial_error.heading_max,
-            "ref_last": self._grid.size - 1,
-            "ref_mask": self.ref_mask,
-        }, unused=POSTURE_PARAMS)
+        """The kernel's parameter vector of this task (:func:`~wmr_gym.sim.state.make_params`
+        of :meth:`robot_params` and the task's own)."""
+        raise NotImplementedError(f"{type(self).__name__} declares no kernel parameters")
 
     def robot_params(self) -> dict[str, Any]:
         """The kernel parameters of the robot, its actuators and the conditions
@@ -246,22 +230,13 @@ class TrackingSimulator:
 
     @property
     def error_bound(self) -> float:
-        """Bound [m] on the observed ``|e1|, |e2|``: ``2 max_position_error + 1``."""
-        return 2.0 * self.config.max_position_error + 1.0
-
-    @property
-    def observation_bounds(self) -> tuple[float, float, float]:
-        """Bounds on the observed ``|v_d|`` [m/s], ``|omega_d|`` [rad/s] (10x the
-        limits) and preview ``|dx|, |dy|`` [m]; values beyond are clipped."""
-        c = self.config
-        horizon = c.observation.preview_steps * c.observation.preview_stride * c.dt
-        return (10.0 * c.robot.v_max, 10.0 * c.robot.omega_max,
-                self.error_bound + 10.0 * c.robot.v_max * horizon)
+        """Bound [m] on the observed ``|e1|, |e2|`` (the task's)."""
+        raise NotImplementedError(f"{type(self).__name__} declares no error bound")
 
     def check_reset(self, initial_poses: NDArray[np.float64] | None = None) -> None:
         """Raise ``ValueError`` where :meth:`reset` would refuse these poses (an
-        env calls it before it touches its generators); tracking refuses none
-        that :func:`~wmr_gym.envs.front.parse_pose_options` accepts."""
+        env calls it before it touches its generators); the base refuses none that
+        :func:`~wmr_gym.envs.front.parse_pose_options` accepts."""
 
     def reset(self, rows: NDArray[np.int64], rngs: Sequence[np.random.Generator] | GeneratorBank,
               initial_poses: NDArray[np.float64] | None = None) -> None:
@@ -424,7 +399,7 @@ class TrackingSimulator:
 
 
 class _KeptInfo(NamedTuple):
-    """:meth:`TrackingSimulator.batch_info`'s entries for the current outputs."""
+    """:meth:`Simulator.batch_info`'s entries for the current outputs."""
 
     info: dict[str, Any]  # the entries (nested dicts too), copied into each call's dict
     holds: tuple[int, ...]  # how many of them refer to each output (itself or a view's base)
@@ -437,10 +412,10 @@ _OBS, _REWARD, _TERMINATED, _TRUNCATED = (Outputs._fields.index(name) for name i
 
 def _array_property(group: str, index: int, spec: ArraySpec) -> property:
     if group == "st":
-        def get(self: TrackingSimulator) -> NDArray[Any]:
+        def get(self: Simulator) -> NDArray[Any]:
             return self._st[index]
     else:
-        def get(self: TrackingSimulator) -> NDArray[Any]:
+        def get(self: Simulator) -> NDArray[Any]:
             return self._out[index]
 
     return property(get, doc=f"``{group}.{spec.name}``: {spec.doc}.")
@@ -449,4 +424,4 @@ def _array_property(group: str, index: int, spec: ArraySpec) -> property:
 # each declared state and output array is an attribute too: sim.pose, sim.obs, ...
 for _group, _specs in (("st", STATE_SPECS), ("out", OUTPUT_SPECS)):
     for _index, _spec in enumerate(_specs):
-        setattr(TrackingSimulator, _spec.name, _array_property(_group, _index, _spec))
+        setattr(Simulator, _spec.name, _array_property(_group, _index, _spec))

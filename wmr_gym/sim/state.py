@@ -19,7 +19,7 @@ those faster than named tuples) and indexes them with the constants
 
 Adding an effect means adding its state or output here, its parameter to
 :class:`KernelParams` and its value in
-:meth:`~wmr_gym.sim.simulator.TrackingSimulator.kernel_params`, and using them in
+:meth:`~wmr_gym.tasks.tracking.simulator.TrackingSimulator.kernel_params`, and using them in
 the kernel; allocation, copies, infos and argument lists follow.
 """
 
@@ -35,9 +35,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from wmr_gym.tasks.tracking.reward import REWARD_TERMS
-
-__all__ = ["ArraySpec", "TaskSpec", "TRACKING", "InfoSpec", "InfoPlan", "info_plan",
+__all__ = ["ArraySpec", "TaskSpec", "TASKS", "InfoSpec", "InfoPlan", "info_plan",
            "STATE_SPECS", "OUTPUT_SPECS", "INFO_SPECS", "State", "Outputs", "KernelParams", "S",
            "O", "P", "LAYOUT_DIGEST", "allocate", "array_shape", "batch_info", "row_info",
            "make_params"]
@@ -73,32 +71,6 @@ class ArraySpec:
     doc: str
     rows_last: bool = False
     names: tuple[str, ...] | str = ()
-
-
-@dataclasses.dataclass(frozen=True)
-class TaskSpec:
-    """What a task declares on the shared simulator: its name and reward terms.
-
-    The robot, the actuators and the integration are the same for every task;
-    a task's compiled stage (:class:`wmr_gym.sim.kernel.TaskStage`) turns the
-    pose into observation, reward and episode end.
-
-    Parameters
-    ----------
-    name : str
-        ``"tracking"`` or ``"posture"``; :data:`INFO_SPECS` entries may be
-        limited to some tasks by it.
-    terms : tuple of str
-        Names of the reward terms (``info["reward_terms"]`` keys, the rows of
-        the ``terms`` output).
-    """
-
-    name: str
-    terms: tuple[str, ...]
-
-
-#: The trajectory-tracking task.
-TRACKING = TaskSpec("tracking", REWARD_TERMS)
 
 
 #: State carried from step to step, one entry per row.
@@ -223,7 +195,7 @@ _OUTPUTS = {o.name: o for o in OUTPUT_SPECS}
 InfoPlan = tuple[tuple[str, int, "slice | None", bool, tuple[str, ...]], ...]
 
 
-def info_plan(task: TaskSpec = TRACKING) -> InfoPlan:
+def info_plan(task: TaskSpec) -> InfoPlan:
     """The info entries of ``task``, derived once per simulator from :data:`INFO_SPECS`."""
     plan = []
     for spec in INFO_SPECS:
@@ -236,10 +208,9 @@ def info_plan(task: TaskSpec = TRACKING) -> InfoPlan:
     return tuple(plan)
 
 
-_TRACKING_PLAN = info_plan(TRACKING)
 
 
-def batch_info(out: tuple[NDArray[Any], ...], plan: InfoPlan = _TRACKING_PLAN) -> dict[str, Any]:
+def batch_info(out: tuple[NDArray[Any], ...], plan: InfoPlan) -> dict[str, Any]:
     """The batched info of :data:`INFO_SPECS` (the entries of ``plan``): views of the
     outputs ``out``, not copies."""
     info: dict[str, Any] = {}
@@ -252,8 +223,7 @@ def batch_info(out: tuple[NDArray[Any], ...], plan: InfoPlan = _TRACKING_PLAN) -
     return info
 
 
-def row_info(out: tuple[NDArray[Any], ...], i: int, plan: InfoPlan = _TRACKING_PLAN
-             ) -> dict[str, Any]:
+def row_info(out: tuple[NDArray[Any], ...], i: int, plan: InfoPlan) -> dict[str, Any]:
     """Row ``i`` of :func:`batch_info`: copies, scalars as Python floats (flags as bools)."""
     info: dict[str, Any] = {}
     for key, index, columns, scalar, names in plan:
@@ -272,7 +242,8 @@ def row_info(out: tuple[NDArray[Any], ...], i: int, plan: InfoPlan = _TRACKING_P
 class KernelParams(NamedTuple):
     """The scalars of a task that the kernel reads (``par[P.<name>]``), SI units.
 
-    One vector serves every task; the fields of another task's stage are 0.
+    One vector serves every task: the fields that a task owns (:attr:`TaskSpec.params`,
+    the comments' ``tracking:`` and ``posture:``) are 0 in another task's vector.
 
     :func:`make_params` builds the kernel's vector from a mapping that must
     name every field; :data:`P` holds each field's index.
@@ -293,25 +264,25 @@ class KernelParams(NamedTuple):
     noise_omega: float  #: process noise on omega [rad/s]
     noise_xy: float  #: localization noise on x and y [m]
     noise_theta: float  #: localization noise on theta [rad]
-    max_position_error: float  #: termination bound [m]
-    reward_scale: float  #: sigma_p [m]
-    reward_heading: float  #: w_h
-    reward_effort: float  #: w_e
-    reward_smooth: float  #: w_s
+    max_position_error: float  #: tracking: termination bound [m]
+    reward_scale: float  #: tracking: sigma_p [m]
+    reward_heading: float  #: tracking: w_h
+    reward_effort: float  #: tracking: w_e
+    reward_smooth: float  #: tracking: w_s
     preview_steps: int  #: preview poses H
     preview_stride: int  #: periods between preview poses
     previous_action: bool  #: the observation ends with the previous action
     obs_error: int  #: first column of (e1, e2, e3)
-    obs_feedforward: int  #: first column of (v_d, omega_d)
-    obs_preview: int  #: first column of the preview
+    obs_feedforward: int  #: tracking: first column of (v_d, omega_d)
+    obs_preview: int  #: tracking: first column of the preview
     obs_previous_action: int  #: first column of the previous action
     error_bound: float  #: bound on the observed |e1|, |e2| [m]
-    v_d_bound: float  #: bound on the observed |v_d| [m/s]
-    omega_d_bound: float  #: bound on the observed |omega_d| [rad/s]
-    preview_bound: float  #: bound on the observed preview |dx|, |dy| [m]
-    start_position_min: float  #: smallest initial position offset [m]
-    start_position_max: float  #: largest initial position offset [m]
-    start_heading_max: float  #: largest initial heading offset [rad]
+    v_d_bound: float  #: tracking: bound on the observed |v_d| [m/s]
+    omega_d_bound: float  #: tracking: bound on the observed |omega_d| [rad/s]
+    preview_bound: float  #: tracking: bound on the observed preview |dx|, |dy| [m]
+    start_position_min: float  #: tracking: smallest initial position offset [m]
+    start_position_max: float  #: tracking: largest initial position offset [m]
+    start_heading_max: float  #: tracking: largest initial heading offset [rad]
     slip_v: float  #: slip on v, uniform in +-slip_v per episode
     slip_omega: float  #: slip on omega
     ref_last: int  #: index of the reference's last sample
@@ -325,6 +296,11 @@ class KernelParams(NamedTuple):
     obs_near: int  #: posture: first column of the near-field features (-1: none)
     obs_polar: int  #: posture: first column of (rho, gamma, delta)
     obs_trig: int  #: posture: first column of (cos, sin) of gamma, delta and e3
+    max_distance: float  #: posture: termination bound on the distance to the goal [m]
+    progress_scale: float  #: posture: distance [m] whose progress is worth a reward of 1
+    goal_heading_weight: float  #: posture: weight of |e3| in the potential [1/rad]
+    goal_effort_weight: float  #: posture: weight of the effort penalty
+    goal_smooth_weight: float  #: posture: weight of the smoothness penalty
 
 
 #: Index of each parameter in the kernel's parameter vector (``par[P.dt]``).
@@ -338,25 +314,67 @@ LAYOUT_DIGEST = __import__("hashlib").sha1(repr((State._fields, Outputs._fields,
                                                  KernelParams._fields)).encode()).hexdigest()
 
 
-def make_params(values: Mapping[str, Any], unused: tuple[str, ...] = ()
-                ) -> NDArray[np.float64]:
-    """The kernel's parameter vector: ``values[name]`` cast to the declared type of
-    ``name`` (then to float) at index ``P.<name>``; the fields in ``unused``
-    (another task's) are 0.
+@dataclasses.dataclass(frozen=True)
+class TaskSpec:
+    """What a task declares on the shared simulator: its name, reward terms and the
+    kernel parameters that only its stage reads.
+
+    The robot, the actuators and the integration are the same for every task;
+    a task's compiled stage (:class:`wmr_gym.sim.kernel.TaskStage`) turns the
+    pose into observation, reward and episode end. Declaring one registers it in
+    :data:`TASKS`.
+
+    Parameters
+    ----------
+    name : str
+        The task's name (``"tracking"``, ``"posture"``); :data:`INFO_SPECS` entries
+        may be limited to some tasks by it.
+    terms : tuple of str
+        Names of the reward terms (``info["reward_terms"]`` keys, the rows of
+        the ``terms`` output).
+    params : tuple of str
+        Fields of :class:`KernelParams` that only this task sets (0 in the others').
+    """
+
+    name: str
+    terms: tuple[str, ...]
+    params: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.params) - set(KernelParams._fields))
+        if unknown:
+            raise ValueError(f"TaskSpec {self.name!r}: unknown parameter(s) {unknown}")
+        for other in TASKS.values():
+            if other.name != self.name and set(other.params) & set(self.params):
+                raise ValueError(f"TaskSpec {self.name!r}: parameter(s) "
+                                 f"{sorted(set(other.params) & set(self.params))} belong to "
+                                 f"{other.name!r}")
+        TASKS[self.name] = self
+
+
+#: Every declared task by name (a :class:`TaskSpec` registers itself).
+TASKS: dict[str, TaskSpec] = {}
+
+
+def make_params(values: Mapping[str, Any], task: TaskSpec) -> NDArray[np.float64]:
+    """The kernel's parameter vector of ``task``: ``values[name]`` cast to the declared
+    type of ``name`` (then to float) at index ``P.<name>``; the parameters that other
+    tasks own are 0.
 
     Raises
     ------
     ValueError
-        If a field is missing, unknown, or both given and unused (no parameter
-        silently stays 0).
+        If a field that ``task`` reads is missing, or a field is unknown or another
+        task's (no parameter silently stays 0).
     """
     fields = KernelParams._fields
-    missing = [f for f in fields if f not in values and f not in unused]
-    unknown = sorted((set(values) | set(unused)) - set(fields))
-    both = sorted(set(values) & set(unused))
-    if missing or unknown or both:
-        raise ValueError(f"KernelParams: missing {missing}, unknown {unknown}, given but "
-                         f"unused {both}")
+    others = {f for t in TASKS.values() if t.name != task.name for f in t.params}
+    missing = [f for f in fields if f not in values and f not in others]
+    unknown = sorted(set(values) - set(fields))
+    foreign = sorted(set(values) & others)
+    if missing or unknown or foreign:
+        raise ValueError(f"KernelParams of {task.name!r}: missing {missing}, unknown "
+                         f"{unknown}, another task's {foreign}")
     return np.array([float(_FIELD_TYPES[f](values[f])) if f in values else 0.0 for f in fields])
 
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import datetime
-import functools
 import json
 import math
 import os
@@ -32,30 +31,15 @@ from typing import Any
 
 import numpy as np
 
+from wmr_gym.controllers.gains import GAIN_SPACES
 from wmr_gym.core.outputs import atomic_write_text, software_versions
 
-__all__ = ["GAIN_SPACES", "TUNED_GAINS_FILE", "TUNING_SEED", "fit_or_resume", "gain_objective",
-           "init_ray", "sweep_gains", "tune_gains", "tuned_gains"]
-
-#: Where the committed tuned gains live (package data).
-TUNED_GAINS_FILE = Path(__file__).resolve().parents[1] / "data" / "tuned_gains.json"
+__all__ = ["TUNING_SEED", "fit_or_resume", "gain_objective", "init_ray", "sweep_gains",
+           "tune_gains"]
 
 #: First seed of the tuning episodes: disjoint from the report's (0 ..) and from the
 #: agents' held-out evaluation (10000 ..).
 TUNING_SEED = 20_000
-
-#: Bounds of every tuned gain: ``(low, high, log scale)``, in the gain's units.
-GAIN_SPACES: Mapping[str, Mapping[str, tuple[float, float, bool]]] = {
-    # damping (-), natural frequency a [rad/s]: poles -2 zeta a, -zeta a +- j a sqrt(1 - zeta^2)
-    "linearized": {"zeta": (0.3, 0.95, False), "a": (0.5, 6.0, True)},
-    # damping (-), b [rad^2/m^2]: k1 = k3 = 2 zeta sqrt(omega_d^2 + b v_d^2), k2 = b
-    "nonlinear": {"zeta": (0.3, 0.95, False), "b": (0.5, 60.0, True)},
-    # offset of B [m] (a robot's size), gains [1/s] below the 20 Hz sampling rate
-    "point_b": {"b": (0.05, 0.8, False), "k1": (0.3, 8.0, True), "k2": (0.3, 8.0, True)},
-    # kx [1/s], ky [1/m^2], ktheta [1/m]
-    "kanayama": {"kx": (0.3, 8.0, True), "ky": (0.5, 40.0, True), "ktheta": (0.5, 12.0, True)},
-}
-
 
 def gain_objective(law: str, gains: Mapping[str, float], conditions: str, episodes: int = 8,
                    seed: int = TUNING_SEED) -> float:
@@ -208,31 +192,3 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
         writer.writerows(rows)
     atomic_write_text(gains_file or out / "tuned_gains.json", json.dumps(result, indent=1))
     return result
-
-
-@functools.lru_cache(maxsize=8)
-def _read_gains(path: str, mtime_ns: int, size: int) -> dict[str, Any]:
-    """The parsed gains file, once per version of it (a report builds a law for every
-    scenario)."""
-    return json.loads(Path(path).read_text())
-
-
-def tuned_gains(law: str, conditions: str, path: Path | None = None) -> dict[str, float]:
-    """The committed tuned gains of ``law`` (a :data:`~wmr_gym.controllers.BASELINES`
-    name) for a conditions preset.
-
-    Raises
-    ------
-    ValueError
-        If the file holds no gains for that law and preset.
-    """
-    path = path or TUNED_GAINS_FILE
-    if not path.is_file():
-        raise ValueError(f"gains='tuned': no tuned gains at {path}; run `wmr-gym sweep gains`")
-    stat = path.stat()
-    data = _read_gains(str(path), stat.st_mtime_ns, stat.st_size)
-    try:
-        return dict(data["gains"][conditions][law])
-    except KeyError:
-        raise ValueError(f"gains='tuned': {path.name} has no gains of {law!r} for conditions "
-                         f"{conditions!r} (it has {sorted(data.get('gains', {}))})") from None

@@ -176,7 +176,7 @@ def _write_table(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
 
 
 def _check(algos: Sequence[str], conf: Mapping[str, Path], runs_dir: Path) -> None:
-    from wmr_gym.sb3.agent import ALGORITHMS
+    from wmr_gym.controllers.agent import ALGORITHMS
 
     unknown = sorted(set(algos) - set(ALGORITHMS))
     if unknown:

@@ -1,15 +1,9 @@
-"""Posture regulation: drive the unicycle to a goal pose, on the tracking task's simulator.
+"""The posture-regulation task: drive the unicycle to a goal pose.
 
-``import wmr_gym`` registers ``wmr_gym/UnicyclePosture-v0`` (with a native
-vector entry point for ``gym.make_vec``).
+Its config, goals, observation, kernel stage and simulator; the envs are
+:mod:`wmr_gym.envs.posture` (``wmr_gym/UnicyclePosture-v0``).
 """
 
-from wmr_gym.envs.posture import (
-    POSTURE_RESET_OPTIONS,
-    UnicyclePostureEnv,
-    UnicyclePostureVectorEnv,
-    posture_observation_space,
-)
 from wmr_gym.tasks.posture.config import (
     POSTURE_OPTIONS,
     GoalTolerance,
@@ -33,7 +27,6 @@ __all__ = [
     "GOALS",
     "POSTURE",
     "POSTURE_OPTIONS",
-    "POSTURE_RESET_OPTIONS",
     "POSTURE_TERMS",
     "GoalDistribution",
     "GoalTolerance",
@@ -42,13 +35,10 @@ __all__ = [
     "PostureObservationConfig",
     "PostureReward",
     "PostureSimulator",
-    "UnicyclePostureEnv",
-    "UnicyclePostureVectorEnv",
     "compose",
     "get_goals",
     "invert",
     "make_posture_config",
     "polar_coordinates",
-    "posture_observation_space",
     "relative_pose",
 ]

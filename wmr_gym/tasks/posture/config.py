@@ -23,9 +23,9 @@ from wmr_gym.core.validation import (
 from wmr_gym.robot.actions import ActionMap
 from wmr_gym.robot.conditions import Conditions, get_conditions
 from wmr_gym.robot.profiles import RobotProfile, get_robot
+from wmr_gym.sim.simulator import check_episode_steps
 from wmr_gym.tasks.posture.goals import GoalDistribution, get_goals
 from wmr_gym.tasks.posture.observation import PostureLayout, PostureObservationConfig
-from wmr_gym.tasks.tracking.config import MAX_STEPS
 
 __all__ = ["GoalTolerance", "PostureReward", "PostureConfig", "POSTURE_OPTIONS",
            "make_posture_config"]
@@ -151,10 +151,7 @@ class PostureConfig:
         check_positive("env", "dt", self.dt)
         check_positive("env", "duration", self.duration)
         check_positive("env", "max_distance", self.max_distance)
-        require(self.duration >= self.dt, "env", "duration",
-                f"must be at least dt = {self.dt} s, got {self.duration}")
-        require(self.duration / self.dt <= MAX_STEPS, "env", "duration",
-                f"{self.duration} s at dt = {self.dt} s is more than {MAX_STEPS:.0e} periods")
+        check_episode_steps("duration", self.duration, self.dt)
         require(self.goals.max_distance < self.max_distance, "env", "max_distance",
                 f"must exceed the farthest goal ({self.goals.max_distance} m), got "
                 f"{self.max_distance}")

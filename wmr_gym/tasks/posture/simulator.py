@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from wmr_gym.core.rng import GeneratorBank
 from wmr_gym.sim import kernel as _kernel
-from wmr_gym.sim.simulator import TrackingSimulator
+from wmr_gym.sim.simulator import Simulator
 from wmr_gym.sim.state import make_params
 from wmr_gym.tasks.posture.config import PostureConfig
 from wmr_gym.tasks.posture.goals import compose, invert
@@ -18,17 +18,11 @@ from wmr_gym.tasks.posture.stage import POSTURE, POSTURE_STAGE
 
 __all__ = ["PostureSimulator"]
 
-#: The kernel parameters of the tracking stage alone (0 here).
-_TRACKING_ONLY = ("obs_feedforward", "obs_preview", "v_d_bound", "omega_d_bound",
-                  "preview_bound", "start_position_min", "start_position_max",
-                  "start_heading_max")
-
-
-class PostureSimulator(TrackingSimulator):
+class PostureSimulator(Simulator):
     """State and physics of ``num_envs`` robots regulated to goal poses.
 
     The same arrays, robot, conditions and compiled kernel as tracking
-    (:class:`~wmr_gym.sim.simulator.TrackingSimulator`); each row's reference is
+    (:class:`~wmr_gym.sim.simulator.Simulator`); each row's reference is
     its goal pose with ``v_d = omega_d = 0`` (a table of one sample), and the
     kernel runs the posture stage (:mod:`wmr_gym.tasks.posture.stage`).
 
@@ -61,11 +55,11 @@ class PostureSimulator(TrackingSimulator):
             **self.robot_params(),
             "residual": False,
             "residual_scale": 0.5,
-            "max_position_error": c.max_distance,
-            "reward_scale": rw.progress_scale,
-            "reward_heading": rw.heading_weight,
-            "reward_effort": rw.effort_weight,
-            "reward_smooth": rw.smoothness_weight,
+            "max_distance": c.max_distance,
+            "progress_scale": rw.progress_scale,
+            "goal_heading_weight": rw.heading_weight,
+            "goal_effort_weight": rw.effort_weight,
+            "goal_smooth_weight": rw.smoothness_weight,
             "time_cost": rw.time_cost,
             "success_bonus": rw.success_bonus,
             "precision_weight": rw.precision_weight,
@@ -84,7 +78,7 @@ class PostureSimulator(TrackingSimulator):
             "ref_last": 0,
             "ref_mask": -1,
         }
-        return make_params(values, unused=_TRACKING_ONLY)
+        return make_params(values, POSTURE)
 
     @property
     def error_bound(self) -> float:

@@ -38,7 +38,13 @@ __all__ = ["POSTURE", "POSTURE_STAGE", "POSTURE_TERMS", "polar_coordinates",
 POSTURE_TERMS = ("progress", "time", "effort", "smoothness", "success")
 
 #: The posture-regulation task.
-POSTURE = TaskSpec("posture", POSTURE_TERMS)
+#: The kernel parameters that only this stage reads.
+POSTURE_PARAMS = ("goal_tolerance_xy", "goal_tolerance_theta", "dwell_steps", "time_cost",
+                  "success_bonus", "precision_weight", "obs_near", "obs_polar", "obs_trig",
+                  "max_distance", "progress_scale", "goal_heading_weight",
+                  "goal_effort_weight", "goal_smooth_weight")
+
+POSTURE = TaskSpec("posture", POSTURE_TERMS, POSTURE_PARAMS)
 
 
 @jit
@@ -65,7 +71,7 @@ def _potential(e1, e2, e3, par):
     rho, turn = math.hypot(e1, e2), abs(e3)
     near = math.log1p(rho / par[P.goal_tolerance_xy]) + math.log1p(
         turn / par[P.goal_tolerance_theta])
-    return -(rho / par[P.reward_scale] + par[P.reward_heading] * turn
+    return -(rho / par[P.progress_scale] + par[P.goal_heading_weight] * turn
              + par[P.precision_weight] * near)
 
 
@@ -108,9 +114,9 @@ def _outcome(i, k, v, w, vd, wd, cos_e3, n_steps, st, par, out):
     else:
         st[S.held][i] = 0
     success = st[S.held][i] >= int(par[P.dwell_steps])
-    lost = rho > par[P.max_position_error]
-    rw = progress - par[P.time_cost] - par[P.reward_effort] * effort \
-        - par[P.reward_smooth] * smooth
+    lost = rho > par[P.max_distance]
+    rw = progress - par[P.time_cost] - par[P.goal_effort_weight] * effort \
+        - par[P.goal_smooth_weight] * smooth
     if success:
         rw += par[P.success_bonus]
     out[O.reward][i] = rw

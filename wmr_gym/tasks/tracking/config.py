@@ -4,102 +4,22 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import os
 import warnings
 from collections.abc import Mapping
 from typing import Any
 
 from wmr_gym.core.validation import check_positive, normalize_numbers, require, sub_config
-from wmr_gym.references.analytic import (
-    CircleReference,
-    FigureEightReference,
-    LineReference,
-    RandomSmoothFamily,
-    SinusoidReference,
-    SquareReference,
-    StopAndGoReference,
-)
 from wmr_gym.references.base import Reference, ReferenceDistribution
+from wmr_gym.references.families import make_reference
 from wmr_gym.references.feasibility import check_feasibility
-from wmr_gym.references.splines import SplineReference
 from wmr_gym.robot.actions import ACTION_MODES, ActionMap
 from wmr_gym.robot.conditions import Conditions, InitialError, get_conditions, get_initial_error
 from wmr_gym.robot.profiles import RobotProfile, get_robot
+from wmr_gym.sim.simulator import check_episode_steps
 from wmr_gym.tasks.tracking.observation import ObservationConfig, ObservationLayout
 from wmr_gym.tasks.tracking.reward import RewardConfig
 
-__all__ = ["TrackingConfig", "FAMILIES", "MAX_STEPS", "make_reference", "make_config"]
-
-#: Most control periods in one episode (a week at 20 Hz is 1.2e7).
-MAX_STEPS = 10**7
-
-#: Reference families selectable by name; ``"random"`` draws a new one per episode.
-FAMILIES: Mapping[str, type] = {
-    "line": LineReference,
-    "circle": CircleReference,
-    "figure_eight": FigureEightReference,
-    "sinusoid": SinusoidReference,
-    "square": SquareReference,
-    "stop_and_go": StopAndGoReference,
-    "spline": SplineReference,
-    "random": RandomSmoothFamily,
-}
-
-#: Waypoints of the default ``"spline"`` family [m].
-DEFAULT_WAYPOINTS = ((0.0, 0.0), (2.0, 1.0), (4.0, -0.5), (6.0, 1.5), (7.0, 4.0), (5.0, 5.5),
-                     (2.5, 4.5), (1.0, 6.0))
-
-
-def make_reference(trajectory: Any, robot: Any = "pioneer3dx",
-                   trajectory_kwargs: Mapping[str, Any] | None = None
-                   ) -> Reference | ReferenceDistribution:
-    """Resolve the env's ``trajectory`` argument.
-
-    Parameters
-    ----------
-    trajectory
-        A family name of :data:`FAMILIES`, a :class:`Reference` or
-        :class:`ReferenceDistribution`, or the path of a CSV file ``t, x, y``.
-    robot
-        A profile name, dict or :class:`RobotProfile`; sets the default speed
-        of named families: ``min(0.5, 0.45 v_max)`` m/s (``"random"``:
-        uniform in ``[0.2, 0.45] v_max``).
-    trajectory_kwargs
-        Keyword arguments of the family's constructor (``speed``, ``radius``,
-        ``start``, ``reverse``, ``duration``, ...).
-    """
-    robot = get_robot(robot)
-    kwargs = dict(trajectory_kwargs or {})
-    if isinstance(trajectory, (Reference, ReferenceDistribution)):
-        require(not kwargs, "env", "trajectory_kwargs",
-                "only applies to a family name, not to a reference object")
-        return trajectory
-    if isinstance(trajectory, os.PathLike) or (
-        isinstance(trajectory, str) and (trajectory.endswith(".csv") or os.sep in trajectory)
-    ):
-        if not os.path.isfile(trajectory):
-            raise ValueError(f"env.trajectory: no CSV file at {os.fspath(trajectory)!r}")
-        return SplineReference.from_csv(trajectory, **kwargs)
-    if not isinstance(trajectory, str) or trajectory not in FAMILIES:
-        raise ValueError(f"env.trajectory: unknown reference {trajectory!r}; choose a family "
-                         f"from {sorted(FAMILIES)}, a Reference or a CSV path")
-    speed = min(0.5, 0.45 * robot.v_max)
-    try:
-        if trajectory == "random":
-            kwargs.setdefault("speed_range", (0.2 * robot.v_max, 0.45 * robot.v_max))
-            return RandomSmoothFamily(**kwargs)
-        if trajectory == "spline":
-            kwargs.setdefault("speed", speed)
-            kwargs.setdefault("waypoints", DEFAULT_WAYPOINTS)
-            return SplineReference.from_waypoints(**kwargs)
-        if trajectory == "stop_and_go":
-            kwargs.setdefault("speed", 0.5 * speed)
-        else:
-            kwargs.setdefault("speed", speed)
-        return FAMILIES[trajectory](**kwargs)
-    except TypeError as exc:
-        raise ValueError(f"env.trajectory_kwargs: {exc}") from exc
-
+__all__ = ["TrackingConfig", "make_config"]
 
 @dataclasses.dataclass(frozen=True)
 class TrackingConfig:
@@ -138,12 +58,7 @@ class TrackingConfig:
                 f"must be one of {ACTION_MODES}, got {self.action_mode!r}")
         check_positive("env", "residual_scale", self.residual_scale)
         check_positive("env", "max_position_error", self.max_position_error)
-        require(self.reference.duration >= self.dt, "env", "trajectory",
-                f"reference lasts {self.reference.duration} s, less than dt = {self.dt} s")
-        require(self.reference.duration / self.dt <= MAX_STEPS, "env", "dt",
-                f"an episode of {self.reference.duration} s at dt = {self.dt} s has "
-                f"{self.reference.duration / self.dt:.3g} control periods, more than "
-                f"{MAX_STEPS:.0e}")
+        check_episode_steps("trajectory", self.reference.duration, self.dt)
         normalize_numbers(self, ("dt", "residual_scale", "max_position_error"))
 
     @functools.cached_property

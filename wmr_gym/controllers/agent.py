@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wmr_gym.evaluation.harness import POLICY_ENV_KEYS
+from wmr_gym.controllers.base import POLICY_ENV_KEYS
 
 __all__ = ["Agent", "ALGORITHMS", "companion_path", "load_agent"]
 
@@ -68,7 +68,7 @@ class Agent:
         Statistics applied to raw observations (``None``: none).
     env_kwargs : mapping, optional
         The env options of training; those in
-        :data:`~wmr_gym.evaluation.harness.POLICY_ENV_KEYS` are used when the
+        :data:`~wmr_gym.controllers.base.POLICY_ENV_KEYS` are used when the
         harness builds an env for this agent.
     name : str
         Label in reports.
