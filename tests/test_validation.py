@@ -3,6 +3,7 @@ argument, before any state, generator or file has changed (or is accepted when
 the value is valid)."""
 
 import copy
+import re
 import warnings
 
 import gymnasium as gym
@@ -12,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import wmr_gym
-from wmr_gym import ENV_ID, UnicycleTrackingEnv, UnicycleTrackingVectorEnv
+from wmr_gym import ENV_ID, UnicyclePostureEnv, UnicycleTrackingEnv, UnicycleTrackingVectorEnv
 from wmr_gym.evaluation import Scenario
 
 BAD_ACTIONS = [
@@ -153,7 +154,7 @@ def test_huge_batches_are_refused_before_allocating():
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(theta=st.floats(-1e12, 1e12), x=st.floats(-1e6, 1e6), noise_xy=st.floats(0, 100),
+@given(theta=st.floats(-1e6, 1e6), x=st.floats(-1e6, 1e6), noise_xy=st.floats(0, 100),
        noise_theta=st.floats(0, np.pi), preview=st.integers(0, 3))
 def test_observation_stays_in_its_space(theta, x, noise_xy, noise_theta, preview):
     env = UnicycleTrackingEnv(
@@ -166,6 +167,22 @@ def test_observation_stays_in_its_space(theta, x, noise_xy, noise_theta, preview
         assert env.observation_space.contains(obs), obs
         if terminated or truncated:
             break
+
+
+@pytest.mark.parametrize("pose, message", [
+    ((0.0, 0.0, 1e18), "|theta| must be at most 1e+06 rad"),
+    ((1e300, -1e300, 1e300), "|x|, |y| must be at most 1e+06 m"),
+    ((2e6, 0.0, 0.0), "|x|, |y| must be at most 1e+06 m"),
+    ((0.0, 0.0, "north"), "real numbers of shape (3,)"),
+])
+@pytest.mark.parametrize("env_class", [UnicycleTrackingEnv, UnicyclePostureEnv])
+def test_poses_beyond_meaning_are_refused_with_the_bound(env_class, pose, message):
+    """Given poses go through one check (core.validation.check_poses) in both tasks:
+    bounds instead of headings wrapped to nonsense and positions that overflow."""
+    env = env_class()
+    with pytest.raises(ValueError, match=re.escape(message)):
+        env.reset(seed=0, options={"initial_pose": pose})
+    env.reset(seed=0, options={"initial_pose": (1e6, -1e6, -1e6)})  # the bounds themselves
 
 
 @pytest.mark.parametrize("kwargs, field", [

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym.controllers.base import Controller
+from wmr_gym.core.validation import check_positives
 from wmr_gym.robot.actions import ActionMap
 from wmr_gym.tasks.tracking.observation import ObservationLayout
 
@@ -28,12 +29,6 @@ __all__ = [
 def sinc(x: ArrayLike) -> NDArray[np.float64]:
     """``sin(x) / x`` with the value 1 at 0 (numpy's ``np.sinc`` is normalized)."""
     return np.sinc(np.asarray(x, dtype=np.float64) / np.pi)
-
-
-def _positive(owner: str, **values: float) -> None:
-    for name, value in values.items():
-        if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-            raise ValueError(f"{owner}.{name}: must be a positive number, got {value!r}")
 
 
 class FeedforwardController(Controller):
@@ -81,7 +76,7 @@ class LinearizedController(Controller):
                  a: float = 2.0, scheduled: bool = False, b: float = 2.0,
                  v_min: float = 0.05) -> None:
         super().__init__(layout, action_map)
-        _positive("LinearizedController", a=a, b=b, v_min=v_min)
+        check_positives("LinearizedController", a=a, b=b, v_min=v_min)
         if not 0 < zeta < 1:
             raise ValueError(f"LinearizedController.zeta: must be in (0, 1), got {zeta!r}")
         self.zeta, self.a, self.scheduled, self.b, self.v_min = zeta, a, scheduled, b, v_min
@@ -130,7 +125,7 @@ class NonlinearController(Controller):
     def __init__(self, layout: ObservationLayout, action_map: ActionMap, zeta: float = 0.7,
                  b: float = 2.0) -> None:
         super().__init__(layout, action_map)
-        _positive("NonlinearController", b=b)
+        check_positives("NonlinearController", b=b)
         if not 0 < zeta < 1:
             raise ValueError(f"NonlinearController.zeta: must be in (0, 1), got {zeta!r}")
         self.zeta, self.b = zeta, b
@@ -177,7 +172,7 @@ class PointBController(Controller):
         super().__init__(layout, action_map)
         if not (np.isfinite(b) and b != 0):
             raise ValueError(f"PointBController.b: must be a nonzero number, got {b!r}")
-        _positive("PointBController", k1=k1, k2=k2)
+        check_positives("PointBController", k1=k1, k2=k2)
         if reference not in ("shifted", "point"):
             raise ValueError(f"PointBController.reference: 'shifted' or 'point', got "
                              f"{reference!r}")
@@ -228,7 +223,7 @@ class KanayamaController(Controller):
     def __init__(self, layout: ObservationLayout, action_map: ActionMap, kx: float = 2.0,
                  ky: float = 4.0, ktheta: float = 4.0) -> None:
         super().__init__(layout, action_map)
-        _positive("KanayamaController", kx=kx, ky=ky, ktheta=ktheta)
+        check_positives("KanayamaController", kx=kx, ky=ky, ktheta=ktheta)
         self.kx, self.ky, self.ktheta = kx, ky, ktheta
 
     @property

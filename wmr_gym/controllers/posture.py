@@ -21,17 +21,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym.controllers.base import Controller
 from wmr_gym.controllers.laws import sinc
+from wmr_gym.core.validation import check_positives
 from wmr_gym.robot.actions import ActionMap
 from wmr_gym.robot.kinematics import wrap_angle
 
 __all__ = ["PostureController", "CartesianRegulator", "PolarRegulator", "MoveToPoseController"]
-
-
-def _positive(owner: str, **values: float) -> None:
-    for name, value in values.items():
-        if not (isinstance(value, (int, float)) and not isinstance(value, bool)
-                and np.isfinite(value) and value > 0):
-            raise ValueError(f"{owner}.{name}: must be a positive number, got {value!r}")
 
 
 def _flag(owner: str, name: str, value: Any) -> None:
@@ -61,7 +55,7 @@ class PostureController(Controller):
         if not hasattr(layout, "polar"):
             raise ValueError(f"{type(self).__name__}: needs the posture observation "
                              f"(wmr_gym/UnicyclePosture-v0), got a {type(layout).__name__}")
-        _positive(type(self).__name__, rho_min=rho_min, k_turn=k_turn)
+        check_positives(type(self).__name__, rho_min=rho_min, k_turn=k_turn)
         self.rho_min, self.k_turn = float(rho_min), float(k_turn)
 
     def polar(self, observation: ArrayLike) -> tuple[NDArray[np.float64], ...]:
@@ -116,7 +110,7 @@ class CartesianRegulator(PostureController):
     def __init__(self, layout: Any, action_map: ActionMap, k1: float = 1.0, k2: float = 3.0,
                  both_directions: bool = False, rho_min: float = 0.02) -> None:
         super().__init__(layout, action_map, rho_min=rho_min)
-        _positive("CartesianRegulator", k1=k1, k2=k2)
+        check_positives("CartesianRegulator", k1=k1, k2=k2)
         _flag("CartesianRegulator", "both_directions", both_directions)
         self.k1, self.k2, self.both_directions = float(k1), float(k2), both_directions
 
@@ -166,7 +160,7 @@ class PolarRegulator(PostureController):
                  k3: float = 2.0, both_directions: bool = False, rho_min: float = 0.02,
                  k_turn: float = 2.0) -> None:
         super().__init__(layout, action_map, rho_min=rho_min, k_turn=k_turn)
-        _positive("PolarRegulator", k1=k1, k2=k2, k3=k3)
+        check_positives("PolarRegulator", k1=k1, k2=k2, k3=k3)
         _flag("PolarRegulator", "both_directions", both_directions)
         self.k1, self.k2, self.k3 = float(k1), float(k2), float(k3)
         self.both_directions = both_directions
@@ -208,7 +202,7 @@ class MoveToPoseController(PostureController):
                  k_alpha: float = 15.0, k_beta: float = 3.0, rho_min: float = 0.02,
                  k_turn: float = 2.0) -> None:
         super().__init__(layout, action_map, rho_min=rho_min, k_turn=k_turn)
-        _positive("MoveToPoseController", k_rho=k_rho, k_alpha=k_alpha, k_beta=k_beta)
+        check_positives("MoveToPoseController", k_rho=k_rho, k_alpha=k_alpha, k_beta=k_beta)
         if not k_alpha > k_rho:
             raise ValueError(f"MoveToPoseController.k_alpha: must exceed k_rho = {k_rho} for "
                              f"stability, got {k_alpha!r}")

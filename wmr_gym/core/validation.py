@@ -10,8 +10,15 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-__all__ = ["require", "is_real", "check_positive", "check_nonnegative", "check_integer",
-           "normalize_numbers", "from_mapping", "coerce", "sub_config"]
+__all__ = ["require", "is_real", "check_positive", "check_positives", "check_positive_values",
+           "check_nonnegative", "check_integer", "check_poses", "MAX_POSE_POSITION",
+           "MAX_POSE_HEADING", "normalize_numbers", "from_mapping", "coerce", "sub_config"]
+
+#: Largest ``|x|``, ``|y|`` [m] of a given pose: beyond it a float's spacing (1e-10 m at
+#: 1e6 m) and the kernel's heading arithmetic no longer describe a robot's motion.
+MAX_POSE_POSITION = 1e6
+#: Largest ``|theta|`` [rad] of a given pose (about 160 000 turns).
+MAX_POSE_HEADING = 1e6
 
 T = TypeVar("T")
 
@@ -41,6 +48,50 @@ def check_positive(owner: str, field: str, value: Any, *, allow_inf: bool = Fals
     ok = ok and (allow_inf or _finite(value))
     require(ok, owner, field, f"must be a positive number, got {value!r}")
     require(value <= high, owner, field, f"must be at most {high}, got {value!r}")
+
+
+def check_positives(owner: str, **values: Any) -> None:
+    """:func:`check_positive` of each keyword argument (a gain, a length), by its name."""
+    for field, value in values.items():
+        check_positive(owner, field, value)
+
+
+def check_positive_values(owner: str, **values: Any) -> None:
+    """Require every entry of each keyword argument (a number or an array of them, e.g.
+    a batch of reference parameters) to be a finite real number > 0."""
+    for field, value in values.items():
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+            ok = not isinstance(value, (bool, np.bool_)) and bool(
+                np.all(np.isfinite(arr)) and np.all(arr > 0))
+        except (TypeError, ValueError):
+            ok = False
+        require(ok, owner, field, f"must be > 0, got {value!r}")
+
+
+def check_poses(name: str, value: Any, shapes: tuple[tuple[int, ...], ...] = ((3,),)
+                ) -> np.ndarray:
+    """``value`` as a float64 array of poses ``(x [m], y [m], theta [rad])`` of one of
+    ``shapes``: real numbers (not bool), finite, ``|x|, |y| <=`` :data:`MAX_POSE_POSITION`
+    and ``|theta| <=`` :data:`MAX_POSE_HEADING`; else ``ValueError`` naming ``name``."""
+    try:
+        p = np.asarray(value)
+    except (TypeError, ValueError):
+        p = np.asarray(None)
+    if p.dtype.kind not in "iuf" or p.shape not in shapes:
+        expected = " or ".join(str(s) for s in shapes)
+        raise ValueError(f"{name}: expected (x, y, theta) real numbers of shape {expected}, "
+                         f"got {value!r}")
+    p = p.astype(np.float64)
+    if not np.all(np.isfinite(p)):
+        raise ValueError(f"{name}: must be finite (x, y, theta), got {value!r}")
+    if np.any(np.abs(p[..., :2]) > MAX_POSE_POSITION):
+        raise ValueError(f"{name}: |x|, |y| must be at most {MAX_POSE_POSITION:g} m, got "
+                         f"{value!r}")
+    if np.any(np.abs(p[..., 2]) > MAX_POSE_HEADING):
+        raise ValueError(f"{name}: |theta| must be at most {MAX_POSE_HEADING:g} rad, got "
+                         f"{value!r}")
+    return p
 
 
 def check_nonnegative(owner: str, field: str, value: Any, high: float = math.inf) -> None:

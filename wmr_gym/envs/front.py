@@ -18,6 +18,7 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym.core.jit import jit
+from wmr_gym.core.validation import check_poses
 
 __all__ = ["ENV_OPTIONS", "RESET_OPTIONS", "check_env_options", "observation_space",
            "action_space", "check_action", "check_seed",
@@ -157,18 +158,8 @@ def parse_pose_options(options: Mapping[str, Any] | None, n: int | None = None,
         pose = options.get(key)
         if pose is None:
             continue
-        try:
-            p = np.asarray(pose)
-        except (TypeError, ValueError):
-            p = np.asarray(None)
-        shapes = [(3,)] if n is None else [(3,), (n, 3)]
-        if p.dtype.kind not in "iuf" or p.shape not in shapes:
-            raise ValueError(f"{key}: expected (x, y, theta) real numbers"
-                             f"{'' if n is None else f' or ({n}, 3)'}, got {pose!r}")
-        p = np.array(np.broadcast_to(p.astype(np.float64), (1 if n is None else n, 3)))
-        if not np.all(np.isfinite(p)):
-            raise ValueError(f"{key}: must be finite (x, y, theta), got {pose!r}")
-        out[f"{key}s"] = p
+        p = check_poses(key, pose, ((3,),) if n is None else ((3,), (n, 3)))
+        out[f"{key}s"] = np.array(np.broadcast_to(p, (1 if n is None else n, 3)))
     return out
 
 

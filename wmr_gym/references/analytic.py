@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from wmr_gym.core.validation import check_positive_values
 from wmr_gym.references.base import Reference
 from wmr_gym.references.random_smooth import RandomSmoothFamily, RandomSmoothReference
 
@@ -28,12 +29,6 @@ __all__ = [
 Arr = NDArray[np.float64]
 
 
-def _positive(owner: str, **values: float) -> None:
-    for name, value in values.items():
-        if not (np.all(np.isfinite(value)) and np.all(np.asarray(value) > 0)):
-            raise ValueError(f"{owner}.{name}: must be > 0, got {value!r}")
-
-
 def _zeros_like2(t: Arr) -> Arr:
     return np.zeros(t.shape + (2,))
 
@@ -44,7 +39,7 @@ class LineReference(Reference):
     def __init__(self, speed: float = 0.5, duration: float = 20.0,
                  start: ArrayLike = (0.0, 0.0, 0.0), reverse: bool = False) -> None:
         super().__init__(duration, start, reverse)
-        _positive("LineReference", speed=speed)
+        check_positive_values("LineReference", speed=speed)
         self.speed = float(speed)
 
     def local_flat_outputs(self, t: Arr) -> tuple[Arr, Arr, Arr]:
@@ -62,7 +57,7 @@ class CircleReference(Reference):
                  duration: float = 20.0, start: ArrayLike = (0.0, 0.0, 0.0),
                  reverse: bool = False) -> None:
         super().__init__(duration, start, reverse)
-        _positive("CircleReference", radius=radius, speed=speed)
+        check_positive_values("CircleReference", radius=radius, speed=speed)
         if direction not in (1, -1):
             raise ValueError(f"CircleReference.direction: must be +1 or -1, got {direction!r}")
         self.radius, self.speed, self.direction = float(radius), float(speed), int(direction)
@@ -83,7 +78,7 @@ class FigureEightReference(Reference):
     def __init__(self, size: float = 2.0, speed: float = 0.5, duration: float = 20.0,
                  start: ArrayLike = (0.0, 0.0, 0.0), reverse: bool = False) -> None:
         super().__init__(duration, start, reverse)
-        _positive("FigureEightReference", size=size, speed=speed)
+        check_positive_values("FigureEightReference", size=size, speed=speed)
         self.size, self.speed = float(size), float(speed)
 
     def local_flat_outputs(self, t: Arr) -> tuple[Arr, Arr, Arr]:
@@ -101,7 +96,8 @@ class SinusoidReference(Reference):
                  duration: float = 20.0, start: ArrayLike = (0.0, 0.0, 0.0),
                  reverse: bool = False) -> None:
         super().__init__(duration, start, reverse)
-        _positive("SinusoidReference", speed=speed, amplitude=amplitude, wavelength=wavelength)
+        check_positive_values("SinusoidReference", speed=speed, amplitude=amplitude,
+                              wavelength=wavelength)
         self.speed, self.amplitude, self.wavelength = float(speed), float(amplitude), float(
             wavelength)
 
@@ -126,7 +122,7 @@ class SquareReference(Reference):
                  duration: float = 20.0, start: ArrayLike = (0.0, 0.0, 0.0),
                  reverse: bool = False) -> None:
         super().__init__(duration, start, reverse)
-        _positive("SquareReference", side=side, speed=speed)
+        check_positive_values("SquareReference", side=side, speed=speed)
         if direction not in (1, -1):
             raise ValueError(f"SquareReference.direction: must be +1 or -1, got {direction!r}")
         self.side, self.speed, self.direction = float(side), float(speed), int(direction)
@@ -160,7 +156,7 @@ class StopAndGoReference(Reference):
                  duration: float = 20.0, start: ArrayLike = (0.0, 0.0, 0.0),
                  reverse: bool = False) -> None:
         super().__init__(duration, start, reverse)
-        _positive("StopAndGoReference", speed=speed, period=period, radius=radius)
+        check_positive_values("StopAndGoReference", speed=speed, period=period, radius=radius)
         self.speed, self.period, self.radius = float(speed), float(period), float(radius)
 
     def local_flat_outputs(self, t: Arr) -> tuple[Arr, Arr, Arr]:

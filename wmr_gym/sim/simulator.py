@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from wmr_gym.core.jit import PARALLEL_MIN_ROWS
 from wmr_gym.core.rng import NEXT_DOUBLE, GeneratorBank, uniforms
-from wmr_gym.core.validation import require
+from wmr_gym.core.validation import check_poses, require
 from wmr_gym.references.base import Reference, StreamedDistribution
 from wmr_gym.sim import kernel as _kernel
 from wmr_gym.sim.state import (
@@ -259,9 +259,8 @@ class Simulator:
         rows = np.asarray(rows, dtype=np.int64)
         given = initial_poses is not None
         if given:  # checked before anything is drawn or written
-            poses = np.asarray(initial_poses, dtype=np.float64).reshape(rows.size, 3)
-            if not np.all(np.isfinite(poses)):
-                raise ValueError(f"initial_pose: must be finite (x, y, theta), got {poses}")
+            poses = check_poses("initial_pose", np.asarray(initial_poses).reshape(rows.size, 3),
+                                ((rows.size, 3),))
         else:
             poses = np.zeros((rows.size, 3))
         ref = self.config.reference

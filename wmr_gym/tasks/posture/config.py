@@ -11,10 +11,9 @@ import functools
 import math
 from typing import Any
 
-import numpy as np
-
 from wmr_gym.core.validation import (
     check_nonnegative,
+    check_poses,
     check_positive,
     normalize_numbers,
     require,
@@ -180,12 +179,7 @@ class PostureConfig:
 
 def check_pose(name: str, pose: Any) -> tuple[float, float, float]:
     """A finite pose ``(x, y, theta)`` as a tuple of floats, or ``ValueError`` naming it."""
-    try:
-        p = np.asarray(pose)
-    except (TypeError, ValueError):
-        p = np.asarray(None)
-    if p.dtype.kind not in "iuf" or p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise ValueError(f"{name}: expected a finite (x, y, theta), got {pose!r}")
+    p = check_poses(name, pose)
     return (float(p[0]), float(p[1]), float(p[2]))
 
 

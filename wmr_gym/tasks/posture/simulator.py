@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym.core.rng import GeneratorBank
+from wmr_gym.core.validation import check_poses
 from wmr_gym.sim import kernel as _kernel
 from wmr_gym.sim.simulator import Simulator
 from wmr_gym.sim.state import make_params
@@ -135,10 +136,8 @@ class PostureSimulator(Simulator):
         given = {}
         for name, poses in (("initial_pose", initial_poses), ("goal_pose", goal_poses)):
             if poses is not None:  # checked before anything is drawn or written
-                p = np.asarray(poses, dtype=np.float64).reshape(rows.size, 3)
-                if not np.all(np.isfinite(p)):
-                    raise ValueError(f"{name}: must be finite (x, y, theta), got {p}")
-                given[name] = p
+                given[name] = check_poses(name, np.asarray(poses).reshape(rows.size, 3),
+                                          ((rows.size, 3),))
         fixed = None if c.goal is None else np.broadcast_to(np.asarray(c.goal), (rows.size, 3))
         start, goal = given.get("initial_pose"), given.get("goal_pose", fixed)
         self.check_reset(start, given.get("goal_pose"))
