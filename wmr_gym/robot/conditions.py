@@ -67,6 +67,13 @@ class Conditions:
     substeps
         Integration substeps per control period for the actuator model (the
         pose is advanced by the exact ZOH step on each substep).
+    odometry_scale, odometry_drift
+        Wheel-odometry drift (:mod:`wmr_gym.robot.odometry`): with either above 0
+        the measured pose is a dead-reckoning estimate whose distances are
+        ``1 + epsilon`` times the true ones and whose heading bias grows as ``r t``;
+        ``epsilon`` [-] and ``r`` [rad/s] are drawn per episode with these standard
+        deviations (approximately Gaussian, bounded at 3.46 sigma). The white
+        localization noise comes on top. Off (0) in every preset.
     """
 
     wheel_limits: bool = False
@@ -80,6 +87,8 @@ class Conditions:
     loc_noise_xy: float = 0.0
     loc_noise_theta: float = 0.0
     substeps: int = 1
+    odometry_scale: float = 0.0
+    odometry_drift: float = 0.0
 
     def __post_init__(self) -> None:
         for field in ("wheel_limits", "accel_limits"):
@@ -87,7 +96,8 @@ class Conditions:
                     f"must be True or False, got {getattr(self, field)!r}")
         for field, high in (("lag_tau", 60.0), ("process_noise_v", 100.0),
                             ("process_noise_omega", 100.0), ("loc_noise_xy", 100.0),
-                            ("loc_noise_theta", math.pi), ("slip_v", 1.0), ("slip_omega", 1.0)):
+                            ("loc_noise_theta", math.pi), ("slip_v", 1.0), ("slip_omega", 1.0),
+                            ("odometry_scale", 0.2), ("odometry_drift", 0.1)):
             check_nonnegative("Conditions", field, getattr(self, field), high)
         for field in ("slip_v", "slip_omega"):
             require(getattr(self, field) < 1.0, "Conditions", field,
@@ -96,7 +106,8 @@ class Conditions:
                                  ("substeps", 1, MAX_SUBSTEPS)):
             check_integer("Conditions", field, getattr(self, field), low, high)
         normalize_numbers(self, ("lag_tau", "slip_v", "slip_omega", "process_noise_v",
-                                 "process_noise_omega", "loc_noise_xy", "loc_noise_theta"),
+                                 "process_noise_omega", "loc_noise_xy", "loc_noise_theta",
+                                 "odometry_scale", "odometry_drift"),
                           ("delay_steps", "substeps"))
 
 

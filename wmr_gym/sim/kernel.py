@@ -65,6 +65,7 @@ from wmr_gym.robot.kinematics import (
     wrap_angle_scalar,
 )
 from wmr_gym.robot.noise import NOISE_CHANNELS, normal_scalar
+from wmr_gym.robot.odometry import odometry_errors_scalar, odometry_step_scalar
 from wmr_gym.sim import autoreset as _autoreset
 from wmr_gym.sim.state import LAYOUT_DIGEST, O, P, S
 
@@ -139,7 +140,12 @@ def measure(i, k, c, s, st, ref, r, par, out):
     e1, e2, e3 = tracking_error_cs_scalar(x, y, c, s, th, xd, yd, thd)
     cos_e3 = c * ref[r, kk, 5] + s * ref[r, kk, 6]  # cos(theta_d - theta)
     out[O.error][i, 0], out[O.error][i, 1], out[O.error][i, 2] = e1, e2, e3
-    mx, my, mth, mc, ms = x, y, th, c, s
+    odometry = par[P.odometry_scale] > 0.0 or par[P.odometry_drift] > 0.0
+    if odometry:  # the dead-reckoning estimate (wmr_gym.robot.odometry)
+        odom = st[S.odom]
+        mx, my, mth, mc, ms = odom[i, 0], odom[i, 1], odom[i, 2], odom[i, 3], odom[i, 4]
+    else:
+        mx, my, mth, mc, ms = x, y, th, c, s
     key = st[S.keys][i]
     if par[P.noise_xy] > 0.0:
         mx += par[P.noise_xy] * normal_scalar(key, k, _CH_X)
@@ -149,9 +155,9 @@ def measure(i, k, c, s, st, ref, r, par, out):
         sinc, ct = sinc_cos_scalar(turn)
         sn = turn * sinc
         mth += turn
-        mc, ms = c * ct - s * sn, s * ct + c * sn
+        mc, ms = mc * ct - ms * sn, ms * ct + mc * sn
     out[O.meas][i, 0], out[O.meas][i, 1], out[O.meas][i, 2] = mx, my, mth
-    if par[P.noise_xy] > 0.0 or par[P.noise_theta] > 0.0:
+    if par[P.noise_xy] > 0.0 or par[P.noise_theta] > 0.0 or odometry:
         m1, m2, m3 = tracking_error_cs_scalar(mx, my, mc, ms, mth, xd, yd, thd)
     else:
         m1, m2, m3 = e1, e2, e3
@@ -243,6 +249,11 @@ def _reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover -
             th = wrap_angle_scalar(ref[r, 0, 2] + par[P.start_heading_max] * (2.0 * u[n, 2] - 1.0))
         st[S.pose][i, 0], st[S.pose][i, 1], st[S.pose][i, 2] = x, y, th
         st[S.heading][i, 0], st[S.heading][i, 1] = math.cos(th), math.sin(th)
+        odom, odom_err = st[S.odom], st[S.odom_err]  # the odometry starts at the true pose
+        odom[i, 0], odom[i, 1], odom[i, 2] = x, y, th
+        odom[i, 3], odom[i, 4] = st[S.heading][i, 0], st[S.heading][i, 1]
+        odom_err[i, 0], odom_err[i, 1] = odometry_errors_scalar(
+            st[S.keys][i], par[P.odometry_scale], par[P.odometry_drift])
         st[S.slip][i, 0] = 1.0 + par[P.slip_v] * (2.0 * u[n, 3] - 1.0)
         st[S.slip][i, 1] = 1.0 + par[P.slip_omega] * (2.0 * u[n, 4] - 1.0)
         vd, wd = ref[r, 0, 3], ref[r, 0, 4]
@@ -323,6 +334,7 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
             if ahead <= last:
                 emit_stream(streams, i, ahead * par[P.dt], ref, i, ahead & mask, False)
     noisy = par[P.noise_v] > 0.0 or par[P.noise_omega] > 0.0
+    odometry = par[P.odometry_scale] > 0.0 or par[P.odometry_drift] > 0.0
     for j in range(m):  # gather the block's rows into the slab
         i = np.uint64(rows[lo + j])
         kk = np.uint64(min(k[i], last) & mask)
@@ -387,6 +399,13 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
                 delay[i, q, 0], delay[i, q, 1] = delay[i, q + 1, 0], delay[i, q + 1, 1]
             delay[i, depth - 1, 0], delay[i, depth - 1, 1] = v, om
         vel[i, 0], vel[i, 1] = w[_LV, j], w[_LW, j]
+        if odometry:  # dead reckoning of this period's true motion, from the old pose
+            odom, odom_err = st[S.odom], st[S.odom_err]
+            (odom[i, 0], odom[i, 1], odom[i, 2], odom[i, 3],
+             odom[i, 4]) = odometry_step_scalar(
+                odom[i, 0], odom[i, 1], odom[i, 2], odom[i, 3], odom[i, 4], pose[i, 0],
+                pose[i, 1], pose[i, 2], heading[i, 0], heading[i, 1], w[_X, j], w[_Y, j],
+                w[_TH, j], odom_err[i, 0], odom_err[i, 1] * par[P.dt])
         c, s = w[_C, j], w[_S, j]
         norm = 1.5 - 0.5 * (c * c + s * s)  # one Newton step back to |(c, s)| = 1
         c *= norm

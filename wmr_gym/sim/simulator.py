@@ -224,6 +224,8 @@ class Simulator:
             "noise_omega": cond.process_noise_omega,
             "noise_xy": cond.loc_noise_xy,
             "noise_theta": cond.loc_noise_theta,
+            "odometry_scale": cond.odometry_scale,
+            "odometry_drift": cond.odometry_drift,
             "slip_v": cond.slip_v,
             "slip_omega": cond.slip_omega,
         }

@@ -89,6 +89,10 @@ STATE_SPECS: tuple[ArraySpec, ...] = (
               "(tracking: 0)"),
     ArraySpec("potential", (), np.float64, "posture: the reward's potential after the last "
               "step or reset (tracking: 0)"),
+    ArraySpec("odom", (5,), np.float64, "odometry estimate (x [m], y [m], theta [rad], cos and "
+              "sin of theta; wmr_gym.robot.odometry); the true pose while the effect is off"),
+    ArraySpec("odom_err", (2,), np.float64, "this episode's odometry errors (scale error "
+              "epsilon [-], heading-bias rate r [rad/s])"),
 )
 
 #: Outputs of a step or reset, overwritten for the rows it touches.
@@ -264,6 +268,8 @@ class KernelParams(NamedTuple):
     noise_omega: float  #: process noise on omega [rad/s]
     noise_xy: float  #: localization noise on x and y [m]
     noise_theta: float  #: localization noise on theta [rad]
+    odometry_scale: float  #: odometry: standard deviation of the scale error [-]
+    odometry_drift: float  #: odometry: standard deviation of the heading-bias rate [rad/s]
     max_position_error: float  #: tracking: termination bound [m]
     reward_scale: float  #: tracking: sigma_p [m]
     reward_heading: float  #: tracking: w_h
