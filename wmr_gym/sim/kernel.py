@@ -67,7 +67,7 @@ from wmr_gym.robot.kinematics import (
 from wmr_gym.robot.noise import NOISE_CHANNELS, normal_scalar
 from wmr_gym.robot.odometry import odometry_errors_scalar, odometry_step_scalar
 from wmr_gym.sim import autoreset as _autoreset
-from wmr_gym.sim.state import LAYOUT_DIGEST, O, P, S
+from wmr_gym.sim.state import LAYOUT_DIGEST, O, P, S, index_namespace
 
 __all__ = ["REF_COLUMNS", "SLAB_COLUMNS", "NO_STREAM", "StepKernel", "TaskStage",
            "step_kernel", "measure", "observe_error", "kernel_table", "no_stream", "work_slabs",
@@ -83,11 +83,35 @@ _CH_V, _CH_W, _CH_X, _CH_Y, _CH_TH = (NOISE_CHANNELS.index(c)
 #: Rows per block of the step kernel: its streams and physics stay in cache in between.
 _BLOCK = 256
 
-# columns of a thread's slab (work[thread], (SLAB_COLUMNS, _BLOCK)): a block's rows, gathered
-(_AV, _AW, _VD, _WD, _V, _W, _UV, _UW, _NV, _NW, _X, _Y, _TH, _C, _S, _LV, _LW, _SLV, _SLW,
- _EV, _EW) = range(21)
+#: What each column of a thread's slab (``work[thread]``, ``(SLAB_COLUMNS, _BLOCK)``) holds
+#: for a block's rows, gathered from the state: its column index is ``W.<name>``.
+SLAB_FIELDS = (
+    ("action_v", "the action's first entry, as given"),
+    ("action_omega", "the action's second entry"),
+    ("v_d", "feedforward v_d of this period [m/s]"),
+    ("omega_d", "feedforward omega_d [rad/s]"),
+    ("command_v", "applied command v, saturated [m/s]"),
+    ("command_omega", "applied command omega [rad/s]"),
+    ("released_v", "command v that the delay line releases this period [m/s]"),
+    ("released_omega", "command omega the delay line releases [rad/s]"),
+    ("noise_v", "process noise on v this period [m/s]"),
+    ("noise_omega", "process noise on omega [rad/s]"),
+    ("x", "true x [m]"),
+    ("y", "true y [m]"),
+    ("theta", "true heading, unwrapped [rad]"),
+    ("cos", "cos of the true heading"),
+    ("sin", "sin of the true heading"),
+    ("loop_v", "state of the low-level velocity loop, v [m/s]"),
+    ("loop_omega", "state of the velocity loop, omega [rad/s]"),
+    ("slip_v", "this episode's slip factor on v"),
+    ("slip_omega", "slip factor on omega"),
+    ("executed_v", "executed v of the last substep [m/s]"),
+    ("executed_omega", "executed omega of the last substep [rad/s]"),
+)
+#: Index of each slab column (``w[W.x, j]``): folded into constants like ``S``, ``O``, ``P``.
+W = index_namespace("W", tuple(name for name, _ in SLAB_FIELDS))
 #: Columns of the step kernel's work slab.
-SLAB_COLUMNS = _EW + 1
+SLAB_COLUMNS = len(SLAB_FIELDS)
 
 
 @borrowing_jit
@@ -289,27 +313,117 @@ def _velocity_loop(lv, lw, j, par, w):
     state ``(lv, lw)``: the first-order lag and acceleration limits towards the
     command the delay line released, then slip and process noise. Returns the
     new state and the executed velocity ``(ev, ew)`` [m/s, rad/s]."""
-    lv += min(par[P.dv_max], max(-par[P.dv_max], par[P.lag_alpha] * (w[_UV, j] - lv)))
-    lw += min(par[P.dw_max], max(-par[P.dw_max], par[P.lag_alpha] * (w[_UW, j] - lw)))
-    return lv, lw, lv * w[_SLV, j] + w[_NV, j], lw * w[_SLW, j] + w[_NW, j]
+    lv += min(par[P.dv_max], max(-par[P.dv_max], par[P.lag_alpha] * (w[W.released_v, j] - lv)))
+    lw += min(par[P.dw_max], max(-par[P.dw_max], par[P.lag_alpha] * (w[W.released_omega, j] - lw)))
+    return (lv, lw, lv * w[W.slip_v, j] + w[W.noise_v, j],
+            lw * w[W.slip_omega, j] + w[W.noise_omega, j])
+
+
+@borrowing_jit(inline="always")
+def _gather(lo, m, rows, actions, st, ref, par, w):
+    """Stage 1, the inputs: the block's ``m`` rows from ``rows[lo]`` into the slab's
+    columns (action, feedforward, true pose, velocity loop, slip, the command the
+    delay line releases) and this period's process noise."""
+    shared = ref.shape[0] == 1
+    depth = st[S.delay].shape[1]
+    last, mask = int(par[P.ref_last]), int(par[P.ref_mask])
+    pose, heading, vel, delay, k = st[S.pose], st[S.heading], st[S.vel], st[S.delay], st[S.k]
+    slip, keys = st[S.slip], st[S.keys]
+    noisy = par[P.noise_v] > 0.0 or par[P.noise_omega] > 0.0
+    for j in range(m):
+        i = np.uint64(rows[lo + j])
+        kk = np.uint64(min(k[i], last) & mask)
+        r = np.uint64(0) if shared else i
+        w[W.action_v, j], w[W.action_omega, j] = actions[i, 0], actions[i, 1]
+        w[W.v_d, j], w[W.omega_d, j] = ref[r, kk, 3], ref[r, kk, 4]
+        w[W.x, j], w[W.y, j], w[W.theta, j] = pose[i, 0], pose[i, 1], pose[i, 2]
+        w[W.cos, j], w[W.sin, j] = heading[i, 0], heading[i, 1]
+        w[W.loop_v, j], w[W.loop_omega, j] = vel[i, 0], vel[i, 1]
+        w[W.slip_v, j], w[W.slip_omega, j] = slip[i, 0], slip[i, 1]
+        if depth > 0:
+            w[W.released_v, j], w[W.released_omega, j] = delay[i, 0, 0], delay[i, 0, 1]
+        nv = 0.0
+        nw = 0.0
+        if noisy:
+            nv = par[P.noise_v] * normal_scalar(keys[i], k[i], _CH_V)
+            nw = par[P.noise_omega] * normal_scalar(keys[i], k[i], _CH_W)
+        w[W.noise_v, j], w[W.noise_omega, j] = nv, nw
+
+
+@borrowing_jit(inline="always")
+def _actuators(m, depth, par, w):
+    """Stage 2, the command: each action mapped to ``(v, omega)`` (absolute or
+    residual) and saturated into the box and the wheel diamond, curvature kept (a
+    vectorized loop over the slab); without a delay line it is also what the
+    velocity loop receives."""
+    vmax, wmax = par[P.v_max], par[P.omega_max]
+    residual = par[P.residual] > 0.0
+    for j in range(m):
+        v, om = action_to_command_scalar(w[W.action_v, j], w[W.action_omega, j], w[W.v_d, j],
+                                         w[W.omega_d, j], vmax, wmax, residual,
+                                         par[P.residual_scale])
+        f = saturation_factor_scalar(v, om, vmax, wmax, par[P.rim_speed_max], par[P.track_width])
+        w[W.command_v, j], w[W.command_omega, j] = v * f, om * f
+        if depth == 0:
+            w[W.released_v, j], w[W.released_omega, j] = v * f, om * f
+
+
+@borrowing_jit(inline="always")
+def _kinematics(lo, m, rows, st, par, w):
+    """Stage 3, the motion: per substep the velocity loop (lag, acceleration limits,
+    slip, process noise) and the exact ZOH step of the true pose, each a vectorized
+    loop over the slab; rows that turned beyond the polynomials' range are stepped
+    again from the state with libm."""
+    n_sub = int(par[P.substeps])
+    h = par[P.dt] / n_sub
+    big = False
+    for _ in range(n_sub):
+        for j in range(m):
+            lv, lw, ev, ew = _velocity_loop(w[W.loop_v, j], w[W.loop_omega, j], j, par, w)
+            half = 0.5 * ew * h
+            big |= abs(half) > SMALL_ANGLE  # those rows are stepped again below, with libm
+            sinc, ch = sinc_cos_poly_scalar(half)
+            w[W.x, j], w[W.y, j], w[W.cos, j], w[W.sin, j] = unicycle_turn_scalar(
+                w[W.x, j], w[W.y, j], w[W.cos, j], w[W.sin, j], ev, h, half, sinc, ch)
+            w[W.theta, j] += ew * h
+            w[W.loop_v, j], w[W.loop_omega, j] = lv, lw
+            w[W.executed_v, j], w[W.executed_omega, j] = ev, ew
+    if big:  # a turn beyond the polynomials' range: those rows anew, from the state
+        pose, heading, vel = st[S.pose], st[S.heading], st[S.vel]
+        for j in range(m):
+            i = np.uint64(rows[lo + j])
+            x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+            c, s = heading[i, 0], heading[i, 1]
+            lv, lw = vel[i, 0], vel[i, 1]
+            redo = False
+            ev = 0.0
+            ew = 0.0
+            for _ in range(n_sub):
+                lv, lw, ev, ew = _velocity_loop(lv, lw, j, par, w)
+                redo |= abs(0.5 * ew * h) > SMALL_ANGLE
+                x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
+                th += ew * h
+            if redo:
+                w[W.x, j], w[W.y, j], w[W.theta, j], w[W.cos, j], w[W.sin, j] = x, y, th, c, s
+                w[W.executed_v, j], w[W.executed_omega, j] = ev, ew
 
 
 def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # pragma: no cover
     """Advance the rows ``rows[blk * _BLOCK : (blk + 1) * _BLOCK]`` by one control
     period through the slab ``w`` ``(SLAB_COLUMNS, _BLOCK)``, which no other thread
-    uses meanwhile (see the module docstring); ``streams`` holds the rows'
-    reference streams when ``ref`` is a ring, and ``emit_stream`` (a global, bound
-    per family by :func:`step_kernel`) emits their samples."""
-    shared = ref.shape[0] == 1
-    depth = st[S.delay].shape[1]
-    n_sub = int(par[P.substeps])
-    h = par[P.dt] / n_sub
-    vmax, wmax = par[P.v_max], par[P.omega_max]
+    uses meanwhile (see the module docstring).
+
+    First the reference samples that the preview reaches after this step
+    (``streams`` holds the rows' streams when ``ref`` is a ring; ``emit_stream`` and
+    ``emit_stream_rows`` are bound per family), then the robot's stages
+    (:func:`_gather`, :func:`_actuators`, :func:`_kinematics`, then the scatter of the
+    slab into the state), then, row by row, the task's (``task_observe``,
+    ``task_outcome``, bound per task).
+    """
     last = int(par[P.ref_last])
     mask = int(par[P.ref_mask])
     horizon = int(par[P.preview_steps]) * int(par[P.preview_stride])
-    pose, heading, vel, delay, k = st[S.pose], st[S.heading], st[S.vel], st[S.delay], st[S.k]
-    slip, keys, prev_cmd, prev_act = st[S.slip], st[S.keys], st[S.prev_cmd], st[S.prev_act]
+    k, prev_cmd, prev_act = st[S.k], st[S.prev_cmd], st[S.prev_act]
     obs = out[O.obs]
     lo = blk * _BLOCK
     hi = min(rows.size, lo + _BLOCK)
@@ -333,94 +447,45 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
             ahead = k[i] + 1 + horizon
             if ahead <= last:
                 emit_stream(streams, i, ahead * par[P.dt], ref, i, ahead & mask, False)
-    noisy = par[P.noise_v] > 0.0 or par[P.noise_omega] > 0.0
     odometry = par[P.odometry_scale] > 0.0 or par[P.odometry_drift] > 0.0
-    for j in range(m):  # gather the block's rows into the slab
-        i = np.uint64(rows[lo + j])
-        kk = np.uint64(min(k[i], last) & mask)
-        r = np.uint64(0) if shared else i
-        w[_AV, j], w[_AW, j] = actions[i, 0], actions[i, 1]
-        w[_VD, j], w[_WD, j] = ref[r, kk, 3], ref[r, kk, 4]
-        w[_X, j], w[_Y, j], w[_TH, j] = pose[i, 0], pose[i, 1], pose[i, 2]
-        w[_C, j], w[_S, j] = heading[i, 0], heading[i, 1]
-        w[_LV, j], w[_LW, j] = vel[i, 0], vel[i, 1]
-        w[_SLV, j], w[_SLW, j] = slip[i, 0], slip[i, 1]
-        if depth > 0:
-            w[_UV, j], w[_UW, j] = delay[i, 0, 0], delay[i, 0, 1]
-        nv = 0.0
-        nw = 0.0
-        if noisy:
-            nv = par[P.noise_v] * normal_scalar(keys[i], k[i], _CH_V)
-            nw = par[P.noise_omega] * normal_scalar(keys[i], k[i], _CH_W)
-        w[_NV, j], w[_NW, j] = nv, nw
-    residual = par[P.residual] > 0.0
-    for j in range(m):  # the applied command, saturated (a vectorized loop)
-        v, om = action_to_command_scalar(w[_AV, j], w[_AW, j], w[_VD, j], w[_WD, j], vmax, wmax,
-                                         residual, par[P.residual_scale])
-        f = saturation_factor_scalar(v, om, vmax, wmax, par[P.rim_speed_max], par[P.track_width])
-        w[_V, j], w[_W, j] = v * f, om * f
-        if depth == 0:
-            w[_UV, j], w[_UW, j] = v * f, om * f
-    big = False
-    for _ in range(n_sub):  # the substeps, each a vectorized loop over the rows
-        for j in range(m):
-            lv, lw, ev, ew = _velocity_loop(w[_LV, j], w[_LW, j], j, par, w)
-            half = 0.5 * ew * h
-            big |= abs(half) > SMALL_ANGLE  # those rows are stepped again below, with libm
-            sinc, ch = sinc_cos_poly_scalar(half)
-            w[_X, j], w[_Y, j], w[_C, j], w[_S, j] = unicycle_turn_scalar(
-                w[_X, j], w[_Y, j], w[_C, j], w[_S, j], ev, h, half, sinc, ch)
-            w[_TH, j] += ew * h
-            w[_LV, j], w[_LW, j], w[_EV, j], w[_EW, j] = lv, lw, ev, ew
-    if big:  # a turn beyond the polynomials' range: those rows anew, from the state
-        for j in range(m):
-            i = np.uint64(rows[lo + j])
-            x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
-            c, s = heading[i, 0], heading[i, 1]
-            lv, lw = vel[i, 0], vel[i, 1]
-            redo = False
-            ev = 0.0
-            ew = 0.0
-            for _ in range(n_sub):
-                lv, lw, ev, ew = _velocity_loop(lv, lw, j, par, w)
-                redo |= abs(0.5 * ew * h) > SMALL_ANGLE
-                x, y, c, s = unicycle_step_cs_scalar(x, y, c, s, ev, ew, h)
-                th += ew * h
-            if redo:
-                w[_X, j], w[_Y, j], w[_TH, j], w[_C, j], w[_S, j] = x, y, th, c, s
-                w[_EV, j], w[_EW, j] = ev, ew
-    for j in range(m):  # scatter the slab into the state; the task's observation and outcome
-        i = np.uint64(rows[lo + j])
-        r = np.uint64(0) if shared else i
-        v, om = w[_V, j], w[_W, j]
+    _gather(lo, m, rows, actions, st, ref, par, w)
+    _actuators(m, st[S.delay].shape[1], par, w)
+    _kinematics(lo, m, rows, st, par, w)
+    shared = ref.shape[0] == 1
+    delay, vel, heading, pose = st[S.delay], st[S.vel], st[S.heading], st[S.pose]
+    depth = delay.shape[1]
+    for j in range(m):  # stage 4, the state: the slab back into the rows, then the task's
+        i = np.uint64(rows[lo + j])  # observation and outcome (written here, not as a
+        r = np.uint64(0) if shared else i  # function: inlined into the team's parallel
+        v, om = w[W.command_v, j], w[W.command_omega, j]  # loop, its writes were lost)
         out[O.command][i, 0], out[O.command][i, 1] = v, om
         if depth > 0:  # a shift register, oldest first (no modulo on the hot path)
             for q in range(depth - 1):
                 delay[i, q, 0], delay[i, q, 1] = delay[i, q + 1, 0], delay[i, q + 1, 1]
             delay[i, depth - 1, 0], delay[i, depth - 1, 1] = v, om
-        vel[i, 0], vel[i, 1] = w[_LV, j], w[_LW, j]
+        vel[i, 0], vel[i, 1] = w[W.loop_v, j], w[W.loop_omega, j]
         if odometry:  # dead reckoning of this period's true motion, from the old pose
             odom, odom_err = st[S.odom], st[S.odom_err]
             (odom[i, 0], odom[i, 1], odom[i, 2], odom[i, 3],
              odom[i, 4]) = odometry_step_scalar(
                 odom[i, 0], odom[i, 1], odom[i, 2], odom[i, 3], odom[i, 4], pose[i, 0],
-                pose[i, 1], pose[i, 2], heading[i, 0], heading[i, 1], w[_X, j], w[_Y, j],
-                w[_TH, j], odom_err[i, 0], odom_err[i, 1] * par[P.dt])
-        c, s = w[_C, j], w[_S, j]
+                pose[i, 1], pose[i, 2], heading[i, 0], heading[i, 1], w[W.x, j], w[W.y, j],
+                w[W.theta, j], odom_err[i, 0], odom_err[i, 1] * par[P.dt])
+        c, s = w[W.cos, j], w[W.sin, j]
         norm = 1.5 - 0.5 * (c * c + s * s)  # one Newton step back to |(c, s)| = 1
         c *= norm
         s *= norm
         heading[i, 0], heading[i, 1] = c, s
-        out[O.executed][i, 0], out[O.executed][i, 1] = w[_EV, j], w[_EW, j]
-        pose[i, 0], pose[i, 1], pose[i, 2] = w[_X, j], w[_Y, j], w[_TH, j]
+        out[O.executed][i, 0], out[O.executed][i, 1] = w[W.executed_v, j], w[W.executed_omega, j]
+        pose[i, 0], pose[i, 1], pose[i, 2] = w[W.x, j], w[W.y, j], w[W.theta, j]
         k[i] += 1
         aux = task_observe(i, k[i], c, s, st, ref, r, par, out)
-        a_v = min(1.0, max(-1.0, w[_AV, j]))
-        a_w = min(1.0, max(-1.0, w[_AW, j]))
+        a_v = min(1.0, max(-1.0, w[W.action_v, j]))
+        a_w = min(1.0, max(-1.0, w[W.action_omega, j]))
         if par[P.previous_action] > 0.0:
             col = int(par[P.obs_previous_action])
             obs[i, col], obs[i, col + 1] = a_v, a_w
-        task_outcome(i, k[i], v, om, w[_VD, j], w[_WD, j], aux, n_steps, st, par,
+        task_outcome(i, k[i], v, om, w[W.v_d, j], w[W.omega_d, j], aux, n_steps, st, par,
                      out)
         prev_cmd[i, 0], prev_cmd[i, 1] = v, om
         prev_act[i, 0], prev_act[i, 1] = a_v, a_w

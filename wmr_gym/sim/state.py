@@ -37,8 +37,8 @@ from numpy.typing import NDArray
 
 __all__ = ["ArraySpec", "TaskSpec", "TASKS", "InfoSpec", "InfoPlan", "info_plan",
            "STATE_SPECS", "OUTPUT_SPECS", "INFO_SPECS", "State", "Outputs", "KernelParams", "S",
-           "O", "P", "LAYOUT_DIGEST", "allocate", "array_shape", "batch_info", "row_info",
-           "make_params"]
+           "O", "P", "LAYOUT_DIGEST", "index_namespace", "allocate", "array_shape", "batch_info",
+           "row_info", "make_params"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,7 +121,7 @@ Outputs.__doc__ = "The output arrays (:data:`OUTPUT_SPECS`); the kernel's ``out`
 
 
 
-def _indices(name: str, fields: tuple[str, ...]) -> types.ModuleType:
+def index_namespace(name: str, fields: tuple[str, ...]) -> types.ModuleType:
     """A namespace of the index of each field: numba folds a module's integer
     attributes into constants (it does not fold a named tuple's), so the
     kernel can index a heterogeneous tuple with ``st[S.pose]``."""
@@ -132,9 +132,9 @@ def _indices(name: str, fields: tuple[str, ...]) -> types.ModuleType:
 
 
 #: Index of each state array in the kernel's ``st`` tuple (``st[S.pose]``).
-S = _indices("S", State._fields)
+S = index_namespace("S", State._fields)
 #: Index of each output array in the kernel's ``out`` tuple (``out[O.obs]``).
-O = _indices("O", Outputs._fields)  # noqa: E741
+O = index_namespace("O", Outputs._fields)  # noqa: E741
 
 
 def array_shape(spec: ArraySpec, num_envs: int, sizes: Mapping[str, int]) -> tuple[int, ...]:
@@ -310,7 +310,7 @@ class KernelParams(NamedTuple):
 
 
 #: Index of each parameter in the kernel's parameter vector (``par[P.dt]``).
-P = _indices("P", KernelParams._fields)
+P = index_namespace("P", KernelParams._fields)
 
 
 #: A digest of the layout that compiled code indexes (the fields of :class:`State`,
