@@ -132,6 +132,21 @@ def test_bench_prints_ratios_in_the_same_run():
                "--num-envs", "64")
     assert res.returncode == 0, res.stderr[-2000:]
     assert "=== quiet ===" in res.stdout and res.stdout.count("ratio median") == 3
+    assert "no collapse" not in res.stdout
+
+
+@pytest.mark.slow
+def test_bench_with_a_core_busy_prints_the_no_collapse_line():
+    """With one core busy: the ratios to Gymnasium's envs (no contended target) and the
+    step against the quiet serial step of the same run (target <= 1.15)."""
+    res = _run("bench", "--mode", "contended", "--rounds", "1", "--seconds", "0.05",
+               "--num-envs", "64")
+    assert res.returncode == 0, res.stderr[-2000:]
+    lines = res.stdout.splitlines()
+    collapse = [line for line in lines if line.startswith("no collapse")]
+    assert len(collapse) == 1 and "target <= 1.15" in collapse[0]
+    assert "serial step quiet" in collapse[0] and "with one core busy" in collapse[0]
+    assert "target >= 0.5" not in res.stdout and res.stdout.count("no target") == 2
 
 
 def test_a_bad_policy_is_named_before_any_work(tmp_path):
