@@ -6,9 +6,16 @@ strict: true
 nav:
   - Math: math.md
   - Architecture: architecture.md
+  - The tracking environment: environment.md
+  - Posture regulation: posture.md
+  - Baselines: baselines.md
+  - SB3 agents: agents.md
+  - Harness and report: evaluation.md
   - The loop a robot runs: robot_loop.md
   - Benchmark protocol: protocol.md
   - Reproducibility: reproducibility.md
+  - Performance: performance.md
+  - Development: development.md
   - API: api.md
 plugins:
   - search

@@ -119,16 +119,6 @@ def test_evaluate_script_writes_the_comparison(tmp_path):
     assert bad.returncode == 2 and "config.json" in bad.stderr
 
 
-def test_agent_comparison_ratios():
-    from wmr_gym.evaluation.report import agent_comparison
-
-    rows = [{"conditions": "harsh", "policy": p, "position_rmse": v}
-            for p, vals in {"a": [0.2, 0.2, 0.2], "b": [0.4, 0.4, 0.4], "rl": [0.1, 0.1, 0.1]
-                            }.items() for v in vals]
-    (c,) = agent_comparison(rows, ["rl"], ["a", "b"])
-    assert c["best_baseline"] == "a" and c["ratio"] == pytest.approx(0.5) and c["beats_all"]
-
-
 def test_committed_models_hold_no_path_of_the_machine_that_trained_them():
     import zipfile
 

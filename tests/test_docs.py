@@ -48,3 +48,60 @@ def test_nothing_points_outside_the_repository():
               *ROOT.glob("agents/**/*.md")]:
         text = f.read_text()
         assert not any(pointer in text for pointer in OUTSIDE), f
+
+
+def test_the_readme_is_a_guide_of_at_most_300_lines():
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) <= 300, len(lines)
+    text = "\n".join(lines)
+    for page in ("docs/math.md", "docs/architecture.md", "docs/protocol.md",
+                 "docs/performance.md", "docs/development.md", "docs/reproducibility.md"):
+        assert f"({page})" in text, page
+
+
+def _script(name):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name.stem, name)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_readme_headline_is_generated_from_the_committed_report():
+    headline = _script(ROOT / "baselines" / "readme_headline.py")
+    text = (ROOT / "README.md").read_text()
+    assert headline.with_block(text, headline.block()) == text, (
+        "run python baselines/readme_headline.py")
+    assert "| harsh |" in text and "**better**" in text
+
+
+def test_the_performance_page_is_generated_from_the_committed_results():
+    page = _script(ROOT / "benchmarks" / "performance_page.py")
+    assert sorted(p.name for p in page.RESULTS.glob("*.json")) == ["env_speed.json",
+                                                                    "kernel_speed.json"]
+    assert (ROOT / "docs" / "performance.md").read_text() == page.render(), (
+        "run python benchmarks/performance_page.py")
+
+
+def test_the_readme_tracker_example_runs_as_a_policy():
+    """The README's ten-line law, run as the policy contract says: batched actions in
+    [-1, 1] of the right shape, and it keeps the track."""
+    import numpy as np
+
+    import wmr_gym
+
+    text = (ROOT / "README.md").read_text()
+    code = text.split("A law in ten lines:")[1].split("```python")[1].split("```")[0]
+    namespace = {}
+    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - the README's own code
+    env = wmr_gym.UnicycleTrackingEnv(trajectory="circle", conditions="ideal")
+    policy = namespace["MyTracker"](env)
+    obs, _ = env.reset(seed=0)
+    batch, _ = policy.predict(np.stack([obs, obs]))
+    assert batch.shape == (2, 2) and np.all(np.abs(batch) <= 1)
+    for _ in range(200):
+        action, _ = policy.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        assert not terminated
+    assert np.hypot(*info["error"][:2]) < 0.05

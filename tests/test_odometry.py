@@ -22,7 +22,7 @@ def _drive(scale, drift, action, steps=40, seed=3):
         assert not (terminated or truncated)
         true.append(info["pose"])
         meas.append(info["measured_pose"])
-    return np.array(true), np.array(meas), env.unwrapped.sim.odom_err[0].copy()
+    return np.array(true), np.array(meas), env.unwrapped.sim.odometry[0, 5:].copy()
 
 
 def test_off_in_every_preset_and_the_measured_pose_is_the_true_one():
@@ -68,16 +68,16 @@ def test_the_errors_are_drawn_per_episode_with_the_stated_spread():
                                                        "odometry_scale": 0.05,
                                                        "odometry_drift": 0.01})
     venv.reset(seed=11)
-    errors = venv.unwrapped.sim.odom_err.copy()
+    errors = venv.unwrapped.sim.odometry[:, 5:].copy()
     np.testing.assert_allclose(errors.std(axis=0), (0.05, 0.01), rtol=0.06)
     np.testing.assert_allclose(errors.mean(axis=0), 0.0, atol=0.004)
     assert np.abs(errors).max(axis=0).tolist() <= [0.05 * 3.47, 0.01 * 3.47]
     venv.reset(seed=11)
-    np.testing.assert_array_equal(venv.unwrapped.sim.odom_err, errors)  # the seed's
+    np.testing.assert_array_equal(venv.unwrapped.sim.odometry[:, 5:], errors)  # the seed's
     single = UnicycleTrackingEnv(conditions={"preset": "ideal", "odometry_scale": 0.05,
                                              "odometry_drift": 0.01})
     single.reset(seed=11)
-    np.testing.assert_array_equal(single.unwrapped.sim.odom_err[0], errors[0])
+    np.testing.assert_array_equal(single.unwrapped.sim.odometry[0, 5:], errors[0])
 
 
 def test_the_posture_task_measures_through_the_odometry_too():

@@ -166,3 +166,19 @@ def test_versions_name_the_software_that_makes_the_numbers(monkeypatch):
     assert software_versions()["ray"] == "9.9.9"
     if "torch" in sys.modules:
         assert versions["torch"] == sys.modules["torch"].__version__
+
+
+def test_benchmark_results_refuse_a_file_they_did_not_write(tmp_path):
+    mine = tmp_path / "notes.json"
+    mine.write_text('{"my": "notes"}')
+    with pytest.raises(ValueError, match="not a benchmark results file; not overwritten"):
+        outputs.check_benchmark_file(mine)
+    assert mine.read_text() == '{"my": "notes"}'
+    with pytest.raises(ValueError, match="no folder"):
+        outputs.check_benchmark_file(tmp_path / "nowhere" / "x.json")
+    path = outputs.check_benchmark_file(tmp_path / "speed.json")
+    outputs.write_benchmark_results(path, "env_speed", "wmr-gym bench", [{"ratio": 1.0}])
+    data = __import__("json").loads(path.read_text())
+    assert data["benchmark"] == "env_speed" and data["results"] == [{"ratio": 1.0}]
+    assert {"cpu", "numpy_simd", "numba_cpu", "numpy"} <= set(data["versions"])
+    assert outputs.check_benchmark_file(path) == path  # its own file may be replaced

@@ -196,6 +196,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="rows of the vector envs (default 4096)")
     be.add_argument("--mode", choices=list(MODES), default="both",
                     help="quiet machine, one core busy, or both in one run (default)")
+    be.add_argument("--json", type=Path, metavar="FILE",
+                    help="also write the results to FILE (new, or a results file written "
+                    "before), e.g. benchmarks/results/env_speed.json")
     sw = sub.add_parser("sweep", help="sweeps on Ray: gains, training seeds, hyperparameters",
                         description="Sweeps on Ray Tune, one trial per core. gains: tune the "
                         "analytical laws' gains (Optuna), the same number of trials for every "
@@ -468,13 +471,25 @@ def _leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
     return 0
 
 
-def _bench(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+def _bench(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
+           prog: str) -> int:
+    from wmr_gym.core.outputs import check_benchmark_file, write_benchmark_results
+
     if args.seconds <= 0 or args.rounds < 1 or args.num_envs < 1:
         parser.error("--seconds must be > 0, --rounds and --num-envs >= 1")
+    try:
+        if args.json is not None:
+            check_benchmark_file(args.json)
+    except ValueError as exc:
+        parser.error(str(exc))
     from wmr_gym.evaluation.bench import MODES, run
 
+    records = []
     for contended in MODES[args.mode]:
-        run(args.num_envs, args.seconds, args.rounds, contended)
+        records += run(args.num_envs, args.seconds, args.rounds, contended)
+    if args.json is not None:
+        write_benchmark_results(args.json, "env_speed", _command_line(argv, prog), records)
+        print(f"results written to {args.json}")
     return 0
 
 
@@ -505,7 +520,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "wmr-gym",
         return _leaderboard(args, sub)
     if args.command == "sweep":
         return _sweep(args, sub, shown, prog)
-    return _bench(args, sub)
+    return _bench(args, sub, shown, prog)
 
 
 def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],

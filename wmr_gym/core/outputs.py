@@ -24,11 +24,13 @@ relative to the working directory, never this machine's absolute ones) and
 from __future__ import annotations
 
 import contextlib
+import datetime
 import importlib
 import json
 import os
 import platform
 import shutil
+import subprocess
 import sys
 import tempfile
 from collections.abc import Callable, Iterator
@@ -36,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["MANIFEST", "check_output_dir", "replace_output_dir", "atomic_write_text",
+           "check_benchmark_file", "write_benchmark_results", "BENCHMARK_KEY",
            "atomic_path", "clean_stale_temporaries", "portable_path", "software_versions"]
 
 #: The manifest of an output folder (JSON: ``kind``, ``files``, ``pid``).
@@ -241,3 +244,51 @@ def code_paths() -> dict[str, str]:
     except ImportError:  # numpy < 2: no such names; say so rather than guess
         simd = "unknown"
     return {"numpy_simd": simd, "numba_cpu": numba.config.CPU_NAME or "host"}
+
+
+#: The key every benchmark results file carries (what :func:`write_benchmark_results` wrote).
+BENCHMARK_KEY = "benchmark"
+
+
+def check_benchmark_file(path: str | Path, option: str = "--json") -> Path:
+    """``path`` if a benchmark may write its results there: a new file in an existing
+    folder, or a results file a benchmark wrote before; else ``ValueError`` naming
+    ``option`` (a file it did not write is never overwritten)."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise ValueError(f"{option}: no folder {path.parent}")
+    if path.exists():
+        try:
+            ours = isinstance(json.loads(path.read_text()), dict) and BENCHMARK_KEY in \
+                json.loads(path.read_text())
+        except (OSError, ValueError, UnicodeDecodeError):
+            ours = False
+        if not ours:
+            raise ValueError(f"{option}: {path} is not a benchmark results file; not "
+                             "overwritten")
+    return path
+
+
+def write_benchmark_results(path: str | Path, name: str, command: str,
+                            results: list[dict[str, Any]]) -> None:
+    """Write a benchmark's results atomically as JSON with the commit, the date, the
+    machine's CPU and code paths and the software versions (docs/performance.md is
+    generated from these files)."""
+    try:
+        where = Path(path).parent
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, timeout=30, cwd=where)
+        commit = head.stdout.strip() or "unknown"
+        changed = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no",
+                                  "--", ":(top,exclude)benchmarks/results",
+                                  ":(top,exclude)docs/performance.md"],
+                                 capture_output=True, text=True, timeout=30, cwd=where)
+        if commit != "unknown" and changed.stdout.strip():
+            commit += "+uncommitted changes"
+    except (OSError, subprocess.SubprocessError):
+        commit = "unknown"
+    record = {BENCHMARK_KEY: name, "command": command, "commit": commit,
+              "date": datetime.date.today().isoformat(), "versions": software_versions(),
+              "cores": os.cpu_count(), "results": results}
+    atomic_write_text(path, json.dumps(record, indent=1) + "\n")
+

@@ -30,6 +30,7 @@ import statistics
 import subprocess
 import sys
 import time
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -78,12 +79,24 @@ def compare(ours, theirs, rounds: int) -> tuple[list[float], list[float]]:
     return a, b
 
 
-def summary(label: str, rates: list[float], refs: list[float], target: float | None) -> str:
+def result(what: str, mode: str, rates: list[float], refs: list[float], reference: str,
+           target: str | None) -> dict[str, Any]:
+    """One comparison as a record of the results file: rates [1/s], the ratio's median
+    and range over the rounds, and the target (``">= 0.6"``, or None)."""
     ratios = sorted(r / q for r, q in zip(rates, refs, strict=True))
-    goal = "no target" if target is None else f"target >= {target}"
-    return (f"{label}: {statistics.median(rates):12,.0f} /s (median), ratio median "
-            f"{statistics.median(ratios):.2f}, range {ratios[0]:.2f}-{ratios[-1]:.2f} over "
-            f"{len(ratios)} rounds ({goal})")
+    return {"what": what, "mode": mode, "rate": statistics.median(rates),
+            "reference": reference, "reference_rate": statistics.median(refs),
+            "ratio": statistics.median(ratios), "ratio_range": [ratios[0], ratios[-1]],
+            "rounds": len(ratios), "target": target}
+
+
+def summary(record: dict[str, Any]) -> str:
+    """A comparison's printed line."""
+    goal = "no target" if record["target"] is None else f"target {record['target']}"
+    low, high = record["ratio_range"]
+    return (f"{record['what']:33s}: {record['rate']:12,.0f} /s (median), ratio median "
+            f"{record['ratio']:.2f}, range {low:.2f}-{high:.2f} over {record['rounds']} "
+            f"rounds ({goal})")
 
 
 @contextlib.contextmanager
@@ -102,19 +115,23 @@ def busy_core(enabled: bool):
 
 
 def run(num_envs: int = 4096, seconds: float = 1.0, rounds: int = 5,
-        contended: bool = False) -> None:
-    """Print the comparisons (see the module docstring), quiet or with one core busy."""
+        contended: bool = False) -> list[dict[str, Any]]:
+    """Print the comparisons (see the module docstring), quiet or with one core busy;
+    returns them as records (:func:`result`, :func:`collapse_check`)."""
     rng = np.random.default_rng(0)
     print(f"=== {'contended: one core busy with another process' if contended else 'quiet'} ===",
           flush=True)
     with busy_core(contended):
-        _measure(rng, num_envs, seconds, rounds, contended)
+        records = _measure(rng, num_envs, seconds, rounds, contended)
     if contended:
-        print(collapse_check(num_envs, seconds, rounds), flush=True)
+        records.append(collapse_check(num_envs, seconds, rounds))
+        print(collapse_line(records[-1]), flush=True)
+    return records
 
 
-def collapse_check(num_envs: int = 4096, seconds: float = 1.0, rounds: int = 5) -> str:
-    """The no-collapse line: the default-config vector env's step [us] with one core
+def collapse_check(num_envs: int = 4096, seconds: float = 1.0, rounds: int = 5
+                   ) -> dict[str, Any]:
+    """The no-collapse record: the default-config vector env's step [us] with one core
     busy (the package's thread choice) against its serial step on the quiet machine
     (one thread), alternated ``rounds`` times in this run."""
     rng = np.random.default_rng(1)
@@ -134,17 +151,26 @@ def collapse_check(num_envs: int = 4096, seconds: float = 1.0, rounds: int = 5) 
         wmr_gym.set_threads(before)
         venv.close()
     ratios = sorted(b / q for b, q in zip(busy, quiet, strict=True))
-    return (f"no collapse, vector env ({num_envs}), default config: step with one core busy "
-            f"{statistics.median(busy):.1f} us vs serial step quiet "
-            f"{statistics.median(quiet):.1f} us (medians), ratio median "
-            f"{statistics.median(ratios):.2f}, range {ratios[0]:.2f}-{ratios[-1]:.2f} over "
-            f"{len(ratios)} rounds (target <= {COLLAPSE_LIMIT})")
+    return {"what": f"no collapse, vector env ({num_envs}), default config",
+            "mode": "contended", "busy_step_us": statistics.median(busy),
+            "quiet_serial_step_us": statistics.median(quiet),
+            "ratio": statistics.median(ratios), "ratio_range": [ratios[0], ratios[-1]],
+            "rounds": len(ratios), "target": f"<= {COLLAPSE_LIMIT}"}
+
+
+def collapse_line(record: dict[str, Any]) -> str:
+    """The no-collapse record's printed line."""
+    low, high = record["ratio_range"]
+    return (f"{record['what']}: step with one core busy {record['busy_step_us']:.1f} us vs "
+            f"serial step quiet {record['quiet_serial_step_us']:.1f} us (medians), ratio "
+            f"median {record['ratio']:.2f}, range {low:.2f}-{high:.2f} over "
+            f"{record['rounds']} rounds (target {record['target']})")
 
 
 def _measure(rng: np.random.Generator, n: int, sec: float, rounds: int,
-             contended: bool) -> None:
-    target = None if contended else 0.6
-
+             contended: bool) -> list[dict[str, Any]]:
+    mode = "contended" if contended else "quiet"
+    records = []
     ours = gym.make(wmr_gym.ENV_ID)
     pend = gym.make("Pendulum-v1")
     single_actions = rng.uniform(-1, 1, (512, 2)).astype(np.float32)
@@ -153,7 +179,9 @@ def _measure(rng: np.random.Generator, n: int, sec: float, rounds: int,
     r_ours, r_pend = compare(lambda: single_rate(ours, single_actions, sec),
                              lambda: single_rate(pend, pend_actions, sec), rounds)
     print(f"Pendulum-v1 (single env): {statistics.median(r_pend):12,.0f} steps/s (median)")
-    print(summary("single env, default config      ", r_ours, r_pend, 1.0))
+    records.append(result("single env, default config", mode, r_ours, r_pend, "Pendulum-v1",
+                          ">= 1.0"))
+    print(summary(records[-1]))
 
     cart = CartPoleVectorEnv(num_envs=n)
     cart_acts = rng.integers(0, 2, (64, n))
@@ -166,6 +194,9 @@ def _measure(rng: np.random.Generator, n: int, sec: float, rounds: int,
         rates, refs = compare(lambda venv=venv, acts=acts: vector_rate(venv, acts, sec),
                               lambda: vector_rate(cart, cart_acts, sec), rounds)
         print(f"  CartPoleVectorEnv: {statistics.median(refs):12,.0f} env-steps/s (median)")
-        print(summary(f"vector env ({n}), {label:14s}", rates, refs,
-                      target if label == "default config" else None))
+        target = ">= 0.6" if label == "default config" and not contended else None
+        records.append(result(f"vector env ({n}), {label}", mode, rates, refs,
+                              f"CartPoleVectorEnv({n})", target))
+        print(summary(records[-1]))
         venv.close()
+    return records

@@ -16,7 +16,7 @@ from wmr_gym.evaluation.harness import Trace  # noqa: E402
 from wmr_gym.evaluation.metrics import median_ci  # noqa: E402
 
 __all__ = ["CONDITIONS_ORDER", "animation", "fig_bars", "fig_error_log", "fig_overlays",
-           "fig_robustness", "legend_below", "policy_styles", "save_figure"]
+           "fig_robustness", "legend_below", "policy_colour", "policy_styles", "save_figure"]
 
 #: Column order of the conditions presets in figures and tables.
 CONDITIONS_ORDER = ("ideal", "realistic", "harsh")
@@ -25,16 +25,45 @@ Rows = Sequence[Mapping[str, Any]]
 Traces = Mapping[tuple[str, str], Trace]
 
 
-def policy_styles(policies: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """A colour and line style per policy that stay distinct: the analytical laws
-    solid, the agents dashed, each with a colour of its own (tab10, then tab20)."""
-    from wmr_gym.evaluation.harness import is_law
+def _known_policies() -> list[str]:
+    """Every policy name the benchmark ships, in a fixed order (its colours' order)."""
+    from wmr_gym.controllers import BASELINES
+    from wmr_gym.evaluation.harness import TUNED_SUFFIX
     from wmr_gym.evaluation.posture import POSTURE_BASELINES
 
-    colours = [*plt.get_cmap("tab10").colors, *plt.get_cmap("tab20").colors[1::2]]
-    return {p: {"color": colours[k % len(colours)],
-                "linestyle": "-" if is_law(p) or p in POSTURE_BASELINES else "--"}
-            for k, p in enumerate(policies)}
+    laws = [n for n in BASELINES]
+    return [*laws, *POSTURE_BASELINES, "ppo", "sac", "td3", "ppo_posture",
+            *(f"{n}{TUNED_SUFFIX}" for n in laws)]
+
+
+def policy_colour(policy: str) -> Any:
+    """The one colour of ``policy`` in every figure: a tuned law shares its law's hue
+    (the lighter shade of the pair); the shipped names have fixed colours, any other
+    name one picked by a stable hash of it."""
+    from wmr_gym.evaluation.harness import TUNED_SUFFIX
+
+    pairs = plt.get_cmap("tab20").colors  # (dark, light) pairs
+    known = [n for n in _known_policies() if not n.endswith(TUNED_SUFFIX)]
+    base = policy[: -len(TUNED_SUFFIX)] if policy.endswith(TUNED_SUFFIX) else policy
+    shade = 1 if policy.endswith(TUNED_SUFFIX) else 0
+    if base in known:
+        return pairs[(2 * known.index(base)) % len(pairs) + shade]
+    digest = int.from_bytes(__import__("hashlib").sha1(base.encode()).digest()[:4], "big")
+    return plt.get_cmap("Dark2").colors[digest % 8]
+
+
+def policy_styles(policies: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """Colour (:func:`policy_colour`, the same in every figure) and line style per
+    policy: the analytical laws solid (tuned ones dash-dotted), the agents dashed."""
+    from wmr_gym.evaluation.harness import TUNED_SUFFIX, is_law
+    from wmr_gym.evaluation.posture import POSTURE_BASELINES
+
+    def style(p: str) -> str:
+        if p.endswith(TUNED_SUFFIX):
+            return "-."
+        return "-" if is_law(p) or p in POSTURE_BASELINES else "--"
+
+    return {p: {"color": policy_colour(p), "linestyle": style(p)} for p in policies}
 
 
 def save_figure(fig: Any, path: Path) -> None:

@@ -86,14 +86,17 @@ def median_ci(values: Sequence[float], n_boot: int = 1000, level: float = 0.95,
     return float(np.median(x)), float(lo), float(hi)
 
 
-def grid(rows: Sequence[Mapping[str, Any]], row_key: str, col_key: str, metric: str
-          ) -> tuple[dict[tuple[Any, Any], list[float]], list[Any], list[Any], list[str]]:
+def grid(rows: Sequence[Mapping[str, Any]], row_key: str, col_key: str, metric: str,
+         labels: Mapping[Any, str] | None = None
+         ) -> tuple[dict[tuple[Any, Any], list[float]], list[Any], list[Any], list[str]]:
     """Cells ``(row, col) -> values`` of a tidy results table, the row and column
-    keys in first-seen order, and the Markdown header of a table of them."""
+    keys in first-seen order, and the Markdown header of a table of them (a column
+    headed by ``labels[key]`` where given)."""
     cells: dict[tuple[Any, Any], list[float]] = defaultdict(list)
     for r in rows:
         cells[(r[row_key], r[col_key])].append(r[metric])
     rks = list(dict.fromkeys(r[row_key] for r in rows))
     cks = list(dict.fromkeys(r[col_key] for r in rows))
-    header = ["| " + row_key + " | " + " | ".join(cks) + " |", "|---" * (len(cks) + 1) + "|"]
+    heads = [str((labels or {}).get(ck, ck)) for ck in cks]
+    header = ["| " + row_key + " | " + " | ".join(heads) + " |", "|---" * (len(cks) + 1) + "|"]
     return cells, rks, cks, header

@@ -120,6 +120,8 @@ def fig_ring(traces: Mapping[str, list[PostureTrace]], path: Path, title: str) -
         ax.set_aspect("equal")
         ax.set_xlim(-2.6, 2.6)
         ax.set_ylim(-2.6, 2.6)
+        ax.set_xlabel("x [m] (goal frame)", fontsize=8)
+        ax.set_ylabel("y [m]", fontsize=8)
         ax.tick_params(labelsize=7)
     for ax in axes.ravel()[len(names):]:
         ax.axis("off")

@@ -29,7 +29,6 @@ from wmr_gym.core.outputs import (
     software_versions,
 )
 from wmr_gym.evaluation.figures import (
-    CONDITIONS_ORDER,
     animation,
     fig_bars,
     fig_error_log,
@@ -45,14 +44,15 @@ from wmr_gym.evaluation.harness import (
     policy_group,
     run_suite,
 )
+from wmr_gym.evaluation.headline import headline, headline_lines, headline_table
 from wmr_gym.evaluation.metrics import METRICS, grid, median_ci
 from wmr_gym.evaluation.posture import POSTURE_BASELINES, posture_baseline_factories
 from wmr_gym.evaluation.posture_report import posture_section, run_posture_suite
-from wmr_gym.evaluation.scenarios import Scenario
+from wmr_gym.evaluation.scenarios import Scenario, robustness_label
 from wmr_gym.evaluation.stats_report import OPEN_LOOP, seeds_section, statistics_section
 from wmr_gym.evaluation.suites import get_suite
 
-__all__ = ["REPORT_KIND", "agent_comparison", "generate_report", "mean_table", "resolve_inputs",
+__all__ = ["REPORT_KIND", "generate_report", "mean_table", "resolve_inputs",
            "table"]
 
 #: The kind of output folder a report is (:mod:`wmr_gym.core.outputs`).
@@ -62,9 +62,10 @@ Rows = Sequence[Mapping[str, Any]]
 
 
 def table(rows: Rows, row_key: str, col_key: str, metric: str, fmt: str = "{:.3f}",
-          ci: bool = True) -> str:
-    """Markdown table of medians (with 95% bootstrap CI) of ``metric``."""
-    cells, rks, cks, lines = grid(rows, row_key, col_key, metric)
+          ci: bool = True, labels: Mapping[Any, str] | None = None) -> str:
+    """Markdown table of medians (with 95% bootstrap CI) of ``metric``; ``labels``
+    heads the columns (see :func:`~wmr_gym.evaluation.metrics.grid`)."""
+    cells, rks, cks, lines = grid(rows, row_key, col_key, metric, labels)
     for rk in rks:
         vals = []
         for ck in cks:
@@ -81,43 +82,6 @@ def mean_table(rows: Rows, row_key: str, col_key: str, metric: str) -> str:
         lines.append(f"| {rk} | " + " | ".join(f"{100 * np.mean(cells[(rk, ck)]):.0f}%"
                                                 for ck in cks) + " |")
     return "\n".join(lines)
-
-
-def agent_comparison(rows: Rows, agents: Sequence[str], baselines: Sequence[str]
-                     ) -> list[dict[str, Any]]:
-    """Each agent's median position RMSE against the best baseline, per conditions preset.
-
-    Returns one dict per (conditions, agent): ``best_baseline``, its median,
-    the agent's median, their ``ratio`` (agent / best baseline) and whether
-    the agent ``beats_all`` baselines.
-    """
-    out = []
-    for cond in CONDITIONS_ORDER:
-        sub = [r for r in rows if r["conditions"] == cond]
-        if not sub:
-            continue
-        med = {p: median_ci([r["position_rmse"] for r in sub if r["policy"] == p])[0]
-               for p in [*baselines, *agents]}
-        best = min(baselines, key=lambda p: med[p])
-        for a in agents:
-            out.append({"conditions": cond, "agent": a, "agent_rmse": med[a],
-                        "best_baseline": best, "baseline_rmse": med[best],
-                        "ratio": med[a] / med[best], "beats_all": med[a] < med[best]})
-    return out
-
-
-def _comparison_md(rows: Rows, agents: Sequence[str], baselines: Sequence[str]) -> list[str]:
-    lines = ["## Agents against the best analytical baseline (standard suite)", "",
-             "Median position RMSE [m] over all references and both initial errors; ratio = "
-             "agent / best baseline (< 1: the agent is better). Targets: realistic ratio "
-             "<= 1.5 for the best agent; harsh: below every baseline.", "",
-             "| conditions | agent | agent RMSE | best baseline | its RMSE | ratio | "
-             "beats all baselines |", "|---|---|---|---|---|---|---|"]
-    for c in agent_comparison(rows, agents, baselines):
-        lines.append(f"| {c['conditions']} | {c['agent']} | {c['agent_rmse']:.3f} | "
-                     f"{c['best_baseline']} | {c['baseline_rmse']:.3f} | {c['ratio']:.2f} | "
-                     f"{'yes' if c['beats_all'] else 'no'} |")
-    return [*lines, ""]
 
 
 def _describe(name: str, factory: Any) -> Any:
@@ -157,9 +121,9 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
               if first[policy_group(n)] == n}
     agents = [n for n in names if not is_law(n)]
     baselines = [n for n in names if is_law(n)]
-    # the reference of every comparison: the tuned laws where the report has them
-    tuned = [n for n in baselines if n.endswith(TUNED_SUFFIX)]
-    reference_laws = tuned or [b for b in baselines if b != OPEN_LOOP]
+    # the reference of every comparison: every law, default and tuned gains (the headline's
+    # best law, wmr_gym.evaluation.headline), the open loop excluded
+    reference_laws = [b for b in baselines if b != OPEN_LOOP]
     if run_rows:
         with open(folder / "results.csv", "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=list(run_rows[0]))
@@ -175,8 +139,15 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
         "metrics": METRICS, "timings_s": dict(timings),
     }
     (folder / "config.json").write_text(json.dumps(config, indent=1, default=str))
-    md = [f"# {title}", "",
-          f"Generated by `{command}` (seed {seed}) on a {os.cpu_count()}-core machine, Python "
+    std_rows = [r for r in run_rows if r["suite"] == "standard"]
+    top = headline(std_rows) if std_rows else []
+    md: list[str] = [f"# {title}", ""]
+    if top:
+        md += ["## Headline (standard suite)", "", *headline_lines(top), "",
+               *headline_table(top), "",
+               "The median tables below are descriptive; the verdicts are the headline's "
+               "(`wmr_gym.evaluation.headline`).", ""]
+    md += [f"Generated by `{command}` (seed {seed}) on a {os.cpu_count()}-core machine, Python "
           f"{platform.python_version()}. Every policy sees the same seeds: the same "
           "initial poses, references, slip factors and noise.", "",
           "Suite run times (measured in this run): " + ", ".join(
@@ -206,8 +177,6 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
                f"{suites['standard'][0].episodes} episodes each. Point B tracks the square "
                "as a path for B (error measured at B).", "",
                table(std, "policy", "conditions", "position_rmse"), ""]
-        if agents and reference_laws:
-            md += _comparison_md(std, agents, reference_laws)
         md += statistics_section(folder, std, names, reference_laws)
         md += seeds_section([r for r in run_rows if r["suite"] == "standard"], members,
                             reference_laws)
@@ -241,7 +210,10 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
     rob = [r for r in rows if r["suite"] == "robustness"]
     if rob:
         md += ["## Robustness sweeps (random references), median position RMSE [m]", "",
-               table(rob, "policy", "scenario", "position_rmse", ci=False), "",
+               "Each column is one level of one sweep, headed by its physical value.", "",
+               table(rob, "policy", "scenario", "position_rmse", ci=False,
+                     labels={sc.name: robustness_label(sc) for sc in suites["robustness"]}),
+               "",
                "![robustness](robustness.png)", ""]
         fig_robustness(rob, names, folder / "robustness.png", suites["robustness"])
     if posture_rows:

@@ -15,6 +15,7 @@ from wmr_gym.robot.profiles import get_robot
 
 __all__ = ["Scenario", "ROBUSTNESS_AXES", "SELECTION_FAMILIES", "check_scenario",
            "standard_suite", "caveats_suite", "robustness_suite", "robustness_axis",
+           "robustness_label", "ROBUSTNESS_UNITS",
            "scenario_from_dict", "selection_scenarios"]
 
 
@@ -180,7 +181,10 @@ def robustness_suite() -> list[Scenario]:
     return out
 
 
-#: The physical axis of each robustness sweep: its label and the value of a scenario.
+#: The physical axis of each robustness sweep: its label, the value of a scenario, and
+#: the value's unit in a table's header.
+ROBUSTNESS_UNITS = {"loc_noise": "m", "delay": "ms", "lag": "s", "slip": "%",
+                    "initial_error": "m"}
 ROBUSTNESS_AXES: Mapping[str, tuple[str, Any]] = {
     "loc_noise": ("localization noise σ [m] (and [rad])",
                   lambda sc: float(sc.conditions["loc_noise_xy"])),
@@ -197,6 +201,13 @@ def robustness_axis(scenario: Scenario) -> tuple[str, str, float]:
     sweep = scenario.name.split("/")[0]
     label, value = ROBUSTNESS_AXES[sweep]
     return sweep, label, value(scenario)
+
+
+def robustness_label(scenario: Scenario) -> str:
+    """A robustness scenario's column header with its physical value, e.g.
+    ``loc_noise 0.03 m`` or ``delay 100 ms``."""
+    sweep, _, value = robustness_axis(scenario)
+    return f"{sweep} {value:g} {ROBUSTNESS_UNITS[sweep]}"
 
 
 #: Reference families of the agents' model selection and of the laws' gain tuning

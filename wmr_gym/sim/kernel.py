@@ -166,7 +166,7 @@ def measure(i, k, c, s, st, ref, r, par, out):
     out[O.error][i, 0], out[O.error][i, 1], out[O.error][i, 2] = e1, e2, e3
     odometry = par[P.odometry_scale] > 0.0 or par[P.odometry_drift] > 0.0
     if odometry:  # the dead-reckoning estimate (wmr_gym.robot.odometry)
-        odom = st[S.odom]
+        odom = st[S.odometry]
         mx, my, mth, mc, ms = odom[i, 0], odom[i, 1], odom[i, 2], odom[i, 3], odom[i, 4]
     else:
         mx, my, mth, mc, ms = x, y, th, c, s
@@ -273,10 +273,10 @@ def _reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover -
             th = wrap_angle_scalar(ref[r, 0, 2] + par[P.start_heading_max] * (2.0 * u[n, 2] - 1.0))
         st[S.pose][i, 0], st[S.pose][i, 1], st[S.pose][i, 2] = x, y, th
         st[S.heading][i, 0], st[S.heading][i, 1] = math.cos(th), math.sin(th)
-        odom, odom_err = st[S.odom], st[S.odom_err]  # the odometry starts at the true pose
+        odom = st[S.odometry]  # the odometry starts at the true pose
         odom[i, 0], odom[i, 1], odom[i, 2] = x, y, th
         odom[i, 3], odom[i, 4] = st[S.heading][i, 0], st[S.heading][i, 1]
-        odom_err[i, 0], odom_err[i, 1] = odometry_errors_scalar(
+        odom[i, 5], odom[i, 6] = odometry_errors_scalar(
             st[S.keys][i], par[P.odometry_scale], par[P.odometry_drift])
         st[S.slip][i, 0] = 1.0 + par[P.slip_v] * (2.0 * u[n, 3] - 1.0)
         st[S.slip][i, 1] = 1.0 + par[P.slip_omega] * (2.0 * u[n, 4] - 1.0)
@@ -465,12 +465,12 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
             delay[i, depth - 1, 0], delay[i, depth - 1, 1] = v, om
         vel[i, 0], vel[i, 1] = w[W.loop_v, j], w[W.loop_omega, j]
         if odometry:  # dead reckoning of this period's true motion, from the old pose
-            odom, odom_err = st[S.odom], st[S.odom_err]
+            odom = st[S.odometry]
             (odom[i, 0], odom[i, 1], odom[i, 2], odom[i, 3],
              odom[i, 4]) = odometry_step_scalar(
                 odom[i, 0], odom[i, 1], odom[i, 2], odom[i, 3], odom[i, 4], pose[i, 0],
                 pose[i, 1], pose[i, 2], heading[i, 0], heading[i, 1], w[W.x, j], w[W.y, j],
-                w[W.theta, j], odom_err[i, 0], odom_err[i, 1] * par[P.dt])
+                w[W.theta, j], odom[i, 5], odom[i, 6] * par[P.dt])
         c, s = w[W.cos, j], w[W.sin, j]
         norm = 1.5 - 0.5 * (c * c + s * s)  # one Newton step back to |(c, s)| = 1
         c *= norm

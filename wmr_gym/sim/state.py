@@ -89,10 +89,10 @@ STATE_SPECS: tuple[ArraySpec, ...] = (
               "(tracking: 0)"),
     ArraySpec("potential", (), np.float64, "posture: the reward's potential after the last "
               "step or reset (tracking: 0)"),
-    ArraySpec("odom", (5,), np.float64, "odometry estimate (x [m], y [m], theta [rad], cos and "
-              "sin of theta; wmr_gym.robot.odometry); the true pose while the effect is off"),
-    ArraySpec("odom_err", (2,), np.float64, "this episode's odometry errors (scale error "
-              "epsilon [-], heading-bias rate r [rad/s])"),
+    ArraySpec("odometry", (7,), np.float64, "odometry (wmr_gym.robot.odometry): the estimate "
+              "(x [m], y [m], theta [rad], cos and sin of theta; the true pose while the "
+              "effect is off) and this episode's errors (scale error epsilon [-], "
+              "heading-bias rate r [rad/s])"),
 )
 
 #: Outputs of a step or reset, overwritten for the rows it touches.

@@ -1,0 +1,40 @@
+"""The headline statistic (wmr_gym.evaluation.headline): one definition of the best law
+and of a verdict, shared by the report and the README."""
+
+import numpy as np
+
+from wmr_gym.evaluation.headline import headline, headline_lines, headline_table
+
+
+def _rows(values, conditions="harsh", scenarios=4, episodes=16, seed=0):
+    rng = np.random.default_rng(seed)
+    return [{"suite": "standard", "policy": p, "conditions": conditions,
+             "scenario": f"s{k}", "position_rmse": float(v * rng.uniform(0.9, 1.1))}
+            for p, v in values.items() for k in range(scenarios) for _ in range(episodes)]
+
+
+def test_the_best_law_is_the_best_of_every_gain_set_and_the_agents_seeds_pool():
+    rows = _rows({"feedforward": 0.01, "kanayama": 0.20, "nonlinear_tuned": 0.25,
+                  "ppo_s0": 0.10, "ppo_s1": 0.12, "sac_s0": 0.30})
+    (e,) = headline(rows)
+    # the open loop is no law to beat; a default-gain law beats a tuned one here
+    assert e["best_law"] == "kanayama" and e["agent"] == "ppo"
+    assert e["verdict"] == "better" and e["difference"][2] < 0
+    assert 0.10 < e["agent_iqm"][0] < 0.12 and e["ratio"] < 1
+
+
+def test_a_difference_within_the_noise_is_on_par_and_a_loss_is_worse():
+    (par,) = headline(_rows({"kanayama": 0.20, "ppo_s0": 0.201}, episodes=4))
+    assert par["verdict"] == "on par"
+    (worse,) = headline(_rows({"kanayama": 0.20, "ppo_s0": 0.30}))
+    assert worse["verdict"] == "worse" and worse["difference"][1] > 0
+
+
+def test_the_summary_and_the_table_say_the_same():
+    rows = [*_rows({"kanayama": 0.2, "ppo_s0": 0.1}, "harsh"),
+            *_rows({"point_b": 0.05, "ppo_s0": 0.1}, "ideal")]
+    entries = headline(rows)
+    assert [e["conditions"] for e in entries] == ["ideal", "harsh"]
+    lines, table = headline_lines(entries), headline_table(entries)
+    assert len(lines) == 3 and "**worse**" in lines[0] and "**better**" in lines[1]
+    assert "**worse**" in table[2] and "**better**" in table[3]

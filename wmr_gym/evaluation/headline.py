@@ -1,0 +1,108 @@
+"""The benchmark's headline: one statistic, the same in the report and the README.
+
+**The headline statistic** is the interquartile mean (IQM) of the position RMSE on the
+standard suite, each agent's training seeds pooled, with its 95 % stratified bootstrap
+CI (:mod:`~wmr_gym.evaluation.statistics`), against **the best law**: the law with the
+lowest IQM among every analytical law with default or tuned gains (the open loop
+excluded). An agent is *better* than the best law when the CI of
+``IQM(agent) - IQM(best law)`` lies below zero, *worse* when it lies above, and *on
+par* otherwise. Why the IQM: it discards the best and the worst quarter of the
+episodes, so a few diverging episodes do not decide it (as they can a mean), yet it
+uses half of the data (a median uses one point), and its stratified bootstrap gives
+the CI of a difference; the median tables of the report are descriptive.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from wmr_gym.evaluation.harness import is_law, policy_group
+from wmr_gym.evaluation.statistics import iqm_difference_ci, strata, stratified_iqm_ci
+
+__all__ = ["OPEN_LOOP", "HEADLINE_STATISTIC", "headline", "headline_lines", "headline_table",
+           "read_headline", "README_START", "README_END"]
+
+#: The open-loop policy, no law to beat.
+OPEN_LOOP = "feedforward"
+#: One line that names the statistic (report, README, leaderboard).
+HEADLINE_STATISTIC = ("IQM of the position RMSE [m] on the standard suite (seeds pooled), "
+                      "95 % stratified bootstrap CI; the best law is the lowest IQM of every "
+                      "law with default or tuned gains; better/worse: the CI of the "
+                      "difference excludes zero")
+#: The markers of the generated block in README.md.
+README_START, README_END = "<!-- headline:start -->", "<!-- headline:end -->"
+
+CONDITIONS = ("ideal", "realistic", "harsh")
+
+
+def headline(rows: Sequence[Mapping[str, Any]], metric: str = "position_rmse"
+             ) -> list[dict[str, Any]]:
+    """Per conditions preset: the best law and the best agent (lowest IQM) of the
+    standard suite's ``rows`` (training runs pooled by :func:`policy_group`), their IQMs
+    with CIs, the ratio and the CI of the difference, and the verdict."""
+    std = [{**r, "policy": policy_group(r["policy"])} for r in rows if r["suite"] == "standard"]
+    out = []
+    for cond in CONDITIONS:
+        where = {"conditions": cond}
+        names = list(dict.fromkeys(r["policy"] for r in std if r["conditions"] == cond))
+        laws = [p for p in names if is_law(p) and p != OPEN_LOOP]
+        agents = [p for p in names if not is_law(p)]
+        if not laws:
+            continue
+        groups = {p: strata(std, p, metric, where) for p in [*laws, *agents]}
+        stats = {p: stratified_iqm_ci(groups[p]) for p in groups}
+        best_law = min(laws, key=lambda p: stats[p][0])
+        row: dict[str, Any] = {"conditions": cond, "best_law": best_law,
+                               "law_iqm": stats[best_law]}
+        if agents:
+            agent = min(agents, key=lambda p: stats[p][0])
+            diff = iqm_difference_ci(groups[agent], groups[best_law])
+            verdict = "better" if diff[2] < 0 else "worse" if diff[1] > 0 else "on par"
+            row.update(agent=agent, agent_iqm=stats[agent], difference=diff, verdict=verdict,
+                       ratio=stats[agent][0] / stats[best_law][0])
+        out.append(row)
+    return out
+
+
+def _ci(t: tuple[float, float, float]) -> str:
+    return f"{t[0]:.3f} [{t[1]:.3f}, {t[2]:.3f}]"
+
+
+def headline_table(entries: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The headline as Markdown table lines."""
+    lines = ["| conditions | best agent | its IQM [m] | best law | its IQM [m] | ratio | "
+             "Δ IQM [m] | agent vs law |", "|---|---|---|---|---|---|---|---|"]
+    for e in entries:
+        if "agent" not in e:
+            lines.append(f"| {e['conditions']} | – | – | {e['best_law']} | "
+                         f"{_ci(e['law_iqm'])} | – | – | – |")
+            continue
+        lines.append(f"| {e['conditions']} | {e['agent']} | {_ci(e['agent_iqm'])} | "
+                     f"{e['best_law']} | {_ci(e['law_iqm'])} | {e['ratio']:.2f} | "
+                     f"{_ci(e['difference'])} | **{e['verdict']}** |")
+    return lines
+
+
+def headline_lines(entries: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The five-line summary that opens the report: one line per preset, then the
+    statistic."""
+    lines = []
+    for e in entries:
+        if "agent" in e:
+            lines.append(f"- **{e['conditions']}**: the best agent `{e['agent']}` is "
+                         f"**{e['verdict']}** than the best law `{e['best_law']}` "
+                         f"(IQM {e['agent_iqm'][0]:.3f} vs {e['law_iqm'][0]:.3f} m, ratio "
+                         f"{e['ratio']:.2f}, Δ {_ci(e['difference'])} m).")
+        else:
+            lines.append(f"- **{e['conditions']}**: the best law is `{e['best_law']}` "
+                         f"(IQM {e['law_iqm'][0]:.3f} m); no agent was run.")
+    return [*lines, f"- The statistic: {HEADLINE_STATISTIC}."]
+
+
+def read_headline(report: str | Path) -> list[dict[str, Any]]:
+    """:func:`headline` of a report folder's ``results.csv``."""
+    from wmr_gym.evaluation.compare import read_results
+
+    return headline(read_results(Path(report) / "results.csv"))
