@@ -1,4 +1,9 @@
-"""The benchmark protocol: scenarios, suites, metrics and the vectorized harness."""
+"""The benchmark protocol: scenarios, suites, metrics and the vectorized harness.
+
+Importing the package registers both tasks (:data:`~wmr_gym.evaluation.runner.TASKS`:
+tracking in :mod:`~wmr_gym.evaluation.harness`, posture in
+:mod:`~wmr_gym.evaluation.posture`), so :func:`run_batch` runs a scenario of either.
+"""
 
 from wmr_gym.evaluation.harness import (
     Trace,
@@ -15,10 +20,15 @@ from wmr_gym.evaluation.posture import (
     posture_suite,
     run_posture_episodes,
 )
+from wmr_gym.evaluation.runner import TASKS, EvaluationTask, run_batch, task_of
 from wmr_gym.evaluation.scenarios import Scenario, scenario_from_dict
 from wmr_gym.evaluation.suites import SUITES, get_suite
 
 __all__ = [
+    "EvaluationTask",
+    "TASKS",
+    "run_batch",
+    "task_of",
     "METRICS",
     "POSTURE_METRICS",
     "PostureScenario",

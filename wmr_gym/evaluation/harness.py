@@ -21,37 +21,24 @@ from wmr_gym.controllers.base import POLICY_ENV_KEYS
 from wmr_gym.controllers.gains import GAIN_SPACES
 from wmr_gym.envs.env import UnicycleTrackingEnv
 from wmr_gym.envs.vector_env import UnicycleTrackingVectorEnv
-from wmr_gym.evaluation.metrics import episode_metrics
+from wmr_gym.evaluation.metrics import METRICS, episode_metrics
+from wmr_gym.evaluation.runner import (
+    EvaluationTask,
+    register_task,
+    run_batch,
+    scenario_env_kwargs,
+)
 from wmr_gym.evaluation.scenarios import Scenario
 
-__all__ = ["POLICY_ENV_KEYS", "TUNED_SUFFIX", "PolicyFactory", "Trace", "baseline_factories",
-           "is_law", "policy_group", "run_episodes", "run_episodes_loop", "run_suite",
-           "saturated", "scenario_env_kwargs", "tuned_preset"]
+__all__ = ["POLICY_ENV_KEYS", "TRACKING_TASK", "TUNED_SUFFIX", "PolicyFactory", "Trace",
+           "TrackingRecorder", "baseline_factories", "is_law", "policy_group", "run_episodes",
+           "run_episodes_loop", "run_suite", "saturated", "scenario_env_kwargs", "tuned_preset"]
 
 #: Builds a policy (anything with SB3's ``predict``) for an env and a scenario.
 #: A factory may carry ``env_kwargs`` (observation layout, action mode, ...):
 #: the env of each scenario is then built with them (see :func:`scenario_env_kwargs`).
 PolicyFactory = Callable[[Any, Scenario], Any]
 
-
-
-def scenario_env_kwargs(factory: PolicyFactory, scenario: Any,
-                        allowed: Sequence[str] = POLICY_ENV_KEYS) -> dict[str, Any]:
-    """The env arguments of ``scenario`` plus the factory's own ``env_kwargs``,
-    which may only set the options in ``allowed`` (the task's policy options).
-
-    Raises
-    ------
-    ValueError
-        If the factory sets an option that the scenario owns (reference,
-        conditions, robot, ...), which would make the comparison unfair.
-    """
-    extra = dict(getattr(factory, "env_kwargs", None) or {})
-    owned = sorted(set(extra) - set(allowed))
-    if owned:
-        raise ValueError(f"env_kwargs: a policy may only set {list(allowed)}; "
-                         f"{owned} belong to the scenario")
-    return {**scenario.env_kwargs(), **extra}
 
 
 #: Suffix of the report rows whose laws use the committed tuned gains.
@@ -139,8 +126,10 @@ class Trace:
     dt: float
 
 
-class _Recorder:
-    """Collects per-step arrays of a batch of episodes until each ends."""
+class TrackingRecorder:
+    """What the tracking task keeps of a batch of ``n`` episodes until each ends: the
+    position error of the policy's tracked point, the heading error, the pose, the
+    reference pose, the applied command and whether the limits changed it."""
 
     def __init__(self, n: int, steps: int, offset: float, action_map: Any, dt: float) -> None:
         self.n, self.offset, self.map, self.dt = n, offset, action_map, dt
@@ -150,10 +139,13 @@ class _Recorder:
         self.ref = np.zeros((steps + 1, n, 3))
         self.cmd = np.zeros((steps, n, 2))
         self.sat = np.zeros((steps, n), dtype=bool)
-        self.length = np.zeros(n, dtype=np.int64)
         self.lost = np.zeros(n, dtype=bool)
-        self.alive = np.ones(n, dtype=bool)
-        self.compute = 0.0
+
+    @classmethod
+    def for_batch(cls, venv: Any, policy: Any, steps: int) -> TrackingRecorder:
+        """The recorder of one batch of ``venv`` driven by ``policy``."""
+        return cls(venv.num_envs, steps, getattr(policy, "tracked_point_offset", 0.0),
+                   venv.action_map, venv.dt)
 
     def state(self, k: int, pose: NDArray[np.float64], ref: NDArray[np.float64],
               error: NDArray[np.float64], rows: NDArray[np.bool_]) -> None:
@@ -170,17 +162,35 @@ class _Recorder:
         self.cmd[k, rows] = command[rows]
         self.sat[k, rows] = sat[rows]
 
-    def metrics(self, i: int) -> dict[str, float]:
-        n = self.length[i]
-        limits = (self.map.v_max, self.map.omega_max)
-        per_step = 1e6 * self.compute / max(1, int(self.length.sum()))
-        return episode_metrics(self.err[: n + 1, i], self.head[: n + 1, i], self.cmd[:n, i],
-                               self.sat[:n, i], limits, self.dt, bool(self.lost[i]), per_step)
+    def start(self, info: Mapping[str, Any]) -> None:
+        self.state(0, info["pose"], info["reference_pose"], info["error"],
+                   np.ones(self.n, dtype=bool))
 
-    def trace(self, i: int) -> Trace:
-        n = self.length[i]
-        return Trace(self.pose[: n + 1, i].copy(), self.ref[: n + 1, i].copy(),
-                     self.err[: n + 1, i].copy(), self.dt)
+    def feedforward(self, info: Mapping[str, Any]) -> NDArray[np.float64]:
+        return info["reference_velocity"]  # the feedforward of this step, in float64
+
+    def record(self, k: int, action: NDArray[np.float64], ff: NDArray[np.float64],
+               info: Mapping[str, Any], terminated: NDArray[np.bool_],
+               rows: NDArray[np.bool_]) -> None:
+        self.action(k, action, ff, info["command"], rows)
+        self.state(k + 1, info["pose"], info["reference_pose"], info["error"], rows)
+        self.lost |= rows & terminated
+
+    def metrics(self, i: int, length: int, compute_us: float) -> dict[str, float]:
+        limits = (self.map.v_max, self.map.omega_max)
+        return episode_metrics(self.err[: length + 1, i], self.head[: length + 1, i],
+                               self.cmd[:length, i], self.sat[:length, i], limits, self.dt,
+                               bool(self.lost[i]), compute_us)
+
+    def trace(self, i: int, length: int) -> Trace:
+        return Trace(self.pose[: length + 1, i].copy(), self.ref[: length + 1, i].copy(),
+                     self.err[: length + 1, i].copy(), self.dt)
+
+
+#: The tracking task as the benchmark runs it.
+TRACKING_TASK = register_task(EvaluationTask(
+    "tracking", Scenario, UnicycleTrackingVectorEnv, POLICY_ENV_KEYS,
+    TrackingRecorder.for_batch, METRICS))
 
 
 def _predict(policy: Any, obs: NDArray[np.float32]) -> NDArray[np.float64]:
@@ -190,7 +200,8 @@ def _predict(policy: Any, obs: NDArray[np.float32]) -> NDArray[np.float64]:
 
 def run_episodes(factory: PolicyFactory, scenario: Scenario, seed: int = 0
                  ) -> tuple[list[dict[str, float]], list[Trace]]:
-    """Run ``scenario.episodes`` episodes as one vector-env batch.
+    """Run ``scenario.episodes`` tracking episodes as one vector-env batch
+    (:func:`~wmr_gym.evaluation.runner.run_batch`).
 
     Returns
     -------
@@ -199,29 +210,7 @@ def run_episodes(factory: PolicyFactory, scenario: Scenario, seed: int = 0
     traces : list of Trace
         One per episode.
     """
-    n = scenario.episodes
-    venv = UnicycleTrackingVectorEnv(n, **scenario_env_kwargs(factory, scenario))
-    policy = factory(venv, scenario)
-    obs, info = venv.reset(seed=seed)
-    steps = venv.sim.n_steps
-    rec = _Recorder(n, steps, getattr(policy, "tracked_point_offset", 0.0), venv.action_map,
-                    venv.dt)
-    rec.state(0, info["pose"], info["reference_pose"], info["error"], rec.alive)
-    for k in range(steps):
-        t0 = time.perf_counter()
-        action = _predict(policy, obs).astype(np.float32).astype(np.float64)  # as the env gets it
-        rec.compute += (time.perf_counter() - t0) * rec.alive.sum() / n
-        ff = info["reference_velocity"]  # the feedforward of this step, in float64
-        obs, _, term, trunc, info = venv.step(action.astype(np.float32))
-        rows = rec.alive.copy()
-        rec.action(k, action, ff, info["command"], rows)
-        rec.state(k + 1, info["pose"], info["reference_pose"], info["error"], rows)
-        rec.length[rows] = k + 1
-        rec.lost |= rows & term
-        rec.alive &= ~(term | trunc)
-        if not rec.alive.any():
-            break
-    return [rec.metrics(i) for i in range(n)], [rec.trace(i) for i in range(n)]
+    return run_batch(factory, scenario, seed, task=TRACKING_TASK)
 
 
 def run_episodes_loop(factory: PolicyFactory, scenario: Scenario, seed: int = 0
@@ -233,34 +222,36 @@ def run_episodes_loop(factory: PolicyFactory, scenario: Scenario, seed: int = 0
         policy = factory(env, scenario)
         obs, info = env.reset(seed=seed + i)
         steps = env.sim.n_steps
-        rec = _Recorder(1, steps, getattr(policy, "tracked_point_offset", 0.0), env.action_map,
-                        env.dt)
+        rec = TrackingRecorder(1, steps, getattr(policy, "tracked_point_offset", 0.0),
+                               env.action_map, env.dt)
+        compute, length = 0.0, 0
         one = np.ones(1, dtype=bool)
         rec.state(0, info["pose"][None], info["reference_pose"][None], info["error"][None], one)
         for k in range(steps):
             t0 = time.perf_counter()
             action = _predict(policy, obs[None]).astype(np.float32).astype(np.float64)
-            rec.compute += time.perf_counter() - t0
+            compute += time.perf_counter() - t0
             ff = np.asarray(info["reference_velocity"], np.float64)[None]
             obs, _, term, trunc, info = env.step(action[0].astype(np.float32))
             rec.action(k, action, ff, info["command"][None], one)
             rec.state(k + 1, info["pose"][None], info["reference_pose"][None],
                       info["error"][None], one)
-            rec.length[0] = k + 1
+            length = k + 1
             rec.lost[0] = term
             if term or trunc:
                 break
-        metrics.append(rec.metrics(0))
-        traces.append(rec.trace(0))
+        metrics.append(rec.metrics(0, length, 1e6 * compute / max(1, length)))
+        traces.append(rec.trace(0, length))
     return metrics, traces
 
 
 def run_suite(policies: Mapping[str, PolicyFactory], scenarios: Sequence[Any],
               seed: int = 0, suite: str = "", progress: bool = True,
-              runner: Callable[..., tuple[list[dict[str, float]], list[Any]]] = run_episodes
+              runner: Callable[..., tuple[list[dict[str, float]], list[Any]]] | None = None
               ) -> tuple[list[dict[str, Any]], dict[tuple[str, str], Any]]:
-    """Run every policy on every scenario with ``runner`` (:func:`run_episodes`, or
-    :func:`~wmr_gym.evaluation.posture.run_posture_episodes` for posture scenarios).
+    """Run every policy on every scenario, each with its task's runner
+    (:func:`~wmr_gym.evaluation.runner.run_batch`; ``runner`` replaces it, e.g.
+    :func:`run_episodes_loop`).
 
     Returns
     -------
@@ -277,7 +268,7 @@ def run_suite(policies: Mapping[str, PolicyFactory], scenarios: Sequence[Any],
     jobs = [(p, s) for s in scenarios for p in policies]
     for name, sc in tqdm(jobs, desc=f"suite {suite}".strip(), disable=not progress,
                          unit="run"):
-        metrics, tr = runner(policies[name], sc, seed)
+        metrics, tr = (runner or run_batch)(policies[name], sc, seed)
         traces[(name, sc.name)] = tr[0]
         for i, m in enumerate(metrics):
             rows.append({"suite": suite, "policy": name, "scenario": sc.name,

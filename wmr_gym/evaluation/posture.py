@@ -8,7 +8,6 @@ vector env (:class:`~wmr_gym.tasks.posture.UnicyclePostureVectorEnv`).
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -23,7 +22,8 @@ from wmr_gym.controllers import (
 )
 from wmr_gym.core.validation import require
 from wmr_gym.envs.posture import UnicyclePostureVectorEnv
-from wmr_gym.evaluation.harness import saturated, scenario_env_kwargs
+from wmr_gym.evaluation.harness import saturated
+from wmr_gym.evaluation.runner import EvaluationTask, register_task, run_batch
 from wmr_gym.evaluation.scenarios import check_scenario
 from wmr_gym.robot.conditions import get_conditions
 from wmr_gym.robot.profiles import get_robot
@@ -31,7 +31,8 @@ from wmr_gym.tasks.posture.goals import get_goals
 
 __all__ = ["POSTURE_BASELINES", "POSTURE_METRICS", "POSTURE_POLICY_ENV_KEYS", "PostureScenario",
            "PostureTrace", "TRACKING_CAVEAT_LAWS", "posture_baseline_factories",
-           "posture_episode_metrics", "posture_suite", "run_posture_episodes"]
+           "posture_episode_metrics", "posture_suite", "run_posture_episodes", "POSTURE_TASK",
+           "PostureRecorder"]
 
 #: The posture laws of the report, by name: ``(class, fixed gains)``.
 POSTURE_BASELINES: Mapping[str, tuple[type, dict[str, Any]]] = {
@@ -207,10 +208,58 @@ class PostureTrace:
         return np.hypot(self.error[:, 0], self.error[:, 1])
 
 
+class PostureRecorder:
+    """What the posture task keeps of a batch of ``n`` episodes until each ends: the
+    pose, the goal error, the applied command, whether the limits changed it, and
+    success."""
+
+    def __init__(self, venv: Any, policy: Any, steps: int) -> None:
+        n = self.n = venv.num_envs
+        self.map, self.dt, self.goals = venv.action_map, venv.dt, venv.goal_poses()
+        self.pose = np.zeros((steps + 1, n, 3))
+        self.err = np.zeros((steps + 1, n, 3))
+        self.cmd = np.zeros((steps, n, 2))
+        self.sat = np.zeros((steps, n), dtype=bool)
+        self.success = np.zeros(n, dtype=bool)
+        self.zero_ff = np.zeros((n, 2))
+
+    def start(self, info: Mapping[str, Any]) -> None:
+        self.pose[0], self.err[0] = info["pose"], info["error"]
+
+    def feedforward(self, info: Mapping[str, Any]) -> NDArray[np.float64]:
+        return self.zero_ff  # the goal is a reference at rest
+
+    def record(self, k: int, action: NDArray[np.float64], ff: NDArray[np.float64],
+               info: Mapping[str, Any], terminated: NDArray[np.bool_],
+               rows: NDArray[np.bool_]) -> None:
+        applied = info["command"]
+        self.cmd[k, rows] = applied[rows]
+        self.sat[k, rows] = saturated(action, self.map.request(action, ff), applied)[rows]
+        self.pose[k + 1, rows], self.err[k + 1, rows] = info["pose"][rows], info["error"][rows]
+        self.success |= rows & info["is_success"]
+
+    def metrics(self, i: int, length: int, compute_us: float) -> dict[str, float]:
+        limits = (self.map.v_max, self.map.omega_max)
+        return posture_episode_metrics(self.pose[: length + 1, i], self.err[: length + 1, i],
+                                       self.cmd[:length, i], self.sat[:length, i], limits,
+                                       self.dt, bool(self.success[i]), compute_us)
+
+    def trace(self, i: int, length: int) -> PostureTrace:
+        return PostureTrace(self.pose[: length + 1, i].copy(), self.goals[i].copy(),
+                            self.err[: length + 1, i].copy(), self.dt, bool(self.success[i]))
+
+
+#: The posture task as the benchmark runs it.
+POSTURE_TASK = register_task(EvaluationTask(
+    "posture", PostureScenario, UnicyclePostureVectorEnv, POSTURE_POLICY_ENV_KEYS,
+    PostureRecorder, POSTURE_METRICS))
+
+
 def run_posture_episodes(factory: Any, scenario: PostureScenario, seed: int = 0,
                          options: Mapping[str, Any] | None = None
                          ) -> tuple[list[dict[str, float]], list[PostureTrace]]:
-    """Run ``scenario.episodes`` posture episodes as one vector-env batch.
+    """Run ``scenario.episodes`` posture episodes as one vector-env batch
+    (:func:`~wmr_gym.evaluation.runner.run_batch`).
 
     ``options`` are handed to ``reset`` (``initial_pose``, ``goal_pose``,
     e.g. a ring of starts around one goal).
@@ -222,47 +271,4 @@ def run_posture_episodes(factory: Any, scenario: PostureScenario, seed: int = 0,
     traces : list of PostureTrace
         One per episode.
     """
-    n = scenario.episodes
-    venv = UnicyclePostureVectorEnv(n, **scenario_env_kwargs(factory, scenario,
-                                                            POSTURE_POLICY_ENV_KEYS))
-    policy = factory(venv, scenario)
-    obs, info = venv.reset(seed=seed, options=options)
-    steps, amap = venv.sim.n_steps, venv.action_map
-    pose = np.zeros((steps + 1, n, 3))
-    err = np.zeros((steps + 1, n, 3))
-    cmd = np.zeros((steps, n, 2))
-    sat = np.zeros((steps, n), dtype=bool)
-    pose[0], err[0] = info["pose"], info["error"]
-    length = np.zeros(n, dtype=np.int64)
-    success = np.zeros(n, dtype=bool)
-    alive = np.ones(n, dtype=bool)
-    goals = venv.goal_poses()
-    compute = 0.0
-    zero_ff = np.zeros((n, 2))
-    for k in range(steps):
-        t0 = time.perf_counter()
-        action, _ = policy.predict(obs, deterministic=True)
-        action = np.asarray(action, dtype=np.float32).astype(np.float64).reshape(n, 2)
-        compute += (time.perf_counter() - t0) * alive.sum() / n
-        obs, _, term, trunc, info = venv.step(action.astype(np.float32))
-        applied = info["command"]
-        rows = alive.copy()
-        cmd[k, rows] = applied[rows]
-        sat[k, rows] = saturated(action, amap.request(action, zero_ff), applied)[rows]
-        pose[k + 1, rows], err[k + 1, rows] = info["pose"][rows], info["error"][rows]
-        length[rows] = k + 1
-        success |= rows & info["is_success"]
-        alive &= ~(term | trunc)
-        if not alive.any():
-            break
-    per_step = 1e6 * compute / max(1, int(length.sum()))
-    metrics, traces = [], []
-    limits = (amap.v_max, amap.omega_max)
-    for i in range(n):
-        m = length[i]
-        metrics.append(posture_episode_metrics(pose[: m + 1, i], err[: m + 1, i], cmd[:m, i],
-                                               sat[:m, i], limits, venv.dt, bool(success[i]),
-                                               per_step))
-        traces.append(PostureTrace(pose[: m + 1, i].copy(), goals[i].copy(),
-                                   err[: m + 1, i].copy(), venv.dt, bool(success[i])))
-    return metrics, traces
+    return run_batch(factory, scenario, seed, options, task=POSTURE_TASK)

@@ -44,7 +44,7 @@ def run_posture_suite(policies: Mapping[str, Any], scenarios: Sequence[PostureSc
     """Every policy on every posture scenario, the same seeds for all: one row per
     (policy, scenario, episode) with the metrics of :data:`POSTURE_METRICS`
     (:func:`~wmr_gym.evaluation.harness.run_suite` with the posture runner)."""
-    return run_suite(policies, scenarios, seed, suite, progress, run_posture_episodes)[0]
+    return run_suite(policies, scenarios, seed, suite, progress)[0]
 
 
 def ring_traces(policies: Mapping[str, Any], conditions: str = "ideal", seed: int = 0,

@@ -26,8 +26,8 @@ import numpy as np
 from wmr_gym import ENV_ID, POSTURE_ENV_ID
 from wmr_gym.controllers.agent import ALGORITHMS, Agent, _algorithms, companion_path
 from wmr_gym.core.outputs import atomic_path, atomic_write_text, portable_path, software_versions
-from wmr_gym.evaluation.harness import run_episodes
-from wmr_gym.evaluation.posture import PostureScenario, run_posture_episodes
+from wmr_gym.evaluation.posture import PostureScenario
+from wmr_gym.evaluation.runner import run_batch
 from wmr_gym.evaluation.scenarios import SELECTION_FAMILIES, Scenario, selection_scenarios
 from wmr_gym.sb3.hyperparams import TrainingSpec
 from wmr_gym.sb3.vec_env import make_sb3_vec_env
@@ -200,8 +200,7 @@ class HeldOutEvalCallback(BaseCallback):
             stats.venv = None
             stats.training = False
         agent = Agent(self.model, stats, self.env_kwargs, name="eval")
-        metrics = [(run_posture_episodes if isinstance(sc, PostureScenario) else run_episodes)(
-            agent, sc, seed=self.seed)[0] for sc in self.scenarios]
+        metrics = [run_batch(agent, sc, seed=self.seed)[0] for sc in self.scenarios]
         row = held_out_score(self.scenarios, metrics, self.num_timesteps)
         self.history.append(row)
         for key, value in row.items():

@@ -1,0 +1,40 @@
+"""The one episode runner (wmr_gym.evaluation.runner) and its registry of tasks."""
+
+import numpy as np
+import pytest
+
+from wmr_gym.controllers import NonlinearController, PolarRegulator
+from wmr_gym.evaluation import TASKS, Scenario, run_batch, task_of
+from wmr_gym.evaluation.harness import TRACKING_TASK, run_episodes_loop
+from wmr_gym.evaluation.posture import POSTURE_TASK, PostureScenario
+
+
+def test_both_tasks_are_registered_and_found_from_their_scenarios():
+    assert TASKS == {"tracking": TRACKING_TASK, "posture": POSTURE_TASK}
+    assert task_of(Scenario("s", "circle", "ideal", "small")) is TRACKING_TASK
+    assert task_of(PostureScenario("p", "any", "ideal")) is POSTURE_TASK
+    with pytest.raises(ValueError, match="no task runs a str"):
+        task_of("scenario")
+
+
+def test_the_batch_runner_is_the_single_env_loop_episode_by_episode():
+    sc = Scenario("s", "figure_eight", "realistic", "large", episodes=3, duration=4.0)
+    factory = lambda env, scenario: NonlinearController.for_env(env)  # noqa: E731
+    batch, traces = run_batch(factory, sc, seed=7)
+    loop, loop_traces = run_episodes_loop(factory, sc, seed=7)
+    for m, n in zip(batch, loop, strict=True):
+        assert {k: v for k, v in m.items() if k != "compute_us"} == {
+            k: v for k, v in n.items() if k != "compute_us"}
+    for a, b in zip(traces, loop_traces, strict=True):
+        np.testing.assert_array_equal(a.pose, b.pose)
+
+
+def test_the_runner_runs_posture_scenarios_with_their_options():
+    sc = PostureScenario("ring", "any", "ideal", episodes=2, duration=10.0)
+    factory = lambda env, scenario: PolarRegulator.for_env(env)  # noqa: E731
+    options = {"initial_pose": np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 1.0]]),
+               "goal_pose": (0.0, 0.0, 0.0)}
+    metrics, traces = run_batch(factory, sc, seed=0, options=options)
+    assert len(metrics) == 2 and set(POSTURE_TASK.metrics) <= set(metrics[0])
+    np.testing.assert_array_equal(traces[0].pose[0], (1.0, 0.0, 0.0))
+    assert all(m["success"] == 1.0 for m in metrics)

@@ -1,0 +1,154 @@
+"""One episode runner for every task, and the registry of the tasks it runs.
+
+A task of the benchmark (:class:`EvaluationTask`) names its scenario type, its vector
+env, the env options a policy may set and a recorder: what is kept of each step and
+how an episode's metrics and trace are made. :func:`run_batch` runs a scenario's
+episodes as one vector-env batch for any task; :func:`task_of` finds a scenario's
+task, so suites, training's evaluations and the report need no branch per task.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wmr_gym.controllers.base import POLICY_ENV_KEYS
+
+__all__ = ["EvaluationTask", "Recorder", "TASKS", "register_task", "run_batch",
+           "scenario_env_kwargs", "task_of"]
+
+
+def scenario_env_kwargs(factory: Any, scenario: Any,
+                        allowed: Sequence[str] = POLICY_ENV_KEYS) -> dict[str, Any]:
+    """The env arguments of ``scenario`` plus the factory's own ``env_kwargs``,
+    which may only set the options in ``allowed`` (the task's policy options).
+
+    Raises
+    ------
+    ValueError
+        If the factory sets an option that the scenario owns (reference,
+        conditions, robot, ...), which would make the comparison unfair.
+    """
+    extra = dict(getattr(factory, "env_kwargs", None) or {})
+    owned = sorted(set(extra) - set(allowed))
+    if owned:
+        raise ValueError(f"env_kwargs: a policy may only set {list(allowed)}; "
+                         f"{owned} belong to the scenario")
+    return {**scenario.env_kwargs(), **extra}
+
+
+class Recorder(Protocol):
+    """What a task keeps of a batch of ``n`` episodes as they run."""
+
+    def start(self, info: Mapping[str, Any]) -> None:
+        """The state after the reset (the vector env's batched info)."""
+
+    def feedforward(self, info: Mapping[str, Any]) -> NDArray[np.float64]:
+        """The feedforward ``(n, 2)`` [m/s, rad/s] the next action is taken against."""
+
+    def record(self, k: int, action: NDArray[np.float64], feedforward: NDArray[np.float64],
+               info: Mapping[str, Any], terminated: NDArray[np.bool_],
+               rows: NDArray[np.bool_]) -> None:
+        """Step ``k``'s action, its outcome and the state after it, for ``rows``."""
+
+    def metrics(self, i: int, length: int, compute_us: float) -> dict[str, float]:
+        """Episode ``i``'s metrics after ``length`` steps, the policy's compute time
+        per step and robot ``compute_us`` [us]."""
+
+    def trace(self, i: int, length: int) -> Any:
+        """Episode ``i``'s time series (for figures)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class EvaluationTask:
+    """A task as the benchmark runs it.
+
+    Parameters
+    ----------
+    name : str
+        ``"tracking"`` or ``"posture"``.
+    scenario_type : type
+        Its scenarios' class (:class:`~wmr_gym.evaluation.scenarios.Scenario`, ...).
+    vector_env : callable
+        ``vector_env(n, **env_kwargs)``: the task's vector env of ``n`` rows.
+    policy_env_keys : tuple of str
+        Env options a policy's factory may set (its ``env_kwargs``).
+    recorder : callable
+        ``recorder(venv, policy, steps)``: a :class:`Recorder` for one batch.
+    metrics : mapping
+        The per-episode metrics by name, with their units.
+    """
+
+    name: str
+    scenario_type: type
+    vector_env: Callable[..., Any]
+    policy_env_keys: tuple[str, ...]
+    recorder: Callable[[Any, Any, int], Recorder]
+    metrics: Mapping[str, str]
+
+
+#: The benchmark's tasks by name (each module that defines one registers it).
+TASKS: dict[str, EvaluationTask] = {}
+
+
+def register_task(task: EvaluationTask) -> EvaluationTask:
+    """Add ``task`` to :data:`TASKS` (by its name) and return it."""
+    TASKS[task.name] = task
+    return task
+
+
+def task_of(scenario: Any) -> EvaluationTask:
+    """The task whose scenarios ``scenario`` is one of; ``ValueError`` otherwise."""
+    for task in TASKS.values():
+        if isinstance(scenario, task.scenario_type):
+            return task
+    raise ValueError(f"no task runs a {type(scenario).__name__}; tasks: {sorted(TASKS)}")
+
+
+def run_batch(factory: Any, scenario: Any, seed: int = 0,
+              options: Mapping[str, Any] | None = None, task: EvaluationTask | None = None
+              ) -> tuple[list[dict[str, float]], list[Any]]:
+    """Run ``scenario.episodes`` episodes of its task as one vector-env batch: episode
+    ``i`` with seed ``seed + i``; ``options`` go to ``reset`` (e.g. start poses).
+
+    Returns
+    -------
+    metrics : list of dict
+        One dict of the task's metrics per episode.
+    traces : list
+        One per episode.
+    """
+    task = task or task_of(scenario)
+    n = scenario.episodes
+    venv = task.vector_env(n, **scenario_env_kwargs(factory, scenario, task.policy_env_keys))
+    policy = factory(venv, scenario)
+    obs, info = venv.reset(seed=seed, options=options)
+    steps = venv.sim.n_steps
+    rec = task.recorder(venv, policy, steps)
+    rec.start(info)
+    length = np.zeros(n, dtype=np.int64)
+    alive = np.ones(n, dtype=bool)
+    compute = 0.0
+    for k in range(steps):
+        t0 = time.perf_counter()
+        action, _ = policy.predict(obs, deterministic=True)
+        # the action as the env gets it (float32), in float64
+        action = np.asarray(action, dtype=np.float64).reshape(n, 2).astype(np.float32)
+        action = action.astype(np.float64)
+        compute += (time.perf_counter() - t0) * alive.sum() / n
+        ff = rec.feedforward(info)
+        obs, _, term, trunc, info = venv.step(action.astype(np.float32))
+        rows = alive.copy()
+        rec.record(k, action, ff, info, term, rows)
+        length[rows] = k + 1
+        alive &= ~(term | trunc)
+        if not alive.any():
+            break
+    per_step = 1e6 * compute / max(1, int(length.sum()))
+    return ([rec.metrics(i, int(length[i]), per_step) for i in range(n)],
+            [rec.trace(i, int(length[i])) for i in range(n)])
