@@ -24,6 +24,7 @@ import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -78,15 +79,8 @@ def _use_threads(n: int) -> None:
         torch.set_num_threads(n)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``wmr-gym`` parser with its subcommands."""
-    from wmr_gym.controllers.agent import ALGORITHMS
-    from wmr_gym.evaluation.bench import MODES
-
-    parser = argparse.ArgumentParser(prog="wmr-gym", description="The project's main jobs: "
-                                     "benchmark reports, agent evaluation, training, speed.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
+def _add_report(sub: Any) -> None:
+    """The ``report`` subcommand's options."""
     rep = sub.add_parser("report", help="run the benchmark suites and write a report",
                          description="Run the benchmark suites for the analytical baselines "
                          "(and SB3 agents) and write report.md, results.csv, config.json "
@@ -99,6 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "committed agents that ship with wmr-gym; none without the rl extra)")
     rep.add_argument("--no-agents", action="store_true", help="baselines only")
 
+
+def _add_evaluate(sub: Any) -> None:
+    """The ``evaluate`` subcommand's options."""
     ev = sub.add_parser("evaluate", help="evaluate your tracker or agents against the "
                         "baselines", description="With --policy: run your policies on the "
                         "same scenarios and seeds as the committed baselines and print the "
@@ -120,6 +117,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--model", default="best_model",
                     help="best_model (default), model (final) or a checkpoint stem")
     _add_report_options(ev, ("standard",))
+
+
+def _add_train(sub: Any) -> None:
+    """The ``train`` subcommand's options."""
+    from wmr_gym.controllers.agent import ALGORITHMS
 
     tr = sub.add_parser("train", help="train a PPO, SAC or TD3 agent",
                         description="Train on the native vector env with rl-zoo3-format "
@@ -159,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     tr.add_argument("--no-tensorboard", action="store_true")
 
+
+def _add_export(sub: Any) -> None:
+    """The ``export`` subcommand's options."""
     ex = sub.add_parser("export", help="export an agent to ONNX (normalization inside)",
                         description="Write a trained agent as one ONNX graph from the raw "
                         "observation to the action, its VecNormalize statistics inside; run "
@@ -174,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--tolerance", type=float, default=1e-5, metavar="TOL",
                     help="largest allowed difference of the actions (default 1e-5)")
 
+
+def _add_leaderboard(sub: Any) -> None:
+    """The ``leaderboard`` subcommand's options."""
     lb = sub.add_parser("leaderboard", help="write the leaderboard page from committed "
                         "results", description="A Markdown table of policies x conditions "
                         "presets (median position RMSE, CI, success) from report folders, "
@@ -183,6 +191,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "wmr-gym, baselines/report and agents/report in a clone)")
     lb.add_argument("--out", type=Path, metavar="FILE", default=Path("LEADERBOARD.md"),
                     help="the page to write (default: LEADERBOARD.md)")
+
+
+def _add_bench(sub: Any) -> None:
+    """The ``bench`` subcommand's options."""
+    from wmr_gym.evaluation.bench import MODES
 
     be = sub.add_parser("bench", help="env throughput against Gymnasium's own envs",
                         description="Steps/s of the single env against Pendulum-v1 and of "
@@ -199,6 +212,12 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--json", type=Path, metavar="FILE",
                     help="also write the results to FILE (new, or a results file written "
                     "before), e.g. benchmarks/results/env_speed.json")
+
+
+def _add_sweep(sub: Any) -> None:
+    """The ``sweep`` subcommand's options."""
+    from wmr_gym.controllers.agent import ALGORITHMS
+
     sw = sub.add_parser("sweep", help="sweeps on Ray: gains, training seeds, hyperparameters",
                         description="Sweeps on Ray Tune, one trial per core. gains: tune the "
                         "analytical laws' gains (Optuna), the same number of trials for every "
@@ -242,6 +261,21 @@ def build_parser() -> argparse.ArgumentParser:
                     "committed ones are wmr_gym/data/tuned_gains.json)")
     sw.add_argument("--address", metavar="ADDR", help="join this Ray cluster "
                     "(e.g. auto or ray://head:10001) instead of starting a local one")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``wmr-gym`` parser with its subcommands."""
+    parser = argparse.ArgumentParser(prog="wmr-gym", description="The project's main jobs: "
+                                     "benchmark reports, agent evaluation, training, speed.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    _add_report(sub)
+    _add_evaluate(sub)
+    _add_train(sub)
+    _add_export(sub)
+    _add_leaderboard(sub)
+    _add_bench(sub)
+    _add_sweep(sub)
     parser.subcommands = sub.choices  # type: ignore[attr-defined]
     return parser
 

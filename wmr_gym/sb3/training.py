@@ -278,6 +278,58 @@ def check_run_dir(out_dir: str | Path, resume: str | Path | None = None) -> Path
     return out
 
 
+def _build_model(algo: str, spec: TrainingSpec, venv: Any, seed: int,
+                 resume: str | Path | None, tb_log: str | None) -> tuple[Any, Any]:
+    """The model to train and its (normalized) env: loaded from the checkpoint
+    ``resume`` with its statistics and replay buffer, or new from ``spec``."""
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    cls = _algorithms()[algo]
+    if resume is not None:
+        resume = Path(resume)
+        if spec.normalize is not None:
+            stats = companion_path(resume)
+            if not stats.is_file():
+                raise FileNotFoundError(f"{resume}: no VecNormalize statistics beside it")
+            venv = VecNormalize.load(str(stats), venv)
+        model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb_log)
+        buffer = companion_path(resume, "replay_buffer")
+        if algo != "ppo" and buffer.is_file():
+            model.load_replay_buffer(str(buffer))
+        return model, venv
+    if spec.normalize is not None:
+        norm = dict(spec.normalize)
+        if "gamma" in spec.algo_kwargs:
+            norm.setdefault("gamma", spec.algo_kwargs["gamma"])
+        venv = VecNormalize(venv, **norm)
+    kwargs = dict(spec.algo_kwargs)
+    if spec.noise is not None:
+        kind, std = spec.noise
+        n_act = venv.action_space.shape[0]
+        noise_cls = NormalActionNoise if kind == "normal" else OrnsteinUhlenbeckActionNoise
+        kwargs["action_noise"] = noise_cls(np.zeros(n_act), std * np.ones(n_act))
+    model = cls(spec.policy, venv, seed=seed, verbose=0, device="cpu", tensorboard_log=tb_log,
+                **kwargs)
+    return model, venv
+
+
+def _outcome(model: Any, evaluator: Any, budget: Any, final: Any, seconds: float, done: int,
+             max_seconds: float | None, env_id: str) -> dict[str, Any]:
+    """What a finished run adds to its ``config.json``: steps, time, the budgets and
+    the held-out scores."""
+    return {
+        "trained_timesteps": int(model.num_timesteps), "train_seconds": round(seconds, 1),
+        "stopped_by_time_budget": budget.stopped,
+        "schedules_follow": "the first budget to run out (steps or time)" if max_seconds
+        else "steps",
+        "final_progress_remaining": round(float(model._current_progress_remaining), 4),
+        "steps_per_second": round((model.num_timesteps - done) / max(seconds, 1e-9), 1),
+        "best_held_out_score": evaluator.best, "final_held_out": final,
+        **({"best_held_out_rmse_median": evaluator.best} if env_id == ENV_ID else {}),
+    }
+
+
 def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
           resume: str | Path | None = None, eval_freq: int | None = None,
           eval_episodes: int = 8, checkpoint_freq: int | None = None,
@@ -322,8 +374,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     dict
         The configuration written to ``config.json`` (with the timings).
     """
-    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import VecMonitor
 
     if algo not in ALGORITHMS:
         raise ValueError(f"algo: must be one of {ALGORITHMS}, got {algo!r}")
@@ -335,35 +386,10 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     conditions = env_kwargs.pop("conditions", "realistic")
     venv: Any = VecMonitor(make_sb3_vec_env(spec.n_envs, conditions, seed=seed, env_id=env_id,
                                             **env_kwargs))
-    cls = _algorithms()[algo]
     if tensorboard is None:
         tensorboard = importlib.util.find_spec("tensorboard") is not None
     tb_log = str(out / "tb") if tensorboard else None
-    if resume is not None:
-        resume = Path(resume)
-        if spec.normalize is not None:
-            stats = companion_path(resume)
-            if not stats.is_file():
-                raise FileNotFoundError(f"{resume}: no VecNormalize statistics beside it")
-            venv = VecNormalize.load(str(stats), venv)
-        model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb_log)
-        buffer = companion_path(resume, "replay_buffer")
-        if algo != "ppo" and buffer.is_file():
-            model.load_replay_buffer(str(buffer))
-    else:
-        if spec.normalize is not None:
-            norm = dict(spec.normalize)
-            if "gamma" in spec.algo_kwargs:
-                norm.setdefault("gamma", spec.algo_kwargs["gamma"])
-            venv = VecNormalize(venv, **norm)
-        kwargs = dict(spec.algo_kwargs)
-        if spec.noise is not None:
-            kind, std = spec.noise
-            n_act = venv.action_space.shape[0]
-            noise_cls = NormalActionNoise if kind == "normal" else OrnsteinUhlenbeckActionNoise
-            kwargs["action_noise"] = noise_cls(np.zeros(n_act), std * np.ones(n_act))
-        model = cls(spec.policy, venv, seed=seed, verbose=0, device="cpu",
-                    tensorboard_log=tb_log, **kwargs)
+    model, venv = _build_model(algo, spec, venv, seed, resume, tb_log)
     done = int(model.num_timesteps)
     remaining = max(0, spec.n_timesteps - done)
     eval_freq = eval_freq or max(1, spec.n_timesteps // 20)
@@ -402,16 +428,8 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     vn = model.get_vec_normalize_env()
     if vn is not None:
         _save_stats(vn, companion_path(out / "model.zip"))
-    config.update({
-        "trained_timesteps": int(model.num_timesteps), "train_seconds": round(seconds, 1),
-        "stopped_by_time_budget": budget.stopped,
-        "schedules_follow": "the first budget to run out (steps or time)" if max_seconds
-        else "steps",
-        "final_progress_remaining": round(float(model._current_progress_remaining), 4),
-        "steps_per_second": round((model.num_timesteps - done) / max(seconds, 1e-9), 1),
-        "best_held_out_score": evaluator.best, "final_held_out": final,
-        **({"best_held_out_rmse_median": evaluator.best} if env_id == ENV_ID else {}),
-    })
+    config.update(_outcome(model, evaluator, budget, final, seconds, done, max_seconds,
+                           env_id))
     atomic_write_text(out / "config.json", json.dumps(config, indent=2, default=str))
     venv.close()
     return config
