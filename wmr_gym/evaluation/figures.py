@@ -25,30 +25,34 @@ Rows = Sequence[Mapping[str, Any]]
 Traces = Mapping[tuple[str, str], Trace]
 
 
-def _known_policies() -> list[str]:
-    """Every policy name the benchmark ships, in a fixed order (its colours' order)."""
+def _palette() -> dict[str, Any]:
+    """The fixed colour of every policy name the benchmark ships: the tracking laws the
+    dark shades of ``tab20``'s first five pairs, the agents the next four, the posture
+    laws ``tab20b``'s dark shades."""
     from wmr_gym.controllers import BASELINES
-    from wmr_gym.evaluation.harness import TUNED_SUFFIX
     from wmr_gym.evaluation.posture import POSTURE_BASELINES
 
-    laws = [n for n in BASELINES]
-    return [*laws, *POSTURE_BASELINES, "ppo", "sac", "td3", "ppo_posture",
-            *(f"{n}{TUNED_SUFFIX}" for n in laws)]
+    pairs, posture = plt.get_cmap("tab20").colors, plt.get_cmap("tab20b").colors
+    colours = {law: pairs[2 * k] for k, law in enumerate(BASELINES)}
+    colours.update({agent: pairs[10 + 2 * k]
+                    for k, agent in enumerate(("ppo", "sac", "td3", "ppo_posture"))})
+    colours.update({law: posture[4 * k % len(posture)] for k, law in enumerate(POSTURE_BASELINES)})
+    return colours
 
 
 def policy_colour(policy: str) -> Any:
     """The one colour of ``policy`` in every figure: a tuned law shares its law's hue
-    (the lighter shade of the pair); the shipped names have fixed colours, any other
-    name one picked by a stable hash of it."""
+    (the lighter shade of the pair); the shipped names have fixed colours
+    (:func:`_palette`), any other name one picked by a stable hash of it."""
     from wmr_gym.evaluation.harness import TUNED_SUFFIX
 
-    pairs = plt.get_cmap("tab20").colors  # (dark, light) pairs
-    known = [n for n in _known_policies() if not n.endswith(TUNED_SUFFIX)]
-    base = policy[: -len(TUNED_SUFFIX)] if policy.endswith(TUNED_SUFFIX) else policy
-    shade = 1 if policy.endswith(TUNED_SUFFIX) else 0
-    if base in known:
-        return pairs[(2 * known.index(base)) % len(pairs) + shade]
-    digest = int.from_bytes(__import__("hashlib").sha1(base.encode()).digest()[:4], "big")
+    colours = _palette()
+    if policy.endswith(TUNED_SUFFIX) and policy[: -len(TUNED_SUFFIX)] in colours:
+        pairs = plt.get_cmap("tab20").colors
+        return pairs[pairs.index(colours[policy[: -len(TUNED_SUFFIX)]]) + 1]
+    if policy in colours:
+        return colours[policy]
+    digest = int.from_bytes(__import__("hashlib").sha1(policy.encode()).digest()[:4], "big")
     return plt.get_cmap("Dark2").colors[digest % 8]
 
 
