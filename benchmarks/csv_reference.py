@@ -14,14 +14,17 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
 import time
 import tracemalloc
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import wmr_gym  # noqa: F401 (registers the env)
+from wmr_gym.core.outputs import check_benchmark_file, write_benchmark_results
 from wmr_gym.references.splines import (
     SplineReference,
     _natural_second_derivatives,
@@ -54,9 +57,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", type=int, nargs="+", default=[6000, 20000, 72000],
                         help="CSV sizes to load (rows at 20 Hz); default: 6000 20000 72000")
+    parser.add_argument("--json", type=Path, metavar="FILE", help="also write the results "
+                        "to FILE (e.g. benchmarks/results/csv_reference.json)")
     args = parser.parse_args()
     if any(r < 2 for r in args.rows):
         parser.error("--rows: every size must be >= 2")
+    try:
+        if args.json is not None:
+            check_benchmark_file(args.json)
+    except ValueError as exc:
+        parser.error(str(exc))
+    records = []
     _natural_second_derivatives(np.arange(3.0), np.zeros((3, 2)))  # compile outside timing
     with tempfile.TemporaryDirectory() as tmp:
         print(f"{'rows':>7} {'from_csv [s]':>13} {'peak [MB]':>10} {'gym.make [s]':>13} "
@@ -71,6 +82,9 @@ def main() -> None:
             env.close()
             print(f"{rows:7d} {wall:13.3f} {peak / 1e6:10.1f} {wall_env:13.3f} "
                   f"{peak_env / 1e6:10.1f}")
+            records.append({"what": "load a CSV log", "rows": rows, "from_csv [s]": wall,
+                            "from_csv peak [MB]": peak / 1e6, "gym.make [s]": wall_env,
+                            "gym.make peak [MB]": peak_env / 1e6})
         print("\nsolve only, dense (former) vs tridiagonal, same knots:")
         print(f"{'rows':>7} {'dense [s]':>10} {'banded [s]':>11} {'ratio':>7} {'max |diff|':>11}")
         for rows in (500, 2000, 4000):
@@ -81,6 +95,14 @@ def main() -> None:
             band, wb, _ = measure(lambda t=t, y=y: _natural_second_derivatives(t, y))
             print(f"{rows:7d} {wd:10.4f} {wb:11.5f} {wd / wb:7.0f} "
                   f"{np.max(np.abs(dense - band)):11.2e}")
+            records.append({"what": "spline solve, dense (former) vs tridiagonal",
+                            "rows": rows, "dense [s]": wd, "tridiagonal [s]": wb,
+                            "ratio": wd / wb, "max abs difference": float(
+                                np.max(np.abs(dense - band)))})
+    if args.json is not None:
+        command = " ".join(["python benchmarks/csv_reference.py", *sys.argv[1:]])
+        write_benchmark_results(args.json, "csv_reference", command, records)
+        print(f"results written to {args.json}")
 
 
 if __name__ == "__main__":

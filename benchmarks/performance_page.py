@@ -91,10 +91,30 @@ def _kernel_speed(results: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
-#: How each benchmark's results become a table, and its section's title.
+def _records(results: list[dict[str, Any]]) -> list[str]:
+    """Any benchmark's records as a table: one column per key, in first-seen order."""
+    keys = list(dict.fromkeys(k for r in results for k in r))
+
+    def cell(value: Any) -> str:
+        if isinstance(value, float):
+            return f"{value:.3g}" if abs(value) < 1e4 else f"{value:,.0f}"
+        return "-" if value is None else str(value)
+
+    return ["| " + " | ".join(keys) + " |", "|---" * len(keys) + "|",
+            *("| " + " | ".join(cell(r.get(k)) for k in keys) + " |" for r in results)]
+
+
+#: How each benchmark's results become a table, and its section's title (another
+#: benchmark's records become a table of their keys).
 TABLES = {"env_speed": ("Env throughput (`wmr-gym bench`)", _env_speed),
           "kernel_speed": ("The step kernel alone (`benchmarks/kernel_speed.py`)",
-                           _kernel_speed)}
+                           _kernel_speed),
+          "sb3_vec_env_speed": ("The SB3 adapter against `DummyVecEnv` "
+                                "(`benchmarks/sb3_vec_env_speed.py`)", _records),
+          "harness_speed": ("The vectorized harness against a loop of single envs "
+                            "(`benchmarks/harness_speed.py`)", _records),
+          "csv_reference": ("Loading a CSV reference (`benchmarks/csv_reference.py`)",
+                            _records)}
 
 
 def render(results_dir: Path = RESULTS) -> str:
@@ -102,7 +122,7 @@ def render(results_dir: Path = RESULTS) -> str:
     out = [INTRO]
     for path in sorted(results_dir.glob("*.json")):
         data = json.loads(path.read_text())
-        title, make = TABLES[data["benchmark"]]
+        title, make = TABLES.get(data["benchmark"], (f"`{data['benchmark']}`", _records))
         out += [f"## {title}", "",
                 f"`{data['command']}` at commit `{data['commit']}` on {data['date']}, "
                 f"{data['cores']} cores; {_versions(data['versions'])}. "

@@ -36,3 +36,30 @@ def test_policy_threads_prints_both_thread_counts_quiet_and_contended():
     assert res.returncode == 0, res.stderr[-2000:]
     lines = [ln for ln in res.stdout.splitlines() if "2 / 1 =" in ln]
     assert [ln.split()[0] for ln in lines] == ["quiet", "contended"], res.stdout
+
+
+@pytest.mark.slow
+def test_a_benchmark_writes_its_results_file_and_the_page_renders_it(tmp_path):
+    """``--json``: the results with the machine's fingerprint, which the performance
+    page turns into a table; a file the benchmark did not write is refused first."""
+    import importlib.util
+    import json
+
+    mine = tmp_path / "mine.json"
+    mine.write_text("[1, 2]")
+    res = _run("csv_reference.py", "--rows", "50", "--json", str(mine))
+    assert res.returncode == 2 and "not overwritten" in res.stderr
+    assert mine.read_text() == "[1, 2]"
+    (tmp_path / "results").mkdir()
+    out = tmp_path / "results" / "csv_reference.json"
+    res = _run("csv_reference.py", "--rows", "50", "--json", str(out))
+    assert res.returncode == 0, res.stderr[-2000:]
+    data = json.loads(out.read_text())
+    assert data["benchmark"] == "csv_reference" and data["results"][0]["rows"] == 50
+    assert {"cpu", "numpy_simd", "numba_cpu"} <= set(data["versions"])
+    spec = importlib.util.spec_from_file_location("page", ROOT / "benchmarks" /
+                                                  "performance_page.py")
+    page = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(page)
+    text = page.render(tmp_path / "results")
+    assert "## Loading a CSV reference" in text and "| load a CSV log | 50 |" in text

@@ -78,8 +78,9 @@ def test_the_readme_headline_is_generated_from_the_committed_report():
 
 def test_the_performance_page_is_generated_from_the_committed_results():
     page = _script(ROOT / "benchmarks" / "performance_page.py")
-    assert sorted(p.name for p in page.RESULTS.glob("*.json")) == ["env_speed.json",
-                                                                    "kernel_speed.json"]
+    names = {p.stem for p in page.RESULTS.glob("*.json")}
+    assert {"env_speed", "kernel_speed", "sb3_vec_env_speed", "harness_speed",
+            "csv_reference"} <= names
     assert (ROOT / "docs" / "performance.md").read_text() == page.render(), (
         "run python benchmarks/performance_page.py")
 

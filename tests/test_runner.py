@@ -38,3 +38,21 @@ def test_the_runner_runs_posture_scenarios_with_their_options():
     assert len(metrics) == 2 and set(POSTURE_TASK.metrics) <= set(metrics[0])
     np.testing.assert_array_equal(traces[0].pose[0], (1.0, 0.0, 0.0))
     assert all(m["success"] == 1.0 for m in metrics)
+
+
+class _Transposed:
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros((2, len(obs)), np.float32), None
+
+
+class _Flat:
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros(2 * len(obs), np.float32), None
+
+
+@pytest.mark.parametrize("policy, shape", [(_Transposed(), "(2, 3)"), (_Flat(), "(6,)")])
+def test_actions_of_the_wrong_shape_name_the_policy_and_are_not_reshaped(policy, shape):
+    sc = Scenario("s", "circle", "ideal", "small", episodes=3, duration=1.0)
+    with pytest.raises(ValueError, match=rf"policy {type(policy).__name__}: predict returned "
+                       rf"actions of shape \{shape[:-1]}\) for 3 observations; expected \(3, 2\)"):
+        run_batch(lambda env, scenario: policy, sc)

@@ -110,6 +110,23 @@ def task_of(scenario: Any) -> EvaluationTask:
     raise ValueError(f"no task runs a {type(scenario).__name__}; tasks: {sorted(TASKS)}")
 
 
+def _checked_action(policy: Any, action: Any, n: int) -> NDArray[np.float64]:
+    """``n`` actions as the env gets them (float32), in float64; ``ValueError`` naming the
+    policy where ``predict`` returned another shape (a transposed or flat batch is not
+    reshaped silently) or no real numbers."""
+    try:
+        arr = np.asarray(action)
+    except (TypeError, ValueError):
+        arr = np.asarray(None)
+    if arr.dtype.kind not in "iuf":
+        raise ValueError(f"policy {type(policy).__name__}: predict returned "
+                         f"{arr.dtype} actions, not real numbers")
+    if arr.shape != (n, 2) and not (n == 1 and arr.shape == (2,)):
+        raise ValueError(f"policy {type(policy).__name__}: predict returned actions of shape "
+                         f"{arr.shape} for {n} observations; expected ({n}, 2)")
+    return arr.astype(np.float64).reshape(n, 2).astype(np.float32).astype(np.float64)
+
+
 def run_batch(factory: Any, scenario: Any, seed: int = 0,
               options: Mapping[str, Any] | None = None, task: EvaluationTask | None = None
               ) -> tuple[list[dict[str, float]], list[Any]]:
@@ -136,10 +153,7 @@ def run_batch(factory: Any, scenario: Any, seed: int = 0,
     compute = 0.0
     for k in range(steps):
         t0 = time.perf_counter()
-        action, _ = policy.predict(obs, deterministic=True)
-        # the action as the env gets it (float32), in float64
-        action = np.asarray(action, dtype=np.float64).reshape(n, 2).astype(np.float32)
-        action = action.astype(np.float64)
+        action = _checked_action(policy, policy.predict(obs, deterministic=True)[0], n)
         compute += (time.perf_counter() - t0) * alive.sum() / n
         ff = rec.feedforward(info)
         obs, _, term, trunc, info = venv.step(action.astype(np.float32))
