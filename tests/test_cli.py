@@ -279,6 +279,7 @@ def test_leaderboard_is_generated_from_committed_results(tmp_path):
     text = out.read_text()
     rows = [line for line in text.splitlines() if line.startswith("| ") and line[2].isdigit()]
     assert len(rows) >= 6 and "`nonlinear`" in text and "`python baselines/report.py" in text
+    assert str(ROOT) not in text and "`baselines/report` (" in text  # no machine's path
     harsh = [float(r.split("|")[5].split()[0]) for r in rows]
     assert harsh == sorted(harsh)  # ranked by the harsh median
     mine = tmp_path / "notes.md"

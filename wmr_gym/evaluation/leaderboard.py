@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from wmr_gym.core.package_data import AGENTS_REPORT, REFERENCE_REPORT
+from wmr_gym.core.outputs import portable_path
+from wmr_gym.core.package_data import AGENTS_REPORT, REFERENCE_REPORT, shown
 from wmr_gym.evaluation.compare import read_results
 from wmr_gym.evaluation.metrics import median_ci
 
@@ -33,12 +34,23 @@ PRESETS = ("ideal", "realistic", "harsh")
 
 def _commit(path: Path) -> str:
     """The short hash of the last commit that changed ``path`` ('uncommitted' if none)."""
+    path = path.resolve()  # the package's data link to the clone's folders
     try:
         out = subprocess.run(["git", "log", "-1", "--format=%h", "--", path.name],
                              cwd=path.parent, capture_output=True, text=True, timeout=30)
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return out.stdout.strip() or "uncommitted"
+
+
+def _label(folder: Path) -> str:
+    """How a report folder is named on the page: relative to the working folder where
+    it lies below it (in a clone, the package's data resolve to ``baselines/report``),
+    else as the package names its data (never a machine's absolute path)."""
+    real = folder.resolve()
+    if real.is_relative_to(Path.cwd().resolve()):
+        return portable_path(real)
+    return shown(folder)
 
 
 def leaderboard_markdown(reports: Sequence[str | Path], suite: str = "standard") -> str:
@@ -63,7 +75,7 @@ def leaderboard_markdown(reports: Sequence[str | Path], suite: str = "standard")
                 cells[preset] = (median_ci(values) if values else None,
                                  float(np.mean(success)) if success else None)
             entries[policy] = {"cells": cells, "command": command, "commit": commit,
-                               "report": str(folder)}
+                               "report": _label(folder)}
     if not entries:
         raise ValueError(f"no {suite}-suite results in {list(map(str, reports))}")
 
