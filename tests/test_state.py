@@ -120,9 +120,25 @@ def test_declared_shapes_and_dtypes_are_allocated():
     sizes = {"delay_steps": 3, "obs_size": sim.layout.size, "n_terms": 4}
     for specs, arrays in ((STATE_SPECS, sim.st), (OUTPUT_SPECS, sim.out)):
         for spec, a in zip(specs, arrays, strict=True):
-            assert a.shape == state.array_shape(spec, 5, sizes) and a.dtype == spec.dtype
+            rows = 5 if spec.task in (None, "tracking") else 0  # another task's: no rows
+            assert a.shape == state.array_shape(spec, rows, sizes) and a.dtype == spec.dtype
             assert getattr(sim, spec.name) is a  # sim.<name> is the declared array
     assert sim.delay.shape == (5, 3, 2) and sim.obs.shape == (5, 14)
+
+
+def test_each_task_owns_its_state_arrays():
+    """The posture task's state (goal tolerance held, the potential) has rows only in
+    the posture simulator; its stage resets it (the shared reset does not touch it)."""
+    owned = {s.name: s.task for s in STATE_SPECS if s.task is not None}
+    assert owned == {"held": "posture", "potential": "posture"}
+    tracking = gym.make_vec(wmr_gym.ENV_ID, num_envs=4).unwrapped.sim
+    posture = gym.make_vec(wmr_gym.POSTURE_ENV_ID, num_envs=4)
+    assert tracking.held.shape == (0,) and tracking.potential.shape == (0,)
+    posture.reset(seed=0)
+    sim = posture.unwrapped.sim
+    assert sim.held.shape == (4,) and np.all(sim.held == 0) and np.all(sim.potential < 0)
+    src = inspect.getsource(_kernel)
+    assert "S.held" not in src and "S.potential" not in src
 
 
 @pytest.mark.parametrize(("env_id", "opts"), CASES)

@@ -294,8 +294,6 @@ def _reset_rows(rows, u, poses, given, st, ref, par, out):  # pragma: no cover -
                                             par[P.residual] > 0.0, par[P.residual_scale])
         st[S.prev_act][i, 0], st[S.prev_act][i, 1] = np.float32(a_v), np.float32(a_w)
         st[S.k][i] = 0
-        st[S.held][i] = 0
-        st[S.potential][i] = 0.0
         out[O.reward][i] = 0.0
         out[O.terminated][i] = False
         out[O.truncated][i] = False

@@ -114,7 +114,7 @@ class Simulator:
         self._sizes = {"delay_steps": config.conditions.delay_steps,
                        "obs_size": self.layout.size, "n_terms": len(self.task.terms)}
         # the kernel's arguments are plain tuples (they dispatch faster than named ones)
-        self._st = tuple(allocate(State, STATE_SPECS, n, self._sizes))
+        self._st = tuple(allocate(State, STATE_SPECS, n, self._sizes, task=self.task.name))
         self.slip[:] = 1.0
         self.new_outputs(zeros=True)
         self.all_rows = np.arange(n, dtype=np.int64)

@@ -63,6 +63,9 @@ class ArraySpec:
         Names of the entries of a 1-d per-row shape (an info of it is a dict
         by these names); a ``str`` names the :class:`TaskSpec` field that
         holds them (the reward terms differ by task).
+    task : str, optional
+        The task that owns the array (its stage alone reads and writes it); another
+        task's simulator allocates it with no rows. ``None``: every task's.
     """
 
     name: str
@@ -71,6 +74,7 @@ class ArraySpec:
     doc: str
     rows_last: bool = False
     names: tuple[str, ...] | str = ()
+    task: str | None = None
 
 
 #: State carried from step to step, one entry per row.
@@ -85,10 +89,10 @@ STATE_SPECS: tuple[ArraySpec, ...] = (
     ArraySpec("keys", (), np.uint64, "this episode's noise key (wmr_gym.robot.noise)"),
     ArraySpec("prev_cmd", (2,), np.float64, "previous applied command (v [m/s], omega [rad/s])"),
     ArraySpec("prev_act", (2,), np.float64, "previous normalized action, clipped"),
-    ArraySpec("held", (), np.int64, "posture: control periods the goal tolerance has held "
-              "(tracking: 0)"),
-    ArraySpec("potential", (), np.float64, "posture: the reward's potential after the last "
-              "step or reset (tracking: 0)"),
+    ArraySpec("held", (), np.int64, "control periods the goal tolerance has held",
+              task="posture"),
+    ArraySpec("potential", (), np.float64, "the reward's potential after the last step or "
+              "reset", task="posture"),
     ArraySpec("odometry", (7,), np.float64, "odometry (wmr_gym.robot.odometry): the estimate "
               "(x [m], y [m], theta [rad], cos and sin of theta; the true pose while the "
               "effect is off) and this episode's errors (scale error epsilon [-], "
@@ -147,9 +151,12 @@ def array_shape(spec: ArraySpec, num_envs: int, sizes: Mapping[str, int]) -> tup
 
 
 def allocate(cls: Callable[..., Any], specs: tuple[ArraySpec, ...], num_envs: int,
-             sizes: Mapping[str, int], make: Callable[..., NDArray[Any]] = np.zeros) -> Any:
-    """A ``cls`` (:class:`State` or :class:`Outputs`) of fresh arrays made by ``make``."""
-    return cls(*(make(array_shape(s, num_envs, sizes), dtype=s.dtype) for s in specs))
+             sizes: Mapping[str, int], make: Callable[..., NDArray[Any]] = np.zeros,
+             task: str | None = None) -> Any:
+    """A ``cls`` (:class:`State` or :class:`Outputs`) of fresh arrays made by ``make``
+    for ``task`` (another task's arrays, :attr:`ArraySpec.task`, get no rows)."""
+    return cls(*(make(array_shape(s, num_envs if s.task in (None, task) else 0, sizes),
+                      dtype=s.dtype) for s in specs))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -129,7 +129,9 @@ def _outcome(i, k, v, w, vd, wd, cos_e3, n_steps, st, par, out):
 
 @borrowing_jit(inline="always")
 def _start(i, st, ref, r, par, out):  # pragma: no cover - compiled
-    """The potential of the start pose (the first step's progress is measured from it)."""
+    """The task's state at a reset: no period held yet, and the potential of the start
+    pose (the first step's progress is measured from it)."""
+    st[S.held][i] = 0
     st[S.potential][i] = _potential(out[O.error][i, 0], out[O.error][i, 1], out[O.error][i, 2],
                                     par)
 
