@@ -190,7 +190,7 @@ class TrackingRecorder:
 #: The tracking task as the benchmark runs it.
 TRACKING_TASK = register_task(EvaluationTask(
     "tracking", Scenario, UnicycleTrackingVectorEnv, POLICY_ENV_KEYS,
-    TrackingRecorder.for_batch, METRICS))
+    TrackingRecorder.for_batch, METRICS, "wmr_gym/UnicycleTracking-v0"))
 
 
 def _predict(policy: Any, obs: NDArray[np.float32]) -> NDArray[np.float64]:

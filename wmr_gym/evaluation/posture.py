@@ -252,7 +252,8 @@ class PostureRecorder:
 #: The posture task as the benchmark runs it.
 POSTURE_TASK = register_task(EvaluationTask(
     "posture", PostureScenario, UnicyclePostureVectorEnv, POSTURE_POLICY_ENV_KEYS,
-    PostureRecorder, POSTURE_METRICS))
+    PostureRecorder, POSTURE_METRICS, "wmr_gym/UnicyclePosture-v0",
+    lambda: posture_baseline_factories()))
 
 
 def run_posture_episodes(factory: Any, scenario: PostureScenario, seed: int = 0,

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from wmr_gym import ENV_ID, POSTURE_ENV_ID
+from wmr_gym import ENV_ID
 from wmr_gym.controllers import BASELINES
 from wmr_gym.controllers.gains import TUNED_GAINS
 from wmr_gym.core.outputs import (
@@ -36,6 +36,7 @@ from wmr_gym.evaluation.figures import (
     fig_robustness,
 )
 from wmr_gym.evaluation.harness import (
+    TRACKING_TASK,
     TUNED_SUFFIX,
     PolicyFactory,
     Trace,
@@ -46,8 +47,9 @@ from wmr_gym.evaluation.harness import (
 )
 from wmr_gym.evaluation.headline import headline, headline_lines, headline_table
 from wmr_gym.evaluation.metrics import METRICS, grid, median_ci
-from wmr_gym.evaluation.posture import POSTURE_BASELINES, posture_baseline_factories
-from wmr_gym.evaluation.posture_report import posture_section, run_posture_suite
+from wmr_gym.evaluation.posture import POSTURE_BASELINES, POSTURE_TASK
+from wmr_gym.evaluation.posture_report import posture_section
+from wmr_gym.evaluation.runner import task_of
 from wmr_gym.evaluation.scenarios import Scenario, robustness_label
 from wmr_gym.evaluation.stats_report import OPEN_LOOP, seeds_section, statistics_section
 from wmr_gym.evaluation.suites import get_suite
@@ -303,27 +305,29 @@ def generate_report(policies: Mapping[str, PolicyFactory], suites: Mapping[str, 
         Wall time [s] of each suite.
     """
     out = check_output_dir(out, REPORT_KIND)  # before any work
+    # each suite runs on its task (wmr_gym.evaluation.runner.TASKS) with the task's own
+    # policies (the posture laws) and the given ones that act on it
+    by_task = {task.name: {**task.default_policies(),
+                           **{n: f for n, f in policies.items() if _env_id(f) == task.env_id}}
+               for task in {task_of(scs[0]).name: task_of(scs[0])
+                            for scs in suites.values() if scs}.values()}
     tracking = {n: f for n, f in policies.items() if _env_id(f) == ENV_ID}
-    posture: dict[str, Any] = {}
-    if "posture" in suites:  # the posture laws, the tracking caveat laws, the posture agents
-        posture = {**posture_baseline_factories(),
-                   **{n: f for n, f in policies.items() if _env_id(f) == POSTURE_ENV_ID}}
     timings: dict[str, float] = {}
-    all_rows: list[dict[str, Any]] = []
-    posture_rows: list[dict[str, Any]] = []
+    rows_of: dict[str, list[dict[str, Any]]] = {}
     traces: dict[tuple[str, str], Trace] = {}
     for name, scenarios in suites.items():
         t0 = time.perf_counter()
-        if name == "posture":
-            posture_rows = run_posture_suite(posture, scenarios, seed, progress)
-        else:
-            rows, tr = run_suite(tracking, scenarios, seed, suite=name, progress=progress)
-            all_rows += rows
+        task = task_of(scenarios[0])
+        rows, tr = run_suite(by_task[task.name], scenarios, seed, suite=name,
+                             progress=progress)
+        rows_of.setdefault(task.name, []).extend(rows)
+        if task is TRACKING_TASK:
             traces.update(tr)
         timings[name] = time.perf_counter() - t0
     replace_output_dir(out, REPORT_KIND, lambda folder: write_report(
-        folder, all_rows, traces, tracking, timings, suites, seed, title, command,
-        posture_rows, posture))
+        folder, rows_of.get(TRACKING_TASK.name, []), traces, tracking, timings, suites, seed,
+        title, command, rows_of.get(POSTURE_TASK.name, []),
+        by_task.get(POSTURE_TASK.name, {})))
     return timings
 
 

@@ -82,6 +82,11 @@ class EvaluationTask:
         ``recorder(venv, policy, steps)``: a :class:`Recorder` for one batch.
     metrics : mapping
         The per-episode metrics by name, with their units.
+    env_id : str
+        The registered Gymnasium id (an agent trained on it runs this task's suites).
+    default_policies : callable
+        ``default_policies()``: the policies a report runs on this task's suites beside
+        the ones it is given (the posture laws), by name.
     """
 
     name: str
@@ -90,6 +95,8 @@ class EvaluationTask:
     policy_env_keys: tuple[str, ...]
     recorder: Callable[[Any, Any, int], Recorder]
     metrics: Mapping[str, str]
+    env_id: str
+    default_policies: Callable[[], dict[str, Any]] = dict
 
 
 #: The benchmark's tasks by name (each module that defines one registers it).
