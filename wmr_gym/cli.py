@@ -30,14 +30,14 @@ import numpy as np
 
 __all__ = ["main", "build_parser"]
 
-SUITE_NAMES = ("standard", "caveats", "robustness", "posture")
 
 
 def _add_report_options(p: argparse.ArgumentParser, default_suites: Sequence[str]) -> None:
     from wmr_gym.controllers import BASELINES
+    from wmr_gym.evaluation.suites import SUITES
 
-    p.add_argument("--suites", nargs="+", default=list(default_suites), choices=SUITE_NAMES,
-                   metavar="SUITE", help=f"suites to run, of {', '.join(SUITE_NAMES)} "
+    p.add_argument("--suites", nargs="+", default=list(default_suites), choices=list(SUITES),
+                   metavar="SUITE", help=f"suites to run, of {', '.join(SUITES)} "
                    f"(default: {' '.join(default_suites)})")
     p.add_argument("--policies", nargs="+", default=None, metavar="LAW",
                    help=f"analytical baselines to run, of {', '.join(BASELINES)} (default: "
@@ -81,11 +81,13 @@ def _use_threads(n: int) -> None:
 
 def _add_report(sub: Any) -> None:
     """The ``report`` subcommand's options."""
+    from wmr_gym.evaluation.suites import SUITES
+
     rep = sub.add_parser("report", help="run the benchmark suites and write a report",
                          description="Run the benchmark suites for the analytical baselines "
                          "(and SB3 agents) and write report.md, results.csv, config.json "
                          "and figures into --out.")
-    _add_report_options(rep, SUITE_NAMES)
+    _add_report_options(rep, list(SUITES))
     rep.add_argument("--agents", nargs="+", type=Path, metavar="DIR",
                      help="agent directories (default: every one in --pretrained)")
     rep.add_argument("--pretrained", type=Path, default=None,
@@ -122,6 +124,7 @@ def _add_evaluate(sub: Any) -> None:
 def _add_train(sub: Any) -> None:
     """The ``train`` subcommand's options."""
     from wmr_gym.controllers.agent import ALGORITHMS
+    from wmr_gym.evaluation.runner import TASKS
 
     tr = sub.add_parser("train", help="train a PPO, SAC or TD3 agent",
                         description="Train on the native vector env with rl-zoo3-format "
@@ -131,7 +134,7 @@ def _add_train(sub: Any) -> None:
     tr.add_argument("--conf", type=Path, metavar="FILE",
                     help="YAML file (default: the committed ALGO.yml that ships with "
                     "wmr-gym, agents/hyperparams/ in a clone)")
-    tr.add_argument("--task", choices=["tracking", "posture"], default="tracking",
+    tr.add_argument("--task", choices=list(TASKS), default="tracking",
                     help="the env: wmr_gym/UnicycleTracking-v0 (default) or "
                     "wmr_gym/UnicyclePosture-v0; the file's entry of that id is used")
     tr.add_argument("--env", default=None, metavar="ID", help="entry of the file "
@@ -404,11 +407,12 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         from wmr_gym.sb3.training import check_run_dir, train
     except ImportError as exc:
         parser.error(f"train needs the rl extra (pip install 'wmr-gym[rl]'): {exc}")
-    from wmr_gym import ENV_ID, POSTURE_ENV_ID
+    from wmr_gym import POSTURE_ENV_ID
     from wmr_gym.core.outputs import portable_path
     from wmr_gym.core.package_data import HYPERPARAMS, require_file
+    from wmr_gym.evaluation.runner import TASKS
 
-    env_id = args.env or (POSTURE_ENV_ID if args.task == "posture" else ENV_ID)
+    env_id = args.env or TASKS[args.task].env_id
     root = getattr(args, "agents_dir", None) or Path("agents")  # a clone's agents/ folder
     out = args.out or root / "runs" / args.algo
     conf = args.conf or HYPERPARAMS / f"{args.algo}.yml"
