@@ -59,6 +59,11 @@ def test_every_subcommand_explains_its_options(command, words):
      "--threads: must be >= 1, got -1"),
     (["evaluate", "no/such/agent"], "no agent config"),
     (["train", "--algo", "ppo", "--conf", "missing.yml"], "--conf: not found at missing.yml"),
+    (["train", "--algo", "ppo", "--n-envs", "0"], "--n-envs: must be >= 1, got 0"),
+    (["train", "--algo", "ppo", "--n-timesteps", "0"], "--n-timesteps: must be >= 1, got 0"),
+    (["train", "--algo", "ppo", "--n-timesteps", "-5"], "--n-timesteps: must be >= 1, got -5"),
+    (["train", "--algo", "ppo", "--eval-freq", "0"], "--eval-freq: must be >= 1, got 0"),
+    (["train", "--algo", "ppo", "--max-minutes", "-1"], "--max-minutes: must be > 0 [min]"),
     (["bench", "--rounds", "0"], "--rounds"),
     (["frobnicate"], "invalid choice"),
 ])

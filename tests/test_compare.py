@@ -1,5 +1,7 @@
 """Naming a policy for the evaluation: the accepted forms and their errors."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -68,3 +70,43 @@ def test_the_comparison_takes_tuned_laws_and_pools_agents_seeds():
     # the open loop is no law to beat; the agent's seeds pool (median of 0.04, 0.08 x 2)
     assert "| mine / best law | 0.50 vs point_b_tuned |" in text
     assert "| mine / best agent | 0.83 vs ppo |" in text
+
+
+def _table(tmp_path, cell=None, seed="0"):
+    import csv
+
+    from wmr_gym.evaluation.compare import KEY_COLUMNS
+
+    path = tmp_path / "results.csv"
+    row = {"suite": "standard", "policy": "nonlinear", "scenario": "s", "trajectory": "line",
+           "conditions": "ideal", "initial_error": "small", "episode": "0", "seed": seed,
+           "position_rmse": "0.1" if cell is None else cell}
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=[*KEY_COLUMNS, "position_rmse"])
+        writer.writeheader()
+        writer.writerow(row)
+    return path
+
+
+@pytest.mark.parametrize("cell, seed, message", [
+    ("nan", "0", "line 2, column position_rmse: NaN"),
+    ("fast", "0", "line 2, column position_rmse: not a number ('fast')"),
+    ("0.1", "", "line 2, column seed: not a number ('')"),
+])
+def test_a_bad_cell_of_a_results_table_names_the_file_line_and_column(tmp_path, cell, seed,
+                                                                      message):
+    from wmr_gym.evaluation.compare import read_results
+
+    path = _table(tmp_path, cell, seed)
+    with pytest.raises(ValueError, match=re.escape(f"{path}: {message}")):
+        read_results(path)
+
+
+def test_a_binary_or_cut_results_table_is_named(tmp_path):
+    from wmr_gym.evaluation.compare import read_results
+
+    path = tmp_path / "results.csv"
+    path.write_bytes(bytes([0, 255, 254]) + b" garbage")
+    with pytest.raises(ValueError, match="results.csv: not a"):
+        read_results(path)
+    assert read_results(_table(tmp_path))[0]["position_rmse"] == 0.1

@@ -185,6 +185,11 @@ def test_poses_beyond_meaning_are_refused_with_the_bound(env_class, pose, messag
     env.reset(seed=0, options={"initial_pose": (1e6, -1e6, -1e6)})  # the bounds themselves
 
 
+def test_warn_infeasible_takes_only_a_bool():
+    with pytest.raises(ValueError, match="env.warn_infeasible: must be True or False, got 'no'"):
+        UnicycleTrackingEnv(warn_infeasible="no")
+
+
 @pytest.mark.parametrize("kwargs, field", [
     ({"conditions": "stormy"}, "Scenario.conditions"),
     ({"initial_error": "huge"}, "Scenario.initial_error"),

@@ -397,6 +397,17 @@ def _pretrained(folder: Path | None) -> list[Path]:
     return sorted(p for p in folder.glob("*") if (p / "config.json").is_file())
 
 
+def _check_training_sizes(args: argparse.Namespace) -> None:
+    """Each of train's counts that was given is a whole number >= 1 and the budget is
+    > 0 minutes: no value silently falls back to the file's or the default."""
+    for option in ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq"):
+        value = getattr(args, option)
+        if value is not None and value < 1:
+            raise ValueError(f"--{option.replace('_', '-')}: must be >= 1, got {value}")
+    if args.max_minutes is not None and not args.max_minutes > 0:
+        raise ValueError(f"--max-minutes: must be > 0 [min], got {args.max_minutes}")
+
+
 def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
            prog: str) -> int:
     try:
@@ -420,6 +431,7 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         require_file(conf, "--conf")
         check_run_dir(out, args.resume)
         _check_threads(args.threads)
+        _check_training_sizes(args)
         if args.env and args.task != "tracking":
             raise ValueError("--env and --task: give one of them")
         spec = read_hyperparams(conf, env_id)
@@ -432,8 +444,8 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         if args.action_mode and env_id == POSTURE_ENV_ID:
             raise ValueError("--action-mode: the posture task's actions are absolute")
         spec = override_entry(spec.raw, overrides, action_mode=args.action_mode,
-                              conditions=args.conditions, n_timesteps=args.n_timesteps or None,
-                              n_envs=args.n_envs or None)
+                              conditions=args.conditions, n_timesteps=args.n_timesteps,
+                              n_envs=args.n_envs)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
     _use_threads(args.threads)

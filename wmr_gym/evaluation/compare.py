@@ -156,20 +156,35 @@ def read_results(path: str | Path) -> list[dict[str, Any]]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"results table not found at {path}")
-    with path.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        missing = [c for c in (*KEY_COLUMNS, "position_rmse") if c not in (reader.fieldnames
-                                                                              or [])]
-        if missing:
-            raise ValueError(f"{path}: not a wmr-gym results table (no {missing})")
-        rows = []
-        for row in reader:
-            for key in METRICS:
-                if key in row:
-                    row[key] = float(row[key])
-            row["episode"], row["seed"] = int(row["episode"]), int(row["seed"])
-            rows.append(row)
-    return rows
+    try:
+        with path.open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            missing = [c for c in (*KEY_COLUMNS, "position_rmse")
+                       if c not in (reader.fieldnames or [])]
+            if missing:
+                raise ValueError(f"{path}: not a wmr-gym results table (no {missing})")
+            return [_parsed_row(row, path, line) for line, row in enumerate(reader, start=2)]
+    except (csv.Error, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable results table ({exc})") from None
+
+
+def _parsed_row(row: dict[str, Any], path: Path, line: int) -> dict[str, Any]:
+    """One row of a results table with its metrics as floats and its episode and seed as
+    ints; ``ValueError`` naming the file, the line and the column of a bad cell (a NaN
+    metric included: a comparison with it would rank nonsense)."""
+    for key in (*METRICS, "episode", "seed"):
+        if key not in row:
+            continue
+        text = row[key]
+        try:
+            value = int(text) if key in ("episode", "seed") else float(text)
+        except (TypeError, ValueError):
+            raise ValueError(f"{path}: line {line}, column {key}: not a number "
+                             f"({text!r})") from None
+        if value != value:  # NaN
+            raise ValueError(f"{path}: line {line}, column {key}: NaN")
+        row[key] = value
+    return row
 
 
 def check_reference(reference: Sequence[Mapping[str, Any]],

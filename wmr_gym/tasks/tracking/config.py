@@ -86,6 +86,8 @@ def make_config(trajectory: Any = "random", conditions: Any = "realistic",
                 max_position_error: float = 5.0, warn_infeasible: bool = True
                 ) -> TrackingConfig:
     """Validate the env's keyword arguments (see the env docstring) into a config."""
+    require(isinstance(warn_infeasible, bool), "env", "warn_infeasible",
+            f"must be True or False, got {warn_infeasible!r}")
     for name, value in (("v_max", v_max), ("omega_max", omega_max)):
         if value is not None:
             check_positive("env", name, value)
