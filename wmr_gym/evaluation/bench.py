@@ -132,8 +132,9 @@ def run(num_envs: int = 4096, seconds: float = 1.0, rounds: int = 5,
 def collapse_check(num_envs: int = 4096, seconds: float = 1.0, rounds: int = 5
                    ) -> dict[str, Any]:
     """The no-collapse record: the default-config vector env's step [us] with one core
-    busy (the package's thread choice) against its serial step on the quiet machine
-    (one thread), alternated ``rounds`` times in this run."""
+    busy (the package's thread choice, in its steady state: after a warm-up with the core
+    busy) against its serial step on the quiet machine (one thread), alternated
+    ``rounds`` times in this run."""
     rng = np.random.default_rng(1)
     venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=num_envs)
     acts = rng.uniform(-1, 1, (64, num_envs, 2)).astype(np.float32)
@@ -146,6 +147,9 @@ def collapse_check(num_envs: int = 4096, seconds: float = 1.0, rounds: int = 5
             quiet.append(num_envs / vector_rate(venv, acts, seconds) * 1e6)
             wmr_gym.set_threads(before)
             with busy_core(True):
+                # the kernel's choice (FastestOf) first meets the busy core: the steady
+                # state is measured, after a warm-up of the same length as a probe cycle
+                vector_rate(venv, acts, min(0.5, seconds))
                 busy.append(num_envs / vector_rate(venv, acts, seconds) * 1e6)
     finally:
         wmr_gym.set_threads(before)
