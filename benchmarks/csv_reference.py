@@ -14,17 +14,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import tempfile
 import time
 import tracemalloc
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import wmr_gym  # noqa: F401 (registers the env)
-from wmr_gym.core.outputs import check_benchmark_file, write_benchmark_results
+from wmr_gym.core.outputs import add_results_option, check_results_option, save_results_option
 from wmr_gym.references.splines import (
     SplineReference,
     _natural_second_derivatives,
@@ -57,16 +55,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", type=int, nargs="+", default=[6000, 20000, 72000],
                         help="CSV sizes to load (rows at 20 Hz); default: 6000 20000 72000")
-    parser.add_argument("--json", type=Path, metavar="FILE", help="also write the results "
-                        "to FILE (e.g. benchmarks/results/csv_reference.json)")
+    add_results_option(parser, "csv_reference")
     args = parser.parse_args()
     if any(r < 2 for r in args.rows):
         parser.error("--rows: every size must be >= 2")
-    try:
-        if args.json is not None:
-            check_benchmark_file(args.json)
-    except ValueError as exc:
-        parser.error(str(exc))
+    check_results_option(parser, args)
     records = []
     _natural_second_derivatives(np.arange(3.0), np.zeros((3, 2)))  # compile outside timing
     with tempfile.TemporaryDirectory() as tmp:
@@ -99,10 +92,7 @@ def main() -> None:
                             "rows": rows, "dense [s]": wd, "tridiagonal [s]": wb,
                             "ratio": wd / wb, "max abs difference": float(
                                 np.max(np.abs(dense - band)))})
-    if args.json is not None:
-        command = " ".join(["python benchmarks/csv_reference.py", *sys.argv[1:]])
-        write_benchmark_results(args.json, "csv_reference", command, records)
-        print(f"results written to {args.json}")
+    save_results_option(args, "csv_reference", records)
 
 
 if __name__ == "__main__":

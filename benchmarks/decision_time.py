@@ -23,6 +23,7 @@ import torch
 import wmr_gym
 from wmr_gym.controllers import NonlinearController
 from wmr_gym.controllers.onnx_policy import OnnxPolicy
+from wmr_gym.core.outputs import add_results_option, check_results_option, save_results_option
 from wmr_gym.sb3 import load_agent
 from wmr_gym.sb3.export import export_onnx
 
@@ -44,9 +45,11 @@ def main() -> None:
     parser.add_argument("--agent", type=Path, default=Path("agents/pretrained/ppo_s0"),
                         help="agent directory (default agents/pretrained/ppo_s0)")
     parser.add_argument("--calls", type=int, default=5000, help="calls per batch (default 5000)")
+    add_results_option(parser, "decision_time")
     args = parser.parse_args()
     if args.calls < 1:
         parser.error("--calls: must be >= 1")
+    check_results_option(parser, args)
     torch.set_num_threads(1)
     agent = load_agent(args.agent)
     env = gym.make(wmr_gym.ENV_ID, **agent.env_kwargs)
@@ -64,6 +67,10 @@ def main() -> None:
     print(f"  {agent.name} (SB3, torch)  {t_torch * 1e6:7.2f} us")
     print(f"  {agent.name} (ONNX)        {t_onnx * 1e6:7.2f} us")
     print(f"  torch / ONNX           {t_torch / t_onnx:7.1f}x")
+    save_results_option(args, "decision_time", [
+        {"policy": name, "us a decision (one thread)": t * 1e6}
+        for name, t in (("nonlinear law", t_law), (f"{agent.name} (SB3, torch)", t_torch),
+                        (f"{agent.name} (ONNX)", t_onnx))])
 
 
 if __name__ == "__main__":

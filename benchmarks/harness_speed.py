@@ -6,24 +6,17 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
-from wmr_gym.core.outputs import check_benchmark_file, write_benchmark_results
+from wmr_gym.core.outputs import add_results_option, check_results_option, save_results_option
 from wmr_gym.evaluation import Scenario, baseline_factories, run_episodes, run_episodes_loop
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--json", type=Path, metavar="FILE", help="also write the results "
-                        "to FILE (e.g. benchmarks/results/harness_speed.json)")
+    add_results_option(parser, "harness_speed")
     args = parser.parse_args()
-    try:
-        if args.json is not None:
-            check_benchmark_file(args.json)
-    except ValueError as exc:
-        parser.error(str(exc))
+    check_results_option(parser, args)
     fac = baseline_factories(["nonlinear"])["nonlinear"]
     sc = Scenario("bench", "figure_eight", "realistic", "large", episodes=64)
     run_episodes(fac, Scenario("warm", episodes=2, duration=1.0))  # compile / cache
@@ -36,12 +29,9 @@ def main() -> None:
     t_loop = time.perf_counter() - t0
     print(f"64 episodes x 400 steps: vectorized {t_vec:.2f} s, loop {t_loop:.2f} s, "
           f"speed-up {t_loop / t_vec:.1f}x (target >= 20x)")
-    if args.json is not None:
-        record = {"episodes": 64, "vectorized [s]": t_vec, "loop of single envs [s]": t_loop,
-                  "speed-up": t_loop / t_vec, "target": ">= 20"}
-        command = " ".join(["python benchmarks/harness_speed.py", *sys.argv[1:]])
-        write_benchmark_results(args.json, "harness_speed", command, [record])
-        print(f"results written to {args.json}")
+    save_results_option(args, "harness_speed", [
+        {"episodes": 64, "vectorized [s]": t_vec, "loop of single envs [s]": t_loop,
+         "speed-up": t_loop / t_vec, "target": ">= 20"}])
 
 
 if __name__ == "__main__":

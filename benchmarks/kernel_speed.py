@@ -14,15 +14,13 @@ figures by tens of percent, the 10th percentile least.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import wmr_gym
-from wmr_gym.core.outputs import check_benchmark_file, write_benchmark_results
+from wmr_gym.core.outputs import add_results_option, check_results_option, save_results_option
 
 CONFIGS = {"default config": {}, "ideal, circle": {"conditions": "ideal", "trajectory": "circle"}}
 
@@ -55,17 +53,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--rows", type=int, default=4096)
     parser.add_argument("--steps", type=int, default=600)
-    parser.add_argument("--json", type=Path, metavar="FILE",
-                        help="also write the results to FILE (e.g. "
-                        "benchmarks/results/kernel_speed.json)")
+    add_results_option(parser, "kernel_speed")
     args = parser.parse_args()
     if args.rows < 1 or args.steps < 20:
         parser.error("--rows must be >= 1 and --steps >= 20")
-    try:
-        if args.json is not None:
-            check_benchmark_file(args.json)
-    except ValueError as exc:
-        parser.error(str(exc))
+    check_results_option(parser, args)
     records = []
     for label, options in CONFIGS.items():
         res = kernel_ns(args.rows, args.steps, options)
@@ -75,10 +67,7 @@ def main() -> None:
         records += [{"what": f"kernel, {label}, {name}", "rows": args.rows,
                      "ns_per_row_p10": p10, "ns_per_row_median": med}
                     for name, (p10, med) in res.items()]
-    if args.json is not None:
-        command = "python benchmarks/kernel_speed.py " + " ".join(sys.argv[1:])
-        write_benchmark_results(args.json, "kernel_speed", command.strip(), records)
-        print(f"results written to {args.json}")
+    save_results_option(args, "kernel_speed", records)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from wmr_gym.core.outputs import add_results_option, check_results_option, save_results_option
 from wmr_gym.evaluation.bench import busy_core
 from wmr_gym.sb3 import load_agent
 
@@ -43,9 +44,12 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=50, help="observations per call")
     parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
     parser.add_argument("--rounds", type=int, default=3)
+    add_results_option(parser, "policy_threads")
     args = parser.parse_args()
     if args.batch < 1 or args.seconds <= 0 or args.rounds < 1:
         parser.error("--batch and --rounds must be >= 1, --seconds > 0")
+    check_results_option(parser, args)
+    records = []
     agent = load_agent(args.agent)
     size = agent.model.observation_space.shape[0]
     obs = np.random.default_rng(0).normal(size=(args.batch, size)).astype(np.float32)
@@ -61,8 +65,13 @@ def main() -> None:
             print(f"{'contended' if contended else 'quiet':9s} {args.agent.name}, "
                   f"{args.batch} observations: 1 thread {one:8.1f} us, 2 threads "
                   f"{two:8.1f} us a call (median of {args.rounds}); 2 / 1 = {two / one:.2f}")
+            records.append({"mode": "contended" if contended else "quiet",
+                            "agent": args.agent.name, "batch": args.batch,
+                            "us a call, 1 thread": one, "us a call, 2 threads": two,
+                            "2 / 1": two / one})
     finally:
         torch.set_num_threads(before)
+    save_results_option(args, "policy_threads", records)
 
 
 if __name__ == "__main__":

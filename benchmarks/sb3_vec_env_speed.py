@@ -11,16 +11,14 @@ ratio. Numba compilation is warmed up first and not timed.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import wmr_gym
-from wmr_gym.core.outputs import check_benchmark_file, write_benchmark_results
+from wmr_gym.core.outputs import add_results_option, check_results_option, save_results_option
 from wmr_gym.sb3 import make_sb3_vec_env
 
 
@@ -39,14 +37,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--num-envs", type=int, nargs="+", default=[16, 64, 256])
     parser.add_argument("--seconds", type=float, default=3.0, help="time per measurement")
-    parser.add_argument("--json", type=Path, metavar="FILE", help="also write the results "
-                        "to FILE (e.g. benchmarks/results/sb3_vec_env_speed.json)")
+    add_results_option(parser, "sb3_vec_env_speed")
     args = parser.parse_args()
-    try:
-        if args.json is not None:
-            check_benchmark_file(args.json)
-    except ValueError as exc:
-        parser.error(str(exc))
+    check_results_option(parser, args)
     rng = np.random.default_rng(0)
     records = []
     for n in args.num_envs:
@@ -61,10 +54,7 @@ def main() -> None:
               f" env-steps/s   ratio {r_ours / r_dummy:6.1f}x")
         records.append({"robots": n, "SB3VecEnv env-steps/s": r_ours,
                         "DummyVecEnv env-steps/s": r_dummy, "ratio": r_ours / r_dummy})
-    if args.json is not None:
-        command = " ".join(["python benchmarks/sb3_vec_env_speed.py", *sys.argv[1:]])
-        write_benchmark_results(args.json, "sb3_vec_env_speed", command, records)
-        print(f"results written to {args.json}")
+    save_results_option(args, "sb3_vec_env_speed", records)
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ import numpy as np
 
 import wmr_gym
 import wmr_gym.envs.vector_env as vector_env
+from wmr_gym.core.outputs import add_results_option, check_results_option, save_results_option
 from wmr_gym.evaluation.bench import MODES, busy_core
 
 
@@ -42,8 +43,9 @@ def _timed(fn: Callable[..., Any], label: str, totals: dict[str, list[float]]
     return wrapper
 
 
-def step_parts(rows: int, seconds: float, contended: bool) -> None:
-    """Print the parts of a step at ``rows`` rows, quiet or with one core busy."""
+def step_parts(rows: int, seconds: float, contended: bool) -> list[dict]:
+    """Print the parts of a step at ``rows`` rows, quiet or with one core busy; returns
+    them as records (the results file's)."""
     env = gym.make_vec(wmr_gym.ENV_ID, num_envs=rows).unwrapped
     sim = env.sim
     totals: dict[str, list[float]] = defaultdict(list)
@@ -76,11 +78,16 @@ def step_parts(rows: int, seconds: float, contended: bool) -> None:
     per_step = total / steps * 1e6
     print(f"=== {'contended: one core busy' if contended else 'quiet'}: {rows} rows, "
           f"{steps} steps, {per_step:.1f} us a step ({rows / per_step:.2f} M env-steps/s) ===")
+    mode = "contended" if contended else "quiet"
+    records = [{"mode": mode, "part": "whole step", "us a step": per_step, "share": 1.0}]
     for label in labels:
         times = totals[label]
         us = sum(times) / steps * 1e6
         print(f"{label:42s} {us:8.1f} us a step  {100 * us / per_step:5.1f} %  "
               f"({len(times) / steps:.2f} calls a step)")
+        records.append({"mode": mode, "part": label.strip(), "us a step": us,
+                        "share": us / per_step})
+    return records
 
 
 def main() -> None:
@@ -88,11 +95,15 @@ def main() -> None:
     parser.add_argument("--rows", type=int, default=4096)
     parser.add_argument("--seconds", type=float, default=5.0, help="time per mode [s]")
     parser.add_argument("--mode", choices=list(MODES), default="both")
+    add_results_option(parser, "step_parts")
     args = parser.parse_args()
     if args.rows < 1 or args.seconds <= 0:
         parser.error("--rows must be >= 1 and --seconds > 0")
+    check_results_option(parser, args)
+    records = []
     for contended in MODES[args.mode]:
-        step_parts(args.rows, args.seconds, contended)
+        records += step_parts(args.rows, args.seconds, contended)
+    save_results_option(args, "step_parts", records)
 
 
 if __name__ == "__main__":

@@ -14,15 +14,19 @@ import tempfile
 import time
 from pathlib import Path
 
+from wmr_gym.core.outputs import add_results_option, check_results_option, save_results_option
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=40, help="trials per run (default 40)")
     parser.add_argument("--episodes", type=int, default=4,
                         help="episodes per selection scenario (default 4)")
+    add_results_option(parser, "sweep_speed")
     args = parser.parse_args()
     if args.trials < 2 or args.episodes < 1:
         parser.error("--trials must be >= 2 and --episodes >= 1")
+    check_results_option(parser, args)
     import ray
 
     from wmr_gym.sweeps.gains import tune_gains
@@ -42,6 +46,9 @@ def main() -> None:
                   f"({time.perf_counter() - t0:.1f} s with Ray's and the workers' start-up), "
                   f"{rates[workers]:.2f} trials/s", flush=True)
     print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x")
+    save_results_option(args, "sweep_speed", [
+        {"workers": w, "trials/s": r, "versus 1 worker": r / rates[1]}
+        for w, r in rates.items()])
 
 
 if __name__ == "__main__":

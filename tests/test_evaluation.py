@@ -148,17 +148,26 @@ def test_report_script_rejects_bad_input_before_work(tmp_path):
 
 @pytest.mark.slow(seconds=26)
 def test_report_script_small_run(tmp_path):
+    agents = [str(ROOT / "agents" / "pretrained" / n) for n in ("ppo_s0", "sac_s0")]
     res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"), "--suites",
-                          "caveats", "--no-progress", "--out", str(tmp_path / "r")],
-                         capture_output=True, text=True, timeout=300)
+                          "caveats", "--no-progress", "--out", str(tmp_path / "r"),
+                          "--agents", *agents], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     out = tmp_path / "r"
     for f in ("report.md", "results.csv", "config.json", "caveats.png", "episode.gif"):
         assert (out / f).stat().st_size > 0
     text = (out / "report.md").read_text()
     assert "square_corners" in text
-    assert "| ppo |" in text and "| sac |" in text  # the pretrained agents are extra rows
+    assert "| ppo |" in text and "| sac |" in text  # the agents are extra rows
     assert not list(tmp_path.glob(".report-*"))
+
+
+def test_the_report_takes_every_committed_agent_by_default():
+    pytest.importorskip("stable_baselines3")
+    from wmr_gym.cli import _pretrained
+
+    names = [p.name for p in _pretrained(None)]
+    assert len(names) == 12 and {"ppo_s0", "sac_s0", "td3_s0", "ppo_posture"} <= set(names)
 
 
 def test_robustness_sweeps_have_physical_axes():

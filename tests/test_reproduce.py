@@ -28,14 +28,18 @@ AGENT_REL_TOL, AGENT_SUCCESS_TOL = 0.05, 0.05
 
 #: The agents of the fresh run: one training run of each algorithm, and the posture agent.
 REPRODUCED_AGENTS = ("ppo_s0", "sac_s0", "td3_s0", "ppo_posture")
+#: The suites of the fresh run: all but the robustness sweeps, which run the same harness
+#: on the same laws (a quarter of the main job's time; CI stays under 10 minutes).
+REPRODUCED_SUITES = ("standard", "caveats", "posture")
 
 
 def _only(rows):
     """The reference's rows of the laws and of :data:`REPRODUCED_AGENTS`."""
     from wmr_gym.evaluation.harness import is_law
 
-    return [r for r in rows if is_law(r["policy"]) or r["policy"] in REPRODUCED_AGENTS
-            or r["policy"] in {*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS, "feedforward"}]
+    policies = {*REPRODUCED_AGENTS, *POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS, "feedforward"}
+    return [r for r in rows if r["suite"] in REPRODUCED_SUITES
+            and (is_law(r["policy"]) or r["policy"] in policies)]
 
 
 def _read(path):
@@ -95,7 +99,8 @@ def test_main_job_reproduces_the_committed_reference(tmp_path):
     # run's rows are episodes of the same harness, so one per algorithm checks the agents)
     agents = [ROOT / "agents" / "pretrained" / n for n in REPRODUCED_AGENTS]
     res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"),
-                          "--no-progress", "--out", str(out), "--agents", *map(str, agents)],
+                          "--no-progress", "--out", str(out), "--suites", *REPRODUCED_SUITES,
+                          "--agents", *map(str, agents)],
                          capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     # bit for bit where this machine is the reference's, else within the cross-CPU tolerance

@@ -39,6 +39,7 @@ from typing import Any
 
 __all__ = ["MANIFEST", "check_output_dir", "replace_output_dir", "atomic_write_text",
            "check_benchmark_file", "write_benchmark_results", "BENCHMARK_KEY",
+           "add_results_option", "check_results_option", "save_results_option",
            "atomic_path", "clean_stale_temporaries", "portable_path", "software_versions"]
 
 #: The manifest of an output folder (JSON: ``kind``, ``files``, ``pid``).
@@ -292,3 +293,27 @@ def write_benchmark_results(path: str | Path, name: str, command: str,
               "cores": os.cpu_count(), "results": results}
     atomic_write_text(path, json.dumps(record, indent=1) + "\n")
 
+
+
+def add_results_option(parser: Any, name: str) -> None:
+    """A benchmark script's ``--json FILE`` option (its results file)."""
+    parser.add_argument("--json", type=Path, metavar="FILE", help="also write the results to "
+                        f"FILE (e.g. benchmarks/results/{name}.json)")
+
+
+def check_results_option(parser: Any, args: Any) -> None:
+    """Refuse ``--json`` (a parser error, before any work) where
+    :func:`check_benchmark_file` would."""
+    try:
+        if args.json is not None:
+            check_benchmark_file(args.json)
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+def save_results_option(args: Any, name: str, records: list[dict[str, Any]]) -> None:
+    """Write ``records`` to the script's ``--json`` file, if one was given."""
+    if args.json is not None:
+        command = " ".join([f"python benchmarks/{name}.py", *sys.argv[1:]])
+        write_benchmark_results(args.json, name, command, records)
+        print(f"results written to {args.json}")
