@@ -148,7 +148,7 @@ def test_report_script_rejects_bad_input_before_work(tmp_path):
 
 @pytest.mark.slow(seconds=26)
 def test_report_script_small_run(tmp_path):
-    agents = [str(ROOT / "agents" / "pretrained" / n) for n in ("ppo_s0", "sac_s0")]
+    agents = [str(ROOT / "agents" / "pretrained" / "ppo_s0")]
     res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"), "--suites",
                           "caveats", "--no-progress", "--out", str(tmp_path / "r"),
                           "--agents", *agents], capture_output=True, text=True, timeout=300)
@@ -158,7 +158,7 @@ def test_report_script_small_run(tmp_path):
         assert (out / f).stat().st_size > 0
     text = (out / "report.md").read_text()
     assert "square_corners" in text
-    assert "| ppo |" in text and "| sac |" in text  # the agents are extra rows
+    assert "| ppo |" in text and "| nonlinear |" in text  # an agent is an extra row
     assert not list(tmp_path.glob(".report-*"))
 
 

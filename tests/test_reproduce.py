@@ -28,9 +28,10 @@ AGENT_REL_TOL, AGENT_SUCCESS_TOL = 0.05, 0.05
 
 #: The agents of the fresh run: one training run of each algorithm, and the posture agent.
 REPRODUCED_AGENTS = ("ppo_s0", "sac_s0", "td3_s0", "ppo_posture")
-#: The suites of the fresh run: all but the robustness sweeps, which run the same harness
-#: on the same laws (a quarter of the main job's time; CI stays under 10 minutes).
-REPRODUCED_SUITES = ("standard", "caveats", "posture")
+#: The suites of the fresh run: the standard and the posture suite. The robustness sweeps
+#: and the caveats run the same harness on the same laws (a third of the main job's time;
+#: CI stays under 10 minutes); tests/test_cli.py checks a law's caveats rows exactly.
+REPRODUCED_SUITES = ("standard", "posture")
 
 
 def _only(rows):
