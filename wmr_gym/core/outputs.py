@@ -260,8 +260,8 @@ def check_benchmark_file(path: str | Path, option: str = "--json") -> Path:
         raise ValueError(f"{option}: no folder {path.parent}")
     if path.exists():
         try:
-            ours = isinstance(json.loads(path.read_text()), dict) and BENCHMARK_KEY in \
-                json.loads(path.read_text())
+            data = json.loads(path.read_text())
+            ours = isinstance(data, dict) and BENCHMARK_KEY in data
         except (OSError, ValueError, UnicodeDecodeError):
             ours = False
         if not ours:

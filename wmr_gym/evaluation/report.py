@@ -307,10 +307,10 @@ def generate_report(policies: Mapping[str, PolicyFactory], suites: Mapping[str, 
     out = check_output_dir(out, REPORT_KIND)  # before any work
     # each suite runs on its task (wmr_gym.evaluation.runner.TASKS) with the task's own
     # policies (the posture laws) and the given ones that act on it
-    by_task = {task.name: {**task.default_policies(),
-                           **{n: f for n, f in policies.items() if _env_id(f) == task.env_id}}
-               for task in {task_of(scs[0]).name: task_of(scs[0])
-                            for scs in suites.values() if scs}.values()}
+    tasks = {task.name: task for task in (task_of(scs[0]) for scs in suites.values() if scs)}
+    by_task = {name: {**task.default_policies(),
+                      **{n: f for n, f in policies.items() if _env_id(f) == task.env_id}}
+               for name, task in tasks.items()}
     tracking = {n: f for n, f in policies.items() if _env_id(f) == ENV_ID}
     timings: dict[str, float] = {}
     rows_of: dict[str, list[dict[str, Any]]] = {}
