@@ -1,4 +1,7 @@
+import os
+import re
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +22,48 @@ def pytest_collection_modifyitems(config, items):
     with two xdist workers the longest start at once, and the short ones fill in
     around them, instead of a long one starting last."""
     items.sort(key=_expected_seconds, reverse=True)
+
+
+#: Set to a file name, the bad-input tests (``tests/test_inputs_*.py``) write
+#: the table of every input they tried and the message it got there (Markdown).
+INPUTS_TABLE = os.environ.get("WMR_GYM_INPUTS_TABLE")
+_TRIED: list[tuple[str, str, str]] = []
+
+
+class Refusal:
+    """``refusal(surface, given, call, match)``: ``call()`` raises ``ValueError``
+    (or the ``exception`` given) whose one-line message matches ``match``;
+    returns the message and records the row for :data:`INPUTS_TABLE`."""
+
+    def __init__(self, tmp_path: Path) -> None:
+        self.tmp_path = tmp_path
+
+    def __call__(self, surface, given, call, match, exception=ValueError):
+        with pytest.raises(exception, match=match) as info:
+            call()
+        message = str(info.value)
+        assert "\n" not in message.strip(), f"not one line: {message!r}"
+        if given is not None:
+            self.record(surface, given, message)
+        return message
+
+    def record(self, surface, given, message):
+        """Record a row whose message was checked by the caller (a command's stderr)."""
+        text = message.replace(str(self.tmp_path), "<tmp>").strip()
+        _TRIED.append((surface, given, re.sub(r"\s+", " ", text)))
+
+
+@pytest.fixture
+def refusal(tmp_path):
+    return Refusal(tmp_path)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if INPUTS_TABLE and _TRIED:
+        rows = ["| surface | input | message |", "|---|---|---|"]
+        by_surface = sorted(_TRIED, key=lambda row: row[0])
+        rows += [f"| {s} | {g} | {m.replace('|', '/')} |" for s, g, m in by_surface]
+        Path(INPUTS_TABLE).write_text("\n".join(rows) + "\n")
 
 
 @pytest.fixture

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from wmr_gym.cli import main
 from wmr_gym.core import outputs
 from wmr_gym.core.outputs import MANIFEST, check_output_dir, replace_output_dir
 
@@ -101,6 +102,43 @@ def test_a_run_killed_between_the_renames_gets_its_old_output_back(tmp_path):
     os.replace(out, old)  # what a kill right after the first rename leaves
     replace_output_dir(out, "report", lambda f: _write(f, ("report.md",)))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_a_refused_rerun_still_restores_the_output_a_kill_moved_aside(tmp_path, capsys):
+    out = tmp_path / "report"
+    replace_output_dir(out, "report", _write)
+    os.replace(out, tmp_path / ".report.old-999999999-x")  # killed between the renames
+    with pytest.raises(SystemExit) as info:  # refused: an unknown suite
+        main(["report", "--no-agents", "--suites", "bogus", "--out", str(out)])
+    assert info.value.code == 2 and "bogus" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+    assert (out / "report.md").read_text() == "report.md"
+
+
+def test_the_first_rename_failing_leaves_no_placeholder(tmp_path, monkeypatch):
+    out = tmp_path / "report"
+    replace_output_dir(out, "report", _write)
+    real = os.replace
+
+    def full_disk(src, dst):
+        if Path(src) == out:
+            raise OSError(28, "No space left on device")
+        return real(src, dst)
+
+    monkeypatch.setattr(outputs.os, "replace", full_disk)
+    with pytest.raises(OSError, match="No space"):
+        replace_output_dir(out, "report", lambda f: _write(f, ("new.md",)))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_a_live_runs_swap_is_left_alone(tmp_path):
+    out = tmp_path / "report"
+    replace_output_dir(out, "report", _write)
+    mine = tmp_path / f".report.old-{os.getpid()}-x"
+    os.replace(out, mine)  # this process is alive: its swap is in progress
+    check_output_dir(out, "report")
+    assert mine.is_dir() and not out.exists()
+    os.replace(mine, out)
 
 
 @pytest.mark.slow

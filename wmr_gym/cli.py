@@ -20,6 +20,7 @@ a clone of the repository.
 from __future__ import annotations
 
 import argparse
+import math
 import shlex
 import sys
 from collections.abc import Sequence
@@ -299,6 +300,7 @@ def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Seq
         parser.error("give agent directories or --policy SPEC")
     args.out = args.out or Path("wmr-gym-report")
     try:  # everything is checked before any work starts
+        check_output_dir(args.out, REPORT_KIND)  # first: it restores what a kill left
         if args.command == "report":
             dirs = [] if args.no_agents else (args.agents or _pretrained(args.pretrained))
             title = ("Evaluation report: analytical baselines"
@@ -309,7 +311,6 @@ def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Seq
             title = "Agents against the analytical baselines"
         args.policies = args.policies or list(BASELINES)
         _check_threads(args.threads)
-        check_output_dir(args.out, REPORT_KIND)
         policies, suites = resolve_inputs(args.suites, args.policies, dirs, model)
     except (ValueError, FileNotFoundError, ImportError) as exc:
         parser.error(str(exc))
@@ -339,13 +340,13 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
     out = args.out or Path("wmr-gym-evaluation")
     reference_file = args.reference or REFERENCE_RESULTS
     try:  # everything is checked before any work starts
+        check_output_dir(out, EVALUATION_KIND)  # first: it restores what a kill left
         _check_threads(args.threads)
         if "posture" in args.suites:
             raise ValueError("--suites posture: --policy compares tracking policies with the "
                              "committed tracking results; run a posture policy with "
                              "wmr_gym.evaluation.run_posture_episodes or `wmr-gym report "
                              "--suites posture`")
-        check_output_dir(out, EVALUATION_KIND)
         policies = {}
         for spec in [*args.policy, *map(str, args.agents)]:
             name, factory = load_policy(spec)
@@ -470,18 +471,15 @@ def _export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
         from wmr_gym.controllers.onnx_policy import OnnxPolicy
         from wmr_gym.sb3 import load_agent
-        from wmr_gym.sb3.export import export_onnx
+        from wmr_gym.sb3.export import check_export_target, export_onnx
     except ImportError as exc:
         parser.error(f"export needs the rl and onnx extras (pip install 'wmr-gym[rl,onnx]'): "
                      f"{exc}")
     out = args.out or args.agent / f"{args.model}.onnx"
     try:
-        if out.exists() and not out.is_file():
-            raise ValueError(f"--out: {out} is not a file")
-        if out.suffix != ".onnx":
-            raise ValueError(f"--out: must end in .onnx, got {out}")
-        if not args.tolerance > 0:
-            raise ValueError(f"--tolerance: must be > 0, got {args.tolerance}")
+        if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
+            raise ValueError(f"--tolerance: must be a finite number > 0, got {args.tolerance}")
+        check_export_target(out, "--out")
         agent = load_agent(args.agent, args.model)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
@@ -490,16 +488,28 @@ def _export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     env = make_sb3_vec_env(64, seed=0, env_id=agent.env_id, **agent.env_kwargs)
     obs = np.concatenate([env.reset(), *(env.step(np.random.default_rng(k).uniform(
         -1, 1, (64, 2)).astype(np.float32))[0] for k in range(3))])
-    export_onnx(agent, out)
-    diff = float(np.max(np.abs(OnnxPolicy(out).predict(obs)[0] - agent.predict(obs)[0])))
-    if diff > args.tolerance:
-        out.unlink()
-        print(f"{parser.prog}: error: exported actions differ from the model's by {diff:.2e} "
-              f"> {args.tolerance:g}; nothing written", file=sys.stderr)
+    diffs: list[float] = []
+
+    def check(tmp: Path) -> None:
+        diffs.append(float(np.max(np.abs(OnnxPolicy(tmp).predict(obs)[0]
+                                         - agent.predict(obs)[0]))))
+        if diffs[-1] > args.tolerance:
+            raise _ExportMismatch
+
+    try:
+        export_onnx(agent, out, check=check)
+    except _ExportMismatch:
+        kept = f"; {out} is as it was" if out.exists() else ""
+        print(f"{parser.prog}: error: exported actions differ from the model's by "
+              f"{diffs[-1]:.2e} > {args.tolerance:g}; nothing written{kept}", file=sys.stderr)
         return 1
-    print(f"wrote {out}: actions equal the SB3 model's to {diff:.1e} on {len(obs)} "
+    print(f"wrote {out}: actions equal the SB3 model's to {diffs[-1]:.1e} on {len(obs)} "
           f"observations of its env")
     return 0
+
+
+class _ExportMismatch(Exception):
+    """The exported graph's actions are further from the model's than ``--tolerance``."""
 
 
 def _leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -553,6 +563,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "wmr-gym",
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
+    _restore_output(argv)
     if argv and argv[0] in parser.subcommands:
         sub = parser.subcommands[argv[0]]
         sub.prog = prog if prog != "wmr-gym" else f"wmr-gym {argv[0]}"
@@ -571,6 +582,23 @@ def main(argv: Sequence[str] | None = None, prog: str = "wmr-gym",
     if args.command == "sweep":
         return _sweep(args, sub, shown, prog)
     return _bench(args, sub, shown, prog)
+
+
+def _restore_output(argv: Sequence[str]) -> None:
+    """Before parsing, undo what a killed ``report``/``evaluate`` left beside its
+    ``--out`` folder (:func:`~wmr_gym.core.outputs.clean_stale_temporaries`):
+    an old output a kill moved aside comes back even if this run is refused."""
+    if not argv or argv[0] not in ("report", "evaluate"):
+        return
+    outs = [b for a, b in zip(argv, argv[1:], strict=False) if a == "--out"]
+    outs += [a.split("=", 1)[1] for a in argv if a.startswith("--out=")]
+    defaults = ["wmr-gym-report"] + (["wmr-gym-evaluation"] if argv[0] == "evaluate" else [])
+    from wmr_gym.core.outputs import clean_stale_temporaries
+
+    for out in outs or defaults:
+        path = Path(out).resolve()
+        if out and path.parent.is_dir():
+            clean_stale_temporaries(path)
 
 
 def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],

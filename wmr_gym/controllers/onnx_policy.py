@@ -8,22 +8,121 @@ clipped to ``[-1, 1]``. The graph's metadata carries the env options the agent
 was trained with (observation layout, action mode), so it plugs into the
 benchmark harness like a trained :class:`~wmr_gym.sb3.Agent`.
 
+The metadata also holds a SHA-256 digest of the model without its metadata
+(:func:`graph_digest`): a file changed after export (one byte flipped in a
+weight) is refused on load instead of acting differently.
+
 Needs the ``onnx`` extra (``onnxruntime``).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["OnnxPolicy", "METADATA_KEY"]
+__all__ = ["OnnxPolicy", "METADATA_KEY", "graph_digest", "read_export_metadata"]
 
 #: Metadata key of the graph that holds the agent's name and env options (JSON).
 METADATA_KEY = "wmr_gym"
+
+#: Field number of ``ModelProto.metadata_props`` (onnx.proto).
+_METADATA_FIELD = 14
+
+#: The metadata's entries and their types.
+_METADATA_TYPES: dict[str, type] = {"name": str, "env_kwargs": dict, "env_id": str,
+                                    "source": str, "graph_sha256": str}
+
+
+def _varint(data: bytes, i: int) -> tuple[int, int]:
+    """The protobuf varint at ``data[i:]`` and the index after it."""
+    value = shift = 0
+    while True:
+        if i >= len(data):
+            raise ValueError("cut in a varint")
+        byte = data[i]
+        i += 1
+        value |= (byte & 0x7F) << shift
+        shift += 7
+        if not byte & 0x80:
+            return value, i
+
+
+def graph_digest(model: bytes) -> str:
+    """SHA-256 (hex) of a serialized ``ModelProto`` without its metadata entries.
+
+    The top-level fields are hashed in file order, ``metadata_props`` (field
+    14) left out, so the digest can be stored in the metadata it ignores.
+
+    Raises
+    ------
+    ValueError
+        If ``model`` is not a well-formed protobuf message.
+    """
+    digest = hashlib.sha256()
+    i = 0
+    while i < len(model):
+        start = i
+        tag, i = _varint(model, i)
+        wire = tag & 7
+        if wire == 0:
+            _, i = _varint(model, i)
+        elif wire == 2:
+            size, i = _varint(model, i)
+            i += size
+        elif wire in (1, 5):
+            i += 8 if wire == 1 else 4
+        else:
+            raise ValueError(f"unknown wire type {wire}")
+        if i > len(model):
+            raise ValueError("cut in a field")
+        if tag >> 3 != _METADATA_FIELD:
+            digest.update(model[start:i])
+    return digest.hexdigest()
+
+
+def read_export_metadata(path: Path, entry: str | None) -> dict[str, Any]:
+    """The checked metadata of an export at ``path`` whose raw entry is ``entry``
+    (``{}`` for a graph without one: a model of the user's own).
+
+    Raises
+    ------
+    ValueError
+        Naming the file and the entry: not JSON, not an object, an entry of
+        the wrong type, or a digest that does not match the file.
+    """
+    if entry is None:  # a graph of the user's own: the defaults apply
+        return {}
+    try:
+        info = json.loads(entry)
+    except ValueError as exc:
+        raise ValueError(f"{path}: metadata {METADATA_KEY!r} is not JSON ({exc})") from None
+    if not isinstance(info, dict):
+        raise ValueError(f"{path}: metadata {METADATA_KEY!r} must be a JSON object, got "
+                         f"{type(info).__name__}")
+    for key, kind in _METADATA_TYPES.items():
+        if key in info and not isinstance(info[key], kind):
+            raise ValueError(f"{path}: metadata {METADATA_KEY}.{key} must be "
+                             f"{kind.__name__}, got {type(info[key]).__name__}")
+    expected = info.get("graph_sha256")
+    if expected is None:
+        warnings.warn(f"{path}: exported without a graph digest (before wmr-gym 0.1.0); "
+                      "its weights cannot be checked", UserWarning, stacklevel=3)
+    else:
+        try:
+            found = graph_digest(path.read_bytes())
+        except ValueError as exc:
+            raise ValueError(f"{path}: not a well-formed ONNX file ({exc})") from None
+        if found != expected:
+            raise ValueError(f"{path}: the graph's digest {found[:12]}... differs from the "
+                             f"one recorded at export ({expected[:12]}...): the file was "
+                             "changed after export")
+    return info
 
 
 class OnnxPolicy:
@@ -61,8 +160,8 @@ class OnnxPolicy:
                                                 providers=["CPUExecutionProvider"])
         except Exception as exc:  # onnxruntime raises its own kinds for damaged files
             raise ValueError(f"{path}: not a loadable ONNX model ({exc})") from exc
-        meta = self.session.get_modelmeta().custom_metadata_map.get(METADATA_KEY)
-        info = json.loads(meta) if meta else {}
+        info = read_export_metadata(
+            path, self.session.get_modelmeta().custom_metadata_map.get(METADATA_KEY))
         self.name: str = info.get("name", path.stem)
         self.env_kwargs: dict[str, Any] = info.get("env_kwargs", {})
         #: The task it was trained on (tracking for files written before tasks existed).

@@ -10,9 +10,12 @@ file in it. The rules:
   output with files added by hand) is refused, naming the first such file.
 * :func:`replace_output_dir` builds the new output in a temporary folder
   beside the target and swaps it in by two renames; if anything fails, the
-  old output is where it was. Temporary folders of runs that were killed
-  (``SIGKILL``) are recognised by their manifest and owner's process id and
-  removed by the next run for the same target.
+  old output is where it was. What runs that were killed (``SIGKILL``) leave
+  beside the target is recognised by its manifest or name and owner's process
+  id and undone by :func:`clean_stale_temporaries`, which every later
+  :func:`check_output_dir` of the same target runs first, whatever the run
+  does next (even if it is refused): a temporary folder goes, and an old
+  output moved aside by a run killed between the two renames comes back.
 * :func:`atomic_write_text` replaces one file through a temporary file and
   :func:`os.replace`.
 
@@ -67,6 +70,10 @@ def _listing(folder: Path) -> list[str]:
 def check_output_dir(path: str | Path, kind: str, what: str = "--out") -> Path:
     """Check that ``path`` may receive an output of ``kind``; returns it resolved.
 
+    It first undoes what killed runs left beside ``path``
+    (:func:`clean_stale_temporaries`): an old output moved aside comes back
+    before it is checked.
+
     Raises
     ------
     ValueError
@@ -74,6 +81,13 @@ def check_output_dir(path: str | Path, kind: str, what: str = "--out") -> Path:
         one with files that its manifest does not list (named in the message).
     """
     out = Path(path).resolve()
+    if out.parent.is_dir():
+        clean_stale_temporaries(out)
+    return _check_target(out, kind, what)
+
+
+def _check_target(out: Path, kind: str, what: str) -> Path:
+    """:func:`check_output_dir`'s rule, on the resolved ``out``, without the clean-up."""
     if out.exists() and not out.is_dir():
         raise ValueError(f"{what}: {out} is a file, not a folder")
     if out.is_dir():
@@ -107,27 +121,39 @@ def _alive(pid: Any) -> bool:
     return True
 
 
+def _old_owner(old: Path, out: Path) -> int | None:
+    """The process id in an old-output placeholder's name (``.NAME.old-PID-...``)."""
+    pid = old.name[len(f".{out.name}{_OLD}"):].split("-")[0]
+    return int(pid) if pid.isdigit() else None
+
+
 def clean_stale_temporaries(out: Path) -> list[Path]:
-    """Remove the temporary folders that killed runs left beside ``out``: ours
-    (they hold a manifest) whose owner process is gone. Returns them."""
+    """Undo what killed runs left beside ``out``; returns the paths handled.
+
+    Temporary folders that are ours (they hold a manifest) and whose owner
+    process is gone are removed. Old-output placeholders whose owner is gone
+    are removed when empty; one that holds an output goes back to ``out`` if
+    ``out`` is missing (the run was killed between the two renames), and is
+    removed otherwise.
+    """
     removed = []
     for tmp in out.parent.glob(f".{out.name}{_TMP}*"):
         manifest = _read_manifest(tmp)
         if tmp.is_dir() and manifest is not None and not _alive(manifest.get("pid")):
             shutil.rmtree(tmp, ignore_errors=True)
             removed.append(tmp)
-    for old in out.parent.glob(f".{out.name}{_OLD}*"):
-        if old.is_dir() and not any(old.iterdir()):  # an empty placeholder
-            old.rmdir()
-            removed.append(old)
+    for old in sorted(out.parent.glob(f".{out.name}{_OLD}*")):
+        if not old.is_dir() or _alive(_old_owner(old, out)):  # a live run's swap
             continue
-        manifest = _read_manifest(old)
-        if old.is_dir() and manifest is not None and not _alive(manifest.get("pid")):
-            if out.exists():
-                shutil.rmtree(old, ignore_errors=True)
-            else:  # killed between the two renames: the old output goes back
-                os.replace(old, out)
-            removed.append(old)
+        if not any(old.iterdir()):  # an empty placeholder
+            old.rmdir()
+        elif _read_manifest(old) is None:
+            continue  # not an output of ours: left alone
+        elif out.exists():
+            shutil.rmtree(old, ignore_errors=True)
+        else:  # killed between the two renames: the old output goes back
+            os.replace(old, out)
+        removed.append(old)
     return removed
 
 
@@ -146,17 +172,21 @@ def replace_output_dir(path: str | Path, kind: str, write: Callable[[Path], Any]
     """
     out = check_output_dir(path, kind)
     out.parent.mkdir(parents=True, exist_ok=True)
-    clean_stale_temporaries(out)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}{_TMP}", dir=out.parent))
     try:
         _write_manifest(tmp, kind, os.getpid())  # marks the temporary folder as ours
         result = write(tmp)
         _write_manifest(tmp, kind, 0)
-        check_output_dir(out, kind)  # nothing of the user's appeared meanwhile
+        _check_target(out, kind, "--out")  # nothing of the user's appeared meanwhile
         old = None
         if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}{_OLD}", dir=out.parent))
-            os.replace(out, old)  # old is empty: the rename replaces it
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}{_OLD}{os.getpid()}-",
+                                        dir=out.parent))
+            try:
+                os.replace(out, old)  # old is empty: the rename replaces it
+            except BaseException:
+                old.rmdir()
+                raise
         try:
             os.replace(tmp, out)
         except BaseException:

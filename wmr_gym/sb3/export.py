@@ -13,16 +13,52 @@ from __future__ import annotations
 
 import json
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from wmr_gym.controllers.agent import Agent
-from wmr_gym.controllers.onnx_policy import METADATA_KEY
+from wmr_gym.controllers.onnx_policy import METADATA_KEY, graph_digest
 from wmr_gym.core.outputs import atomic_path, portable_path
 
-__all__ = ["export_onnx"]
+__all__ = ["export_onnx", "check_export_target"]
+
+
+def check_export_target(path: str | Path, what: str = "path") -> Path:
+    """Check that ``path`` may receive an export; returns it.
+
+    It must end in ``.onnx``, lie in an existing folder, and be new or an
+    earlier export of wmr-gym (an ONNX file with our metadata): a file of the
+    user's is never overwritten.
+
+    Raises
+    ------
+    ValueError
+        Naming ``what`` and the path.
+    """
+    path = Path(path)
+    if path.suffix != ".onnx":
+        raise ValueError(f"{what}: must end in .onnx, got {path}")
+    if not path.parent.is_dir():
+        raise ValueError(f"{what}: no folder {path.parent}")
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        raise ValueError(f"{what}: {path} is not a plain file; not overwritten")
+    if path.exists() and not _is_our_export(path):
+        raise ValueError(f"{what}: {path} is not an export of wmr-gym (no {METADATA_KEY!r} "
+                         "metadata); not overwritten, choose another path")
+    return path
+
+
+def _is_our_export(path: Path) -> bool:
+    import onnx
+
+    try:
+        model = onnx.load(str(path), load_external_data=False)
+    except Exception:  # onnx raises protobuf's DecodeError and others for foreign bytes
+        return False
+    return any(entry.key == METADATA_KEY for entry in model.metadata_props)
 
 
 def _graph(agent: Agent) -> Any:
@@ -55,21 +91,22 @@ def _graph(agent: Agent) -> Any:
     return Deterministic().eval(), n_obs
 
 
-def export_onnx(agent: Agent, path: str | Path) -> Path:
+def export_onnx(agent: Agent, path: str | Path,
+                check: Callable[[Path], None] | None = None) -> Path:
     """Write ``agent`` as one ONNX graph to ``path`` (atomically); returns it.
 
     The graph's metadata holds the agent's name and env options, so
     :class:`~wmr_gym.controllers.onnx_policy.OnnxPolicy` runs it in the harness with the
-    env it was trained on.
+    env it was trained on, and the digest of the graph, which it checks on load.
+
+    ``path`` must pass :func:`check_export_target`. ``check``, if given, is
+    called with the finished temporary file before it replaces ``path``; if
+    it raises, ``path`` is left as it was (an earlier export survives).
     """
     import onnx
     import torch
 
-    path = Path(path)
-    if path.suffix != ".onnx":
-        raise ValueError(f"path: must end in .onnx, got {path}")
-    if not path.parent.is_dir():
-        raise ValueError(f"path: no folder {path.parent}")
+    path = check_export_target(path)
     module, n_obs = _graph(agent)
     validate = torch.distributions.Distribution._validate_args
     with atomic_path(path, suffix=".onnx") as tmp:
@@ -86,10 +123,14 @@ def export_onnx(agent: Agent, path: str | Path) -> Path:
         finally:
             torch.distributions.Distribution.set_default_validate_args(validate)
         model = onnx.load(str(tmp))
+        digest = graph_digest(model.SerializeToString())
         entry = model.metadata_props.add()
         entry.key = METADATA_KEY
         entry.value = json.dumps({"name": agent.name, "env_kwargs": agent.env_kwargs,
                                   "env_id": agent.env_id,
-                                  "source": portable_path(agent.source)})
+                                  "source": portable_path(agent.source),
+                                  "graph_sha256": digest})
         onnx.save(model, str(tmp))
+        if check is not None:
+            check(tmp)
     return path
