@@ -1,7 +1,11 @@
 """Exact ZOH integration, wrapping, body-frame error and saturation vs closed forms."""
 
+import math
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from wmr_gym.robot.kinematics import (
     body_velocity,
@@ -111,3 +115,18 @@ def test_saturation_keeps_curvature_and_reaches_the_diamond():
     assert np.all(np.isclose(rim, 1.0) | np.isclose(np.abs(out[:, 1]), 3.0)
                   | np.isclose(np.abs(out[:, 0]), 1.5))
     assert saturation_factor(0.1, 0.1, 1.0, 1.0, 1.0, 0.3) == 1.0
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_wrap_angle_wraps_every_finite_float_into_range(angle):
+    w = float(wrap_angle(angle))
+    assert -np.pi < w <= np.pi
+    # the same direction as the angle (math's sine and cosine reduce exactly)
+    assert abs(np.sin(w) - math.sin(angle)) < 1e-9 and abs(np.cos(w) - math.cos(angle)) < 1e-9
+
+
+def test_wrap_angle_of_huge_and_non_finite_angles():
+    w = wrap_angle([1e17, 1e18, 1e20, -1e20, 1e300, -np.inf, np.nan])
+    assert np.all((-np.pi < w[:5]) & (w[:5] <= np.pi)) and np.isnan(w[5:]).all()
+    assert w[2] == -w[3]  # odd

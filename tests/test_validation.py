@@ -72,14 +72,16 @@ def test_step_before_reset_raises_on_raw_and_vector_envs():
         UnicycleTrackingVectorEnv(3).step(np.zeros((3, 2)))
 
 
-def test_step_after_the_end_warns():
+def test_step_after_the_end_raises_until_reset():
     env = UnicycleTrackingEnv(trajectory="line", trajectory_kwargs={"duration": 0.1})
     env.reset(seed=0)
     for _ in range(2):
         *_, truncated, _ = env.step(np.zeros(2))
     assert truncated
-    with pytest.warns(UserWarning, match="after the episode ended"):
+    t = env.sim.time[0]
+    with pytest.raises(gym.error.ResetNeeded, match="the episode ended"):
         env.step(np.zeros(2))
+    assert env.sim.time[0] == t  # time did not run past the reference
     env.reset()
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -15,6 +15,7 @@ from wmr_gym.envs.front import (
     action_space,
     check_action,
     check_env_options,
+    check_open,
     check_seed,
     observation_space,
     parse_pose_options,
@@ -71,6 +72,7 @@ class UnicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._trail: list[NDArray[np.float64]] = []
         self._started = False  # reset() has been called
         self._ended = False  # the episode terminated or truncated
+        self._closed = False  # close() has been called
         self._renderer: Any = None
         #: Offset [m] of point B to draw, or ``None`` (set it to show point B).
         self.render_point_b: float | None = None
@@ -92,6 +94,7 @@ class UnicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        check_open(self._closed, "reset")
         seed = check_seed(seed)  # everything is checked before the generator is touched
         poses = parse_pose_options(options, None, self.reset_options)
         self.sim.check_reset(**poses)
@@ -112,14 +115,18 @@ class UnicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         ValueError
             If the action is not two finite real numbers (the state is left untouched).
         gymnasium.error.ResetNeeded
-            Before the first :meth:`reset`.
+            Before the first :meth:`reset`, and after the episode ended
+            (terminated or truncated): time does not run past the reference.
+        gymnasium.error.ClosedEnvironmentError
+            After :meth:`close`.
         """
+        check_open(self._closed, "step")
         a = check_action(action)
         if not self._started:
             raise gym.error.ResetNeeded("step: call reset() before step()")
         if self._ended:
-            gym.logger.warn("step() called after the episode ended (terminated or truncated); "
-                            "call reset(): the reference holds its last sample")
+            raise gym.error.ResetNeeded("step: the episode ended (terminated or truncated); "
+                                        "call reset() before step()")
         sim = self.sim
         sim.step(a.reshape(1, 2), self._row)
         if self.render_mode:
@@ -141,9 +148,21 @@ class UnicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return self.action_map.to_action(command, ff)
 
     def render(self) -> NDArray[np.uint8] | None:
+        """The frame (``rgb_array``), or ``None`` (``human`` shows it).
+
+        Raises
+        ------
+        gymnasium.error.ResetNeeded
+            Before the first :meth:`reset` (there is no robot to draw).
+        gymnasium.error.ClosedEnvironmentError
+            After :meth:`close`.
+        """
+        check_open(self._closed, "render")
         if self.render_mode is None:
             gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
             return None
+        if not self._started:
+            raise gym.error.ResetNeeded("render: call reset() before render()")
         from wmr_gym.envs.rendering import TrackingRenderer
 
         if self._renderer is None:
@@ -157,6 +176,8 @@ class UnicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return frame
 
     def close(self) -> None:
+        """Release the renderer; later ``reset``, ``step`` and ``render`` raise."""
+        self._closed = True
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

@@ -13,6 +13,7 @@ import numbers
 from collections.abc import Mapping
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
@@ -21,7 +22,7 @@ from wmr_gym.core.jit import jit
 from wmr_gym.core.validation import check_poses
 
 __all__ = ["ENV_OPTIONS", "RESET_OPTIONS", "check_env_options", "observation_space",
-           "action_space", "check_action", "check_seed",
+           "action_space", "check_action", "check_open", "check_seed",
            "parse_pose_options", "parse_reset_options"]
 
 #: Keyword arguments of both envs (besides ``render_mode``; the vector env adds
@@ -114,6 +115,12 @@ def check_action(action: ArrayLike, batch: tuple[int, ...] = ()) -> NDArray[np.f
     if not finite:
         raise ValueError(f"action: must be finite, got {action!r}; the env state is unchanged")
     return out
+
+
+def check_open(closed: bool, method: str) -> None:
+    """Raise ``gymnasium.error.ClosedEnvironmentError`` for ``method`` of a closed env."""
+    if closed:
+        raise gym.error.ClosedEnvironmentError(f"{method}: the env is closed; make a new one")
 
 
 def check_seed(seed: Any, n: int | None = None) -> list[int | None] | int | None:

@@ -18,6 +18,7 @@ from wmr_gym.envs.front import (
     action_space,
     check_action,
     check_env_options,
+    check_open,
     check_seed,
     parse_pose_options,
 )
@@ -103,6 +104,7 @@ class UnicycleVectorEnv(VectorEnv):
         row. ``options={"initial_pose": poses}`` takes a ``(3,)`` pose for all
         rows or ``(num_envs, 3)`` poses.
         """
+        check_open(self.closed, "reset")
         n = self.num_envs
         seeds = check_seed(seed, n)  # everything is checked before a generator changes
         poses = parse_pose_options(options, n, self.reset_options)
@@ -138,7 +140,10 @@ class UnicycleVectorEnv(VectorEnv):
             If ``actions`` is not ``(num_envs, 2)`` finite real numbers (nothing is stepped).
         gymnasium.error.ResetNeeded
             Before the first :meth:`reset`.
+        gymnasium.error.ClosedEnvironmentError
+            After :meth:`close`.
         """
+        check_open(self.closed, "step")
         acts = check_action(actions, (self.num_envs,))
         if not self._started:
             raise ResetNeeded("step: call reset() before step()")
@@ -168,9 +173,16 @@ class UnicycleVectorEnv(VectorEnv):
         return obs, rewards, terminated, truncated, infos
 
     def render(self) -> NDArray[np.uint8] | None:
-        """Frame of row 0 (reference, robot and current reference point)."""
+        """Frame of row 0 (reference, robot and current reference point).
+
+        Raises ``ResetNeeded`` before the first :meth:`reset` and
+        ``ClosedEnvironmentError`` after :meth:`close`.
+        """
+        check_open(self.closed, "render")
         if self.render_mode is None:
             return None
+        if not self._started:
+            raise ResetNeeded("render: call reset() before render()")
         from wmr_gym.envs.rendering import TrackingRenderer
 
         if self._renderer is None:

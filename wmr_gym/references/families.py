@@ -58,7 +58,12 @@ def make_reference(trajectory: Any, robot: Any = "pioneer3dx",
         ``start``, ``reverse``, ``duration``, ...).
     """
     robot = get_robot(robot)
+    require(trajectory_kwargs is None or isinstance(trajectory_kwargs, Mapping), "env",
+            "trajectory_kwargs", f"must be a dict of the family's arguments, got "
+            f"{type(trajectory_kwargs).__name__} {trajectory_kwargs!r}")
     kwargs = dict(trajectory_kwargs or {})
+    require(all(isinstance(k, str) for k in kwargs), "env", "trajectory_kwargs",
+            f"keys must be argument names (str), got {sorted(map(repr, kwargs))}")
     if isinstance(trajectory, (Reference, ReferenceDistribution)):
         require(not kwargs, "env", "trajectory_kwargs",
                 "only applies to a family name, not to a reference object")

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from wmr_gym.core.validation import check_positive
 from wmr_gym.references.base import Reference
 from wmr_gym.references.families import make_reference
 from wmr_gym.robot.profiles import RobotProfile, get_robot
@@ -77,6 +78,8 @@ def check_feasibility(reference: Reference | str, robot: RobotProfile | str | An
     path (with ``trajectory_kwargs``) and a profile name or dict, e.g.
     ``check_feasibility("figure_eight", "pioneer3dx")``.
     """
+    check_positive("check_feasibility", "dt", dt)
+    check_positive("check_feasibility", "stop_speed", stop_speed)
     robot = get_robot(robot)
     if not isinstance(reference, Reference):
         reference = make_reference(reference, robot, trajectory_kwargs)

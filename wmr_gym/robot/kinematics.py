@@ -20,6 +20,7 @@ from wmr_gym.core.trig import sinc_cos_scalar
 
 __all__ = [
     "wrap_angle",
+    "EXACT_WRAP_ABOVE",
     "unicycle_step",
     "tracking_error",
     "error_dynamics",
@@ -32,6 +33,11 @@ __all__ = [
 
 _TWO_PI = 2.0 * math.pi
 _INV_TWO_PI = 1.0 / _TWO_PI
+
+#: Beyond this ``|angle|`` [rad] :func:`wrap_angle` reduces exactly (the C
+#: library's sine and cosine reduce any finite float exactly); within it the
+#: compiled formula is within 1e-13 rad of that.
+EXACT_WRAP_ABOVE = 1e3
 
 
 @jit
@@ -59,6 +65,11 @@ def _wrap_angle_gu(angle, out):  # pragma: no cover - compiled
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     """Wrap angles to ``(-pi, pi]``; same result as ``atan2(sin a, cos a)``.
 
+    Every finite float is wrapped into ``(-pi, pi]``: up to
+    :data:`EXACT_WRAP_ABOVE` by the kernel's formula (:func:`wrap_angle_scalar`,
+    within 1e-13 rad of the exact residue), beyond it exactly. ``inf`` and
+    ``nan`` give ``nan``.
+
     Parameters
     ----------
     angle : array_like, shape (...)
@@ -69,7 +80,21 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     ndarray, shape (...)
         Wrapped angles [rad].
     """
-    return _wrap_angle_gu(np.asarray(angle, dtype=np.float64))
+    a = np.asarray(angle, dtype=np.float64)
+    large = ~(np.abs(a) <= EXACT_WRAP_ABOVE)  # nan and inf included
+    if not large.any():
+        return _wrap_angle_gu(a)
+    out = np.array(_wrap_angle_gu(np.where(large, 0.0, a)))
+    out[large] = [_wrap_exactly(x) for x in a[large]]
+    return out
+
+
+def _wrap_exactly(angle: float) -> float:
+    """One angle wrapped to ``(-pi, pi]`` through ``math``'s exact argument reduction."""
+    if not math.isfinite(angle):
+        return math.nan
+    r = math.atan2(math.sin(angle), math.cos(angle))
+    return math.pi if r == -math.pi else r
 
 
 @jit(inline="always")  # numba-IR inlined: LLVM kept it as a call in the kernel's substep loop

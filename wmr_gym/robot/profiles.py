@@ -138,8 +138,15 @@ def get_robot(robot: str | Mapping[str, Any] | RobotProfile) -> RobotProfile:
     taken silently from another robot.
     """
     if isinstance(robot, Mapping) and "preset" not in robot:
+        known = {f.name for f in dataclasses.fields(RobotProfile)}
+        unknown = sorted(map(str, set(robot) - known))
+        if unknown:
+            raise ValueError(f"robot: unknown field(s) {unknown}; fields are {sorted(known)} "
+                             "and 'preset'")
         missing = [f for f in PHYSICAL_FIELDS if f not in robot]
         if missing:
+            # a bad value among the given fields is named first
+            dataclasses.replace(PIONEER_3DX, **{str(k): v for k, v in robot.items()})
             raise ValueError(f"robot: missing field(s) {missing}; give them all or start from "
                              f"a profile with 'preset' (one of {sorted(ROBOTS)})")
     return coerce(RobotProfile, robot, ROBOTS, "robot")

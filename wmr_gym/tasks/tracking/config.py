@@ -12,6 +12,7 @@ from wmr_gym.core.validation import check_positive, normalize_numbers, require, 
 from wmr_gym.references.base import Reference, ReferenceDistribution
 from wmr_gym.references.families import make_reference
 from wmr_gym.references.feasibility import check_feasibility
+from wmr_gym.references.random_smooth import RandomSmoothFamily
 from wmr_gym.robot.actions import ACTION_MODES, ActionMap
 from wmr_gym.robot.conditions import Conditions, InitialError, get_conditions, get_initial_error
 from wmr_gym.robot.profiles import RobotProfile, get_robot
@@ -105,4 +106,9 @@ def make_config(trajectory: Any = "random", conditions: Any = "realistic",
         report = check_feasibility(ref, profile)
         if report.exceeds_limits or (report.stops and ref.persistent):
             warnings.warn(f"{type(ref).__name__} on {profile.name}: {report}", stacklevel=3)
+    if warn_infeasible and isinstance(ref, RandomSmoothFamily) and (
+            ref.speed_range[1] > profile.v_max):
+        warnings.warn(f"RandomSmoothFamily on {profile.name}: speed_range reaches "
+                      f"{ref.speed_range[1]:g} m/s, above v_max {profile.v_max:g} m/s; the "
+                      "draws faster than v_max are infeasible", stacklevel=3)
     return config
