@@ -228,7 +228,7 @@ def test_damaged_agent_files_name_the_file(tmp_path):
     load_agent(agent)  # intact
     data = (agent / "best_model.zip").read_bytes()
     (agent / "best_model.zip").write_bytes(data[: len(data) // 2])
-    with pytest.raises(ValueError, match="best_model.zip: not a loadable ppo model"):
+    with pytest.raises(ValueError, match="best_model.zip: no 'data' entry; cut"):
         load_agent(agent)
     shutil.copy(source / "best_model.zip", agent / "best_model.zip")
     stats = agent / "best_model_vecnormalize.pkl"

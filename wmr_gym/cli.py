@@ -416,7 +416,7 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         import yaml
 
         from wmr_gym.sb3.hyperparams import override_entry, read_hyperparams
-        from wmr_gym.sb3.training import check_run_dir, train
+        from wmr_gym.sb3.training import check_resume, check_run_dir, train
     except ImportError as exc:
         parser.error(f"train needs the rl extra (pip install 'wmr-gym[rl]'): {exc}")
     from wmr_gym import POSTURE_ENV_ID
@@ -447,6 +447,8 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         spec = override_entry(spec.raw, overrides, action_mode=args.action_mode,
                               conditions=args.conditions, n_timesteps=args.n_timesteps,
                               n_envs=args.n_envs)
+        if args.resume is not None:
+            check_resume(args.resume, args.algo, spec, env_id)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
     _use_threads(args.threads)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import pickle
+import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,8 @@ from numpy.typing import NDArray
 
 from wmr_gym.controllers.base import POLICY_ENV_KEYS
 
-__all__ = ["Agent", "ALGORITHMS", "companion_path", "load_agent"]
+__all__ = ["Agent", "ALGORITHMS", "companion_path", "load_agent", "inspect_model_zip",
+           "check_model_zip", "load_statistics"]
 
 
 def _algorithms() -> dict[str, Any]:
@@ -39,6 +41,77 @@ def _algorithms() -> dict[str, Any]:
 
 #: Algorithm names accepted by :func:`load_agent` and ``agents/train.py``.
 ALGORITHMS = ("ppo", "sac", "td3")
+
+
+def inspect_model_zip(path: str | Path) -> tuple[str | None, tuple[int, ...]]:
+    """The algorithm (``"ppo"``, ``"sac"``, ``"td3"`` or ``None``) and the
+    observation shape of a Stable-Baselines3 model file, read without loading it.
+
+    Raises
+    ------
+    ValueError
+        One line naming the file and what is wrong: not a zip (empty, cut or
+        foreign), a damaged zip, no ``data`` or ``policy.pth`` entry.
+    """
+    path = Path(path)
+    if not zipfile.is_zipfile(path):
+        size = path.stat().st_size
+        raise ValueError(f"{path}: not a zip file ({'empty' if size == 0 else f'{size} bytes'}"
+                         "; cut, or not a Stable-Baselines3 model)")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = set(archive.namelist())
+            if "data" not in names:
+                raise ValueError(f"{path}: no 'data' entry; cut, damaged or not a "
+                                 "Stable-Baselines3 model")
+            if "policy.pth" not in names:
+                raise ValueError(f"{path}: no 'policy.pth' entry (the network's weights); "
+                                 "not a whole Stable-Baselines3 model")
+            data = json.loads(archive.read("data"))
+    except (zipfile.BadZipFile, OSError, EOFError, UnicodeDecodeError, json.JSONDecodeError
+            ) as exc:
+        raise ValueError(f"{path}: a damaged model zip ({type(exc).__name__}: {exc})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: its 'data' entry is not an SB3 model's")
+    module = str((data.get("policy_class") or {}).get("__module__", ""))
+    algo = ("sac" if ".sac." in module else "td3" if ".td3." in module
+            else "ppo" if "rollout_buffer_class" in data else None)
+    shape = (data.get("observation_space") or {}).get("_shape") or ()
+    return algo, tuple(int(n) for n in shape)
+
+
+def load_statistics(path: str | Path, n_obs: int | None = None) -> Any:
+    """The ``VecNormalize`` statistics pickled at ``path``, checked against a
+    model that takes observations of size ``n_obs``.
+
+    Raises
+    ------
+    ValueError
+        Naming the file: not loadable, not statistics, or of another size.
+    """
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            stats = pickle.load(fh)
+    except Exception as exc:  # pickle raises many kinds for a damaged file
+        raise ValueError(f"{path}: not loadable normalization statistics, the file may "
+                         f"be truncated ({type(exc).__name__}: {exc})") from None
+    if not hasattr(stats, "normalize_obs") or not hasattr(stats, "obs_rms"):
+        raise ValueError(f"{path}: holds a {type(stats).__name__}, not VecNormalize statistics")
+    size = int(np.size(getattr(stats.obs_rms, "mean", ())))
+    if n_obs is not None and size != n_obs:
+        raise ValueError(f"{path}: statistics of observations of size {size}, but the model "
+                         f"beside it takes {n_obs}; they come from different runs")
+    return stats
+
+
+def check_model_zip(path: str | Path, algo: str, origin: str) -> tuple[int, ...]:
+    """Check that the model file ``path`` holds an ``algo`` model (``origin`` says
+    where ``algo`` comes from); returns its observation shape."""
+    found, shape = inspect_model_zip(path)
+    if found != algo:
+        raise ValueError(f"{path}: holds a {found or 'unknown'} model, not {algo} ({origin})")
+    return shape
 
 
 def companion_path(model_zip: str | Path, kind: str = "vecnormalize") -> Path:
@@ -138,7 +211,9 @@ def load_agent(path: str | Path, model: str = "best_model", name: str | None = N
         If the directory, its ``config.json``, the model file or (for a model
         trained with ``VecNormalize``) its statistics are missing.
     ValueError
-        If one of those files is damaged or truncated (the message names it).
+        If one of those files is damaged or truncated, the model is of
+        another algorithm than the config's, or the statistics are of another
+        observation size than the model's (the message names the file).
     """
     path = Path(path)
     cfg_file = path / "config.json"
@@ -156,27 +231,20 @@ def load_agent(path: str | Path, model: str = "best_model", name: str | None = N
     zip_file = path / f"{model}.zip"
     if not zip_file.is_file():
         raise FileNotFoundError(f"{zip_file}: no such model in {path}")
-    try:
-        sb3_model = _algorithms()[algo].load(zip_file, device="cpu")
-    except Exception as exc:  # a truncated or foreign zip fails deep inside SB3 and torch
-        raise ValueError(f"{zip_file}: not a loadable {algo} model, the file may be truncated "
-                         f"({type(exc).__name__}: {exc})") from exc
+    shape = check_model_zip(zip_file, algo, f"{cfg_file.name} says algo {algo!r}")
     stats = companion_path(zip_file)
     vec_normalize = None
     if stats.is_file():
-        try:
-            with stats.open("rb") as fh:
-                vec_normalize = pickle.load(fh)
-        except Exception as exc:  # pickle raises many kinds for a damaged file
-            raise ValueError(f"{stats}: not loadable normalization statistics, the file may "
-                             f"be truncated ({type(exc).__name__}: {exc})") from exc
-        if not hasattr(vec_normalize, "normalize_obs"):
-            raise ValueError(f"{stats}: holds a {type(vec_normalize).__name__}, not VecNormalize "
-                             f"statistics")
+        vec_normalize = load_statistics(stats, int(np.prod(shape)) if shape else None)
         vec_normalize.training = False
     elif config.get("hyperparams", {}).get("normalize", False) not in (False, None):
         raise FileNotFoundError(f"{stats}: the agent was trained with VecNormalize but its "
                                 f"statistics are missing")
+    try:
+        sb3_model = _algorithms()[algo].load(zip_file, device="cpu")
+    except Exception as exc:  # what the checks above cannot see fails deep inside SB3 and torch
+        raise ValueError(f"{zip_file}: not a loadable {algo} model ({type(exc).__name__}: "
+                         f"{exc})") from None
     agent = Agent(sb3_model, vec_normalize, config.get("env_kwargs", {}), name or path.name,
                   source=str(zip_file))
     agent.env_id = str(config.get("env_id", agent.env_id))

@@ -21,10 +21,18 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from wmr_gym import ENV_ID, POSTURE_ENV_ID
-from wmr_gym.controllers.agent import ALGORITHMS, Agent, _algorithms, companion_path
+from wmr_gym.controllers.agent import (
+    ALGORITHMS,
+    Agent,
+    _algorithms,
+    check_model_zip,
+    companion_path,
+    load_statistics,
+)
 from wmr_gym.core.outputs import atomic_path, atomic_write_text, portable_path, software_versions
 from wmr_gym.evaluation.posture import PostureScenario
 from wmr_gym.evaluation.runner import run_batch
@@ -278,22 +286,57 @@ def check_run_dir(out_dir: str | Path, resume: str | Path | None = None) -> Path
     return out
 
 
+def check_resume(resume: str | Path, algo: str, spec: TrainingSpec, env_id: str = ENV_ID
+                 ) -> Any:
+    """Check the checkpoint ``resume`` of an ``algo`` run on ``env_id`` before any
+    work; returns its ``VecNormalize`` statistics (``None`` when ``spec`` does
+    not normalize).
+
+    Raises
+    ------
+    ValueError
+        One line naming the file: not a model (cut, empty, foreign, without
+        its ``data`` entry), a model of another algorithm or of another
+        observation shape than the run's env, damaged statistics or
+        statistics of another observation size.
+    FileNotFoundError
+        If the statistics that ``spec`` needs are missing.
+    """
+    shape = check_model_zip(resume, algo, f"this run trains {algo}")
+    env = gym.make(env_id, **spec.env_kwargs)
+    if tuple(env.observation_space.shape) != shape:
+        raise ValueError(f"{resume}: takes observations of shape {shape}, this run's env "
+                         f"gives {env.observation_space.shape}; resume with the run's own "
+                         "hyperparameters (env_kwargs)")
+    if spec.normalize is None:
+        return None
+    stats = companion_path(resume)
+    if not stats.is_file():
+        raise FileNotFoundError(f"{stats}: missing; the checkpoint {Path(resume).name} needs "
+                                "the VecNormalize statistics saved beside it")
+    return load_statistics(stats, int(np.prod(shape)) if shape else None)
+
+
 def _build_model(algo: str, spec: TrainingSpec, venv: Any, seed: int,
-                 resume: str | Path | None, tb_log: str | None) -> tuple[Any, Any]:
+                 resume: str | Path | None, stats: Any, tb_log: str | None
+                 ) -> tuple[Any, Any]:
     """The model to train and its (normalized) env: loaded from the checkpoint
-    ``resume`` with its statistics and replay buffer, or new from ``spec``."""
+    ``resume`` with its statistics ``stats`` (:func:`check_resume`) and replay
+    buffer, or new from ``spec``."""
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
     from stable_baselines3.common.vec_env import VecNormalize
 
     cls = _algorithms()[algo]
     if resume is not None:
         resume = Path(resume)
-        if spec.normalize is not None:
-            stats = companion_path(resume)
-            if not stats.is_file():
-                raise FileNotFoundError(f"{resume}: no VecNormalize statistics beside it")
-            venv = VecNormalize.load(str(stats), venv)
-        model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb_log)
+        if stats is not None:
+            stats.set_venv(venv)
+            venv = stats
+        try:
+            model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb_log)
+        except Exception as exc:  # what check_resume cannot see fails deep inside SB3
+            raise ValueError(f"{resume}: not a loadable {algo} checkpoint "
+                             f"({type(exc).__name__}: {exc})") from None
         buffer = companion_path(resume, "replay_buffer")
         if algo != "ppo" and buffer.is_file():
             model.load_replay_buffer(str(buffer))
@@ -381,7 +424,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     if algo == "ppo" and spec.noise is not None:
         raise ValueError("noise_type: action noise is for off-policy algorithms (sac, td3)")
     out = check_run_dir(out_dir, resume)  # before any work: never overwrite another run
-    out.mkdir(parents=True, exist_ok=True)
+    stats = check_resume(resume, algo, spec, env_id) if resume is not None else None
     env_kwargs = dict(spec.env_kwargs)
     conditions = env_kwargs.pop("conditions", "realistic")
     venv: Any = VecMonitor(make_sb3_vec_env(spec.n_envs, conditions, seed=seed, env_id=env_id,
@@ -389,7 +432,8 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     if tensorboard is None:
         tensorboard = importlib.util.find_spec("tensorboard") is not None
     tb_log = str(out / "tb") if tensorboard else None
-    model, venv = _build_model(algo, spec, venv, seed, resume, tb_log)
+    model, venv = _build_model(algo, spec, venv, seed, resume, stats, tb_log)
+    out.mkdir(parents=True, exist_ok=True)
     done = int(model.num_timesteps)
     remaining = max(0, spec.n_timesteps - done)
     eval_freq = eval_freq or max(1, spec.n_timesteps // 20)
