@@ -335,6 +335,7 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
         write_results,
     )
     from wmr_gym.evaluation.harness import run_suite
+    from wmr_gym.evaluation.runner import check_policy
     from wmr_gym.evaluation.suites import get_suite
 
     out = args.out or Path("wmr-gym-evaluation")
@@ -361,6 +362,8 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
         taken = sorted(set(policies) & set(baselines))
         if taken:
             raise ValueError(f"--policy: the name {taken[0]!r} is a reference policy's")
+        for name, factory in policies.items():  # one decision each, before the suites
+            check_policy(name, factory, next(iter(suites.values()))[0], args.seed)
     except (ValueError, FileNotFoundError, ImportError) as exc:
         parser.error(str(exc))
     _use_threads(args.threads)

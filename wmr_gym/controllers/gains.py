@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from wmr_gym.core.package_data import TUNED_GAINS
+from wmr_gym.core.validation import is_real
+from wmr_gym.robot.conditions import CONDITIONS
 
-__all__ = ["GAIN_SPACES", "TUNED_GAINS", "tuned_gains"]
+__all__ = ["GAIN_SPACES", "TUNED_GAINS", "tuned_gains", "check_gains_file"]
 
 #: Bounds of every tuned gain: ``(low, high, log scale)``, in the gain's units.
 GAIN_SPACES: Mapping[str, Mapping[str, tuple[float, float, bool]]] = {
@@ -34,9 +37,60 @@ GAIN_SPACES: Mapping[str, Mapping[str, tuple[float, float, bool]]] = {
 
 @functools.lru_cache(maxsize=8)
 def _read_gains(path: str, mtime_ns: int, size: int) -> dict[str, Any]:
-    """The parsed gains file, once per version of it (a report builds a law for every
+    """The checked gains file, once per version of it (a report builds a law for every
     scenario)."""
-    return json.loads(Path(path).read_text())
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(f"{path}: not a readable gains file ({type(exc).__name__}: {exc})"
+                         ) from None
+    if not isinstance(data, dict) or not isinstance(data.get("gains"), dict):
+        raise ValueError(f"{path}: expected a JSON object with a 'gains' object (preset -> "
+                         f"law -> gain -> value), got {type(data).__name__}")
+    for preset, laws in data["gains"].items():
+        _check_preset_gains(path, preset, laws)
+    return data
+
+
+def _check_preset_gains(path: str, preset: str, laws: Any) -> None:
+    """One preset's entry of a gains file: known laws, their gains, positive finite values."""
+    where = f"{path}: gains.{preset}"
+    if preset not in CONDITIONS:
+        raise ValueError(f"{where}: unknown conditions preset; choose from {sorted(CONDITIONS)}")
+    if not isinstance(laws, dict):
+        raise ValueError(f"{where}: expected an object of laws, got {type(laws).__name__}")
+    for law, gains in laws.items():
+        if law not in GAIN_SPACES:
+            raise ValueError(f"{where}.{law}: unknown law; tuned laws are {sorted(GAIN_SPACES)}")
+        if not isinstance(gains, dict):
+            raise ValueError(f"{where}.{law}: expected an object of gains, got "
+                             f"{type(gains).__name__}")
+        for gain, value in gains.items():
+            if gain not in GAIN_SPACES[law]:
+                raise ValueError(f"{where}.{law}.{gain}: unknown gain; {law} has "
+                                 f"{sorted(GAIN_SPACES[law])}")
+            if not (is_real(value) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{where}.{law}.{gain}: must be a positive number, got "
+                                 f"{value!r}")
+
+
+def check_gains_file(path: Path | None = None) -> dict[str, Any]:
+    """Read and check a tuned-gains file (default: the committed one); returns it.
+
+    Every preset is a conditions preset, every law a tuned law of
+    :data:`GAIN_SPACES`, every gain one of that law's, every value a positive
+    finite number.
+
+    Raises
+    ------
+    ValueError
+        Naming the file, the preset, the law and the gain.
+    """
+    path = path or TUNED_GAINS
+    if not path.is_file():
+        raise ValueError(f"gains='tuned': no tuned gains at {path}; run `wmr-gym sweep gains`")
+    stat = path.stat()
+    return _read_gains(str(path), stat.st_mtime_ns, stat.st_size)
 
 
 def tuned_gains(law: str, conditions: str, path: Path | None = None) -> dict[str, float]:
@@ -46,13 +100,11 @@ def tuned_gains(law: str, conditions: str, path: Path | None = None) -> dict[str
     Raises
     ------
     ValueError
-        If the file holds no gains for that law and preset.
+        If the file is not a valid gains file (:func:`check_gains_file`) or holds
+        no gains for that law and preset.
     """
     path = path or TUNED_GAINS
-    if not path.is_file():
-        raise ValueError(f"gains='tuned': no tuned gains at {path}; run `wmr-gym sweep gains`")
-    stat = path.stat()
-    data = _read_gains(str(path), stat.st_mtime_ns, stat.st_size)
+    data = check_gains_file(path)
     try:
         return dict(data["gains"][conditions][law])
     except KeyError:

@@ -98,6 +98,9 @@ def _from_object(obj: Any, spec: str) -> PolicyFactory:
                 raise ValueError(f"--policy {spec}: {obj.__name__}() needs arguments; give "
                                  f"it a for_env(env) classmethod or name a factory ({exc})"
                                  ) from None
+            except Exception as exc:  # a user's constructor may raise anything
+                raise ValueError(f"--policy {spec}: {obj.__name__}() raised "
+                                 f"{type(exc).__name__}: {exc}") from None
             return lambda env, sc: instance
     elif hasattr(obj, "predict"):
         return lambda env, sc: obj
@@ -143,12 +146,43 @@ def load_policy(spec: str) -> tuple[str, PolicyFactory]:
         module = importlib.import_module(module_name)
     except ImportError as exc:
         raise ValueError(f"--policy {spec}: cannot import {module_name!r} ({exc})") from None
+    except Exception as exc:  # a module that does not compile or raises on import
+        where = f" (line {exc.lineno})" if isinstance(exc, SyntaxError) else ""
+        raise ValueError(f"--policy {spec}: importing {module_name!r} raised "
+                         f"{type(exc).__name__}{where}: {exc}") from None
     obj = module
     for part in attr.split("."):
         if not hasattr(obj, part):
             raise ValueError(f"--policy {spec}: {module_name!r} has no attribute {attr!r}")
         obj = getattr(obj, part)
     return attr.split(".")[-1], _from_object(obj, spec)
+
+
+def read_results_config(path: str | Path) -> dict[str, Any]:
+    """A results folder's ``config.json``: a JSON object whose ``command``, if
+    present, is a string.
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no file at ``path``.
+    ValueError
+        Naming the file: not JSON, not an object, a ``command`` that is no string.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"report config not found at {path}")
+    try:
+        config = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(f"{path}: not a readable report config ({type(exc).__name__}: {exc})"
+                         ) from None
+    if not isinstance(config, dict):
+        raise ValueError(f"{path}: expected a JSON object, got {type(config).__name__}")
+    if not isinstance(config.get("command", ""), str):
+        raise ValueError(f"{path}: 'command' must be a string, got "
+                         f"{type(config['command']).__name__}")
+    return config
 
 
 def read_results(path: str | Path) -> list[dict[str, Any]]:
@@ -172,6 +206,12 @@ def _parsed_row(row: dict[str, Any], path: Path, line: int) -> dict[str, Any]:
     """One row of a results table with its metrics as floats and its episode and seed as
     ints; ``ValueError`` naming the file, the line and the column of a bad cell (a NaN
     metric included: a comparison with it would rank nonsense)."""
+    short = [k for k, v in row.items() if v is None]
+    if short or None in row:  # csv's marks for too few and too many cells
+        have = len(row) - len(short) - (None in row)
+        raise ValueError(f"{path}: line {line}: {'too few' if short else 'too many'} cells "
+                         f"for the {have + len(short)} columns of the header"
+                         f"{' (the file may be cut)' if short else ''}")
     for key in (*METRICS, "episode", "seed"):
         if key not in row:
             continue

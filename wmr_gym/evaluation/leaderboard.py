@@ -10,7 +10,6 @@ listed from the first report that holds it.
 
 from __future__ import annotations
 
-import json
 import subprocess
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,7 +19,7 @@ import numpy as np
 
 from wmr_gym.core.outputs import portable_path
 from wmr_gym.core.package_data import AGENTS_REPORT, REFERENCE_REPORT, shown
-from wmr_gym.evaluation.compare import read_results
+from wmr_gym.evaluation.compare import read_results, read_results_config
 from wmr_gym.evaluation.metrics import median_ci
 
 __all__ = ["leaderboard_markdown", "DEFAULT_REPORTS"]
@@ -58,11 +57,9 @@ def leaderboard_markdown(reports: Sequence[str | Path], suite: str = "standard")
     entries: dict[str, dict[str, Any]] = {}
     for folder in map(Path, reports):
         results = folder / "results.csv"
-        config_file = folder / "config.json"
-        if not config_file.is_file():
-            raise FileNotFoundError(f"report config not found at {config_file}")
+        config = read_results_config(folder / "config.json")
         rows = [r for r in read_results(results) if r["suite"] == suite]
-        command = json.loads(config_file.read_text()).get("command", "")
+        command = config.get("command", "")
         commit = _commit(results)
         for policy in dict.fromkeys(r["policy"] for r in rows):
             if policy in entries:

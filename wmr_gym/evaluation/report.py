@@ -21,7 +21,7 @@ import numpy as np
 
 from wmr_gym import ENV_ID
 from wmr_gym.controllers import BASELINES
-from wmr_gym.controllers.gains import TUNED_GAINS
+from wmr_gym.controllers.gains import TUNED_GAINS, tuned_gains
 from wmr_gym.core.outputs import (
     check_output_dir,
     portable_path,
@@ -44,6 +44,7 @@ from wmr_gym.evaluation.harness import (
     is_law,
     policy_group,
     run_suite,
+    tuned_preset,
 )
 from wmr_gym.evaluation.headline import headline, headline_lines, headline_table
 from wmr_gym.evaluation.metrics import METRICS, grid, median_ci
@@ -258,6 +259,17 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
     (folder / "report.md").write_text("\n".join(md))
 
 
+def _check_tuned_gains(tuned_rows: Mapping[str, PolicyFactory],
+                       scenarios: Mapping[str, list[Scenario]]) -> None:
+    """Before any work: the gains file is valid and has every tuned law's gains for
+    every preset the tracking suites use (the error names file, preset, law, gain)."""
+    presets = {tuned_preset(sc) for scs in scenarios.values() for sc in scs
+               if task_of(sc) is not POSTURE_TASK}
+    for row in tuned_rows:
+        for preset in sorted(presets):
+            tuned_gains(BASELINES[row.removesuffix(TUNED_SUFFIX)].name, preset)
+
+
 def resolve_inputs(suites: Sequence[str], baselines: Sequence[str],
                    agent_dirs: Sequence[str | Path] = (), model: str = "best_model",
                    tuned: bool = True
@@ -278,7 +290,9 @@ def resolve_inputs(suites: Sequence[str], baselines: Sequence[str],
     scenarios = {s: get_suite(s) for s in suites}
     policies: dict[str, PolicyFactory] = dict(baseline_factories(baselines))
     if tuned and TUNED_GAINS.is_file():  # default and tuned rows side by side
-        policies.update(baseline_factories(baselines, tuned=True))
+        tuned_rows = baseline_factories(baselines, tuned=True)
+        _check_tuned_gains(tuned_rows, scenarios)
+        policies.update(tuned_rows)
     if agent_dirs:
         from wmr_gym.controllers.agent import load_agent
 

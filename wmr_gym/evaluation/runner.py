@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from wmr_gym.controllers.base import POLICY_ENV_KEYS
 
-__all__ = ["EvaluationTask", "Recorder", "TASKS", "register_task", "run_batch",
+__all__ = ["EvaluationTask", "Recorder", "TASKS", "register_task", "run_batch", "check_policy",
            "scenario_env_kwargs", "task_of"]
 
 
@@ -117,21 +117,48 @@ def task_of(scenario: Any) -> EvaluationTask:
     raise ValueError(f"no task runs a {type(scenario).__name__}; tasks: {sorted(TASKS)}")
 
 
-def _checked_action(policy: Any, action: Any, n: int) -> NDArray[np.float64]:
+def _checked_action(policy: Any, action: Any, n: int, name: str | None = None
+                    ) -> NDArray[np.float64]:
     """``n`` actions as the env gets them (float32), in float64; ``ValueError`` naming the
-    policy where ``predict`` returned another shape (a transposed or flat batch is not
-    reshaped silently) or no real numbers."""
+    policy (``name``, else its class) where ``predict`` returned another shape (a
+    transposed or flat batch is not reshaped silently) or no real numbers."""
+    label = repr(name) if name is not None else type(policy).__name__
     try:
         arr = np.asarray(action)
     except (TypeError, ValueError):
         arr = np.asarray(None)
     if arr.dtype.kind not in "iuf":
-        raise ValueError(f"policy {type(policy).__name__}: predict returned "
-                         f"{arr.dtype} actions, not real numbers")
+        raise ValueError(f"policy {label}: predict returned {arr.dtype} actions, not real "
+                         "numbers")
     if arr.shape != (n, 2) and not (n == 1 and arr.shape == (2,)):
-        raise ValueError(f"policy {type(policy).__name__}: predict returned actions of shape "
-                         f"{arr.shape} for {n} observations; expected ({n}, 2)")
+        raise ValueError(f"policy {label}: predict returned actions of shape {arr.shape} for "
+                         f"{n} observations; expected ({n}, 2)")
     return arr.astype(np.float64).reshape(n, 2).astype(np.float32).astype(np.float64)
+
+
+def check_policy(name: str, factory: Any, scenario: Any, seed: int = 0) -> None:
+    """Before any work: build ``factory``'s policy for ``scenario``'s env and take
+    one decision on a batch of two observations.
+
+    Raises
+    ------
+    ValueError
+        One line naming the policy ``name``: the factory or ``predict`` raised
+        (the exception's kind and message), or ``predict`` returned actions
+        of another shape than ``(2, 2)`` or no real numbers.
+    """
+    task = task_of(scenario)
+    venv = task.vector_env(2, **scenario_env_kwargs(factory, scenario, task.policy_env_keys))
+    try:
+        policy = factory(venv, scenario)
+        obs, _ = venv.reset(seed=seed)
+        action = policy.predict(obs, deterministic=True)[0]
+    except Exception as exc:  # a user's code may raise anything
+        raise ValueError(f"policy {name!r}: raised {type(exc).__name__} on its first "
+                         f"observations: {exc}") from None
+    finally:
+        venv.close()
+    _checked_action(policy, action, 2, name)
 
 
 def run_batch(factory: Any, scenario: Any, seed: int = 0,
