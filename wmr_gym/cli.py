@@ -23,7 +23,7 @@ import argparse
 import math
 import shlex
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -45,7 +45,7 @@ def _add_report_options(p: argparse.ArgumentParser, default_suites: Sequence[str
                    "all); with evaluate --policy: the reference's policies to compare with, "
                    "laws with default or tuned gains (e.g. point_b_tuned) or agents (e.g. "
                    "ppo, pooled over its seeds) (default: every one)")
-    p.add_argument("--seed", type=int, default=0,
+    p.add_argument("--seed", type=_SEED, default=0,
                    help="first seed; every policy sees the same seeds (default 0)")
     p.add_argument("--out", type=Path, metavar="DIR",
                    help="output folder (default: wmr-gym-report; evaluate --policy: "
@@ -57,13 +57,42 @@ def _add_report_options(p: argparse.ArgumentParser, default_suites: Sequence[str
 
 
 def _add_threads_option(p: argparse.ArgumentParser, why: str = "") -> None:
-    p.add_argument("--threads", type=int, default=1, metavar="N",
+    p.add_argument("--threads", type=_COUNT, default=1, metavar="N",
                    help=f"torch and numba threads (default 1{why})")
 
 
-def _check_threads(n: int) -> None:
-    if n < 1:
-        raise ValueError(f"--threads: must be >= 1, got {n}")
+def _at_least(low: int) -> Callable[[str], int]:
+    """An argparse type: a whole number ``>= low`` (argparse names the option)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a whole number >= {low}, got "
+                                             f"{text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
+        return value
+
+    parse.__name__ = f"whole number >= {low}"
+    return parse
+
+
+def _positive(unit: str = "") -> Callable[[str], float]:
+    """An argparse type: a finite number ``> 0`` (in ``unit``)."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"must be a finite number > 0{unit}, got {text!r}")
+        return value
+
+    parse.__name__ = "positive number"
+    return parse
+
+
+_COUNT, _SEED = _at_least(1), _at_least(0)
 
 
 def _use_threads(n: int) -> None:
@@ -142,24 +171,24 @@ def _add_train(sub: Any) -> None:
                     "(default: the --task's id)")
     tr.add_argument("--out", type=Path, metavar="DIR", help="run directory (default "
                     "agents/runs/ALGO): new or empty, or the run that --resume continues")
-    tr.add_argument("--n-timesteps", type=int, metavar="N", help="override the file's "
+    tr.add_argument("--n-timesteps", type=_COUNT, metavar="N", help="override the file's "
                     "n_timesteps [env steps]")
-    tr.add_argument("--n-envs", type=int, metavar="N", help="override the file's n_envs")
+    tr.add_argument("--n-envs", type=_COUNT, metavar="N", help="override the file's n_envs")
     tr.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
                     help="override entries of the file, e.g. learning_starts:100")
-    tr.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    tr.add_argument("--seed", type=_SEED, default=0, help="seed (default 0)")
     tr.add_argument("--action-mode", choices=["absolute", "residual"])
     tr.add_argument("--conditions", nargs="+", metavar="PRESET",
                     help="preset(s); several train on a mixture, e.g. realistic harsh")
     tr.add_argument("--resume", type=Path, metavar="CKPT", help="checkpoint .zip to "
                     "continue from (its run directory is --out)")
-    tr.add_argument("--eval-freq", type=int, metavar="N",
+    tr.add_argument("--eval-freq", type=_COUNT, metavar="N",
                     help="env steps between held-out evaluations (default: 1/20 of the budget)")
-    tr.add_argument("--eval-episodes", type=int, default=8, metavar="N",
+    tr.add_argument("--eval-episodes", type=_COUNT, default=8, metavar="N",
                     help="episodes per held-out scenario (default 8)")
-    tr.add_argument("--checkpoint-freq", type=int, metavar="N",
+    tr.add_argument("--checkpoint-freq", type=_COUNT, metavar="N",
                     help="env steps between checkpoints (default: 1/5 of the budget)")
-    tr.add_argument("--max-minutes", type=float, metavar="M",
+    tr.add_argument("--max-minutes", type=_positive(" [min]"), metavar="M",
                     help="wall-clock budget of training [min]")
     _add_threads_option(tr)
     tr.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -180,7 +209,7 @@ def _add_export(sub: Any) -> None:
                     help="best_model (default), model (final) or a checkpoint stem")
     ex.add_argument("--out", type=Path, metavar="FILE",
                     help="the .onnx file to write (default: AGENT_DIR/MODEL.onnx)")
-    ex.add_argument("--tolerance", type=float, default=1e-5, metavar="TOL",
+    ex.add_argument("--tolerance", type=_positive(), default=1e-5, metavar="TOL",
                     help="largest allowed difference of the actions (default 1e-5)")
 
 
@@ -205,11 +234,11 @@ def _add_bench(sub: Any) -> None:
                         description="Steps/s of the single env against Pendulum-v1 and of "
                         "the vector env against CartPoleVectorEnv, measured in the same run, "
                         "on a quiet machine and with one core busy.")
-    be.add_argument("--seconds", type=float, default=1.0, metavar="S",
+    be.add_argument("--seconds", type=_positive(" [s]"), default=1.0, metavar="S",
                     help="time per measurement [s] (default 1)")
-    be.add_argument("--rounds", type=int, default=5, metavar="N",
+    be.add_argument("--rounds", type=_COUNT, default=5, metavar="N",
                     help="alternations per comparison (default 5)")
-    be.add_argument("--num-envs", type=int, default=4096, metavar="N",
+    be.add_argument("--num-envs", type=_COUNT, default=4096, metavar="N",
                     help="rows of the vector envs (default 4096)")
     be.add_argument("--mode", choices=list(MODES), default="both",
                     help="quiet machine, one core busy, or both in one run (default)")
@@ -237,15 +266,15 @@ def _add_sweep(sub: Any) -> None:
     sw.add_argument("--conditions", nargs="+", metavar="PRESET",
                     help="gains: presets to tune for (default: all three); seeds, hparams: "
                     "the training preset(s), several a mixture (default: the file's)")
-    sw.add_argument("--trials", type=int, default=40, metavar="N",
+    sw.add_argument("--trials", type=_COUNT, default=40, metavar="N",
                     help="gains: Optuna trials per law and preset, the same for all (default "
                     "40); hparams: training runs (default 40)")
-    sw.add_argument("--episodes", type=int, default=8, metavar="N",
+    sw.add_argument("--episodes", type=_COUNT, default=8, metavar="N",
                     help="gains: episodes per selection scenario and trial (default 8)")
     sw.add_argument("--runs", nargs="+", default=["ppo:5", "sac:3", "td3:3"],
                     metavar="ALGO:N", help="seeds: seeds per algorithm, from --first-seed "
                     "(default ppo:5 sac:3 td3:3)")
-    sw.add_argument("--first-seed", type=int, default=0, metavar="S",
+    sw.add_argument("--first-seed", type=_SEED, default=0, metavar="S",
                     help="seeds: the first training seed (default 0)")
     sw.add_argument("--algo", choices=ALGORITHMS, default="ppo",
                     help="hparams: the algorithm to search (default ppo)")
@@ -310,7 +339,6 @@ def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Seq
             dirs, model = args.agents, args.model
             title = "Agents against the analytical baselines"
         args.policies = args.policies or list(BASELINES)
-        _check_threads(args.threads)
         policies, suites = resolve_inputs(args.suites, args.policies, dirs, model)
     except (ValueError, FileNotFoundError, ImportError) as exc:
         parser.error(str(exc))
@@ -342,7 +370,6 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
     reference_file = args.reference or REFERENCE_RESULTS
     try:  # everything is checked before any work starts
         check_output_dir(out, EVALUATION_KIND)  # first: it restores what a kill left
-        _check_threads(args.threads)
         if "posture" in args.suites:
             raise ValueError("--suites posture: --policy compares tracking policies with the "
                              "committed tracking results; run a posture policy with "
@@ -401,17 +428,6 @@ def _pretrained(folder: Path | None) -> list[Path]:
     return sorted(p for p in folder.glob("*") if (p / "config.json").is_file())
 
 
-def _check_training_sizes(args: argparse.Namespace) -> None:
-    """Each of train's counts that was given is a whole number >= 1 and the budget is
-    > 0 minutes: no value silently falls back to the file's or the default."""
-    for option in ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq"):
-        value = getattr(args, option)
-        if value is not None and value < 1:
-            raise ValueError(f"--{option.replace('_', '-')}: must be >= 1, got {value}")
-    if args.max_minutes is not None and not args.max_minutes > 0:
-        raise ValueError(f"--max-minutes: must be > 0 [min], got {args.max_minutes}")
-
-
 def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
            prog: str) -> int:
     try:
@@ -434,8 +450,6 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
     try:  # before any work: an existing run is continued with --resume, never overwritten
         require_file(conf, "--conf")
         check_run_dir(out, args.resume)
-        _check_threads(args.threads)
-        _check_training_sizes(args)
         if args.env and args.task != "tracking":
             raise ValueError("--env and --task: give one of them")
         spec = read_hyperparams(conf, env_id)
@@ -482,8 +496,8 @@ def _export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                      f"{exc}")
     out = args.out or args.agent / f"{args.model}.onnx"
     try:
-        if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
-            raise ValueError(f"--tolerance: must be a finite number > 0, got {args.tolerance}")
+        if not (args.agent / "config.json").is_file():
+            raise FileNotFoundError(f"AGENT_DIR: no agent config at {args.agent / 'config.json'}")
         check_export_target(out, "--out")
         agent = load_agent(args.agent, args.model)
     except (ValueError, FileNotFoundError) as exc:
@@ -540,8 +554,6 @@ def _bench(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
            prog: str) -> int:
     from wmr_gym.core.outputs import check_benchmark_file, write_benchmark_results
 
-    if args.seconds <= 0 or args.rounds < 1 or args.num_envs < 1:
-        parser.error("--seconds must be > 0, --rounds and --num-envs >= 1")
     try:
         if args.json is not None:
             check_benchmark_file(args.json)
@@ -647,8 +659,6 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
                                conditions=args.conditions, address=args.address,
                                command=_command_line(argv, prog))
         else:
-            if args.trials < 1:
-                raise ValueError(f"--trials: must be >= 1, got {args.trials}")
             rows = sweep_hyperparams(args.algo, args.trials, minutes[args.algo],
                                      conf[args.algo], runs_dir, args.out, seed=args.first_seed,
                                      conditions=args.conditions, address=args.address)
@@ -690,8 +700,6 @@ def _sweep_gains(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
     unknown = sorted(set(args.laws) - set(GAIN_SPACES))
     if unknown:
         parser.error(f"--laws: no gain space for {unknown}; tunable: {sorted(GAIN_SPACES)}")
-    if args.trials < 1 or args.episodes < 1:
-        parser.error("--trials and --episodes: must be >= 1")
     conditions = args.conditions or ["ideal", "realistic", "harsh"]
     result = sweep_gains(args.laws, conditions, args.trials, args.out,
                          episodes=args.episodes, address=args.address,
