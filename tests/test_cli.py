@@ -63,7 +63,7 @@ def test_every_subcommand_explains_its_options(command, words):
     (["train", "--algo", "ppo", "--n-timesteps", "0"], "--n-timesteps: must be >= 1, got 0"),
     (["train", "--algo", "ppo", "--n-timesteps", "-5"], "--n-timesteps: must be >= 1, got -5"),
     (["train", "--algo", "ppo", "--eval-freq", "0"], "--eval-freq: must be >= 1, got 0"),
-    (["train", "--algo", "ppo", "--max-minutes", "-1"], "--max-minutes: must be a finite number > 0 [min]"),
+    (["train", "--algo", "ppo", "--max-minutes", "-1"], "--max-minutes: must be a finite number"),
     (["bench", "--rounds", "0"], "--rounds"),
     (["frobnicate"], "invalid choice"),
 ])

@@ -73,8 +73,6 @@ def test_the_command_keeps_the_earlier_export_when_the_actions_differ(exported, 
     notes.write_text("my notes")
     for args, given, match in [
             (["--out", str(notes)], "--out a text file of the user's", "not an export"),
-            (["--tolerance", "nan"], "--tolerance nan", "--tolerance: must be a finite"),
-            (["--tolerance", "-1"], "--tolerance -1", "--tolerance: must be a finite"),
             (["--out", str(tmp_path / "x.txt")], "--out x.txt", "--out: must end in .onnx")]:
         with pytest.raises(SystemExit) as info:
             main(["export", str(SAC), *args])

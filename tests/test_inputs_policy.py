@@ -33,9 +33,11 @@ CASES = [
      "predict returned <U2 actions, not real numbers"),
     ("class Policy:\n    def predict(self, obs, deterministic=True):\n"
      "        raise ZeroDivisionError('gain / 0')\n", "a predict that raises",
-     "raised ZeroDivisionError on its first observations: gain / 0"),
+     "predict raised ZeroDivisionError on its first observations: gain / 0"),
     ("def Policy(env):\n    return 3\n", "a factory returning no policy",
-     "returned a int with no predict"),
+     "policy 'Policy': the factory returned a int with no predict"),
+    ("def Policy(env):\n    raise OSError('no port')\n", "a factory that raises",
+     "policy 'Policy': building it for the env raised OSError: no port"),
 ]
 
 

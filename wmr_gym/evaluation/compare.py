@@ -104,14 +104,8 @@ def _from_object(obj: Any, spec: str) -> PolicyFactory:
             return lambda env, sc: instance
     elif hasattr(obj, "predict"):
         return lambda env, sc: obj
-    elif callable(obj):
-        def factory(env: Any, sc: Any) -> Any:
-            policy = obj(env)
-            if not hasattr(policy, "predict"):
-                raise ValueError(f"--policy {spec}: {obj.__name__}(env) returned a "
-                                 f"{type(policy).__name__} with no predict")
-            return policy
-        return factory
+    elif callable(obj):  # the runner checks that what it returns has predict
+        return lambda env, sc: obj(env)
     raise ValueError(f"--policy {spec}: a {type(obj).__name__} is neither a class with "
                      f"for_env or predict, an object with predict, nor a factory f(env)")
 

@@ -144,21 +144,38 @@ def check_policy(name: str, factory: Any, scenario: Any, seed: int = 0) -> None:
     ------
     ValueError
         One line naming the policy ``name``: the factory or ``predict`` raised
-        (the exception's kind and message), or ``predict`` returned actions
-        of another shape than ``(2, 2)`` or no real numbers.
+        (the exception's kind and message), the factory returned no policy, or
+        ``predict`` returned actions of another shape than ``(2, 2)`` or no
+        real numbers.
     """
     task = task_of(scenario)
     venv = task.vector_env(2, **scenario_env_kwargs(factory, scenario, task.policy_env_keys))
     try:
-        policy = factory(venv, scenario)
+        try:
+            policy = _checked_policy(factory(venv, scenario), name)
+        except ValueError:
+            raise
+        except Exception as exc:  # a user's code may raise anything
+            raise ValueError(f"policy {name!r}: building it for the env raised "
+                             f"{type(exc).__name__}: {exc}") from None
         obs, _ = venv.reset(seed=seed)
-        action = policy.predict(obs, deterministic=True)[0]
-    except Exception as exc:  # a user's code may raise anything
-        raise ValueError(f"policy {name!r}: raised {type(exc).__name__} on its first "
-                         f"observations: {exc}") from None
+        try:
+            action = policy.predict(obs, deterministic=True)[0]
+        except Exception as exc:
+            raise ValueError(f"policy {name!r}: predict raised {type(exc).__name__} on its "
+                             f"first observations: {exc}") from None
     finally:
         venv.close()
     _checked_action(policy, action, 2, name)
+
+
+def _checked_policy(policy: Any, name: str | None = None) -> Any:
+    """``policy`` if it has ``predict``; ``ValueError`` naming it otherwise."""
+    if not callable(getattr(policy, "predict", None)):
+        label = repr(name) if name is not None else "factory"
+        raise ValueError(f"policy {label}: the factory returned a {type(policy).__name__} "
+                         "with no predict(observation)")
+    return policy
 
 
 def run_batch(factory: Any, scenario: Any, seed: int = 0,
@@ -177,7 +194,7 @@ def run_batch(factory: Any, scenario: Any, seed: int = 0,
     task = task or task_of(scenario)
     n = scenario.episodes
     venv = task.vector_env(n, **scenario_env_kwargs(factory, scenario, task.policy_env_keys))
-    policy = factory(venv, scenario)
+    policy = _checked_policy(factory(venv, scenario))
     obs, info = venv.reset(seed=seed, options=options)
     steps = venv.sim.n_steps
     rec = task.recorder(venv, policy, steps)
