@@ -14,6 +14,7 @@ nav:
   - The loop a robot runs: robot_loop.md
   - Benchmark protocol: protocol.md
   - Reproducibility: reproducibility.md
+  - Bad input: inputs.md
   - Performance: performance.md
   - Development: development.md
   - API: api.md
