@@ -11,7 +11,7 @@ RLLIB_VENV := .venv-rllib
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl,onnx,ray]"
+	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl,onnx,ray,mpc]"
 	touch $@
 
 $(RLLIB_VENV)/.installed: pyproject.toml constraints.txt

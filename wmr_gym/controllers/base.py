@@ -86,6 +86,12 @@ class Controller(abc.ABC):
                              "gains='tuned'")
         return cls(base.layout, base.action_map, **values)
 
+    @classmethod
+    def policy_env_kwargs(cls) -> dict[str, Any]:
+        """The env options this law needs (the harness builds its env with them, see
+        :data:`POLICY_ENV_KEYS`): none; a predictive law asks for a preview."""
+        return {}
+
     def observations(self, observation: ArrayLike) -> NDArray[np.float64]:
         """Observations ``(..., obs_dim)`` as float64, checked against the layout."""
         obs = np.asarray(observation, dtype=np.float64)

@@ -16,7 +16,7 @@ import types
 
 from numba import guvectorize, njit
 
-__all__ = ["jit", "lane_jit", "parallel_jit", "gufunc", "batched", "borrowing_jit",
+__all__ = ["jit", "lane_jit", "parallel_jit", "gufunc", "batched", "borrowing_jit", "fresh_jit",
            "rebind_globals", "PARALLEL_MIN_ROWS", "TABLE_PARALLEL_ROWS"]
 
 # The numba releases this module's private uses (``_nrt``, the disk cache's names)
@@ -43,6 +43,13 @@ parallel_jit = functools.partial(njit, cache=True, nogil=True, parallel=True)
 #: gives inf or nan instead. Only for code whose divisors are nonzero wherever a
 #: quotient is used (the results are then the same, bit for bit).
 lane_jit = functools.partial(jit, error_model="numpy")
+
+
+#: ``jit`` without the disk cache, for code that calls compiled helpers of other
+#: modules outside a kernel build (:func:`rebind_globals`): numba's cache checks only
+#: the file of the function it compiles, so a cached caller would keep an edited
+#: callee's old machine code. It compiles once per process instead.
+fresh_jit = functools.partial(njit, cache=False, nogil=True)
 
 
 #: ``jit`` for kernels and their helpers that never allocate and only index the

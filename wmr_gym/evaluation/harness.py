@@ -95,6 +95,7 @@ def baseline_factories(names: Sequence[str] | None = None, tuned: bool = False
                 return cls.for_env(env, gains="tuned", conditions=tuned_preset(sc), **gains)
             return cls.for_env(env, **gains)
 
+        factory.env_kwargs = cls.policy_env_kwargs()  # type: ignore[attr-defined]
         return factory
 
     if tuned:

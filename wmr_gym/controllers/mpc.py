@@ -1,0 +1,411 @@
+"""Nonlinear model predictive tracking (docs/baselines.md, "Nonlinear MPC").
+
+At each decision the robot is the origin of its own (measured) frame, heading
+0, and the observation's preview gives the next ``N`` reference poses in that
+frame, one control period apart (``observation={"preview_steps": N,
+"preview_stride": 1}``, which :meth:`NMPCTracker.policy_env_kwargs` declares).
+The controller sees nothing else: no simulator state, no reference object.
+
+The problem over the inputs ``u_k = (v_k, omega_k)``, ``k = 0 .. N-1``::
+
+    minimize  sum_k w_k [ q_p |p_k - r_k|^2 + q_theta 2 sin^2((theta_k - theta_r,k) / 2) ]
+              + sum_k [ r_v (v_k - v_ref,k)^2 + r_omega (omega_k - omega_ref,k)^2 ]
+    subject to  x_{k+1} = f(x_k, u_k)   (the env's exact zero-order hold, x_0 = 0)
+                |v_k| <= v_max, |omega_k| <= omega_max
+                |v_k| + (d / 2) |omega_k| <= r phi_max        (where the wheels limit)
+                |u_k - u_{k-1}| <= (a_max, alpha_max) T       (where accelerations are limited)
+
+``w_k = 1`` and ``w_N = terminal``; ``2 sin^2(x / 2) = 1 - cos x`` needs no
+wrapped angle. ``u_ref`` is the input that moves the reference from one
+preview pose to the next in one period (for a constant-velocity stretch,
+exactly the feedforward), from pose differences, which the localization
+noise does not change. ``u_{-1}`` is the controller's own last output (at an
+episode's start, the feedforward: the env starts the robot at the nominal
+velocity).
+
+Two solvers:
+
+* ``"rti"`` (default): real-time iteration. One Gauss-Newton step per decision
+  (``iterations``), from the previous plan shifted by one period: the rollout
+  and its Jacobian in closed form, then the condensed QP (``2N`` variables)
+  by the compiled interior-point method of :mod:`wmr_gym.core.qp`. No extra.
+* ``"ipopt"``: the full nonlinear program by IPOPT through CasADi (multiple
+  shooting, warm start from the shifted plan), the accuracy reference. Needs
+  the ``mpc`` extra (``pip install 'wmr-gym[mpc]'``).
+
+A failed solve (the QP or IPOPT does not converge) applies the shifted
+previous plan's next input, clipped into the limits, and is counted in
+:attr:`NMPCTracker.failures`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from wmr_gym.controllers.base import Controller
+from wmr_gym.core.jit import fresh_jit
+from wmr_gym.core.qp import _solve_qp
+from wmr_gym.core.trig import sinc_cos_scalar
+from wmr_gym.core.validation import check_positives, require
+from wmr_gym.robot.actions import ActionMap
+from wmr_gym.tasks.tracking.observation import ObservationLayout
+
+__all__ = ["NMPCTracker", "MPC_SOLVERS", "constraint_rows"]
+
+#: The solvers :class:`NMPCTracker` offers.
+MPC_SOLVERS = ("rti", "ipopt")
+
+@fresh_jit
+def _sinc_and_slope(h):  # pragma: no cover - compiled
+    """``sin(h) / h`` and its derivative, smooth through 0."""
+    sinc, cos = sinc_cos_scalar(h)
+    if abs(h) > 0.25:
+        return sinc, (cos - sinc) / h
+    q = h * h
+    slope = h * (-1.0 / 3.0 + q * (1.0 / 30.0 + q * (-1.0 / 840.0 + q * (
+        1.0 / 45360.0 + q * (-1.0 / 3991680.0 + q / 518918400.0)))))
+    return sinc, slope
+
+
+@fresh_jit
+def _residuals(u, ref, uref, sq, dt, res, jac):  # pragma: no cover - compiled
+    """Residuals ``res`` (5N) and their Jacobian ``jac`` (5N x 2N) of the plan ``u``
+    (2N), rolled out from the origin. ``sq``: square roots of
+    ``(q_p, 2 q_theta, r_v, r_omega, terminal)``."""
+    n = u.shape[0] // 2
+    x = y = th = 0.0
+    sens = np.zeros((3, 2 * n))  # d(x, y, theta) / d u so far
+    jac[:, :] = 0.0
+    for k in range(n):
+        v, w = u[2 * k], u[2 * k + 1]
+        h = 0.5 * w * dt
+        sinc, slope = _sinc_and_slope(h)
+        s = v * dt * sinc
+        c_, s_ = math.cos(th + h), math.sin(th + h)
+        # the columns of earlier inputs go through A = d f / d x (theta only moves x, y)
+        for j in range(2 * k):
+            sens[0, j] -= s * s_ * sens[2, j]
+            sens[1, j] += s * c_ * sens[2, j]
+        ds_dw = v * dt * slope * 0.5 * dt
+        sens[0, 2 * k] = dt * sinc * c_
+        sens[1, 2 * k] = dt * sinc * s_
+        sens[2, 2 * k] = 0.0
+        sens[0, 2 * k + 1] = ds_dw * c_ - s * s_ * 0.5 * dt
+        sens[1, 2 * k + 1] = ds_dw * s_ + s * c_ * 0.5 * dt
+        sens[2, 2 * k + 1] = dt
+        x += s * c_
+        y += s * s_
+        th += w * dt
+        weight = sq[4] if k == n - 1 else 1.0
+        row = 5 * k
+        half = 0.5 * (th - ref[3 * k + 2])
+        res[row] = sq[0] * weight * (x - ref[3 * k])
+        res[row + 1] = sq[0] * weight * (y - ref[3 * k + 1])
+        res[row + 2] = sq[1] * weight * math.sin(half)
+        res[row + 3] = sq[2] * (v - uref[2 * k])
+        res[row + 4] = sq[3] * (w - uref[2 * k + 1])
+        d_heading = sq[1] * weight * 0.5 * math.cos(half)
+        for j in range(2 * k + 2):
+            jac[row, j] = sq[0] * weight * sens[0, j]
+            jac[row + 1, j] = sq[0] * weight * sens[1, j]
+            jac[row + 2, j] = d_heading * sens[2, j]
+        jac[row + 3, 2 * k] = sq[2]
+        jac[row + 4, 2 * k + 1] = sq[3]
+
+
+@fresh_jit
+def _reference_inputs(e, ff, preview, dt, uref):  # pragma: no cover - compiled
+    """``u_ref`` (2N) from the reference poses: the input that carries each pose to the
+    next in one period along an arc; the last stage holds the one before."""
+    n = uref.shape[0] // 2
+    px, py, pt = e[0], e[1], e[2]
+    for k in range(n):
+        qx, qy, qt = preview[3 * k], preview[3 * k + 1], preview[3 * k + 2]
+        turn = math.atan2(math.sin(qt - pt), math.cos(qt - pt))
+        sinc, _ = _sinc_and_slope(0.5 * turn)
+        chord = math.hypot(qx - px, qy - py)
+        mid = pt + 0.5 * turn  # the chord's direction for forward motion
+        forward = (qx - px) * math.cos(mid) + (qy - py) * math.sin(mid)
+        v = chord / (dt * sinc)
+        uref[2 * k] = v if forward >= 0.0 else -v
+        uref[2 * k + 1] = turn / dt
+        px, py, pt = qx, qy, qt
+    if n == 0:
+        return
+    # a reference at rest (a stop, the end of the reference) gives no chord: take the
+    # feedforward's speed there
+    if uref[0] == 0.0 and uref[1] == 0.0:
+        uref[0], uref[1] = ff[0], ff[1]
+
+
+@fresh_jit
+def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, coef,
+               bound_base, rate_rows, iterations, plans, last, started, out,
+               failures):  # pragma: no cover - compiled
+    """One decision per row of ``obs``: shift the row's plan, take ``iterations``
+    Gauss-Newton steps, write the first input to ``out`` and keep the plan."""
+    nu = 2 * n_stage
+    ref = np.empty(3 * n_stage)
+    uref = np.empty(nu)
+    res = np.empty(5 * n_stage)
+    jac = np.empty((5 * n_stage, nu))
+    hess = np.empty((nu, nu))
+    grad = np.empty(nu)
+    bound = np.empty(index.shape[0])
+    delta = np.empty(nu)
+    u = np.empty(nu)
+    for i in range(obs.shape[0]):
+        e = obs[i, err_col:err_col + 3]
+        ff = obs[i, ff_col:ff_col + 2]
+        for j in range(3 * n_stage):
+            ref[j] = obs[i, prev_col + j]
+        _reference_inputs(e, ff, ref, dt, uref)
+        if not started[i]:  # a new episode: start from the reference's inputs
+            for j in range(nu):
+                plans[i, j] = min(limits[j % 2], max(-limits[j % 2], uref[j]))
+            last[i, 0], last[i, 1] = plans[i, 0], plans[i, 1]
+            started[i] = True
+        else:  # the previous plan, one period on
+            for j in range(nu - 2):
+                plans[i, j] = plans[i, j + 2]
+        for j in range(nu):
+            u[j] = plans[i, j]
+        ok = True
+        for _ in range(iterations):
+            _residuals(u, ref, uref, sq, dt, res, jac)
+            for a in range(nu):
+                acc = 0.0
+                for r in range(5 * n_stage):
+                    acc += jac[r, a] * res[r]
+                grad[a] = acc
+                for b in range(a + 1):
+                    acc = 0.0
+                    for r in range(5 * n_stage):
+                        acc += jac[r, a] * jac[r, b]
+                    hess[a, b] = acc
+                    hess[b, a] = acc
+            for r in range(index.shape[0]):
+                bound[r] = bound_base[r] - (coef[r, 0] * u[index[r, 0]]
+                                            + coef[r, 1] * u[index[r, 1]])
+            for r in range(rate_rows):  # stage 0's rate rows: +-u_0 <= +-u_{-1} + d
+                bound[r] += coef[r, 0] * last[i, r // 2]
+            delta[:] = 0.0
+            if _solve_qp(hess, grad, index, coef, bound, delta) < 0:
+                ok = False
+                break
+            for j in range(nu):
+                u[j] += delta[j]
+        if ok:
+            for j in range(nu):
+                plans[i, j] = u[j]
+        else:
+            failures[i] += 1
+            for j in range(nu):  # the shifted plan, inside the box
+                plans[i, j] = min(limits[j % 2], max(-limits[j % 2], plans[i, j]))
+        out[i, 0], out[i, 1] = plans[i, 0], plans[i, 1]
+        last[i, 0], last[i, 1] = plans[i, 0], plans[i, 1]
+
+
+def constraint_rows(n_stage: int, v_max: float, omega_max: float,
+                    diamond: tuple[float, float] | None = None,
+                    rate: tuple[float, float] | None = None
+                    ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], int]:
+    """The rows ``G u <= h`` of the plan ``u = (v_0, omega_0, ..., v_{N-1}, omega_{N-1})``.
+
+    Parameters
+    ----------
+    n_stage : int
+        ``N``.
+    v_max, omega_max : float
+        The box [m/s, rad/s].
+    diamond : (half_track, rim_speed), optional
+        ``|v| + half_track |omega| <= rim_speed`` [m, m/s] (the wheel-speed limit).
+    rate : (dv, domega), optional
+        ``|v_k - v_{k-1}| <= dv``, ``|omega_k - omega_{k-1}| <= domega`` per period.
+
+    Returns
+    -------
+    index, coef, bound : ndarray
+        Each row's columns, values and bound. The rate rows come first; those of
+        stage 0 have ``u_{-1}`` to be added to their bound (``+u_{-1}`` for the
+        upper row, ``-u_{-1}`` for the lower).
+    rate_rows : int
+        How many rows of stage 0 need ``u_{-1}`` (4, or 0 without rate limits).
+    """
+    index: list[tuple[int, int]] = []
+    coef: list[tuple[float, float]] = []
+    bound: list[float] = []
+
+    def add(i0: int, c0: float, i1: int, c1: float, h: float) -> None:
+        index.append((i0, i1))
+        coef.append((c0, c1))
+        bound.append(h)
+
+    rate_rows = 0
+    if rate is not None:
+        for j in range(2):  # stage 0 against u_{-1}: u_0 <= u_{-1} + d, -u_0 <= -u_{-1} + d
+            add(j, 1.0, j, 0.0, rate[j])
+            add(j, -1.0, j, 0.0, rate[j])
+        rate_rows = 4
+        for k in range(1, n_stage):
+            for j in range(2):
+                add(2 * k + j, 1.0, 2 * (k - 1) + j, -1.0, rate[j])
+                add(2 * k + j, -1.0, 2 * (k - 1) + j, 1.0, rate[j])
+    for k in range(n_stage):
+        for j, limit in ((0, v_max), (1, omega_max)):
+            add(2 * k + j, 1.0, 2 * k + j, 0.0, limit)
+            add(2 * k + j, -1.0, 2 * k + j, 0.0, limit)
+        if diamond is not None:
+            half, rim = diamond
+            for sv, sw in ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)):
+                add(2 * k, sv, 2 * k + 1, sw * half, rim)
+    return (np.array(index, dtype=np.int64), np.array(coef, dtype=np.float64),
+            np.array(bound, dtype=np.float64), rate_rows)
+
+
+class NMPCTracker(Controller):
+    """Nonlinear model predictive tracking of the reference (module docstring).
+
+    Parameters
+    ----------
+    layout : ObservationLayout
+        Must hold ``horizon`` preview poses at stride 1.
+    action_map : ActionMap
+        The env's actions (absolute mode).
+    dt : float
+        Control period ``T`` [s].
+    horizon : int
+        ``N``, control periods predicted (default 20: 1 s at 0.05 s).
+    q_p : float
+        Position weight [1/m^2].
+    q_theta : float
+        Heading weight [-] (on ``1 - cos``).
+    r_v, r_omega : float
+        Input weights [s^2/m^2], [s^2/rad^2] on the deviation from ``u_ref``.
+    terminal : float
+        Factor on the last stage's pose weights [-].
+    diamond : (half_track, rim_speed), optional
+        The wheel-speed limit (``d / 2`` [m], ``r phi_max`` [m/s]).
+    rate : (dv, domega), optional
+        Largest input change per period [m/s, rad/s].
+    solver : {"rti", "ipopt"}
+        Real-time iteration (compiled) or the full IPOPT solve (CasADi).
+    iterations : int
+        Gauss-Newton steps per decision (``"rti"``).
+    preview_stride : int
+        The layout's preview stride (must be 1).
+    """
+
+    name = "nmpc"
+
+    def __init__(self, layout: ObservationLayout, action_map: ActionMap, dt: float = 0.05,
+                 horizon: int = 20, q_p: float = 100.0, q_theta: float = 1.0,
+                 r_v: float = 1.0, r_omega: float = 0.05, terminal: float = 5.0,
+                 diamond: tuple[float, float] | None = None,
+                 rate: tuple[float, float] | None = None, solver: str = "rti",
+                 iterations: int = 1, preview_stride: int = 1) -> None:
+        super().__init__(layout, action_map)
+        check_positives("NMPCTracker", dt=dt, q_p=q_p, q_theta=q_theta, r_v=r_v,
+                        r_omega=r_omega, terminal=terminal)
+        for field, value in (("horizon", horizon), ("iterations", iterations)):
+            require(isinstance(value, int | np.integer) and not isinstance(value, bool)
+                    and 1 <= value <= 200, "NMPCTracker", field,
+                    f"must be a whole number in [1, 200], got {value!r}")
+        require(solver in MPC_SOLVERS, "NMPCTracker", "solver",
+                f"must be one of {MPC_SOLVERS}, got {solver!r}")
+        require(layout.preview_steps >= horizon and preview_stride == 1, "NMPCTracker",
+                "horizon", f"needs observation.preview_steps >= {horizon} at "
+                f"preview_stride 1, got {layout.preview_steps} at {preview_stride}; build the "
+                "env with NMPCTracker.policy_env_kwargs()")
+        require(action_map.mode == "absolute", "NMPCTracker", "action_mode",
+                f"must be 'absolute', got {action_map.mode!r}")
+        self.dt, self.horizon = float(dt), int(horizon)
+        self.q_p, self.q_theta, self.r_v, self.r_omega = (float(q_p), float(q_theta),
+                                                           float(r_v), float(r_omega))
+        self.terminal, self.solver, self.iterations = float(terminal), solver, int(iterations)
+        self.diamond, self.rate = diamond, rate
+        self._index, self._coef, self._bound, self._rate_rows = constraint_rows(
+            self.horizon, action_map.v_max, action_map.omega_max, diamond, rate)
+        self._sq = np.sqrt([self.q_p, 2.0 * self.q_theta, self.r_v, self.r_omega,
+                            self.terminal])
+        self._limits = np.array([action_map.v_max, action_map.omega_max])
+        self._ipopt: Any = None
+        self.reset(0)
+
+    @classmethod
+    def policy_env_kwargs(cls, horizon: int = 20) -> dict[str, Any]:
+        """The env options it needs: ``horizon`` preview poses at stride 1."""
+        return {"observation": {"preview_steps": horizon, "preview_stride": 1}}
+
+    @classmethod
+    def for_env(cls, env: Any, gains: str | None = None, conditions: str | None = None,
+                **values: Any) -> NMPCTracker:
+        """Build it for a wmr_gym tracking env: its period, the robot's wheel-speed
+        diamond where the env's conditions limit the wheels, and its acceleration
+        limits where they limit accelerations (see :meth:`Controller.for_env`)."""
+        base = getattr(env, "unwrapped", env)
+        config = getattr(base, "config", None)
+        if config is None or not hasattr(config, "observation"):
+            raise ValueError(f"NMPCTracker.for_env: {type(base).__name__} is no wmr_gym "
+                             "tracking env")
+        robot, cond = config.robot, config.conditions
+        values.setdefault("dt", config.dt)
+        values.setdefault("preview_stride", config.observation.preview_stride)
+        if cond.wheel_limits:
+            values.setdefault("diamond", (0.5 * robot.track_width,
+                                          robot.wheel_radius * robot.wheel_speed_max))
+        if cond.accel_limits:
+            values.setdefault("rate", (robot.accel_max * config.dt,
+                                       robot.alpha_max * config.dt))
+        return super().for_env(env, gains, conditions, **values)
+
+    def reset(self, n: int = 0) -> None:
+        """Forget the plans (a new batch of ``n`` episodes)."""
+        nu = 2 * self.horizon
+        self._plans = np.zeros((n, nu))
+        self._last = np.zeros((n, 2))
+        self._started = np.zeros(n, dtype=np.bool_)
+        self.failures = np.zeros(n, dtype=np.int64)
+
+    @property
+    def gains(self) -> dict[str, Any]:
+        return {"horizon": self.horizon, "q_p": self.q_p, "q_theta": self.q_theta,
+                "r_v": self.r_v, "r_omega": self.r_omega, "terminal": self.terminal,
+                "solver": self.solver}
+
+    def predict(self, observation: ArrayLike, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
+        """SB3-style ``predict``; rows whose ``episode_start`` is true start afresh
+        (their plan and last input are forgotten)."""
+        if episode_start is not None:
+            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
+            if starts.shape == self._started.shape:
+                self._started[starts] = False
+        return super().predict(observation, state, episode_start, deterministic)
+
+    def command(self, observation: ArrayLike) -> NDArray[np.float64]:
+        obs = self.observations(observation)
+        rows = obs.reshape(-1, obs.shape[-1])
+        if rows.shape[0] != self._plans.shape[0]:
+            self.reset(rows.shape[0])
+        out = np.empty((rows.shape[0], 2))
+        if self.solver == "rti":
+            _rti_batch(np.ascontiguousarray(rows), self.horizon, self.layout.error.start,
+                       self.layout.feedforward.start, self.layout.preview.start, self._sq,
+                       self.dt, self._limits, self._index, self._coef, self._bound,
+                       self._rate_rows, self.iterations, self._plans, self._last,
+                       self._started, out, self.failures)
+        else:
+            self._ipopt_batch(rows, out)
+        return out.reshape(*obs.shape[:-1], 2)
+
+    def _ipopt_batch(self, rows: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+        from wmr_gym.controllers.mpc_ipopt import IpoptSolver
+
+        if self._ipopt is None:
+            self._ipopt = IpoptSolver(self)
+        self._ipopt.decide(rows, out)
