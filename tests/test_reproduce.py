@@ -26,8 +26,10 @@ TIMING = ("compute_us",)
 AGENT_REL_TOL, AGENT_SUCCESS_TOL = 0.05, 0.05
 
 
-#: The agents of the fresh run: one training run of each algorithm, and the posture agent.
-REPRODUCED_AGENTS = ("ppo_s0", "sac_s0", "td3_s0", "ppo_posture")
+#: The agents of the fresh run: one PPO run and the posture agent. Every agent's rows come
+#: from the same harness through ``Agent.predict``; the SAC and TD3 runs are loaded and
+#: run through the harness by tests/test_agents.py (CI stays under 10 minutes).
+REPRODUCED_AGENTS = ("ppo_s0", "ppo_posture")
 #: The suites of the fresh run: the standard and the posture suite. The robustness sweeps
 #: and the caveats run the same harness on the same laws (a third of the main job's time;
 #: CI stays under 10 minutes); tests/test_cli.py checks a law's caveats rows exactly.
@@ -96,8 +98,8 @@ def test_main_job_reproduces_the_committed_reference(tmp_path):
     before = subprocess.run(["git", "status", "--porcelain"], cwd=ROOT, capture_output=True,
                             text=True).stdout
     out = tmp_path / "report"
-    # the main job with one run of each algorithm (all 12 runs take minutes more; every
-    # run's rows are episodes of the same harness, so one per algorithm checks the agents)
+    # the main job with one tracking and one posture agent (all 12 runs take minutes more;
+    # every run's rows are episodes of the same harness)
     agents = [ROOT / "agents" / "pretrained" / n for n in REPRODUCED_AGENTS]
     res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"),
                           "--no-progress", "--out", str(out), "--suites", *REPRODUCED_SUITES,

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wmr_gym.controllers.mpc import _reference_inputs
+from wmr_gym.controllers.mpc_model import reference_inputs
 
 __all__ = ["IpoptSolver"]
 
@@ -97,7 +97,7 @@ class IpoptSolver:
         for i, row in enumerate(rows):
             e, ff = row[lay.error], row[lay.feedforward]
             ref = np.ascontiguousarray(row[lay.preview.start:lay.preview.start + 3 * n])
-            _reference_inputs(e, ff, ref, t.dt, uref)
+            reference_inputs(e, ff, ref, t.dt, uref)
             if not t._started[i]:
                 t._last[i] = np.clip(uref[:2], -t._limits, t._limits)
                 self._w[i, :3 * n] = ref  # states on the reference, inputs its own
