@@ -6,7 +6,7 @@ One robot (one env row) tracks a figure-eight under realistic conditions from
 a large initial error; every decision's ``predict`` is timed, and p50 and p99
 are printed for each policy in the same run: the MPC's real-time iteration
 (one and three Gauss-Newton steps), its full IPOPT solve (with the ``mpc``
-extra; fewer episodes), the nonlinear and Kanayama laws, and the PPO agent
+extra), the nonlinear and Kanayama laws, and the PPO agent
 with torch and with ONNX. The process is pinned to core 0; ``--busy`` keeps
 core 1 busy with another process meanwhile, as on a robot's computer.
 """
@@ -37,15 +37,17 @@ def _spin() -> None:  # pragma: no cover - the busy process
         pass
 
 
-def closed_loop(make, env_kwargs, episodes: int) -> tuple[np.ndarray, float]:
-    """Per-decision times [s] and the median position RMSE [m] over ``episodes``."""
+def closed_loop(make, env_kwargs, episodes: int, steps: int | None = None
+                ) -> tuple[np.ndarray, float]:
+    """Per-decision times [s] and the median position RMSE [m] over ``episodes``
+    (each cut at ``steps`` decisions if given)."""
     times, rmse = [], []
     for seed in range(episodes):
         env = UnicycleTrackingVectorEnv(1, **SCENARIO, **env_kwargs)
         policy = make(env)
         obs, _ = env.reset(seed=seed)
         errors = []
-        for _ in range(int(env.sim.n_steps)):
+        for _ in range(min(int(env.sim.n_steps), steps or int(env.sim.n_steps))):
             t0 = time.perf_counter()
             action = policy.predict(obs)[0]
             times.append(time.perf_counter() - t0)
@@ -63,7 +65,8 @@ def _policies(episodes: int, agent_dir: Path | None, tmp: Path):
     yield "nmpc rti (3 steps)", (lambda e: NMPCTracker.for_env(e, iterations=3)), mpc_kwargs, \
         episodes
     if importlib.util.find_spec("casadi") is not None:
-        yield "nmpc ipopt", (lambda e: NMPCTracker.for_env(e, solver="ipopt")), mpc_kwargs, 1
+        yield "nmpc ipopt", (lambda e: NMPCTracker.for_env(e, solver="ipopt")), mpc_kwargs, \
+            episodes
     yield "nonlinear law", NonlinearController.for_env, {}, episodes
     yield "kanayama law", KanayamaController.for_env, {}, episodes
     if agent_dir is not None and importlib.util.find_spec("stable_baselines3") is not None:
@@ -87,11 +90,13 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=3, help="episodes per policy (3)")
     parser.add_argument("--agent", type=Path, default=Path("agents/pretrained/ppo_s0"),
                         help="agent directory (default agents/pretrained/ppo_s0)")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="decisions per episode (default: the whole episode, 400)")
     parser.add_argument("--busy", action="store_true", help="keep core 1 busy meanwhile")
     add_results_option(parser, "mpc_decision_time")
     args = parser.parse_args()
-    if args.episodes < 1:
-        parser.error("--episodes: must be >= 1")
+    if args.episodes < 1 or (args.steps is not None and args.steps < 2):
+        parser.error("--episodes: must be >= 1, --steps >= 2")
     check_results_option(parser, args)
     agent_dir = args.agent if (args.agent / "config.json").is_file() else None
     os.sched_setaffinity(0, {0})
@@ -107,7 +112,7 @@ def main() -> None:
             print(f"  {'policy':22s} {'p50 [us]':>9s} {'p99 [us]':>9s} {'RMSE [m]':>9s}")
             for name, make, env_kwargs, episodes in _policies(args.episodes, agent_dir,
                                                                Path(tmp)):
-                times, rmse = closed_loop(make, env_kwargs, episodes)
+                times, rmse = closed_loop(make, env_kwargs, episodes, args.steps)
                 p50, p99 = np.percentile(times, [50, 99]) * 1e6
                 print(f"  {name:22s} {p50:9.1f} {p99:9.1f} {rmse:9.4f}")
                 records.append({"policy": name, "p50 us": float(p50), "p99 us": float(p99),

@@ -114,7 +114,10 @@ TABLES = {"env_speed": ("Env throughput (`wmr-gym bench`)", _env_speed),
           "harness_speed": ("The vectorized harness against a loop of single envs "
                             "(`benchmarks/harness_speed.py`)", _records),
           "csv_reference": ("Loading a CSV reference (`benchmarks/csv_reference.py`)",
-                            _records)}
+                            _records),
+          "mpc_decision_time": ("Nonlinear MPC's decisions beside the laws and an agent, "
+                                "closed loop, one core (`benchmarks/mpc_decision_time.py`)",
+                                _records)}
 
 
 def render(results_dir: Path = RESULTS) -> str:

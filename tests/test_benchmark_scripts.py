@@ -1,5 +1,6 @@
 """The diagnostic benchmark scripts run and print every part they promise (tiny runs)."""
 
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -63,3 +64,15 @@ def test_a_benchmark_writes_its_results_file_and_the_page_renders_it(tmp_path):
     spec.loader.exec_module(page)
     text = page.render(tmp_path / "results")
     assert "## Loading a CSV reference" in text and "| load a CSV log | 50 |" in text
+
+
+@pytest.mark.slow
+def test_mpc_decision_time_prints_p50_and_p99_of_every_policy():
+    res = _run("mpc_decision_time.py", "--episodes", "1", "--steps", "12")
+    assert res.returncode == 0, res.stderr[-2000:]
+    names = ["nmpc rti (1 step)", "nmpc rti (3 steps)", "nonlinear law", "kanayama law"]
+    if importlib.util.find_spec("casadi") is not None:
+        names.append("nmpc ipopt")
+    for name in names:
+        line = next(ln for ln in res.stdout.splitlines() if ln.strip().startswith(name))
+        assert len(line[len(name) + 2:].split()) == 3, line  # p50, p99, RMSE

@@ -143,3 +143,48 @@ def test_the_ipopt_reference_agrees_with_the_real_time_iteration():
     assert ipopt_policy.failures.sum() == 0
     rmse = [np.sqrt((e ** 2).mean()) for e in (rti, full)]
     assert abs(rmse[0] - rmse[1]) <= 0.05 * rmse[1], rmse
+
+
+ACTUATED = {"preset": "ideal", "delay_steps": 3, "lag_tau": 0.2, "substeps": 4,
+            "accel_limits": True, "wheel_limits": True}
+
+
+def test_the_aware_model_predicts_the_envs_delay_and_velocity_loop():
+    """Without slip and noise the actuator-aware rollout is the env's motion: the
+    delay line, the lag and its acceleration clip, the substeps."""
+    from wmr_gym.controllers.mpc_model import _aware_rollout
+
+    env = _env(n=1, trajectory="line", conditions=ACTUATED, initial_error="none")
+    policy = NMPCTracker.for_env(env, model="aware")
+    obs, info = env.reset(seed=0)
+    start = info["pose"][0].copy()
+    n = policy.horizon
+    commands = np.column_stack([0.3 + 0.5 * np.sin(np.arange(n)), 2.0 * np.cos(np.arange(n))])
+    commands = np.clip(commands, -policy._limits, policy._limits)
+    v0 = info["reference_velocity"][0]  # a line's feedforward lies inside the limits
+    queue, loop = np.tile(v0, (3, 1)), v0.copy()
+    depth, n_sub, alpha, dv, dw = (int(policy._act[0]), int(policy._act[1]), *policy._act[2:5])
+    res = np.empty(5 * n)
+    sq = np.array([1.0, 2.0, 0.0, 0.0, 1.0])  # positions as they are
+    _aware_rollout(commands.ravel().copy(), queue, depth, loop, n_sub, alpha, dv, dw,
+                   policy.dt, np.zeros(3 * n), np.zeros(2 * n), sq, res)
+    poses = []
+    for k in range(n):
+        _, _, _, _, info = env.step(policy.action_map.to_action(commands[k:k + 1],
+                                                                commands[k:k + 1]))
+        poses.append(info["pose"][0].copy())
+    c, s = np.cos(start[2]), np.sin(start[2])
+    rel = np.array([[c * (p[0] - start[0]) + s * (p[1] - start[1]),
+                     -s * (p[0] - start[0]) + c * (p[1] - start[1])] for p in poses])
+    # the actions are float32: the commands the env gets differ by 1e-7 relative
+    np.testing.assert_allclose(res.reshape(n, 5)[:, :2], rel, atol=1e-6)
+
+
+def test_the_aware_variant_tracks_where_the_nominal_one_breaks_down():
+    runs = {}
+    for model in ("nominal", "aware"):
+        env = _env(trajectory="figure_eight", conditions="harsh")
+        policy = NMPCTracker.for_env(env, model=model)
+        errors = _rollout(env, policy, steps=300)[1]
+        runs[model] = float(np.median(np.sqrt((errors ** 2).mean(axis=0))))
+    assert runs["aware"] < 0.1 < runs["nominal"], runs

@@ -40,30 +40,45 @@ previous plan's next input, clipped into the limits, and is counted in
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym.controllers.base import Controller
-from wmr_gym.controllers.mpc_model import reference_inputs, residuals
+from wmr_gym.controllers.mpc_model import (
+    advance_actuators,
+    aware_residuals,
+    reference_inputs,
+    residuals,
+)
 from wmr_gym.core.jit import fresh_jit
 from wmr_gym.core.qp import _solve_qp
 from wmr_gym.core.validation import check_positives, require
 from wmr_gym.robot.actions import ActionMap
+from wmr_gym.robot.kinematics import saturation_factor_scalar
 from wmr_gym.tasks.tracking.observation import ObservationLayout
 
-__all__ = ["NMPCTracker", "MPC_SOLVERS", "constraint_rows"]
+__all__ = ["NMPCTracker", "MPC_SOLVERS", "MPC_MODELS", "constraint_rows"]
 
 #: The solvers :class:`NMPCTracker` offers.
 MPC_SOLVERS = ("rti", "ipopt")
+#: Its prediction models: the ideal unicycle, or with the env's delay and velocity loop.
+MPC_MODELS = ("nominal", "aware")
 
 @fresh_jit
 def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, coef,
-               bound_base, rate_rows, iterations, plans, last, started, out,
-               failures):  # pragma: no cover - compiled
+               bound_base, rate_rows, iterations, first_iterations, plans, last, started, out,
+               failures, aware, act, queues, loops):  # pragma: no cover - compiled
     """One decision per row of ``obs``: shift the row's plan, take ``iterations``
-    Gauss-Newton steps, write the first input to ``out`` and keep the plan."""
+    Gauss-Newton steps (``first_iterations`` at an episode's first decision, until
+    the step is below 1e-10), write the first input to ``out`` and keep the plan.
+    With ``aware`` the actuator-aware model predicts: ``act`` holds ``(depth,
+    substeps, alpha, dv, dw, rim_speed, track_width)``, ``queues`` and ``loops``
+    each row's delay line and velocity-loop estimate."""
+    depth, n_sub = int(act[0]), int(act[1])
+    alpha, dv, dw = act[2], act[3], act[4]
     nu = 2 * n_stage
     ref = np.empty(3 * n_stage)
     uref = np.empty(nu)
@@ -80,27 +95,39 @@ def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, c
         for j in range(3 * n_stage):
             ref[j] = obs[i, prev_col + j]
         reference_inputs(e, ff, ref, dt, uref)
+        steps = iterations
         if not started[i]:  # a new episode: start from the reference's inputs
             for j in range(nu):
                 plans[i, j] = min(limits[j % 2], max(-limits[j % 2], uref[j]))
             last[i, 0], last[i, 1] = plans[i, 0], plans[i, 1]
             started[i] = True
+            steps = first_iterations
+            # the env starts its loop and delay line at the saturated feedforward
+            f = saturation_factor_scalar(ff[0], ff[1], limits[0], limits[1], act[5], act[6])
+            loops[i, 0], loops[i, 1] = f * ff[0], f * ff[1]
+            for q in range(queues.shape[1]):
+                queues[i, q, 0], queues[i, q, 1] = f * ff[0], f * ff[1]
         else:  # the previous plan, one period on
             for j in range(nu - 2):
                 plans[i, j] = plans[i, j + 2]
         for j in range(nu):
             u[j] = plans[i, j]
         ok = True
-        for _ in range(iterations):
-            residuals(u, ref, uref, sq, dt, res, jac)
-            for a in range(nu):
+        for _ in range(steps):
+            if aware:
+                aware_residuals(u, queues[i], depth, loops[i], n_sub, alpha, dv, dw, dt, ref,
+                                uref, sq, res, jac)
+            else:
+                residuals(u, ref, uref, sq, dt, res, jac)
+            for a in range(nu):  # J' r and J' J; J is zero above the input's stage
+                first = 5 * (a // 2)
                 acc = 0.0
-                for r in range(5 * n_stage):
+                for r in range(first, 5 * n_stage):
                     acc += jac[r, a] * res[r]
                 grad[a] = acc
                 for b in range(a + 1):
                     acc = 0.0
-                    for r in range(5 * n_stage):
+                    for r in range(first, 5 * n_stage):
                         acc += jac[r, a] * jac[r, b]
                     hess[a, b] = acc
                     hess[b, a] = acc
@@ -113,8 +140,12 @@ def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, c
             if _solve_qp(hess, grad, index, coef, bound, delta) < 0:
                 ok = False
                 break
+            size = 0.0
             for j in range(nu):
                 u[j] += delta[j]
+                size = max(size, abs(delta[j]))
+            if size <= 1e-10:
+                break
         if ok:
             for j in range(nu):
                 plans[i, j] = u[j]
@@ -124,6 +155,8 @@ def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, c
                 plans[i, j] = min(limits[j % 2], max(-limits[j % 2], plans[i, j]))
         out[i, 0], out[i, 1] = plans[i, 0], plans[i, 1]
         last[i, 0], last[i, 1] = plans[i, 0], plans[i, 1]
+        if aware:
+            advance_actuators(out[i], queues[i], depth, loops[i], n_sub, alpha, dv, dw)
 
 
 def constraint_rows(n_stage: int, v_max: float, omega_max: float,
@@ -210,8 +243,19 @@ class NMPCTracker(Controller):
         Largest input change per period [m/s, rad/s].
     solver : {"rti", "ipopt"}
         Real-time iteration (compiled) or the full IPOPT solve (CasADi).
+    model : {"nominal", "aware"}
+        The prediction model: the ideal unicycle driven by the commands
+        (``"nominal"``), or with the env's delay line and first-order velocity
+        loop, whose parameters it is given (``"aware"``, real-time path only).
+    actuators : (delay_steps, lag_tau, substeps, dv, domega), optional
+        The aware model's delay [periods], loop time constant [s], substeps per
+        period, and the loop's largest change per substep [m/s, rad/s] (``inf``:
+        no acceleration limit).
     iterations : int
         Gauss-Newton steps per decision (``"rti"``).
+    first_iterations : int
+        Gauss-Newton steps at an episode's first decision, which starts from the
+        reference's inputs, not from a plan (they stop once a step is below 1e-10).
     preview_stride : int
         The layout's preview stride (must be 1).
     """
@@ -223,16 +267,25 @@ class NMPCTracker(Controller):
                  r_v: float = 1.0, r_omega: float = 0.05, terminal: float = 5.0,
                  diamond: tuple[float, float] | None = None,
                  rate: tuple[float, float] | None = None, solver: str = "rti",
-                 iterations: int = 1, preview_stride: int = 1) -> None:
+                 model: str = "nominal",
+                 actuators: tuple[int, float, int, float, float] | None = None,
+                 iterations: int = 1, first_iterations: int = 20,
+                 preview_stride: int = 1) -> None:
         super().__init__(layout, action_map)
         check_positives("NMPCTracker", dt=dt, q_p=q_p, q_theta=q_theta, r_v=r_v,
                         r_omega=r_omega, terminal=terminal)
-        for field, value in (("horizon", horizon), ("iterations", iterations)):
+        for field, value in (("horizon", horizon), ("iterations", iterations),
+                             ("first_iterations", first_iterations)):
             require(isinstance(value, int | np.integer) and not isinstance(value, bool)
                     and 1 <= value <= 200, "NMPCTracker", field,
                     f"must be a whole number in [1, 200], got {value!r}")
         require(solver in MPC_SOLVERS, "NMPCTracker", "solver",
                 f"must be one of {MPC_SOLVERS}, got {solver!r}")
+        require(model in MPC_MODELS, "NMPCTracker", "model",
+                f"must be one of {MPC_MODELS}, got {model!r}")
+        require(model == "nominal" or (solver == "rti" and actuators is not None),
+                "NMPCTracker", "model", "'aware' needs solver='rti' and the actuators "
+                "(delay_steps, lag_tau, substeps, dv, domega)")
         require(layout.preview_steps >= horizon and preview_stride == 1, "NMPCTracker",
                 "horizon", f"needs observation.preview_steps >= {horizon} at "
                 f"preview_stride 1, got {layout.preview_steps} at {preview_stride}; build the "
@@ -243,7 +296,14 @@ class NMPCTracker(Controller):
         self.q_p, self.q_theta, self.r_v, self.r_omega = (float(q_p), float(q_theta),
                                                            float(r_v), float(r_omega))
         self.terminal, self.solver, self.iterations = float(terminal), solver, int(iterations)
-        self.diamond, self.rate = diamond, rate
+        self.first_iterations = int(first_iterations)
+        self.diamond, self.rate, self.model = diamond, rate, model
+        self.actuators = actuators
+        depth, tau, n_sub, dv, dw = actuators if actuators is not None else (0, 0.0, 1,
+                                                                              math.inf, math.inf)
+        alpha = 1.0 - math.exp(-dt / n_sub / tau) if tau > 0 else 1.0
+        half, rim = diamond if diamond is not None else (0.5, math.inf)
+        self._act = np.array([depth, n_sub, alpha, dv, dw, rim, 2.0 * half], dtype=np.float64)
         self._index, self._coef, self._bound, self._rate_rows = constraint_rows(
             self.horizon, action_map.v_max, action_map.omega_max, diamond, rate)
         self._sq = np.sqrt([self.q_p, 2.0 * self.q_theta, self.r_v, self.r_omega,
@@ -262,7 +322,9 @@ class NMPCTracker(Controller):
                 **values: Any) -> NMPCTracker:
         """Build it for a wmr_gym tracking env: its period, the robot's wheel-speed
         diamond where the env's conditions limit the wheels, and its acceleration
-        limits where they limit accelerations (see :meth:`Controller.for_env`)."""
+        limits where they limit accelerations (see :meth:`Controller.for_env`).
+        With ``model="aware"`` also the conditions' delay, velocity-loop time
+        constant and substeps: this variant knows the preset's parameters."""
         base = getattr(env, "unwrapped", env)
         config = getattr(base, "config", None)
         if config is None or not hasattr(config, "observation"):
@@ -274,7 +336,14 @@ class NMPCTracker(Controller):
         if cond.wheel_limits:
             values.setdefault("diamond", (0.5 * robot.track_width,
                                           robot.wheel_radius * robot.wheel_speed_max))
-        if cond.accel_limits:
+        if values.get("model", "nominal") == "aware":  # the loop itself limits accelerations
+            h = config.dt / cond.substeps
+            limited = cond.accel_limits
+            values.setdefault("actuators", (
+                cond.delay_steps, cond.lag_tau, cond.substeps,
+                robot.accel_max * h if limited else math.inf,
+                robot.alpha_max * h if limited else math.inf))
+        elif cond.accel_limits:
             values.setdefault("rate", (robot.accel_max * config.dt,
                                        robot.alpha_max * config.dt))
         return super().for_env(env, gains, conditions, **values)
@@ -286,6 +355,8 @@ class NMPCTracker(Controller):
         self._last = np.zeros((n, 2))
         self._started = np.zeros(n, dtype=np.bool_)
         self.failures = np.zeros(n, dtype=np.int64)
+        self._queues = np.zeros((n, max(1, int(self._act[0])), 2))
+        self._loops = np.zeros((n, 2))
 
     @property
     def gains(self) -> dict[str, Any]:
@@ -313,8 +384,10 @@ class NMPCTracker(Controller):
             _rti_batch(np.ascontiguousarray(rows), self.horizon, self.layout.error.start,
                        self.layout.feedforward.start, self.layout.preview.start, self._sq,
                        self.dt, self._limits, self._index, self._coef, self._bound,
-                       self._rate_rows, self.iterations, self._plans, self._last,
-                       self._started, out, self.failures)
+                       self._rate_rows, self.iterations, self.first_iterations,
+                       self._plans, self._last,
+                       self._started, out, self.failures, self.model == "aware", self._act,
+                       self._queues, self._loops)
         else:
             self._ipopt_batch(rows, out)
         return out.reshape(*obs.shape[:-1], 2)

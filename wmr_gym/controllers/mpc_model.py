@@ -13,7 +13,7 @@ import numpy as np
 from wmr_gym.core.jit import fresh_jit
 from wmr_gym.core.trig import sinc_cos_scalar
 
-__all__ = ["reference_inputs", "residuals"]
+__all__ = ["reference_inputs", "residuals", "aware_residuals", "advance_actuators"]
 
 
 @fresh_jit
@@ -97,3 +97,75 @@ def reference_inputs(e, ff, preview, dt, uref):  # pragma: no cover - compiled
     # feedforward's speed there
     if uref[0] == 0.0 and uref[1] == 0.0:
         uref[0], uref[1] = ff[0], ff[1]
+
+
+@fresh_jit
+def _aware_rollout(u, queue, depth, loop, n_sub, alpha, dv, dw, dt, ref, uref, sq,
+                   res):  # pragma: no cover - compiled
+    """:func:`residuals` of the actuator-aware model, residuals only: the commands of
+    the first ``depth`` periods are the ``queue`` already sent (the delay line), and
+    each of ``n_sub`` substeps moves the velocity loop ``loop`` towards the released
+    command by ``alpha`` of the gap, at most ``(dv, dw)``, as the env's loop does."""
+    n = u.shape[0] // 2
+    h = dt / n_sub
+    x = y = th = 0.0
+    lv, lw = loop[0], loop[1]
+    for k in range(n):
+        if k < depth:
+            cv, cw = queue[k, 0], queue[k, 1]
+        else:
+            cv, cw = u[2 * (k - depth)], u[2 * (k - depth) + 1]
+        for _ in range(n_sub):
+            lv += min(dv, max(-dv, alpha * (cv - lv)))
+            lw += min(dw, max(-dw, alpha * (cw - lw)))
+            half = 0.5 * lw * h
+            sinc, _ = _sinc_and_slope(half)
+            s = lv * h * sinc
+            x += s * math.cos(th + half)
+            y += s * math.sin(th + half)
+            th += lw * h
+        weight = sq[4] if k == n - 1 else 1.0
+        row = 5 * k
+        res[row] = sq[0] * weight * (x - ref[3 * k])
+        res[row + 1] = sq[0] * weight * (y - ref[3 * k + 1])
+        res[row + 2] = sq[1] * weight * math.sin(0.5 * (th - ref[3 * k + 2]))
+        res[row + 3] = sq[2] * (u[2 * k] - uref[2 * k])
+        res[row + 4] = sq[3] * (u[2 * k + 1] - uref[2 * k + 1])
+
+
+@fresh_jit
+def aware_residuals(u, queue, depth, loop, n_sub, alpha, dv, dw, dt, ref, uref, sq, res,
+                    jac):  # pragma: no cover - compiled
+    """Residuals ``res`` and Jacobian ``jac`` of the actuator-aware model
+    (:func:`_aware_rollout`); the Jacobian by central differences (the loop's
+    acceleration clip has kinks that a closed form would have to branch on)."""
+    _aware_rollout(u, queue, depth, loop, n_sub, alpha, dv, dw, dt, ref, uref, sq, res)
+    up, down = np.empty(res.shape[0]), np.empty(res.shape[0])
+    for j in range(u.shape[0]):
+        step = 1e-6 * (1.0 + abs(u[j]))
+        keep = u[j]
+        u[j] = keep + step
+        _aware_rollout(u, queue, depth, loop, n_sub, alpha, dv, dw, dt, ref, uref, sq, up)
+        u[j] = keep - step
+        _aware_rollout(u, queue, depth, loop, n_sub, alpha, dv, dw, dt, ref, uref, sq, down)
+        u[j] = keep
+        for r in range(res.shape[0]):
+            jac[r, j] = (up[r] - down[r]) / (2.0 * step)
+
+
+@fresh_jit
+def advance_actuators(command, queue, depth, loop, n_sub, alpha, dv, dw
+                      ):  # pragma: no cover - compiled
+    """After a decision: one period of the delay line and velocity loop, as the env
+    runs them, from the command just sent (the controller's own estimate; exact
+    without slip and noise, which act after the loop)."""
+    if depth > 0:
+        cv, cw = queue[0, 0], queue[0, 1]
+        for q in range(depth - 1):
+            queue[q, 0], queue[q, 1] = queue[q + 1, 0], queue[q + 1, 1]
+        queue[depth - 1, 0], queue[depth - 1, 1] = command[0], command[1]
+    else:
+        cv, cw = command[0], command[1]
+    for _ in range(n_sub):
+        loop[0] += min(dv, max(-dv, alpha * (cv - loop[0])))
+        loop[1] += min(dw, max(-dw, alpha * (cw - loop[1])))
