@@ -128,9 +128,10 @@ def test_open_loop_drifts_under_slip_and_noise_feedback_does_not():
     assert e_ff[-1] > 0.3 and e_ff[-1] > 10 * np.median(e_fb)
 
 
-@pytest.mark.parametrize("name", sorted(BASELINES))
+@pytest.mark.parametrize("name", sorted(n for n, law in BASELINES.items() if not law.predictive))
 @pytest.mark.parametrize("mode", ["absolute", "residual"])
 def test_zero_error_returns_feedforward(name, mode):
+    """Every law at e = 0 (MPC: tests/test_mpc.py, on a reference it can follow)."""
     env = UnicycleTrackingEnv(trajectory="circle", action_mode=mode)
     ctrl = BASELINES[name].for_env(env)
     obs = np.zeros((4, env.layout.size))

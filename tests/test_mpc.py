@@ -155,7 +155,10 @@ def test_the_aware_model_predicts_the_envs_delay_and_velocity_loop():
     from wmr_gym.controllers.mpc_model import _aware_rollout
 
     env = _env(n=1, trajectory="line", conditions=ACTUATED, initial_error="none")
-    policy = NMPCTracker.for_env(env, model="aware")
+    h = env.config.dt / ACTUATED["substeps"]
+    robot = env.config.robot
+    policy = NMPCTracker.for_env(env, model="aware", actuators=(
+        3, 0.2, 4, robot.accel_max * h, robot.alpha_max * h))  # the clip predicted too
     obs, info = env.reset(seed=0)
     start = info["pose"][0].copy()
     n = policy.horizon

@@ -30,6 +30,9 @@ AGENT_REL_TOL, AGENT_SUCCESS_TOL = 0.05, 0.05
 #: from the same harness through ``Agent.predict``; the SAC and TD3 runs are loaded and
 #: run through the harness by tests/test_agents.py (CI stays under 10 minutes).
 REPRODUCED_AGENTS = ("ppo_s0", "ppo_posture")
+#: The baselines of the fresh run: the laws. Nonlinear MPC takes minutes per suite; its
+#: rows are reproduced on a sample of scenarios by tests/test_mpc_rows.py.
+LAWS = tuple(n for n, law in BASELINES.items() if not law.predictive)
 #: The suites of the fresh run: the standard and the posture suite. The robustness sweeps
 #: and the caveats run the same harness on the same laws (a third of the main job's time;
 #: CI stays under 10 minutes); tests/test_cli.py checks a law's caveats rows exactly.
@@ -38,11 +41,12 @@ REPRODUCED_SUITES = ("standard", "posture")
 
 def _only(rows):
     """The reference's rows of the laws and of :data:`REPRODUCED_AGENTS`."""
-    from wmr_gym.evaluation.harness import is_law
+    from wmr_gym.evaluation.harness import is_law, is_predictive
 
     policies = {*REPRODUCED_AGENTS, *POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS, "feedforward"}
     return [r for r in rows if r["suite"] in REPRODUCED_SUITES
-            and (is_law(r["policy"]) or r["policy"] in policies)]
+            and ((is_law(r["policy"]) and not is_predictive(r["policy"]))
+                 or r["policy"] in policies)]
 
 
 def _read(path):
@@ -103,13 +107,13 @@ def test_main_job_reproduces_the_committed_reference(tmp_path):
     agents = [ROOT / "agents" / "pretrained" / n for n in REPRODUCED_AGENTS]
     res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"),
                           "--no-progress", "--out", str(out), "--suites", *REPRODUCED_SUITES,
-                          "--agents", *map(str, agents)],
+                          "--policies", *LAWS, "--agents", *map(str, agents)],
                          capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     # bit for bit where this machine is the reference's, else within the cross-CPU tolerance
     rtol = reference_rtol(json.loads((REFERENCE / "config.json").read_text())["versions"])
     _compare(_read(out / "results.csv"), _only(_read(REFERENCE / "results.csv")),
-             set(BASELINES), "position_rmse", "success", rtol)
+             set(LAWS), "position_rmse", "success", rtol)
     _compare(_read(out / "posture_results.csv"),
              _only(_read(REFERENCE / "posture_results.csv")),
              {*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS}, "final_position_error", "success",

@@ -1,6 +1,6 @@
 """Analytical controllers usable as policies (SB3's ``predict``): the trajectory
-trackers (:data:`BASELINES`) and the posture-regulation laws
-(:mod:`wmr_gym.controllers.posture`)."""
+trackers (:data:`BASELINES`: the laws and nonlinear MPC) and the posture-regulation
+laws (:mod:`wmr_gym.controllers.posture`)."""
 
 from wmr_gym.controllers.base import Controller
 from wmr_gym.controllers.laws import (
@@ -11,6 +11,7 @@ from wmr_gym.controllers.laws import (
     PointBController,
     sinc,
 )
+from wmr_gym.controllers.mpc import NMPCAwareTracker, NMPCTracker
 from wmr_gym.controllers.posture import (
     CartesianRegulator,
     MoveToPoseController,
@@ -26,6 +27,8 @@ __all__ = [
     "KanayamaController",
     "LinearizedController",
     "MoveToPoseController",
+    "NMPCAwareTracker",
+    "NMPCTracker",
     "NonlinearController",
     "PointBController",
     "PolarRegulator",
@@ -33,7 +36,8 @@ __all__ = [
     "sinc",
 ]
 
-#: The baseline rows of the reports, by name.
+#: The baseline rows of the reports, by name: the laws, then nonlinear MPC (the upper
+#: reference row, ``Controller.predictive``).
 BASELINES = {law.name: law for law in (FeedforwardController, LinearizedController,
                                         NonlinearController, PointBController,
-                                        KanayamaController)}
+                                        KanayamaController, NMPCTracker, NMPCAwareTracker)}

@@ -41,6 +41,9 @@ class Controller(abc.ABC):
     tracked_point_offset: float = 0.0
     #: The law's name in the reports and the tuned-gains file (None: not a baseline).
     name: str | None = None
+    #: Whether it predicts over a horizon (MPC): the reports show it as the upper
+    #: reference row, apart from the laws that agents are measured against.
+    predictive: bool = False
 
     def __init__(self, layout: ObservationLayout, action_map: ActionMap) -> None:
         self.layout = layout

@@ -60,7 +60,8 @@ from wmr_gym.robot.actions import ActionMap
 from wmr_gym.robot.kinematics import saturation_factor_scalar
 from wmr_gym.tasks.tracking.observation import ObservationLayout
 
-__all__ = ["NMPCTracker", "MPC_SOLVERS", "MPC_MODELS", "constraint_rows"]
+__all__ = ["NMPCTracker", "NMPCAwareTracker", "MPC_SOLVERS", "MPC_MODELS",
+           "constraint_rows"]
 
 #: The solvers :class:`NMPCTracker` offers.
 MPC_SOLVERS = ("rti", "ipopt")
@@ -261,6 +262,7 @@ class NMPCTracker(Controller):
     """
 
     name = "nmpc"
+    predictive = True
 
     def __init__(self, layout: ObservationLayout, action_map: ActionMap, dt: float = 0.05,
                  horizon: int = 20, q_p: float = 100.0, q_theta: float = 1.0,
@@ -324,7 +326,9 @@ class NMPCTracker(Controller):
         diamond where the env's conditions limit the wheels, and its acceleration
         limits where they limit accelerations (see :meth:`Controller.for_env`).
         With ``model="aware"`` also the conditions' delay, velocity-loop time
-        constant and substeps: this variant knows the preset's parameters."""
+        constant and substeps: this variant knows the preset's parameters (the
+        loop's acceleration clip is bounded by the rate limits instead of
+        predicted)."""
         base = getattr(env, "unwrapped", env)
         config = getattr(base, "config", None)
         if config is None or not hasattr(config, "observation"):
@@ -336,14 +340,13 @@ class NMPCTracker(Controller):
         if cond.wheel_limits:
             values.setdefault("diamond", (0.5 * robot.track_width,
                                           robot.wheel_radius * robot.wheel_speed_max))
-        if values.get("model", "nominal") == "aware":  # the loop itself limits accelerations
-            h = config.dt / cond.substeps
-            limited = cond.accel_limits
-            values.setdefault("actuators", (
-                cond.delay_steps, cond.lag_tau, cond.substeps,
-                robot.accel_max * h if limited else math.inf,
-                robot.alpha_max * h if limited else math.inf))
-        elif cond.accel_limits:
+        if values.get("model", "nominal") == "aware":
+            # the loop's acceleration clip is left out of the prediction: where it binds
+            # (a large error), the commands' effect has no gradient and the plan stalls;
+            # the rate limits below bound the commands instead (docs/baselines.md)
+            values.setdefault("actuators", (cond.delay_steps, cond.lag_tau, cond.substeps,
+                                            math.inf, math.inf))
+        if cond.accel_limits:
             values.setdefault("rate", (robot.accel_max * config.dt,
                                        robot.alpha_max * config.dt))
         return super().for_env(env, gains, conditions, **values)
@@ -398,3 +401,22 @@ class NMPCTracker(Controller):
         if self._ipopt is None:
             self._ipopt = IpoptSolver(self)
         self._ipopt.decide(rows, out)
+
+
+class NMPCAwareTracker(NMPCTracker):
+    """:class:`NMPCTracker` with the actuator-aware model (``model="aware"``): it
+    predicts the env's delay line and velocity loop, whose parameters
+    :meth:`for_env` reads from the env's conditions (it knows the preset)."""
+
+    name = "nmpc_aware"
+
+    def __init__(self, layout: ObservationLayout, action_map: ActionMap,
+                 **options: Any) -> None:
+        options.setdefault("model", "aware")
+        super().__init__(layout, action_map, **options)
+
+    @classmethod
+    def for_env(cls, env: Any, gains: str | None = None, conditions: str | None = None,
+                **values: Any) -> NMPCTracker:
+        values.setdefault("model", "aware")
+        return super().for_env(env, gains, conditions, **values)

@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from wmr_gym.core.outputs import software_versions
-from wmr_gym.evaluation.harness import PolicyFactory, is_law, policy_group
+from wmr_gym.evaluation.harness import PolicyFactory, is_law, is_predictive, policy_group
 from wmr_gym.evaluation.metrics import METRICS, median_ci
 from wmr_gym.evaluation.scenarios import Scenario
 
@@ -288,7 +288,9 @@ def comparison_table(rows: Sequence[Mapping[str, Any]], reference: Sequence[Mapp
             else:
                 cells.append("–")
         lines.append(f"| {p}{'' if p in policies else ' (reference)'} | {' | '.join(cells)} |")
-    groups = (("best law", [b for b in baselines if is_law(b) and b != "feedforward"]),
+    groups = (("best law", [b for b in baselines if is_law(b) and b != "feedforward"
+                            and not is_predictive(b)]),
+              ("best MPC", [b for b in baselines if is_predictive(b)]),
               ("best agent", [b for b in baselines if not is_law(b)]))
     for p in policies:
         for label, members in groups:

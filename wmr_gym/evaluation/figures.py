@@ -27,13 +27,16 @@ Traces = Mapping[tuple[str, str], Trace]
 
 def _palette() -> dict[str, Any]:
     """The fixed colour of every policy name the benchmark ships: the tracking laws the
-    dark shades of ``tab20``'s first five pairs, the agents the next four, the posture
-    laws ``tab20b``'s dark shades."""
+    dark shades of ``tab20``'s first five pairs, the agents the next four, nonlinear MPC
+    black and grey, the posture laws ``tab20b``'s dark shades."""
     from wmr_gym.controllers import BASELINES
     from wmr_gym.evaluation.posture import POSTURE_BASELINES
 
     pairs, posture = plt.get_cmap("tab20").colors, plt.get_cmap("tab20b").colors
-    colours = {law: pairs[2 * k] for k, law in enumerate(BASELINES)}
+    laws = [n for n, law in BASELINES.items() if not law.predictive]
+    mpcs = [n for n, law in BASELINES.items() if law.predictive]
+    colours = {law: pairs[2 * k] for k, law in enumerate(laws)}
+    colours.update({mpc: (0.4 * k, 0.4 * k, 0.4 * k) for k, mpc in enumerate(mpcs)})
     colours.update({agent: pairs[10 + 2 * k]
                     for k, agent in enumerate(("ppo", "sac", "td3", "ppo_posture"))})
     colours.update({law: posture[4 * k % len(posture)] for k, law in enumerate(POSTURE_BASELINES)})
@@ -48,8 +51,10 @@ def policy_colour(policy: str) -> Any:
 
     colours = _palette()
     if policy.endswith(TUNED_SUFFIX) and policy[: -len(TUNED_SUFFIX)] in colours:
-        pairs = plt.get_cmap("tab20").colors
-        return pairs[pairs.index(colours[policy[: -len(TUNED_SUFFIX)]]) + 1]
+        pairs, base = plt.get_cmap("tab20").colors, colours[policy[: -len(TUNED_SUFFIX)]]
+        if base in pairs:
+            return pairs[pairs.index(base) + 1]
+        return tuple(0.5 + 0.5 * c for c in base)  # halfway to white
     if policy in colours:
         return colours[policy]
     digest = int.from_bytes(__import__("hashlib").sha1(policy.encode()).digest()[:4], "big")

@@ -31,7 +31,8 @@ from wmr_gym.evaluation.runner import (
 from wmr_gym.evaluation.scenarios import Scenario
 
 __all__ = ["POLICY_ENV_KEYS", "TRACKING_TASK", "TUNED_SUFFIX", "PolicyFactory", "Trace",
-           "TrackingRecorder", "baseline_factories", "is_law", "policy_group", "run_episodes",
+           "TrackingRecorder", "baseline_factories", "is_law", "is_predictive", "policy_group",
+           "run_episodes",
            "run_episodes_loop", "run_suite", "saturated", "scenario_env_kwargs", "tuned_preset"]
 
 #: Builds a policy (anything with SB3's ``predict``) for an env and a scenario.
@@ -46,9 +47,16 @@ TUNED_SUFFIX = "_tuned"
 
 
 def is_law(name: str) -> bool:
-    """Whether a report row is an analytical law (default or tuned gains)."""
+    """Whether a report row is an analytical baseline (default or tuned gains): a law
+    or nonlinear MPC (:func:`is_predictive`)."""
     return name in BASELINES or (name.endswith(TUNED_SUFFIX)
                                  and name[: -len(TUNED_SUFFIX)] in BASELINES)
+
+
+def is_predictive(name: str) -> bool:
+    """Whether a report row is nonlinear MPC: the upper reference row, not one of the
+    laws that the headline's best law is chosen from."""
+    return is_law(name) and BASELINES[name.removesuffix(TUNED_SUFFIX)].predictive
 
 
 def policy_group(name: str) -> str:

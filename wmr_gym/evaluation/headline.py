@@ -4,7 +4,8 @@
 standard suite, each agent's training seeds pooled, with its 95 % stratified bootstrap
 CI (:mod:`~wmr_gym.evaluation.statistics`), against **the best law**: the law with the
 lowest IQM among every analytical law with default or tuned gains (the open loop
-excluded). An agent is *better* than the best law when the CI of
+and nonlinear MPC excluded). The best MPC variant is shown beside them as the upper
+reference row. An agent is *better* than the best law when the CI of
 ``IQM(agent) - IQM(best law)`` lies below zero, *worse* when it lies above, and *on
 par* otherwise. Why the IQM: it discards the best and the worst quarter of the
 episodes, so a few diverging episodes do not decide it (as they can a mean), yet it
@@ -18,7 +19,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from wmr_gym.evaluation.harness import is_law, policy_group
+from wmr_gym.evaluation.harness import is_law, is_predictive, policy_group
 from wmr_gym.evaluation.statistics import iqm_difference_ci, strata, stratified_iqm_ci
 
 __all__ = ["OPEN_LOOP", "HEADLINE_STATISTIC", "headline", "headline_lines", "headline_table",
@@ -29,8 +30,8 @@ OPEN_LOOP = "feedforward"
 #: One line that names the statistic (report, README, leaderboard).
 HEADLINE_STATISTIC = ("IQM of the position RMSE [m] on the standard suite (seeds pooled), "
                       "95 % stratified bootstrap CI; the best law is the lowest IQM of every "
-                      "law with default or tuned gains; better/worse: the CI of the "
-                      "difference excludes zero")
+                      "law with default or tuned gains (MPC is the reference row beside "
+                      "them); better/worse: the CI of the difference excludes zero")
 #: The markers of the generated block in README.md.
 README_START, README_END = "<!-- headline:start -->", "<!-- headline:end -->"
 
@@ -47,15 +48,19 @@ def headline(rows: Sequence[Mapping[str, Any]], metric: str = "position_rmse"
     for cond in CONDITIONS:
         where = {"conditions": cond}
         names = list(dict.fromkeys(r["policy"] for r in std if r["conditions"] == cond))
-        laws = [p for p in names if is_law(p) and p != OPEN_LOOP]
+        laws = [p for p in names if is_law(p) and p != OPEN_LOOP and not is_predictive(p)]
+        mpcs = [p for p in names if is_predictive(p)]
         agents = [p for p in names if not is_law(p)]
         if not laws:
             continue
-        groups = {p: strata(std, p, metric, where) for p in [*laws, *agents]}
+        groups = {p: strata(std, p, metric, where) for p in [*laws, *mpcs, *agents]}
         stats = {p: stratified_iqm_ci(groups[p]) for p in groups}
         best_law = min(laws, key=lambda p: stats[p][0])
         row: dict[str, Any] = {"conditions": cond, "best_law": best_law,
                                "law_iqm": stats[best_law]}
+        if mpcs:
+            mpc = min(mpcs, key=lambda p: stats[p][0])
+            row.update(mpc=mpc, mpc_iqm=stats[mpc])
         if agents:
             agent = min(agents, key=lambda p: stats[p][0])
             diff = iqm_difference_ci(groups[agent], groups[best_law])
@@ -72,16 +77,21 @@ def _ci(t: tuple[float, float, float]) -> str:
 
 def headline_table(entries: Sequence[Mapping[str, Any]]) -> list[str]:
     """The headline as Markdown table lines."""
+    mpc = any("mpc" in e for e in entries)
     lines = ["| conditions | best agent | its IQM [m] | best law | its IQM [m] | ratio | "
-             "Δ IQM [m] | agent vs law |", "|---|---|---|---|---|---|---|---|"]
+             "Δ IQM [m] | agent vs law |" + (" best MPC (reference) | its IQM [m] |" if mpc
+                                             else ""),
+             "|---|---|---|---|---|---|---|---|" + ("---|---|" if mpc else "")]
     for e in entries:
+        tail = (f" {e['mpc']} | {_ci(e['mpc_iqm'])} |" if "mpc" in e
+                else " – | – |" if mpc else "")
         if "agent" not in e:
             lines.append(f"| {e['conditions']} | – | – | {e['best_law']} | "
-                         f"{_ci(e['law_iqm'])} | – | – | – |")
+                         f"{_ci(e['law_iqm'])} | – | – | – |" + tail)
             continue
         lines.append(f"| {e['conditions']} | {e['agent']} | {_ci(e['agent_iqm'])} | "
                      f"{e['best_law']} | {_ci(e['law_iqm'])} | {e['ratio']:.2f} | "
-                     f"{_ci(e['difference'])} | **{e['verdict']}** |")
+                     f"{_ci(e['difference'])} | **{e['verdict']}** |" + tail)
     return lines
 
 
@@ -90,14 +100,16 @@ def headline_lines(entries: Sequence[Mapping[str, Any]]) -> list[str]:
     statistic."""
     lines = []
     for e in entries:
+        mpc = (f" Nonlinear MPC (reference row): `{e['mpc']}`, IQM {e['mpc_iqm'][0]:.3f} m."
+               if "mpc" in e else "")
         if "agent" in e:
             lines.append(f"- **{e['conditions']}**: the best agent `{e['agent']}` is "
                          f"**{e['verdict']}** than the best law `{e['best_law']}` "
                          f"(IQM {e['agent_iqm'][0]:.3f} vs {e['law_iqm'][0]:.3f} m, ratio "
-                         f"{e['ratio']:.2f}, Δ {_ci(e['difference'])} m).")
+                         f"{e['ratio']:.2f}, Δ {_ci(e['difference'])} m).{mpc}")
         else:
             lines.append(f"- **{e['conditions']}**: the best law is `{e['best_law']}` "
-                         f"(IQM {e['law_iqm'][0]:.3f} m); no agent was run.")
+                         f"(IQM {e['law_iqm'][0]:.3f} m); no agent was run.{mpc}")
     return [*lines, f"- The statistic: {HEADLINE_STATISTIC}."]
 
 

@@ -35,6 +35,7 @@ from wmr_gym.evaluation.figures import (
     fig_overlays,
     fig_robustness,
 )
+from wmr_gym.evaluation.frontier import frontier_md
 from wmr_gym.evaluation.harness import (
     TRACKING_TASK,
     TUNED_SUFFIX,
@@ -42,6 +43,7 @@ from wmr_gym.evaluation.harness import (
     Trace,
     baseline_factories,
     is_law,
+    is_predictive,
     policy_group,
     run_suite,
     tuned_preset,
@@ -214,7 +216,7 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
     baselines = [n for n in names if is_law(n)]
     # the reference of every comparison: every law, default and tuned gains (the headline's
     # best law, wmr_gym.evaluation.headline), the open loop excluded
-    reference_laws = [b for b in baselines if b != OPEN_LOOP]
+    reference_laws = [b for b in baselines if b != OPEN_LOOP and not is_predictive(b)]
     if run_rows:
         with open(folder / "results.csv", "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=list(run_rows[0]))
@@ -247,6 +249,7 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
                       else "") + ")" for a in agents) + ".", ""]
     md += _standard_md(folder, rows, run_rows, traces, names, members, reference_laws,
                        suites)
+    md += frontier_md(folder, run_rows)
     md += _caveats_md(folder, rows, traces, names, suites, seed)
     md += _robustness_md(folder, rows, names, suites)
     if posture_rows:
