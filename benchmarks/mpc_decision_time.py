@@ -5,9 +5,9 @@
 One robot (one env row) tracks a figure-eight under realistic conditions from
 a large initial error; every decision's ``predict`` is timed, and p50 and p99
 are printed for each policy in the same run: the MPC's real-time iteration
-(one and three Gauss-Newton steps), its full IPOPT solve (with the ``mpc``
-extra), the nonlinear and Kanayama laws, and the PPO agent
-with torch and with ONNX. The process is pinned to core 0; ``--busy`` keeps
+(one and three Gauss-Newton steps), the actuator-aware variant, the full IPOPT
+solve (with the ``mpc`` extra), the nonlinear and Kanayama laws, and the PPO
+agent with torch and with ONNX. The process is pinned to core 0; ``--busy`` keeps
 core 1 busy with another process meanwhile, as on a robot's computer.
 """
 
@@ -63,6 +63,8 @@ def _policies(episodes: int, agent_dir: Path | None, tmp: Path):
     mpc_kwargs = NMPCTracker.policy_env_kwargs()
     yield "nmpc rti (1 step)", (lambda e: NMPCTracker.for_env(e)), mpc_kwargs, episodes
     yield "nmpc rti (3 steps)", (lambda e: NMPCTracker.for_env(e, iterations=3)), mpc_kwargs, \
+        episodes
+    yield "nmpc_aware rti", (lambda e: NMPCTracker.for_env(e, model="aware")), mpc_kwargs, \
         episodes
     if importlib.util.find_spec("casadi") is not None:
         yield "nmpc ipopt", (lambda e: NMPCTracker.for_env(e, solver="ipopt")), mpc_kwargs, \
