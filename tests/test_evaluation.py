@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from wmr_gym.controllers import BASELINES
 from wmr_gym.evaluation import (
     METRICS,
     Scenario,
@@ -149,9 +150,11 @@ def test_report_script_rejects_bad_input_before_work(tmp_path):
 @pytest.mark.slow(seconds=26)
 def test_report_script_small_run(tmp_path):
     agents = [str(ROOT / "agents" / "pretrained" / "ppo_s0")]
+    laws = [n for n, law in BASELINES.items() if not law.predictive]  # MPC: test_mpc_rows
     res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"), "--suites",
                           "caveats", "--no-progress", "--out", str(tmp_path / "r"),
-                          "--agents", *agents], capture_output=True, text=True, timeout=300)
+                          "--policies", *laws, "--agents", *agents], capture_output=True,
+                         text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     out = tmp_path / "r"
     for f in ("report.md", "results.csv", "config.json", "caveats.png", "episode.gif"):

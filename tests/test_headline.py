@@ -38,3 +38,21 @@ def test_the_summary_and_the_table_say_the_same():
     lines, table = headline_lines(entries), headline_table(entries)
     assert len(lines) == 3 and "**worse**" in lines[0] and "**better**" in lines[1]
     assert "**worse**" in table[2] and "**better**" in table[3]
+
+
+def test_mpc_is_the_reference_row_not_the_best_law():
+    """Nonlinear MPC beats every law here, yet the best law is chosen among the laws;
+    the best MPC variant is shown beside it."""
+    rows = []
+    for policy, scale in (("kanayama", 1.0), ("nonlinear", 1.2), ("nmpc", 0.5),
+                          ("nmpc_aware", 0.4), ("ppo_s0", 0.3)):
+        for k in range(16):
+            rows.append({"suite": "standard", "policy": policy, "conditions": "harsh",
+                         "scenario": f"s{k % 2}", "position_rmse": scale * (1 + k)})
+    (entry,) = headline(rows)
+    assert entry["best_law"] == "kanayama" and entry["mpc"] == "nmpc_aware"
+    assert entry["verdict"] == "better"
+    table = headline_table([entry])
+    assert table[0].endswith("best MPC (reference) | its IQM [m] |")
+    assert "| nmpc_aware |" in table[2]
+    assert "Nonlinear MPC (reference row): `nmpc_aware`" in headline_lines([entry])[0]

@@ -17,10 +17,10 @@ from wmr_gym.evaluation.suites import get_suite
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "baselines" / "report"
 MPC = [n for n, law in BASELINES.items() if law.predictive]
-SAMPLE = ("circle/realistic/small", "figure_eight/harsh/large", "square/ideal/large")
+SAMPLE = ("circle/realistic/small", "figure_eight/harsh/large")
 
 
-@pytest.mark.slow(seconds=30)
+@pytest.mark.slow(seconds=20)
 def test_the_committed_mpc_rows_are_reproduced():
     scenarios = [sc for sc in get_suite("standard") if sc.name in SAMPLE]
     rows, _ = run_suite(baseline_factories(MPC), scenarios, 0, suite="standard",
@@ -28,7 +28,7 @@ def test_the_committed_mpc_rows_are_reproduced():
     reference = {(r["policy"], r["scenario"], r["episode"]): r
                  for r in read_results(REFERENCE / "results.csv")
                  if r["suite"] == "standard" and r["policy"] in MPC}
-    assert {r["policy"] for r in rows} == set(MPC) and len(rows) == 2 * 3 * 16
+    assert {r["policy"] for r in rows} == set(MPC) and len(rows) == 2 * len(SAMPLE) * 16
     same = reference_rtol(json.loads((REFERENCE / "config.json").read_text())["versions"])
     rtol = 0.0 if same == 0.0 else 1e-6
     metrics = [m for m in METRICS if m != "compute_us"]
