@@ -695,11 +695,15 @@ def _per_algo(items: Sequence[str], algos: Sequence[str]) -> dict[str, float]:
 
 def _sweep_gains(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from wmr_gym.controllers.gains import GAIN_SPACES
-    from wmr_gym.sweeps.gains import sweep_gains
+    from wmr_gym.sweeps.gains import check_sweep_outputs, sweep_gains
 
     unknown = sorted(set(args.laws) - set(GAIN_SPACES))
     if unknown:
         parser.error(f"--laws: no gain space for {unknown}; tunable: {sorted(GAIN_SPACES)}")
+    try:
+        check_sweep_outputs(args.out, args.gains_file)
+    except ValueError as exc:
+        parser.error(str(exc))
     conditions = args.conditions or ["ideal", "realistic", "harsh"]
     result = sweep_gains(args.laws, conditions, args.trials, args.out,
                          episodes=args.episodes, address=args.address,

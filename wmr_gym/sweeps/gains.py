@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import datetime
+import io
 import json
 import math
 import os
@@ -35,7 +36,48 @@ from wmr_gym.controllers.gains import GAIN_SPACES
 from wmr_gym.core.outputs import atomic_write_text, software_versions
 
 __all__ = ["TUNING_SEED", "fit_or_resume", "gain_objective", "init_ray", "sweep_gains",
-           "tune_gains"]
+           "tune_gains", "check_sweep_outputs"]
+
+#: The header's first columns of the trials table a gains sweep writes.
+_TRIALS_HEADER = "conditions,law,trial"
+
+
+def _ours(path: Path, kind: str) -> bool:
+    """Whether the file at ``path`` is a gains sweep's ``kind`` output ("gains", "trials")."""
+    try:
+        if kind == "trials":
+            with path.open(newline="") as fh:
+                return fh.readline().startswith(_TRIALS_HEADER)
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(data, dict) and "gains" in data and "search" in data
+
+
+def check_sweep_outputs(out: str | Path, gains_file: str | Path | None = None
+                        ) -> tuple[Path, Path]:
+    """Before any work: the folder ``out`` and the gains file (default
+    ``out/tuned_gains.json``) may receive a sweep's outputs. Each of
+    ``out/trials.csv`` and the gains file must be new or an earlier output of a
+    gains sweep: a file of the user's is never overwritten. Returns both paths.
+
+    Raises
+    ------
+    ValueError
+        Naming the option and the file.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out: {out} is a file, not a folder")
+    gains = Path(gains_file) if gains_file is not None else out / "tuned_gains.json"
+    option = "--gains-file" if gains_file is not None else "--out"
+    if gains_file is not None and not gains.parent.is_dir():
+        raise ValueError(f"--gains-file: no folder {gains.parent}")
+    for path, kind, what in ((gains, "gains", option), (out / "trials.csv", "trials", "--out")):
+        if path.exists() and (not path.is_file() or not _ours(path, kind)):
+            raise ValueError(f"{what}: {path} is not a {kind} file of `wmr-gym sweep gains`; "
+                             "not overwritten, choose another path")
+    return gains, out / "trials.csv"
 
 #: First seed of the tuning episodes: disjoint from the report's (0 ..) and from the
 #: agents' held-out evaluation (10000 ..).
@@ -150,6 +192,7 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
         raise ValueError(f"laws: no gain space for {unknown}; tunable: {sorted(GAIN_SPACES)}")
     if trials < 1:
         raise ValueError(f"trials: must be >= 1, got {trials}")
+    gains_path, trials_path = check_sweep_outputs(out, gains_file)
     out.mkdir(parents=True, exist_ok=True)
     init_ray(address)
     rows: list[dict[str, Any]] = []
@@ -186,9 +229,10 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
                       f"{best['objective']:.4f} m (default gains {default:.4f} m)", flush=True)
     fields = sorted({k for r in rows for k in r}, key=lambda k: (k not in ("law", "conditions",
                                                                           "trial"), k))
-    with open(out / "trials.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=fields)
-        writer.writeheader()
-        writer.writerows(rows)
-    atomic_write_text(gains_file or out / "tuned_gains.json", json.dumps(result, indent=1))
+    table = io.StringIO(newline="")
+    writer = csv.DictWriter(table, fieldnames=fields)
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(trials_path, table.getvalue())
+    atomic_write_text(gains_path, json.dumps(result, indent=1))
     return result

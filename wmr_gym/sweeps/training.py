@@ -28,7 +28,8 @@ from typing import Any, TypedDict
 from wmr_gym.core.outputs import atomic_write_text, portable_path
 from wmr_gym.sweeps.gains import fit_or_resume, init_ray
 
-__all__ = ["HYPERPARAM_SPACES", "RunSpec", "sweep_hyperparams", "sweep_seeds", "train_run"]
+__all__ = ["HYPERPARAM_SPACES", "RunSpec", "check_table", "sweep_hyperparams", "sweep_seeds",
+           "train_run"]
 
 #: Search space of :func:`sweep_hyperparams` per algorithm: ``(low, high, log scale)``.
 #: A learning rate is the initial value of a linear schedule for PPO.
@@ -166,6 +167,22 @@ def _raw_entry(spec: Mapping[str, Any]) -> dict[str, Any]:
     return dict(read_hyperparams(spec["conf"], spec["env_id"]).raw)
 
 
+def check_table(path: Path) -> None:
+    """Before any work: a sweep's table at ``path`` must be new or one a sweep wrote
+    (its header starts with :data:`COLUMNS`); a file of the user's is never
+    overwritten (``ValueError`` naming it)."""
+    if not path.exists():
+        return
+    try:
+        with path.open(newline="") as fh:
+            ours = path.is_file() and fh.readline().startswith(",".join(COLUMNS))
+    except (OSError, UnicodeDecodeError):
+        ours = False
+    if not ours:
+        raise ValueError(f"--out: {path} is not a table of `wmr-gym sweep`; not overwritten, "
+                         "choose another --out")
+
+
 def _write_table(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
     extra = sorted({k for r in rows for k in r} - set(COLUMNS))
     buffer = io.StringIO()
@@ -241,6 +258,7 @@ def sweep_seeds(runs: Mapping[str, Sequence[int]], minutes: Mapping[str, float |
              for algo, seeds in runs.items() for seed in seeds]
     if not specs:
         raise ValueError("runs: no seeds to train")
+    check_table(Path(out) / f"{name}.csv")
     return _run_grid(specs, out, name, address)
 
 
@@ -292,6 +310,7 @@ def sweep_hyperparams(algo: str, trials: int, minutes: float | None, conf: Path,
     if minutes is not None and not minutes > 0:
         raise ValueError(f"minutes: must be > 0 or None (the file's n_timesteps), got {minutes}")
     name = name or f"hparams-{algo}"
+    check_table(Path(out) / f"{name}.csv")
     cpus = init_ray(address)
     out.mkdir(parents=True, exist_ok=True)
     base = RunSpec(algo=algo, seed=seed, run=str(runs_dir.resolve()),

@@ -1,0 +1,69 @@
+"""Bad outputs given to ``wmr-gym sweep gains``: a file of the user's at the gains
+file or the trials table is refused before Ray starts, and never overwritten."""
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from wmr_gym.sweeps.gains import check_sweep_outputs
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_a_users_file_is_never_overwritten(tmp_path, refusal):
+    notes = tmp_path / "notes.json"
+    notes.write_text('{"my": "notes"}')
+    refusal("wmr_gym.sweeps.gains", "gains_file: a JSON file of the user's",
+            lambda: check_sweep_outputs(tmp_path / "out", notes),
+            "--gains-file: .*notes.json is not a gains file of `wmr-gym sweep gains`")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "trials.csv").write_text("my,own,table\n")
+    refusal("wmr_gym.sweeps.gains", "out: a folder with a trials.csv of the user's",
+            lambda: check_sweep_outputs(out), "--out: .*trials.csv is not a trials file")
+    (out / "trials.csv").unlink()
+    (out / "tuned_gains.json").write_text("[1, 2]")
+    refusal("wmr_gym.sweeps.gains", "out: a folder with a tuned_gains.json of the user's",
+            lambda: check_sweep_outputs(out), "--out: .*tuned_gains.json is not a gains file")
+    refusal("wmr_gym.sweeps.gains", "gains_file: in a missing folder",
+            lambda: check_sweep_outputs(out, tmp_path / "none" / "g.json"), "no folder")
+    assert notes.read_text() == '{"my": "notes"}'
+
+
+def test_earlier_outputs_of_a_sweep_are_accepted(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    shutil.copy(ROOT / "baselines" / "tuning" / "trials.csv", out / "trials.csv")
+    shutil.copy(ROOT / "wmr_gym" / "data" / "tuned_gains.json", out / "tuned_gains.json")
+    assert check_sweep_outputs(out) == (out / "tuned_gains.json", out / "trials.csv")
+    assert json.loads((out / "tuned_gains.json").read_text())["gains"]
+
+
+def test_the_command_refuses_before_ray_starts(tmp_path, capsys, refusal):
+    pytest.importorskip("ray")
+    from wmr_gym.cli import main
+
+    notes = tmp_path / "notes.json"
+    notes.write_text("{}")
+    with pytest.raises(SystemExit) as info:
+        main(["sweep", "gains", "--trials", "1", "--out", str(tmp_path / "o"),
+              "--gains-file", str(notes)])
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert info.value.code == 2 and "not overwritten" in err, err
+    refusal.record("wmr-gym sweep gains", "--gains-file a file of the user's", err)
+    assert notes.read_text() == "{}" and not (tmp_path / "o").exists()
+
+
+def test_a_training_sweeps_table_never_overwrites_a_users_file(tmp_path, refusal):
+    from wmr_gym.sweeps.training import COLUMNS, check_table
+
+    mine = tmp_path / "seeds.csv"
+    mine.write_text("my,own,table\n")
+    refusal("wmr_gym.sweeps.training", "out: a folder with a seeds.csv of the user's",
+            lambda: check_table(mine), "--out: .*seeds.csv is not a table of `wmr-gym sweep`")
+    assert mine.read_text() == "my,own,table\n"
+    mine.write_text(",".join(COLUMNS) + "\n")
+    check_table(mine)  # an earlier sweep's table is replaced
+    check_table(tmp_path / "new.csv")
