@@ -32,7 +32,6 @@ import numpy as np
 __all__ = ["main", "build_parser"]
 
 
-
 def _add_report_options(p: argparse.ArgumentParser, default_suites: Sequence[str]) -> None:
     from wmr_gym.controllers import BASELINES
     from wmr_gym.evaluation.suites import SUITES

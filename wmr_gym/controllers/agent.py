@@ -80,9 +80,9 @@ def inspect_model_zip(path: str | Path) -> tuple[str | None, tuple[int, ...]]:
     return algo, tuple(int(n) for n in shape)
 
 
-def load_statistics(path: str | Path, n_obs: int | None = None) -> Any:
+def load_statistics(path: str | Path, shape: tuple[int, ...] = ()) -> Any:
     """The ``VecNormalize`` statistics pickled at ``path``, checked against a
-    model that takes observations of size ``n_obs``.
+    model that takes observations of ``shape`` (``()``: unknown, not checked).
 
     Raises
     ------
@@ -98,8 +98,8 @@ def load_statistics(path: str | Path, n_obs: int | None = None) -> Any:
                          f"be truncated ({type(exc).__name__}: {exc})") from None
     if not hasattr(stats, "normalize_obs") or not hasattr(stats, "obs_rms"):
         raise ValueError(f"{path}: holds a {type(stats).__name__}, not VecNormalize statistics")
-    size = int(np.size(getattr(stats.obs_rms, "mean", ())))
-    if n_obs is not None and size != n_obs:
+    size, n_obs = int(np.size(getattr(stats.obs_rms, "mean", ()))), int(np.prod(shape))
+    if shape and size != n_obs:
         raise ValueError(f"{path}: statistics of observations of size {size}, but the model "
                          f"beside it takes {n_obs}; they come from different runs")
     return stats
@@ -235,7 +235,7 @@ def load_agent(path: str | Path, model: str = "best_model", name: str | None = N
     stats = companion_path(zip_file)
     vec_normalize = None
     if stats.is_file():
-        vec_normalize = load_statistics(stats, int(np.prod(shape)) if shape else None)
+        vec_normalize = load_statistics(stats, shape)
         vec_normalize.training = False
     elif config.get("hyperparams", {}).get("normalize", False) not in (False, None):
         raise FileNotFoundError(f"{stats}: the agent was trained with VecNormalize but its "

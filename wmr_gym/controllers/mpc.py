@@ -50,6 +50,7 @@ from wmr_gym.controllers.base import Controller
 from wmr_gym.controllers.mpc_model import (
     advance_actuators,
     aware_residuals,
+    normal_equations,
     reference_inputs,
     residuals,
 )
@@ -67,6 +68,7 @@ __all__ = ["NMPCTracker", "NMPCAwareTracker", "MPC_SOLVERS", "MPC_MODELS",
 MPC_SOLVERS = ("rti", "ipopt")
 #: Its prediction models: the ideal unicycle, or with the env's delay and velocity loop.
 MPC_MODELS = ("nominal", "aware")
+
 
 @fresh_jit
 def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, coef,
@@ -120,18 +122,7 @@ def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, c
                                 uref, sq, res, jac)
             else:
                 residuals(u, ref, uref, sq, dt, res, jac)
-            for a in range(nu):  # J' r and J' J; J is zero above the input's stage
-                first = 5 * (a // 2)
-                acc = 0.0
-                for r in range(first, 5 * n_stage):
-                    acc += jac[r, a] * res[r]
-                grad[a] = acc
-                for b in range(a + 1):
-                    acc = 0.0
-                    for r in range(first, 5 * n_stage):
-                        acc += jac[r, a] * jac[r, b]
-                    hess[a, b] = acc
-                    hess[b, a] = acc
+            normal_equations(jac, res, hess, grad)
             for r in range(index.shape[0]):
                 bound[r] = bound_base[r] - (coef[r, 0] * u[index[r, 0]]
                                             + coef[r, 1] * u[index[r, 1]])

@@ -13,7 +13,8 @@ import numpy as np
 from wmr_gym.core.jit import fresh_jit
 from wmr_gym.core.trig import sinc_cos_scalar
 
-__all__ = ["reference_inputs", "residuals", "aware_residuals", "advance_actuators"]
+__all__ = ["reference_inputs", "residuals", "aware_residuals", "advance_actuators",
+           "normal_equations"]
 
 
 @fresh_jit
@@ -26,6 +27,21 @@ def _sinc_and_slope(h):  # pragma: no cover - compiled
     slope = h * (-1.0 / 3.0 + q * (1.0 / 30.0 + q * (-1.0 / 840.0 + q * (
         1.0 / 45360.0 + q * (-1.0 / 3991680.0 + q / 518918400.0)))))
     return sinc, slope
+
+
+@fresh_jit
+def _stage_residuals(k, n, x, y, th, u, ref, uref, sq, res):  # pragma: no cover - compiled
+    """Stage ``k``'s five residuals (of ``n``) for the predicted pose ``(x, y, th)``:
+    position, heading (``sin`` of half the gap) and the input's gap to ``u_ref``;
+    the last stage's pose rows weighted by ``sq[4]``. Returns that weight."""
+    weight = sq[4] if k == n - 1 else 1.0
+    row = 5 * k
+    res[row] = sq[0] * weight * (x - ref[3 * k])
+    res[row + 1] = sq[0] * weight * (y - ref[3 * k + 1])
+    res[row + 2] = sq[1] * weight * math.sin(0.5 * (th - ref[3 * k + 2]))
+    res[row + 3] = sq[2] * (u[2 * k] - uref[2 * k])
+    res[row + 4] = sq[3] * (u[2 * k + 1] - uref[2 * k + 1])
+    return weight
 
 
 @fresh_jit
@@ -57,15 +73,9 @@ def residuals(u, ref, uref, sq, dt, res, jac):  # pragma: no cover - compiled
         x += s * c_
         y += s * s_
         th += w * dt
-        weight = sq[4] if k == n - 1 else 1.0
+        weight = _stage_residuals(k, n, x, y, th, u, ref, uref, sq, res)
         row = 5 * k
-        half = 0.5 * (th - ref[3 * k + 2])
-        res[row] = sq[0] * weight * (x - ref[3 * k])
-        res[row + 1] = sq[0] * weight * (y - ref[3 * k + 1])
-        res[row + 2] = sq[1] * weight * math.sin(half)
-        res[row + 3] = sq[2] * (v - uref[2 * k])
-        res[row + 4] = sq[3] * (w - uref[2 * k + 1])
-        d_heading = sq[1] * weight * 0.5 * math.cos(half)
+        d_heading = sq[1] * weight * 0.5 * math.cos(0.5 * (th - ref[3 * k + 2]))
         for j in range(2 * k + 2):
             jac[row, j] = sq[0] * weight * sens[0, j]
             jac[row + 1, j] = sq[0] * weight * sens[1, j]
@@ -124,13 +134,7 @@ def _aware_rollout(u, queue, depth, loop, n_sub, alpha, dv, dw, dt, ref, uref, s
             x += s * math.cos(th + half)
             y += s * math.sin(th + half)
             th += lw * h
-        weight = sq[4] if k == n - 1 else 1.0
-        row = 5 * k
-        res[row] = sq[0] * weight * (x - ref[3 * k])
-        res[row + 1] = sq[0] * weight * (y - ref[3 * k + 1])
-        res[row + 2] = sq[1] * weight * math.sin(0.5 * (th - ref[3 * k + 2]))
-        res[row + 3] = sq[2] * (u[2 * k] - uref[2 * k])
-        res[row + 4] = sq[3] * (u[2 * k + 1] - uref[2 * k + 1])
+        _stage_residuals(k, n, x, y, th, u, ref, uref, sq, res)
 
 
 @fresh_jit
@@ -169,3 +173,22 @@ def advance_actuators(command, queue, depth, loop, n_sub, alpha, dv, dw
     for _ in range(n_sub):
         loop[0] += min(dv, max(-dv, alpha * (cv - loop[0])))
         loop[1] += min(dw, max(-dw, alpha * (cw - loop[1])))
+
+
+@fresh_jit
+def normal_equations(jac, res, hess, grad):  # pragma: no cover - compiled
+    """The Gauss-Newton step's ``hess = J' J`` and ``grad = J' r``. ``J`` is zero
+    above each input's stage (5 rows a stage, 2 inputs), so each column's sums
+    start at its stage's first row."""
+    for a in range(jac.shape[1]):
+        first = 5 * (a // 2)
+        acc = 0.0
+        for r in range(first, jac.shape[0]):
+            acc += jac[r, a] * res[r]
+        grad[a] = acc
+        for b in range(a + 1):
+            acc = 0.0
+            for r in range(first, jac.shape[0]):
+                acc += jac[r, a] * jac[r, b]
+            hess[a, b] = acc
+            hess[b, a] = acc

@@ -9,6 +9,7 @@ task, so suites, training's evaluations and the report need no branch per task.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -149,23 +150,22 @@ def check_policy(name: str, factory: Any, scenario: Any, seed: int = 0) -> None:
         real numbers.
     """
     task = task_of(scenario)
-    venv = task.vector_env(2, **scenario_env_kwargs(factory, scenario, task.policy_env_keys))
-    try:
+    kwargs = scenario_env_kwargs(factory, scenario, task.policy_env_keys)
+    with contextlib.closing(task.vector_env(2, **kwargs)) as venv:
         try:
-            policy = _checked_policy(factory(venv, scenario), name)
+            built = factory(venv, scenario)
         except ValueError:
             raise
         except Exception as exc:  # a user's code may raise anything
             raise ValueError(f"policy {name!r}: building it for the env raised "
                              f"{type(exc).__name__}: {exc}") from None
+        policy = _checked_policy(built, name)
         obs, _ = venv.reset(seed=seed)
         try:
             action = policy.predict(obs, deterministic=True)[0]
         except Exception as exc:
             raise ValueError(f"policy {name!r}: predict raised {type(exc).__name__} on its "
                              f"first observations: {exc}") from None
-    finally:
-        venv.close()
     _checked_action(policy, action, 2, name)
 
 

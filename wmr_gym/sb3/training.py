@@ -304,17 +304,19 @@ def check_resume(resume: str | Path, algo: str, spec: TrainingSpec, env_id: str 
     """
     shape = check_model_zip(resume, algo, f"this run trains {algo}")
     env = gym.make(env_id, **spec.env_kwargs)
-    if tuple(env.observation_space.shape) != shape:
+    expected = tuple(env.observation_space.shape)
+    env.close()
+    if expected != shape:
         raise ValueError(f"{resume}: takes observations of shape {shape}, this run's env "
-                         f"gives {env.observation_space.shape}; resume with the run's own "
-                         "hyperparameters (env_kwargs)")
+                         f"gives {expected}; resume with the run's own hyperparameters "
+                         "(env_kwargs)")
     if spec.normalize is None:
         return None
     stats = companion_path(resume)
     if not stats.is_file():
         raise FileNotFoundError(f"{stats}: missing; the checkpoint {Path(resume).name} needs "
                                 "the VecNormalize statistics saved beside it")
-    return load_statistics(stats, int(np.prod(shape)) if shape else None)
+    return load_statistics(stats, shape)
 
 
 def _build_model(algo: str, spec: TrainingSpec, venv: Any, seed: int,
