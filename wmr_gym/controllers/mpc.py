@@ -50,6 +50,7 @@ from wmr_gym.controllers.base import Controller
 from wmr_gym.controllers.mpc_model import (
     advance_actuators,
     aware_residuals,
+    change_residuals,
     normal_equations,
     reference_inputs,
     residuals,
@@ -68,6 +69,48 @@ __all__ = ["NMPCTracker", "NMPCAwareTracker", "MPC_SOLVERS", "MPC_MODELS",
 MPC_SOLVERS = ("rti", "ipopt")
 #: Its prediction models: the ideal unicycle, or with the env's delay and velocity loop.
 MPC_MODELS = ("nominal", "aware")
+
+
+@fresh_jit
+def gauss_newton(u, steps, ref, uref, sq, dt, index, coef, bound_base, rate_rows, last,
+                 model, act, queue, loop, res, jac, hess, grad, bound,
+                 delta):  # pragma: no cover - compiled
+    """Up to ``steps`` Gauss-Newton steps on the plan ``u`` (in place), each a QP
+    over the step under the rows ``index, coef, bound_base`` (:func:`constraint_rows`;
+    the first ``rate_rows`` bound the change from ``last``, the input sent last);
+    they stop once a step is below 1e-10. ``model``: 0, the nominal model
+    (:func:`residuals`); 1, the actuator-aware one (``act``, ``queue``, ``loop`` as
+    in :func:`_rti_batch`); 2, the nominal model and the input changes weighed by
+    ``sq[5:7]`` (:func:`change_residuals`, in ``res`` after the stages' rows). ``res``
+    to ``delta`` are work arrays. Returns False where a QP failed (``u`` then holds
+    the steps taken before)."""
+    n_rows = 5 * (u.shape[0] // 2)
+    depth, n_sub = int(act[0]), int(act[1])
+    alpha, dv, dw = act[2], act[3], act[4]
+    for _ in range(steps):
+        if model == 1:
+            aware_residuals(u, queue, depth, loop, n_sub, alpha, dv, dw, dt, ref, uref, sq,
+                            res, jac)
+        else:
+            residuals(u, ref, uref, sq, dt, res[:n_rows], jac[:n_rows])
+            if model == 2:
+                change_residuals(u, last, sq[5:7], res[n_rows:], jac[n_rows:])
+        normal_equations(jac, res, hess, grad)
+        for r in range(index.shape[0]):
+            bound[r] = bound_base[r] - (coef[r, 0] * u[index[r, 0]]
+                                        + coef[r, 1] * u[index[r, 1]])
+        for r in range(rate_rows):  # stage 0's rate rows: +-u_0 <= +-u_{-1} + d
+            bound[r] += coef[r, 0] * last[r // 2]
+        delta[:] = 0.0
+        if _solve_qp(hess, grad, index, coef, bound, delta) < 0:
+            return False
+        size = 0.0
+        for j in range(u.shape[0]):
+            u[j] += delta[j]
+            size = max(size, abs(delta[j]))
+        if size <= 1e-10:
+            break
+    return True
 
 
 @fresh_jit
@@ -115,29 +158,9 @@ def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, c
                 plans[i, j] = plans[i, j + 2]
         for j in range(nu):
             u[j] = plans[i, j]
-        ok = True
-        for _ in range(steps):
-            if aware:
-                aware_residuals(u, queues[i], depth, loops[i], n_sub, alpha, dv, dw, dt, ref,
-                                uref, sq, res, jac)
-            else:
-                residuals(u, ref, uref, sq, dt, res, jac)
-            normal_equations(jac, res, hess, grad)
-            for r in range(index.shape[0]):
-                bound[r] = bound_base[r] - (coef[r, 0] * u[index[r, 0]]
-                                            + coef[r, 1] * u[index[r, 1]])
-            for r in range(rate_rows):  # stage 0's rate rows: +-u_0 <= +-u_{-1} + d
-                bound[r] += coef[r, 0] * last[i, r // 2]
-            delta[:] = 0.0
-            if _solve_qp(hess, grad, index, coef, bound, delta) < 0:
-                ok = False
-                break
-            size = 0.0
-            for j in range(nu):
-                u[j] += delta[j]
-                size = max(size, abs(delta[j]))
-            if size <= 1e-10:
-                break
+        ok = gauss_newton(u, steps, ref, uref, sq, dt, index, coef, bound_base, rate_rows,
+                          last[i], 1 if aware else 0, act, queues[i], loops[i], res, jac,
+                          hess, grad, bound, delta)
         if ok:
             for j in range(nu):
                 plans[i, j] = u[j]
@@ -153,7 +176,7 @@ def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, c
 
 def constraint_rows(n_stage: int, v_max: float, omega_max: float,
                     diamond: tuple[float, float] | None = None,
-                    rate: tuple[float, float] | None = None
+                    rate: tuple[float, float] | None = None, stage_periods: int = 1
                     ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], int]:
     """The rows ``G u <= h`` of the plan ``u = (v_0, omega_0, ..., v_{N-1}, omega_{N-1})``.
 
@@ -167,6 +190,9 @@ def constraint_rows(n_stage: int, v_max: float, omega_max: float,
         ``|v| + half_track |omega| <= rim_speed`` [m, m/s] (the wheel-speed limit).
     rate : (dv, domega), optional
         ``|v_k - v_{k-1}| <= dv``, ``|omega_k - omega_{k-1}| <= domega`` per period.
+    stage_periods : int
+        Control periods a stage's input holds: the change between stages may be
+        ``stage_periods`` times the rate (stage 0 against ``u_{-1}``: once).
 
     Returns
     -------
@@ -194,8 +220,8 @@ def constraint_rows(n_stage: int, v_max: float, omega_max: float,
         rate_rows = 4
         for k in range(1, n_stage):
             for j in range(2):
-                add(2 * k + j, 1.0, 2 * (k - 1) + j, -1.0, rate[j])
-                add(2 * k + j, -1.0, 2 * (k - 1) + j, 1.0, rate[j])
+                add(2 * k + j, 1.0, 2 * (k - 1) + j, -1.0, stage_periods * rate[j])
+                add(2 * k + j, -1.0, 2 * (k - 1) + j, 1.0, stage_periods * rate[j])
     for k in range(n_stage):
         for j, limit in ((0, v_max), (1, omega_max)):
             add(2 * k + j, 1.0, 2 * k + j, 0.0, limit)

@@ -13,8 +13,8 @@ import numpy as np
 from wmr_gym.core.jit import fresh_jit
 from wmr_gym.core.trig import sinc_cos_scalar
 
-__all__ = ["reference_inputs", "residuals", "aware_residuals", "advance_actuators",
-           "normal_equations"]
+__all__ = ["reference_inputs", "residuals", "change_residuals", "aware_residuals",
+           "advance_actuators", "normal_equations"]
 
 
 @fresh_jit
@@ -82,6 +82,21 @@ def residuals(u, ref, uref, sq, dt, res, jac):  # pragma: no cover - compiled
             jac[row + 2, j] = d_heading * sens[2, j]
         jac[row + 3, 2 * k] = sq[2]
         jac[row + 4, 2 * k + 1] = sq[3]
+
+
+@fresh_jit
+def change_residuals(u, last, weights, res, jac):  # pragma: no cover - compiled
+    """The input changes ``weights[j] (u_k,j - u_k-1,j)`` (2N rows; ``u_{-1} = last``,
+    the input sent last; ``j``: v, omega) and their constant Jacobian, for a plan
+    ``u`` (2N)."""
+    jac[:, :] = 0.0
+    for a in range(u.shape[0]):
+        before = last[a] if a < 2 else u[a - 2]
+        weight = weights[a % 2]
+        res[a] = weight * (u[a] - before)
+        jac[a, a] = weight
+        if a >= 2:
+            jac[a, a - 2] = -weight
 
 
 @fresh_jit
