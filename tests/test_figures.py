@@ -4,12 +4,12 @@ from wmr_gym.controllers import BASELINES
 from wmr_gym.controllers.gains import GAIN_SPACES
 from wmr_gym.evaluation.figures import policy_colour, policy_styles
 from wmr_gym.evaluation.harness import TUNED_SUFFIX
-from wmr_gym.evaluation.posture import POSTURE_BASELINES
+from wmr_gym.evaluation.posture import POSTURE_LAWS
 
 
 def test_every_shipped_policy_has_a_colour_of_its_own():
     names = [*BASELINES, *(f"{b}{TUNED_SUFFIX}" for b in GAIN_SPACES),
-             "ppo", "sac", "td3", "ppo_posture", *POSTURE_BASELINES]
+             "ppo", "sac", "td3", "ppo_posture", *POSTURE_LAWS]
     colours = [policy_colour(n) for n in names]
     assert len(set(colours)) == len(names)
 

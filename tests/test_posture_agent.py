@@ -11,7 +11,7 @@ pytest.importorskip("stable_baselines3")
 
 from wmr_gym import POSTURE_ENV_ID  # noqa: E402
 from wmr_gym.evaluation.posture import (  # noqa: E402
-    POSTURE_BASELINES,
+    POSTURE_LAWS,
     PostureScenario,
     posture_baseline_factories,
     run_posture_episodes,
@@ -37,11 +37,11 @@ def test_posture_agent_beats_the_laws_under_harsh_conditions():
     sc = PostureScenario("any/harsh", "any", "harsh", episodes=32)
     rate = {}
     for name, policy in {"agent": agent, **posture_baseline_factories(
-            list(POSTURE_BASELINES))}.items():
+            list(POSTURE_LAWS))}.items():
         metrics, _ = run_posture_episodes(policy, sc, seed=500)  # seeds of neither report
         rate[name] = np.mean([m["success"] for m in metrics])
     assert rate["agent"] >= 0.25
-    assert all(rate["agent"] > rate[law] for law in POSTURE_BASELINES), rate
+    assert all(rate["agent"] > rate[law] for law in POSTURE_LAWS), rate
 
 
 def test_posture_agent_exports_to_onnx(tmp_path):

@@ -1,6 +1,7 @@
 """Analytical controllers usable as policies (SB3's ``predict``): the trajectory
-trackers (:data:`BASELINES`: the laws and nonlinear MPC) and the posture-regulation
-laws (:mod:`wmr_gym.controllers.posture`)."""
+trackers (:data:`BASELINES`: the laws and nonlinear MPC), the posture-regulation
+laws (:mod:`wmr_gym.controllers.posture`) and posture MPC
+(:mod:`wmr_gym.controllers.mpc_posture`)."""
 
 from wmr_gym.controllers.base import Controller
 from wmr_gym.controllers.laws import (
@@ -12,6 +13,7 @@ from wmr_gym.controllers.laws import (
     sinc,
 )
 from wmr_gym.controllers.mpc import NMPCAwareTracker, NMPCTracker
+from wmr_gym.controllers.mpc_posture import NMPCRegulator
 from wmr_gym.controllers.posture import (
     CartesianRegulator,
     MoveToPoseController,
@@ -28,6 +30,7 @@ __all__ = [
     "LinearizedController",
     "MoveToPoseController",
     "NMPCAwareTracker",
+    "NMPCRegulator",
     "NMPCTracker",
     "NonlinearController",
     "PointBController",

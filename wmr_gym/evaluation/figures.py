@@ -30,7 +30,7 @@ def _palette() -> dict[str, Any]:
     dark shades of ``tab20``'s first five pairs, the agents the next four, nonlinear MPC
     black and grey, the posture laws ``tab20b``'s dark shades."""
     from wmr_gym.controllers import BASELINES
-    from wmr_gym.evaluation.posture import POSTURE_BASELINES
+    from wmr_gym.evaluation.posture import POSTURE_LAWS
 
     pairs, posture = plt.get_cmap("tab20").colors, plt.get_cmap("tab20b").colors
     laws = [n for n, law in BASELINES.items() if not law.predictive]
@@ -39,7 +39,7 @@ def _palette() -> dict[str, Any]:
     colours.update({mpc: (0.4 * k, 0.4 * k, 0.4 * k) for k, mpc in enumerate(mpcs)})
     colours.update({agent: pairs[10 + 2 * k]
                     for k, agent in enumerate(("ppo", "sac", "td3", "ppo_posture"))})
-    colours.update({law: posture[4 * k % len(posture)] for k, law in enumerate(POSTURE_BASELINES)})
+    colours.update({law: posture[4 * k % len(posture)] for k, law in enumerate(POSTURE_LAWS)})
     return colours
 
 

@@ -18,6 +18,7 @@ from wmr_gym.controllers import (
     BASELINES,
     CartesianRegulator,
     MoveToPoseController,
+    NMPCRegulator,
     PolarRegulator,
 )
 from wmr_gym.core.validation import require
@@ -29,19 +30,24 @@ from wmr_gym.robot.conditions import get_conditions
 from wmr_gym.robot.profiles import get_robot
 from wmr_gym.tasks.posture.goals import get_goals
 
-__all__ = ["POSTURE_BASELINES", "POSTURE_METRICS", "POSTURE_POLICY_ENV_KEYS", "PostureScenario",
-           "PostureTrace", "TRACKING_CAVEAT_LAWS", "posture_baseline_factories",
+__all__ = ["POSTURE_BASELINES", "POSTURE_LAWS", "POSTURE_METRICS", "POSTURE_POLICY_ENV_KEYS",
+           "PostureScenario", "PostureTrace", "TRACKING_CAVEAT_LAWS", "posture_baseline_factories",
            "posture_episode_metrics", "posture_suite", "run_posture_episodes", "POSTURE_TASK",
            "PostureRecorder"]
 
-#: The posture laws of the report, by name: ``(class, fixed gains)``.
+#: The posture baselines of the report, by name: ``(class, fixed gains)``: the laws,
+#: then nonlinear MPC (the upper reference row, ``predictive``).
 POSTURE_BASELINES: Mapping[str, tuple[type, dict[str, Any]]] = {
     "cartesian": (CartesianRegulator, {}),
     "cartesian_2dir": (CartesianRegulator, {"both_directions": True}),
     "polar": (PolarRegulator, {}),
     "polar_2dir": (PolarRegulator, {"both_directions": True}),
     "move_to_pose": (MoveToPoseController, {}),
+    "nmpc": (NMPCRegulator, {}),
 }
+
+#: The posture laws that agents are measured against (MPC left out).
+POSTURE_LAWS = tuple(n for n, (cls, _) in POSTURE_BASELINES.items() if not cls.predictive)
 
 #: The tracking laws run on the posture task as the caveat (``v_d = omega_d = 0``).
 TRACKING_CAVEAT_LAWS = ("linearized", "nonlinear", "point_b")

@@ -21,6 +21,7 @@ from wmr_gym.evaluation.harness import run_suite
 from wmr_gym.evaluation.metrics import grid
 from wmr_gym.evaluation.posture import (
     POSTURE_BASELINES,
+    POSTURE_LAWS,
     POSTURE_METRICS,
     PostureScenario,
     PostureTrace,
@@ -73,12 +74,13 @@ def _median_finite(values: Sequence[float]) -> str:
     return f"{np.median(finite):.2f}" if finite else "—"
 
 
-def posture_comparison(rows: Rows, agents: Sequence[str], laws: Sequence[str]
-                       ) -> list[dict[str, Any]]:
-    """Each agent against the best law, per conditions preset.
+def posture_comparison(rows: Rows, agents: Sequence[str], laws: Sequence[str],
+                       mpcs: Sequence[str] = ()) -> list[dict[str, Any]]:
+    """Each agent against the best law, per conditions preset, and the best of
+    ``mpcs`` (nonlinear MPC, the reference row) beside them.
 
-    The best law has the highest success rate (ties: the shortest median time
-    to success). Times are medians over the successful episodes [s]; ``ratio``
+    The best law (and MPC) has the highest success rate (ties: the shortest median
+    time to success). Times are medians over the successful episodes [s]; ``ratio``
     is the agent's over the best law's.
     """
     out = []
@@ -87,13 +89,16 @@ def posture_comparison(rows: Rows, agents: Sequence[str], laws: Sequence[str]
         if not sub:
             continue
         success = {p: float(np.mean([r["success"] for r in sub if r["policy"] == p]))
-                   for p in [*laws, *agents]}
+                   for p in [*laws, *agents, *mpcs]}
         times = {p: [r["time_to_success"] for r in sub if r["policy"] == p and r["success"]]
-                 for p in [*laws, *agents]}
+                 for p in [*laws, *agents, *mpcs]}
         median = {p: float(np.median(t)) if t else np.inf for p, t in times.items()}
         best = max(laws, key=lambda p: (success[p], -median[p]))
+        mpc = max(mpcs, key=lambda p: (success[p], -median[p])) if mpcs else None
         for a in agents:
             out.append({"conditions": cond, "agent": a, "agent_success": success[a],
+                        "mpc": mpc, "mpc_success": success.get(mpc, np.nan),
+                        "mpc_time": median.get(mpc, np.nan),
                         "best_law": best, "best_law_success": success[best],
                         "beats_every_law": all(success[a] > success[law] for law in laws),
                         "agent_time": median[a], "best_law_time": median[best],
@@ -163,7 +168,8 @@ def posture_section(folder: Path, rows: Rows, policies: Mapping[str, Any],
                     scenarios: Sequence[PostureScenario], seed: int) -> list[str]:
     """Write ``posture_results.csv`` and the figures into ``folder``; the Markdown lines."""
     names = list(policies)
-    laws = [n for n in names if n in POSTURE_BASELINES]
+    laws = [n for n in names if n in POSTURE_LAWS]
+    mpcs = [n for n in names if n in POSTURE_BASELINES and n not in POSTURE_LAWS]
     # the factories of posture_baseline_factories say whether they are posture laws
     agents = [n for n in names if getattr(policies[n], "posture_law", None) is None]
     with open(folder / "posture_results.csv", "w", newline="") as fh:
@@ -177,8 +183,11 @@ def posture_section(folder: Path, rows: Rows, policies: Mapping[str, Any],
           f"{scenarios[0].episodes} episodes each, the same seeds for every policy; "
           f"{len(rows) // max(1, len(names))} episodes per policy in all. The tracking laws "
           f"({', '.join(n for n in names if n not in laws and n not in agents)}) run with "
-          "v_d = omega_d = 0: the caveat that motivates the posture laws. Results: "
-          "`posture_results.csv`.", "",
+          "v_d = omega_d = 0: the caveat that motivates the posture laws. "
+          + (f"{', '.join(mpcs)}: nonlinear MPC (the exact unicycle over a 4 s horizon, "
+             "the nominal model), the upper reference row: it is not one of the laws the "
+             "agents are measured against. " if mpcs else "")
+          + "Results: `posture_results.csv`.", "",
           "### Success rate", "", *_table(rows, "success", _percent), "",
           "### Median time to success [s] (successful episodes)", "",
           *_table(rows, "time_to_success", _median_finite), "",
@@ -208,13 +217,16 @@ def posture_section(folder: Path, rows: Rows, policies: Mapping[str, Any],
                "Targets: harsh: the agent's success rate above every law's; realistic: its "
                "median time to success within 1.2x of the best law's.", "",
                "| conditions | agent | success | best law | its success | beats every law | "
-               "agent time [s] | best law's time [s] | ratio |",
-               "|---|---|---|---|---|---|---|---|---|"]
-        for c in posture_comparison(rows, agents, laws):
+               "agent time [s] | best law's time [s] | ratio |"
+               + (" best MPC (reference) | its success | its time [s] |" if mpcs else ""),
+               "|---" * (12 if mpcs else 9) + "|"]
+        for c in posture_comparison(rows, agents, laws, mpcs):
             md.append(f"| {c['conditions']} | {c['agent']} | {100 * c['agent_success']:.0f}% | "
                       f"{c['best_law']} | {100 * c['best_law_success']:.0f}% | "
                       f"{'yes' if c['beats_every_law'] else 'no'} | {c['agent_time']:.2f} | "
-                      f"{c['best_law_time']:.2f} | {c['time_ratio']:.2f} |")
+                      f"{c['best_law_time']:.2f} | {c['time_ratio']:.2f} |"
+                      + (f" {c['mpc']} | {100 * c['mpc_success']:.0f}% | {c['mpc_time']:.2f} |"
+                         if mpcs else ""))
     for cond in ("ideal", "realistic"):
         traces = ring_traces(policies, cond, seed)
         fig_ring(traces, folder / f"posture_paths_{cond}.png",

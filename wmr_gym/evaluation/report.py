@@ -322,10 +322,12 @@ def generate_report(policies: Mapping[str, PolicyFactory], suites: Mapping[str, 
         Wall time [s] of each suite.
     """
     out = check_output_dir(out, REPORT_KIND)  # before any work
-    # each suite runs on its task (wmr_gym.evaluation.runner.TASKS) with the task's own
-    # policies (the posture laws) and the given ones that act on it
     tasks = {task.name: task for task in (task_of(scs[0]) for scs in suites.values() if scs)}
-    by_task = {name: {**task.default_policies(),
+    # each suite runs on its task (wmr_gym.evaluation.runner.TASKS) with the task's own
+    # policies (the posture laws) and the given ones that act on it; a task's own MPC row
+    # runs where the given policies name MPC too (``--policies nmpc``: MPC on every task)
+    by_task = {name: {**{n: f for n, f in task.default_policies().items()
+                         if not is_predictive(n) or n in policies},
                       **{n: f for n, f in policies.items() if _env_id(f) == task.env_id}}
                for name, task in tasks.items()}
     tracking = {n: f for n, f in policies.items() if _env_id(f) == ENV_ID}
