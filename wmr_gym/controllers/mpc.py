@@ -355,8 +355,7 @@ class NMPCTracker(Controller):
         values.setdefault("dt", config.dt)
         values.setdefault("preview_stride", config.observation.preview_stride)
         if cond.wheel_limits:
-            values.setdefault("diamond", (0.5 * robot.track_width,
-                                          robot.wheel_radius * robot.wheel_speed_max))
+            values.setdefault("diamond", robot.wheel_diamond)
         if values.get("model", "nominal") == "aware":
             # the loop's acceleration clip is left out of the prediction: where it binds
             # (a large error), the commands' effect has no gradient and the plan stalls;

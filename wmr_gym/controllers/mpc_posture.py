@@ -179,8 +179,7 @@ class NMPCRegulator(Controller):
         robot, cond = config.robot, config.conditions
         values.setdefault("dt", config.dt)
         if cond.wheel_limits:
-            values.setdefault("diamond", (0.5 * robot.track_width,
-                                          robot.wheel_radius * robot.wheel_speed_max))
+            values.setdefault("diamond", robot.wheel_diamond)
         if cond.accel_limits:
             values.setdefault("rate", (robot.accel_max * config.dt,
                                        robot.alpha_max * config.dt))

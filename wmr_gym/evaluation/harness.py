@@ -27,13 +27,15 @@ from wmr_gym.evaluation.runner import (
     register_task,
     run_batch,
     scenario_env_kwargs,
+    solver_failures,
 )
 from wmr_gym.evaluation.scenarios import Scenario
 
 __all__ = ["POLICY_ENV_KEYS", "TRACKING_TASK", "TUNED_SUFFIX", "PolicyFactory", "Trace",
            "TrackingRecorder", "baseline_factories", "is_law", "is_predictive", "policy_group",
            "run_episodes",
-           "run_episodes_loop", "run_suite", "saturated", "scenario_env_kwargs", "tuned_preset"]
+           "run_episodes_loop", "run_suite", "saturated", "scenario_env_kwargs", "tuned_preset",
+           "wheel_diamond"]
 
 #: Builds a policy (anything with SB3's ``predict``) for an env and a scenario.
 #: A factory may carry ``env_kwargs`` (observation layout, action mode, ...):
@@ -125,6 +127,13 @@ def saturated(action: NDArray[np.float64], requested: NDArray[np.float64],
         > 1e-9 * (1 + np.linalg.norm(requested, axis=1)))
 
 
+def wheel_diamond(env: Any) -> tuple[float, float] | None:
+    """The wheel-speed diamond ``(d / 2, r phi_max)`` of a wmr_gym env whose conditions
+    limit the wheels, else None."""
+    config = getattr(env, "unwrapped", env).config
+    return config.robot.wheel_diamond if config.conditions.wheel_limits else None
+
+
 @dataclasses.dataclass
 class Trace:
     """Time series of one episode (for figures)."""
@@ -140,8 +149,11 @@ class TrackingRecorder:
     position error of the policy's tracked point, the heading error, the pose, the
     reference pose, the applied command and whether the limits changed it."""
 
-    def __init__(self, n: int, steps: int, offset: float, action_map: Any, dt: float) -> None:
+    def __init__(self, n: int, steps: int, offset: float, action_map: Any, dt: float,
+                 wheel: tuple[float, float] | None = None, policy: Any = None) -> None:
         self.n, self.offset, self.map, self.dt = n, offset, action_map, dt
+        self.wheel, self.policy = wheel, policy
+        self.failures = np.zeros(n, dtype=np.int64)
         self.err = np.zeros((steps + 1, n))
         self.head = np.zeros((steps + 1, n))
         self.pose = np.zeros((steps + 1, n, 3))
@@ -154,7 +166,7 @@ class TrackingRecorder:
     def for_batch(cls, venv: Any, policy: Any, steps: int) -> TrackingRecorder:
         """The recorder of one batch of ``venv`` driven by ``policy``."""
         return cls(venv.num_envs, steps, getattr(policy, "tracked_point_offset", 0.0),
-                   venv.action_map, venv.dt)
+                   venv.action_map, venv.dt, wheel_diamond(venv), policy)
 
     def state(self, k: int, pose: NDArray[np.float64], ref: NDArray[np.float64],
               error: NDArray[np.float64], rows: NDArray[np.bool_]) -> None:
@@ -170,6 +182,7 @@ class TrackingRecorder:
         sat = saturated(action, self.map.request(action, ff), command)
         self.cmd[k, rows] = command[rows]
         self.sat[k, rows] = sat[rows]
+        self.failures[rows] = solver_failures(self.policy, self.n)[rows]
 
     def start(self, info: Mapping[str, Any]) -> None:
         self.state(0, info["pose"], info["reference_pose"], info["error"],
@@ -189,7 +202,8 @@ class TrackingRecorder:
         limits = (self.map.v_max, self.map.omega_max)
         return episode_metrics(self.err[: length + 1, i], self.head[: length + 1, i],
                                self.cmd[:length, i], self.sat[:length, i], limits, self.dt,
-                               bool(self.lost[i]), compute_us)
+                               bool(self.lost[i]), compute_us, wheel=self.wheel,
+                               solver_failures=int(self.failures[i]))
 
     def trace(self, i: int, length: int) -> Trace:
         return Trace(self.pose[: length + 1, i].copy(), self.ref[: length + 1, i].copy(),
@@ -232,7 +246,7 @@ def run_episodes_loop(factory: PolicyFactory, scenario: Scenario, seed: int = 0
         obs, info = env.reset(seed=seed + i)
         steps = env.sim.n_steps
         rec = TrackingRecorder(1, steps, getattr(policy, "tracked_point_offset", 0.0),
-                               env.action_map, env.dt)
+                               env.action_map, env.dt, wheel_diamond(env), policy)
         compute, length = 0.0, 0
         one = np.ones(1, dtype=bool)
         rec.state(0, info["pose"][None], info["reference_pose"][None], info["error"][None], one)

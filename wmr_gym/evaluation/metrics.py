@@ -9,20 +9,51 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["METRICS", "episode_metrics", "grid", "median_ci"]
+__all__ = ["METRICS", "CONSTRAINT_RTOL", "at_constraint", "cvar", "episode_metrics", "grid",
+           "median_ci"]
 
 #: Metric names, units in brackets.
 METRICS = {
     "position_rmse": "m", "heading_rmse": "rad", "max_error": "m", "final_error": "m",
     "convergence_time": "s", "iae": "m s", "itae": "m s^2", "effort": "-",
-    "smoothness": "1/s^2", "saturated_fraction": "-", "success": "-", "compute_us": "us",
+    "smoothness": "1/s^2", "saturated_fraction": "-", "constraint_steps": "-",
+    "solver_failures": "-", "success": "-", "compute_us": "us",
 }
+
+#: How close to a limit [share of it] an applied command counts as at the constraint.
+CONSTRAINT_RTOL = 1e-4
+
+
+def at_constraint(command: NDArray[np.float64], saturated: NDArray[np.bool_],
+                  limits: tuple[float, float], wheel: tuple[float, float] | None = None
+                  ) -> NDArray[np.bool_]:
+    """Whether each step's applied command ``(T, 2)`` was at a constraint: changed by
+    the limits (``saturated``), or within :data:`CONSTRAINT_RTOL` of the box
+    ``(v_max, omega_max)`` or, with ``wheel = (d / 2, r phi_max)``, of the wheel-speed
+    diamond (a policy that plans inside the limits, as MPC does, rides them instead
+    of being clipped)."""
+    u = np.abs(np.asarray(command, dtype=np.float64)).reshape(-1, 2)
+    edge = 1.0 - CONSTRAINT_RTOL
+    on = (u[:, 0] >= edge * limits[0]) | (u[:, 1] >= edge * limits[1])
+    if wheel is not None:
+        on |= u[:, 0] + wheel[0] * u[:, 1] >= edge * wheel[1]
+    return np.asarray(saturated, dtype=bool).reshape(-1) | on
+
+
+def cvar(values: Sequence[float], alpha: float = 0.5) -> float:
+    """Conditional value at risk: the mean of the worst ``alpha`` share of ``values``
+    (the largest; at least one), e.g. the worst half of the episodes' RMSE."""
+    x = np.sort(np.asarray(values, dtype=np.float64))[::-1]
+    if x.size == 0:
+        return float("nan")
+    return float(np.mean(x[: max(1, int(np.ceil(alpha * x.size)))]))
 
 
 def episode_metrics(position_error: NDArray[np.float64], heading_error: NDArray[np.float64],
                     command: NDArray[np.float64], saturated: NDArray[np.bool_],
                     limits: tuple[float, float], dt: float, lost: bool, compute_us: float,
-                    tolerance: float = 0.05) -> dict[str, float]:
+                    tolerance: float = 0.05, wheel: tuple[float, float] | None = None,
+                    solver_failures: int = 0) -> dict[str, float]:
     """Metrics of one episode.
 
     Parameters
@@ -46,6 +77,11 @@ def episode_metrics(position_error: NDArray[np.float64], heading_error: NDArray[
     tolerance : float
         Band [m] for the convergence time: the first time after which the
         error stays below it (``inf`` if never).
+    wheel : (d / 2, r phi_max), optional
+        The wheel-speed diamond where the env limits the wheels (see
+        :func:`at_constraint`, counted in ``constraint_steps``).
+    solver_failures : int
+        The policy's failed solves in the episode (MPC; 0 for the others).
     """
     e = np.asarray(position_error)
     t = dt * np.arange(e.size)
@@ -68,6 +104,9 @@ def episode_metrics(position_error: NDArray[np.float64], heading_error: NDArray[
         "effort": float(np.mean(np.sum(u**2, axis=1))) if len(u) else 0.0,
         "smoothness": float(np.mean(np.sum(du**2, axis=1))),
         "saturated_fraction": float(np.mean(saturated)) if len(saturated) else 0.0,
+        "constraint_steps": float(np.count_nonzero(at_constraint(command, saturated, limits,
+                                                                 wheel))),
+        "solver_failures": float(solver_failures),
         "success": float(not lost),
         "compute_us": float(compute_us),
     }

@@ -23,8 +23,9 @@ from wmr_gym.controllers import (
 )
 from wmr_gym.core.validation import require
 from wmr_gym.envs.posture import UnicyclePostureVectorEnv
-from wmr_gym.evaluation.harness import saturated
-from wmr_gym.evaluation.runner import EvaluationTask, register_task, run_batch
+from wmr_gym.evaluation.harness import saturated, wheel_diamond
+from wmr_gym.evaluation.metrics import at_constraint
+from wmr_gym.evaluation.runner import EvaluationTask, register_task, run_batch, solver_failures
 from wmr_gym.evaluation.scenarios import check_scenario
 from wmr_gym.robot.conditions import get_conditions
 from wmr_gym.robot.profiles import get_robot
@@ -59,7 +60,8 @@ POSTURE_POLICY_ENV_KEYS = ("observation", "reward")
 POSTURE_METRICS = {
     "success": "-", "time_to_success": "s", "final_position_error": "m",
     "final_heading_error": "rad", "path_length": "m", "reversals": "-", "effort": "-",
-    "smoothness": "1/s^2", "saturated_fraction": "-", "compute_us": "us",
+    "smoothness": "1/s^2", "saturated_fraction": "-", "constraint_steps": "-",
+    "solver_failures": "-", "compute_us": "us",
 }
 
 #: Share of ``v_max`` below which a command counts as standing (not a direction).
@@ -154,7 +156,8 @@ def posture_baseline_factories(names: Sequence[str] | None = None) -> dict[str, 
 def posture_episode_metrics(pose: NDArray[np.float64], error: NDArray[np.float64],
                             command: NDArray[np.float64], saturated: NDArray[np.bool_],
                             limits: tuple[float, float], dt: float, success: bool,
-                            compute_us: float) -> dict[str, float]:
+                            compute_us: float, wheel: tuple[float, float] | None = None,
+                            solver_failures: int = 0) -> dict[str, float]:
     """Metrics of one posture episode.
 
     Parameters
@@ -174,6 +177,11 @@ def posture_episode_metrics(pose: NDArray[np.float64], error: NDArray[np.float64
         The episode ended in success (after ``T`` periods).
     compute_us : float
         Policy compute time per step and robot [us].
+    wheel : (d / 2, r phi_max), optional
+        The wheel-speed diamond where the env limits the wheels (``constraint_steps``,
+        :func:`~wmr_gym.evaluation.metrics.at_constraint`).
+    solver_failures : int
+        The policy's failed solves in the episode (MPC; 0 for the others).
 
     Notes
     -----
@@ -194,6 +202,9 @@ def posture_episode_metrics(pose: NDArray[np.float64], error: NDArray[np.float64
         "effort": float(np.mean(np.sum(u**2, axis=1))) if len(u) else 0.0,
         "smoothness": float(np.mean(np.sum(du**2, axis=1))),
         "saturated_fraction": float(np.mean(saturated)) if len(saturated) else 0.0,
+        "constraint_steps": float(np.count_nonzero(at_constraint(command, saturated, limits,
+                                                                 wheel))),
+        "solver_failures": float(solver_failures),
         "compute_us": float(compute_us),
     }
 
@@ -228,6 +239,8 @@ class PostureRecorder:
         self.sat = np.zeros((steps, n), dtype=bool)
         self.success = np.zeros(n, dtype=bool)
         self.zero_ff = np.zeros((n, 2))
+        self.wheel, self.policy = wheel_diamond(venv), policy
+        self.failures = np.zeros(n, dtype=np.int64)
 
     def start(self, info: Mapping[str, Any]) -> None:
         self.pose[0], self.err[0] = info["pose"], info["error"]
@@ -243,12 +256,14 @@ class PostureRecorder:
         self.sat[k, rows] = saturated(action, self.map.request(action, ff), applied)[rows]
         self.pose[k + 1, rows], self.err[k + 1, rows] = info["pose"][rows], info["error"][rows]
         self.success |= rows & info["is_success"]
+        self.failures[rows] = solver_failures(self.policy, self.n)[rows]
 
     def metrics(self, i: int, length: int, compute_us: float) -> dict[str, float]:
         limits = (self.map.v_max, self.map.omega_max)
         return posture_episode_metrics(self.pose[: length + 1, i], self.err[: length + 1, i],
                                        self.cmd[:length, i], self.sat[:length, i], limits,
-                                       self.dt, bool(self.success[i]), compute_us)
+                                       self.dt, bool(self.success[i]), compute_us, self.wheel,
+                                       int(self.failures[i]))
 
     def trace(self, i: int, length: int) -> PostureTrace:
         return PostureTrace(self.pose[: length + 1, i].copy(), self.goals[i].copy(),

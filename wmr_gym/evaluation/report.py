@@ -28,6 +28,7 @@ from wmr_gym.core.outputs import (
     replace_output_dir,
     software_versions,
 )
+from wmr_gym.evaluation.control_report import control_md
 from wmr_gym.evaluation.figures import (
     animation,
     fig_bars,
@@ -90,14 +91,14 @@ def mean_table(rows: Rows, row_key: str, col_key: str, metric: str) -> str:
 
 
 def _describe(name: str, factory: Any) -> Any:
+    if getattr(factory, "posture_law", False):  # a posture row ("nmpc" is one on both tasks)
+        cls, fixed = POSTURE_BASELINES[name]
+        return {"law": cls.__name__, "gains": fixed}
     if name in BASELINES:
         return BASELINES[name].__name__
     if is_law(name):
         return {"law": BASELINES[name[: -len(TUNED_SUFFIX)]].__name__,
                 "gains": "tuned (wmr_gym/data/tuned_gains.json, by preset)"}
-    if name in POSTURE_BASELINES:
-        cls, fixed = POSTURE_BASELINES[name]
-        return {"law": cls.__name__, "gains": fixed}
     source = portable_path(str(getattr(factory, "source", name)))
     return {"agent": source, "env_kwargs": getattr(factory, "env_kwargs", {})}
 
@@ -250,6 +251,7 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
     md += _standard_md(folder, rows, run_rows, traces, names, members, reference_laws,
                        suites)
     md += frontier_md(folder, run_rows)
+    md += control_md(run_rows)
     md += _caveats_md(folder, rows, traces, names, suites, seed)
     md += _robustness_md(folder, rows, names, suites)
     if posture_rows:

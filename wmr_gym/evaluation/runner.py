@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from wmr_gym.controllers.base import POLICY_ENV_KEYS
 
 __all__ = ["EvaluationTask", "Recorder", "TASKS", "register_task", "run_batch", "check_policy",
+           "solver_failures",
            "scenario_env_kwargs", "task_of"]
 
 
@@ -63,6 +64,15 @@ class Recorder(Protocol):
 
     def trace(self, i: int, length: int) -> Any:
         """Episode ``i``'s time series (for figures)."""
+
+
+def solver_failures(policy: Any, n: int) -> NDArray[np.int64]:
+    """The failed solves so far of each of ``n`` rows of ``policy`` (MPC's
+    ``failures``); zeros for a policy that solves nothing."""
+    count = getattr(policy, "failures", None)
+    if count is None or np.shape(count) != (n,):
+        return np.zeros(n, dtype=np.int64)
+    return np.asarray(count, dtype=np.int64)
 
 
 @dataclasses.dataclass(frozen=True)

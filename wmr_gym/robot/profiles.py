@@ -79,6 +79,12 @@ class RobotProfile:
         """Largest rim speed ``r * wheel_speed_max`` [m/s]."""
         return self.wheel_radius * self.wheel_speed_max
 
+    @property
+    def wheel_diamond(self) -> tuple[float, float]:
+        """``(d / 2 [m], r phi_max [m/s])``: the wheel-speed limit is
+        ``|v| + (d / 2) |omega| <= r phi_max``."""
+        return 0.5 * self.track_width, self.wheel_linear_speed_max
+
     def with_limits(self, v_max: float | None = None, omega_max: float | None = None
                     ) -> RobotProfile:
         """Return a copy whose box limits are overridden (``None`` keeps the value)."""
