@@ -31,10 +31,10 @@ test: $(VENV)/.installed $(RLLIB_VENV)/.installed
 	$(RLLIB_VENV)/bin/python -m pytest -q -p no:cacheprovider tests/test_rllib.py
 
 report: $(VENV)/.installed
-	$(PY) baselines/report.py --out wmr-gym-report
+	$(PY) baselines/report.py --out wmr-gym-report --workers 2
 
 reference: $(VENV)/.installed
-	$(PY) baselines/report.py --out baselines/report
+	$(PY) baselines/report.py --out baselines/report --workers 2
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/env_speed.py

@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -76,3 +77,33 @@ def test_mpc_decision_time_prints_p50_and_p99_of_every_policy():
     for name in names:
         line = next(ln for ln in res.stdout.splitlines() if ln.strip().startswith(name))
         assert len(line[len(name) + 2:].split()) == 3, line  # p50, p99, RMSE
+
+
+def _module(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_ideal_bound_lies_below_every_policys_rmse():
+    """The closing-speed ramp bounds each episode's RMSE from below: the laws and MPC,
+    from large initial errors, never beat it."""
+    import dataclasses
+
+    from wmr_gym.evaluation import baseline_factories, run_episodes
+    from wmr_gym.evaluation.scenarios import standard_suite
+
+    bound = _module("ideal_bound")
+    sc = next(s for s in standard_suite() if s.name == "figure_eight/ideal/large")
+    sc = dataclasses.replace(sc, episodes=4)
+    low = bound.episode_bounds(sc)
+    assert np.all(low > 0.05)  # 0.5-2 m away at the start
+    for name, factory in baseline_factories(["kanayama", "nonlinear", "nmpc"]).items():
+        rmse = np.array([m["position_rmse"] for m in run_episodes(factory, sc)[0]])
+        assert np.all(low <= rmse), name
+
+
+def test_the_solver_gap_refuses_a_bad_count_before_any_work():
+    res = _run("mpc_solver_gap.py", "--episodes", "0")
+    assert res.returncode == 2 and "--episodes: must be >= 1" in res.stderr

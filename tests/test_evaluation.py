@@ -183,3 +183,22 @@ def test_robustness_sweeps_have_physical_axes():
     assert axes["slip/3"][2] == pytest.approx(20.0)
     assert axes["initial_error/4"][2] == pytest.approx(3.0)
     assert len({v[0] for v in axes.values()}) == 5
+
+
+def test_worker_processes_give_the_same_rows():
+    """Forked workers run the same seeded batches: every metric but the measured compute
+    time is the same bit for bit, in the same order, with the traces."""
+    from wmr_gym.evaluation.posture import PostureScenario, posture_baseline_factories
+
+    scenarios = [Scenario(f"t{k}", family, "realistic", "large", episodes=3, duration=2.0)
+                 for k, family in enumerate(("circle", "square", "random"))]
+    policies = baseline_factories(["nonlinear", "kanayama"])
+    posture = [PostureScenario("p", "behind", "ideal", episodes=3, duration=2.0)]
+    for pols, scs in ((policies, scenarios), (posture_baseline_factories(["polar"]), posture)):
+        alone, traces = run_suite(pols, scs, progress=False)
+        shared, traces2 = run_suite(pols, scs, progress=False, workers=2)
+        strip = [{k: v for k, v in r.items() if k != "compute_us"} for r in alone]
+        assert strip == [{k: v for k, v in r.items() if k != "compute_us"} for r in shared]
+        assert list(traces) == list(traces2)
+    with pytest.raises(ValueError, match="workers"):
+        run_suite(policies, scenarios, progress=False, workers=0)

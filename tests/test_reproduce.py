@@ -3,6 +3,7 @@ on the reference's CPU and software stack and within ``CROSS_CPU_RTOL`` on anoth
 but the timing column), the agents within a stated tolerance on the aggregates."""
 
 import csv
+import importlib.util
 import json
 import subprocess
 import sys
@@ -120,7 +121,11 @@ def test_main_job_reproduces_the_committed_reference(tmp_path):
              rtol)
     text = (out / "report.md").read_text()
     assert "## Aggregate statistics (standard suite)" in text and (out / "profiles.png").is_file()
-    assert "## Posture regulation" in text
+    assert "## Posture regulation" in text and "## Control metrics (standard suite)" in text
+    if importlib.util.find_spec("onnxruntime") and importlib.util.find_spec("onnx"):
+        # the agent's ONNX export is a point of the frontier, and of no results table
+        assert "| ppo_s0 (ONNX) |" in text
+        assert not any("(ONNX)" in r["policy"] for r in _read(out / "results.csv"))
     after = subprocess.run(["git", "status", "--porcelain"], cwd=ROOT, capture_output=True,
                            text=True).stdout
     assert after == before  # the main job writes nothing that git tracks

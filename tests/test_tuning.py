@@ -2,7 +2,6 @@
 resumes, and the tuned gains loaded by name."""
 
 import csv
-import inspect
 import json
 import math
 
@@ -14,15 +13,17 @@ from wmr_gym.controllers.gains import GAIN_SPACES, TUNED_GAINS, tuned_gains
 from wmr_gym.envs.env import UnicycleTrackingEnv
 from wmr_gym.evaluation.harness import baseline_factories, is_law, tuned_preset
 from wmr_gym.evaluation.scenarios import Scenario
-from wmr_gym.sweeps.gains import TUNING_SEED, gain_objective
+from wmr_gym.sweeps.gains import TUNING_SEED, default_gains, gain_objective
 
 
 def test_gain_spaces_name_real_gains_within_sensible_bounds():
     for law, space in GAIN_SPACES.items():
-        params = inspect.signature(BASELINES[law].__init__).parameters
+        params = BASELINES[law].gain_defaults()
         for gain, (low, high, _) in space.items():
             assert gain in params, (law, gain)
             assert 0 < low < high, (law, gain)
+        # each search starts from the law's defaults, which lie within the bounds
+        assert set(default_gains(law)) == set(space), law
     assert GAIN_SPACES["linearized"]["zeta"][1] < 1  # an underdamped design: zeta < 1
     assert TUNING_SEED >= 10_000 + 1000  # disjoint from the report and the held-out seeds
 
@@ -92,3 +93,13 @@ def test_a_small_sweep_on_ray_writes_its_table_and_resumes(tmp_path):
     again = sweep_gains(["nonlinear"], ["ideal"], 3, out, episodes=1, progress=False)
     assert again["gains"] == result["gains"]  # restored from the experiment, no new trials
     assert np.isfinite(float(best["seconds"]))
+    # the search starts from the defaults, so the tuned gains never lose to them
+    first = next(r for r in rows if r["trial"] == "0")
+    assert {k: float(first[k]) for k in GAIN_SPACES["nonlinear"]} == default_gains("nonlinear")
+    assert result["objective_m"]["ideal"]["nonlinear"] <= result["default_objective_m"][
+        "ideal"]["nonlinear"]
+    # a later sweep of another law keeps this one's gains in the same file
+    more = sweep_gains(["point_b"], ["ideal"], 2, out, episodes=1, progress=False)
+    assert more["gains"]["ideal"]["nonlinear"] == gains
+    assert set(more["gains"]["ideal"]) == {"nonlinear", "point_b"}
+    assert [s["laws"] for s in more["sweeps"]] == [["nonlinear"], ["nonlinear"], ["point_b"]]

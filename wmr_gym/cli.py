@@ -23,7 +23,8 @@ import argparse
 import math
 import shlex
 import sys
-from collections.abc import Callable, Sequence
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +54,10 @@ def _add_report_options(p: argparse.ArgumentParser, default_suites: Sequence[str
     p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
     _add_threads_option(p, ": the suites' batches are small, and a second thread would wait "
                         "whenever another process holds a core")
+    p.add_argument("--workers", type=_COUNT, default=1, metavar="N",
+                   help="processes that run the suites' scenarios side by side, one thread "
+                   "each (default 1; make report uses 2): the same rows, but compute_us is "
+                   "then measured with the other workers busy")
 
 
 def _add_threads_option(p: argparse.ArgumentParser, why: str = "") -> None:
@@ -316,6 +321,27 @@ def _command_line(argv: Sequence[str], prog: str) -> str:
     return (prog + " " + " ".join(shlex.quote(a) for a in argv)).strip()
 
 
+def _onnx_exports(policies: Mapping[str, Any], folder: Path) -> dict[str, Any]:
+    """The first training run of each tracking agent's algorithm exported to ONNX in
+    ``folder`` (the frontier's ONNX points), where the ``onnx`` extra is installed."""
+    import importlib.util
+
+    if any(importlib.util.find_spec(m) is None for m in ("onnx", "onnxruntime")):
+        return {}
+    from wmr_gym import ENV_ID
+    from wmr_gym.controllers.agent import Agent
+    from wmr_gym.controllers.onnx_policy import OnnxPolicy
+    from wmr_gym.evaluation.harness import policy_group
+    from wmr_gym.sb3.export import export_onnx
+
+    first: dict[str, Agent] = {}
+    for name, agent in policies.items():
+        if isinstance(agent, Agent) and agent.env_id == ENV_ID:
+            first.setdefault(policy_group(name), agent)
+    return {f"{a.name} (ONNX)": OnnxPolicy(export_onnx(a, folder / f"{a.name}.onnx"))
+            for a in first.values()}
+
+
 def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
             prog: str) -> int:
     from wmr_gym.controllers import BASELINES
@@ -342,8 +368,10 @@ def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Seq
     except (ValueError, FileNotFoundError, ImportError) as exc:
         parser.error(str(exc))
     _use_threads(args.threads)
-    timings = generate_report(policies, suites, args.out, args.seed, not args.no_progress,
-                              title, _command_line(argv, prog))
+    with tempfile.TemporaryDirectory() as tmp:
+        timings = generate_report(policies, suites, args.out, args.seed, not args.no_progress,
+                                  title, _command_line(argv, prog), workers=args.workers,
+                                  frontier_policies=_onnx_exports(policies, Path(tmp)))
     print(f"report written to {args.out}/report.md ({sum(timings.values()):.1f} s of suites)")
     return 0
 
@@ -396,7 +424,7 @@ def _compare(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Se
     rows = []
     for suite, scenarios in suites.items():
         suite_rows, _ = run_suite(policies, scenarios, args.seed, suite=suite,
-                                  progress=not args.no_progress)
+                                  progress=not args.no_progress, workers=args.workers)
         rows += suite_rows
         print(f"\n## {suite} suite: median position RMSE [m] (95% CI); reference: "
               f"{shown(reference_file)}\n")

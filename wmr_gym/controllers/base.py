@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import inspect
 from typing import Any
 
 import numpy as np
@@ -88,6 +89,21 @@ class Controller(abc.ABC):
             raise ValueError(f"{cls.__name__}.for_env: conditions= only goes with "
                              "gains='tuned'")
         return cls(base.layout, base.action_map, **values)
+
+    @classmethod
+    def gain_defaults(cls) -> dict[str, Any]:
+        """Every gain the constructor takes, by name, with its default: the keyword
+        arguments of each ``__init__`` along the class's bases (a subclass's default
+        wins; ``NMPCAwareTracker`` takes its base's through ``**options``)."""
+        out: dict[str, Any] = {}
+        for klass in reversed(cls.__mro__):
+            init = klass.__dict__.get("__init__")
+            if init is None or klass is object:
+                continue
+            for name, p in inspect.signature(init).parameters.items():
+                if p.default is not inspect.Parameter.empty:
+                    out[name] = p.default
+        return out
 
     @classmethod
     def policy_env_kwargs(cls) -> dict[str, Any]:

@@ -31,6 +31,12 @@ GAIN_SPACES: Mapping[str, Mapping[str, tuple[float, float, bool]]] = {
     "point_b": {"b": (0.05, 0.8, False), "k1": (0.3, 8.0, True), "k2": (0.3, 8.0, True)},
     # kx [1/s], ky [1/m^2], ktheta [1/m]
     "kanayama": {"kx": (0.3, 8.0, True), "ky": (0.5, 40.0, True), "ktheta": (0.5, 12.0, True)},
+    # MPC's weights relative to r_v = 1 [s^2/m^2] (only their ratios matter): position
+    # [1/m^2], heading [-], turn rate [s^2/rad^2], the terminal factor [-]
+    "nmpc": {"q_p": (10.0, 1e4, True), "q_theta": (0.1, 100.0, True),
+             "r_omega": (0.005, 5.0, True), "terminal": (1.0, 100.0, True)},
+    "nmpc_aware": {"q_p": (10.0, 1e4, True), "q_theta": (0.1, 100.0, True),
+                   "r_omega": (0.005, 5.0, True), "terminal": (1.0, 100.0, True)},
 }
 
 

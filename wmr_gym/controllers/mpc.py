@@ -72,6 +72,17 @@ MPC_MODELS = ("nominal", "aware")
 
 
 @fresh_jit
+def work_arrays(n_stage, stage_rows, n_constraints):  # pragma: no cover - compiled
+    """The work arrays of :func:`gauss_newton` for ``n_stage`` stages of ``stage_rows``
+    residuals each and ``n_constraints`` rows: ``ref, uref, res, jac, hess, grad,
+    bound, delta, u`` (zeros)."""
+    nu = 2 * n_stage
+    return (np.zeros(3 * n_stage), np.zeros(nu), np.zeros(stage_rows * n_stage),
+            np.zeros((stage_rows * n_stage, nu)), np.zeros((nu, nu)), np.zeros(nu),
+            np.zeros(n_constraints), np.zeros(nu), np.zeros(nu))
+
+
+@fresh_jit
 def gauss_newton(u, steps, ref, uref, sq, dt, index, coef, bound_base, rate_rows, last,
                  model, act, queue, loop, res, jac, hess, grad, bound,
                  delta):  # pragma: no cover - compiled
@@ -126,15 +137,7 @@ def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, c
     depth, n_sub = int(act[0]), int(act[1])
     alpha, dv, dw = act[2], act[3], act[4]
     nu = 2 * n_stage
-    ref = np.empty(3 * n_stage)
-    uref = np.empty(nu)
-    res = np.empty(5 * n_stage)
-    jac = np.empty((5 * n_stage, nu))
-    hess = np.empty((nu, nu))
-    grad = np.empty(nu)
-    bound = np.empty(index.shape[0])
-    delta = np.empty(nu)
-    u = np.empty(nu)
+    ref, uref, res, jac, hess, grad, bound, delta, u = work_arrays(n_stage, 5, index.shape[0])
     for i in range(obs.shape[0]):
         e = obs[i, err_col:err_col + 3]
         ff = obs[i, ff_col:ff_col + 2]

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym.controllers.base import Controller
-from wmr_gym.controllers.mpc import constraint_rows, gauss_newton
+from wmr_gym.controllers.mpc import constraint_rows, gauss_newton, work_arrays
 from wmr_gym.controllers.posture import PolarRegulator
 from wmr_gym.core.jit import fresh_jit
 from wmr_gym.core.validation import check_nonnegative, check_positives, require
@@ -57,15 +57,8 @@ def _regulate_batch(obs, err_col, n_stage, sq, dt, index, coef, bound_base, rate
     """One decision per row of ``obs``: ``steps[i]`` Gauss-Newton steps from the row's
     plan towards its goal ``obs[i, err_col:err_col + 3]``; the first input to ``out``."""
     nu = 2 * n_stage
-    ref = np.empty(3 * n_stage)
-    uref = np.zeros(nu)
-    res = np.empty(7 * n_stage)
-    jac = np.empty((7 * n_stage, nu))
-    hess = np.empty((nu, nu))
-    grad = np.empty(nu)
-    bound = np.empty(index.shape[0])
-    delta = np.empty(nu)
-    u = np.empty(nu)
+    # 7 rows a stage: the 5 of the pose and the input, and 2 of the input's change
+    ref, uref, res, jac, hess, grad, bound, delta, u = work_arrays(n_stage, 7, index.shape[0])
     queue, loop = np.zeros((1, 2)), np.zeros(2)  # the nominal model has no actuators
     for i in range(obs.shape[0]):
         for k in range(n_stage):

@@ -75,7 +75,9 @@ def frontier_md(folder: Path, rows: Rows) -> list[str]:
              "Single-robot times, closed loop, are in `benchmarks/mpc_decision_time.py`. "
              "`nmpc` predicts the ideal unicycle; `nmpc_aware` also the preset's delay and "
              "velocity loop, whose parameters it is given: it knows more than the other "
-             "policies. Both run with their default weights (docs/baselines.md).",
+             "policies (docs/baselines.md). `<run> (ONNX)`: the first seed of each "
+             "algorithm, exported to ONNX and run on onnxruntime (one thread), where the "
+             "`onnx` extra is installed: its own rows, timed for this table only.",
              "", "| policy | decision [us] | " + " | ".join(CONDITIONS_ORDER) + " |",
              "|---" * (len(CONDITIONS_ORDER) + 2) + "|"]
     for e in entries:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import re
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from wmr_gym.controllers import BASELINES, PointBController
 from wmr_gym.controllers.base import POLICY_ENV_KEYS
 from wmr_gym.controllers.gains import GAIN_SPACES
+from wmr_gym.core.validation import check_integer
 from wmr_gym.envs.env import UnicycleTrackingEnv
 from wmr_gym.envs.vector_env import UnicycleTrackingVectorEnv
 from wmr_gym.evaluation.metrics import METRICS, episode_metrics
@@ -268,13 +269,47 @@ def run_episodes_loop(factory: PolicyFactory, scenario: Scenario, seed: int = 0
     return metrics, traces
 
 
+#: The jobs of the suite that worker processes run (set before they fork, read by
+#: :func:`_run_job`: factories are closures, which pickling would refuse).
+_JOBS: list[tuple[Any, Any, int, Callable[..., Any]]] = []
+
+
+def _run_job(k: int) -> tuple[list[dict[str, float]], Any]:
+    factory, scenario, seed, runner = _JOBS[k]
+    metrics, traces = runner(factory, scenario, seed)
+    return metrics, traces[0]
+
+
+def _results(jobs: list[tuple[Any, Any, int, Callable[..., Any]]], workers: int
+             ) -> Iterator[tuple[list[dict[str, float]], Any]]:
+    """Each job's metrics and first trace, in order: in this process, or in ``workers``
+    forked processes of one thread each (each job is its own seeded batch, so the
+    results are the same but for the measured compute times)."""
+    if workers == 1 or len(jobs) < 2:
+        for factory, scenario, seed, runner in jobs:
+            metrics, traces = runner(factory, scenario, seed)
+            yield metrics, traces[0]
+        return
+    import multiprocessing
+
+    global _JOBS
+    _JOBS = jobs
+    try:
+        with multiprocessing.get_context("fork").Pool(min(workers, len(jobs))) as pool:
+            yield from pool.imap(_run_job, range(len(jobs)))
+    finally:
+        _JOBS = []
+
+
 def run_suite(policies: Mapping[str, PolicyFactory], scenarios: Sequence[Any],
               seed: int = 0, suite: str = "", progress: bool = True,
-              runner: Callable[..., tuple[list[dict[str, float]], list[Any]]] | None = None
+              runner: Callable[..., tuple[list[dict[str, float]], list[Any]]] | None = None,
+              workers: int = 1
               ) -> tuple[list[dict[str, Any]], dict[tuple[str, str], Any]]:
     """Run every policy on every scenario, each with its task's runner
     (:func:`~wmr_gym.evaluation.runner.run_batch`; ``runner`` replaces it, e.g.
-    :func:`run_episodes_loop`).
+    :func:`run_episodes_loop`), in ``workers`` processes (forked, one thread each;
+    the rows are the same as with one, but for ``compute_us``).
 
     Returns
     -------
@@ -286,13 +321,16 @@ def run_suite(policies: Mapping[str, PolicyFactory], scenarios: Sequence[Any],
     """
     from tqdm.auto import tqdm
 
+    check_integer("run_suite", "workers", workers, 1, 1024)
     rows: list[dict[str, Any]] = []
     traces: dict[tuple[str, str], Any] = {}
-    jobs = [(p, s) for s in scenarios for p in policies]
-    for name, sc in tqdm(jobs, desc=f"suite {suite}".strip(), disable=not progress,
-                         unit="run"):
-        metrics, tr = (runner or run_batch)(policies[name], sc, seed)
-        traces[(name, sc.name)] = tr[0]
+    pairs = [(p, s) for s in scenarios for p in policies]
+    jobs = [(policies[name], sc, seed, runner or run_batch) for name, sc in pairs]
+    results = _results(jobs, workers)
+    for (name, sc), (metrics, trace) in tqdm(zip(pairs, results, strict=True), total=len(pairs),
+                                             desc=f"suite {suite}".strip(),
+                                             disable=not progress, unit="run"):
+        traces[(name, sc.name)] = trace
         for i, m in enumerate(metrics):
             rows.append({"suite": suite, "policy": name, "scenario": sc.name,
                          **sc.row_fields(), "episode": i, "seed": seed + i, **m})

@@ -28,6 +28,7 @@ from wmr_gym.core.outputs import (
     replace_output_dir,
     software_versions,
 )
+from wmr_gym.core.validation import check_integer
 from wmr_gym.evaluation.control_report import control_md
 from wmr_gym.evaluation.figures import (
     animation,
@@ -195,9 +196,11 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
                  policies: Mapping[str, PolicyFactory], timings: Mapping[str, float],
                  suites: Mapping[str, Sequence[Any]], seed: int, title: str,
                  command: str, posture_rows: Rows = (),
-                 posture_policies: Mapping[str, Any] | None = None) -> None:
+                 posture_policies: Mapping[str, Any] | None = None,
+                 frontier_rows: Rows = ()) -> None:
     """Write ``report.md``, figures, ``results.csv`` (tracking), ``posture_results.csv``
-    and ``config.json`` into ``folder``.
+    and ``config.json`` into ``folder``; ``frontier_rows`` are extra points of the
+    frontier only (the agents' ONNX exports).
 
     ``results.csv`` has one row per episode of every policy, each training run its
     own; the tables and figures show one row per policy group
@@ -250,7 +253,7 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
                       else "") + ")" for a in agents) + ".", ""]
     md += _standard_md(folder, rows, run_rows, traces, names, members, reference_laws,
                        suites)
-    md += frontier_md(folder, run_rows)
+    md += frontier_md(folder, [*run_rows, *frontier_rows])
     md += control_md(run_rows)
     md += _caveats_md(folder, rows, traces, names, suites, seed)
     md += _robustness_md(folder, rows, names, suites)
@@ -311,8 +314,13 @@ def resolve_inputs(suites: Sequence[str], baselines: Sequence[str],
 
 def generate_report(policies: Mapping[str, PolicyFactory], suites: Mapping[str, Sequence[Scenario]],
                     out: str | Path, seed: int = 0, progress: bool = True,
-                    title: str = "Evaluation report", command: str = "") -> dict[str, float]:
-    """Run every suite for every policy and write the report into ``out``.
+                    title: str = "Evaluation report", command: str = "", workers: int = 1,
+                    frontier_policies: Mapping[str, PolicyFactory] | None = None
+                    ) -> dict[str, float]:
+    """Run every suite for every policy and write the report into ``out``; the suites'
+    scenarios in ``workers`` processes (:func:`~wmr_gym.evaluation.harness.run_suite`).
+    ``frontier_policies`` (e.g. the agents' ONNX exports) run the standard suite for
+    the accuracy-compute frontier only: their rows go into no results table.
 
     ``out`` must be new, empty or a report that this function wrote (checked
     before any work, see :func:`wmr_gym.core.outputs.check_output_dir`); the old
@@ -323,7 +331,8 @@ def generate_report(policies: Mapping[str, PolicyFactory], suites: Mapping[str, 
     dict
         Wall time [s] of each suite.
     """
-    out = check_output_dir(out, REPORT_KIND)  # before any work
+    check_integer("generate_report", "workers", workers, 1, 1024)  # before any work
+    out = check_output_dir(out, REPORT_KIND)
     tasks = {task.name: task for task in (task_of(scs[0]) for scs in suites.values() if scs)}
     # each suite runs on its task (wmr_gym.evaluation.runner.TASKS) with the task's own
     # policies (the posture laws) and the given ones that act on it; a task's own MPC row
@@ -340,15 +349,21 @@ def generate_report(policies: Mapping[str, PolicyFactory], suites: Mapping[str, 
         t0 = time.perf_counter()
         task = task_of(scenarios[0])
         rows, tr = run_suite(by_task[task.name], scenarios, seed, suite=name,
-                             progress=progress)
+                             progress=progress, workers=workers)
         rows_of.setdefault(task.name, []).extend(rows)
         if task is TRACKING_TASK:
             traces.update(tr)
         timings[name] = time.perf_counter() - t0
+    frontier_rows: list[dict[str, Any]] = []
+    if frontier_policies and "standard" in suites:
+        t0 = time.perf_counter()
+        frontier_rows = run_suite(frontier_policies, suites["standard"], seed,
+                                  suite="standard", progress=progress, workers=workers)[0]
+        timings["frontier (ONNX)"] = time.perf_counter() - t0
     replace_output_dir(out, REPORT_KIND, lambda folder: write_report(
         folder, rows_of.get(TRACKING_TASK.name, []), traces, tracking, timings, suites, seed,
         title, command, rows_of.get(POSTURE_TASK.name, []),
-        by_task.get(POSTURE_TASK.name, {})))
+        by_task.get(POSTURE_TASK.name, {}), frontier_rows))
     return timings
 
 

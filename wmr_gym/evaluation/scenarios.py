@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import inspect
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -126,10 +125,9 @@ class Scenario:
         return dataclasses.asdict(self)
 
 
-def _gain_names(cls: type) -> tuple[str, ...]:
-    """The gains of a controller class: its constructor's keyword arguments."""
-    params = inspect.signature(cls.__init__).parameters
-    return tuple(p for p in params if p not in ("self", "layout", "action_map"))
+def _gain_names(cls: Any) -> tuple[str, ...]:
+    """The gains of a controller class (:meth:`~wmr_gym.controllers.Controller.gain_defaults`)."""
+    return tuple(cls.gain_defaults())
 
 
 def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:

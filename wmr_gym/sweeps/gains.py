@@ -35,7 +35,8 @@ import numpy as np
 from wmr_gym.controllers.gains import GAIN_SPACES
 from wmr_gym.core.outputs import atomic_write_text, software_versions
 
-__all__ = ["TUNING_SEED", "fit_or_resume", "gain_objective", "init_ray", "sweep_gains",
+__all__ = ["TUNING_SEED", "default_gains", "fit_or_resume", "gain_objective", "init_ray",
+           "sweep_gains",
            "tune_gains", "check_sweep_outputs"]
 
 #: The header's first columns of the trials table a gains sweep writes.
@@ -139,6 +140,24 @@ def fit_or_resume(trainable: Any, storage: Path, name: str, param_space: Mapping
     return tuner.fit()
 
 
+def default_gains(law: str) -> dict[str, float]:
+    """``law``'s default value of each gain in :data:`GAIN_SPACES`, where every one lies
+    within its bounds (else empty: the search starts from its own samples)."""
+    from wmr_gym.controllers import BASELINES
+
+    params = BASELINES[law].gain_defaults()
+    values = {k: params.get(k) for k in GAIN_SPACES[law]}
+    inside = all(isinstance(v, int | float) and lo <= v <= hi
+                 for v, (lo, hi, _) in zip(values.values(), GAIN_SPACES[law].values(),
+                                           strict=True))
+    return {k: float(v) for k, v in values.items()} if inside else {}
+
+
+def _previous_sweep(path: Path) -> dict[str, Any]:
+    """An earlier sweep's gains file at ``path`` (checked ours), or empty."""
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
 def tune_gains(law: str, conditions: str, trials: int, storage: Path, *, episodes: int = 8,
                seed: int = TUNING_SEED, search_seed: int = 0, concurrent: int | None = None
                ) -> list[dict[str, Any]]:
@@ -163,8 +182,10 @@ def tune_gains(law: str, conditions: str, trials: int, storage: Path, *, episode
         for name, (lo, hi, log) in GAIN_SPACES[law].items()}
     space.update({"_law": law, "_conditions": conditions, "_episodes": episodes,
                   "_seed": seed})
+    first = default_gains(law)  # the first trial: the tuned gains never lose to them
     grid = fit_or_resume(_trial, storage, f"{law}-{conditions}", space, tune.TuneConfig(
-        search_alg=OptunaSearch(metric="objective", mode="min", seed=search_seed),
+        search_alg=OptunaSearch(metric="objective", mode="min", seed=search_seed,
+                                points_to_evaluate=[first] if first else None),
         num_samples=trials, max_concurrent_trials=concurrent,
         reuse_actors=True))  # a worker keeps its imports and compiled kernels
     out = []
@@ -179,12 +200,36 @@ def tune_gains(law: str, conditions: str, trials: int, storage: Path, *, episode
     return out
 
 
+#: The gains file's entries by preset and law, which a sweep merges into an earlier one.
+_BY_PRESET = ("gains", "objective_m", "default_objective_m", "wall_time_s", "trial_seconds")
+
+
+def _merged(previous: Mapping[str, Any], result: dict[str, Any], laws: Sequence[str],
+            conditions: Sequence[str]) -> dict[str, Any]:
+    """``result`` with what an earlier sweep's file ``previous`` holds of other laws and
+    presets kept; ``sweeps`` lists each sweep's laws, presets, date, budget and versions."""
+    keys = ("date", "budget", "versions", "ray_cpus")
+    history = list(previous.get("sweeps", [{"laws": sorted(previous.get("bounds", {})),
+                                            **{k: previous[k] for k in keys if k in previous}}]
+                                if previous else []))
+    merged = {**result, "bounds": {**previous.get("bounds", {}), **result["bounds"]}}
+    for key in _BY_PRESET:
+        merged[key] = {c: dict(v) for c, v in previous.get(key, {}).items()}
+        for cond, by_law in result[key].items():
+            merged[key].setdefault(cond, {}).update(by_law)
+    merged["sweeps"] = [*history, {"laws": list(laws), "conditions": list(conditions),
+                                   **{k: result[k] for k in keys}}]
+    return merged
+
+
 def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out: Path, *,
                 episodes: int = 8, address: str | None = None, gains_file: Path | None = None,
                 progress: bool = True) -> dict[str, Any]:
     """Tune every law for every preset with the same budget; write ``out/trials.csv``
     (one row per trial) and the tuned gains (``gains_file``, default
-    ``out/tuned_gains.json``). Returns the gains file's content."""
+    ``out/tuned_gains.json``). An earlier sweep's gains file keeps the laws and presets
+    this sweep does not tune. Each search's first trial is the law's default gains
+    (:func:`default_gains`). Returns the gains file's content."""
     import ray
 
     unknown = sorted(set(laws) - set(GAIN_SPACES))
@@ -193,6 +238,7 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
     if trials < 1:
         raise ValueError(f"trials: must be >= 1, got {trials}")
     gains_path, trials_path = check_sweep_outputs(out, gains_file)
+    previous = _previous_sweep(gains_path)
     out.mkdir(parents=True, exist_ok=True)
     init_ray(address)
     rows: list[dict[str, Any]] = []
@@ -211,6 +257,9 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
     for cond in conditions:
         for law in laws:
             trials_out = tune_gains(law, cond, trials, out / "ray", episodes=episodes)
+            if not trials_out:
+                raise RuntimeError(f"{law} {cond}: every trial failed; their errors are in "
+                                   f"the Ray experiment {out / 'ray' / f'{law}-{cond}'}")
             # from the trials' own times: right for a resumed experiment too
             wall = max(r["end"] for r in trials_out) - min(r["start"] for r in trials_out)
             best = min(trials_out, key=lambda r: r["objective"])
@@ -227,6 +276,7 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
             if progress:
                 print(f"{law:10s} {cond:9s} {len(trials_out)} trials in {wall:6.1f} s: "
                       f"{best['objective']:.4f} m (default gains {default:.4f} m)", flush=True)
+    result = _merged(previous, result, laws, conditions)
     fields = sorted({k for r in rows for k in r}, key=lambda k: (k not in ("law", "conditions",
                                                                           "trial"), k))
     table = io.StringIO(newline="")
