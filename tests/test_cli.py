@@ -247,7 +247,10 @@ def _assert_reproduces_committed_nonlinear(out):
 
     ours = read_results(out / "results.csv")
     committed = ROOT / "baselines" / "report"
-    rtol = reference_rtol(json.loads((committed / "config.json").read_text())["versions"])
+    # the run's own code paths (a test may disable numpy's SIMD loops in it), not this
+    # process's, decide whether bit for bit applies
+    rtol = reference_rtol(json.loads((committed / "config.json").read_text())["versions"],
+                          here=json.loads((out / "config.json").read_text())["versions"])
     ref = {(r["scenario"], r["seed"]): r for r in read_results(committed / "results.csv")
            if r["suite"] == "caveats" and r["policy"] == "nonlinear"}
     assert len(ours) == len(ref) > 0

@@ -80,10 +80,12 @@ def metrics_agree(row: Mapping[str, Any], reference: Mapping[str, Any],
 SAME_STACK_KEYS = ("cpu", "numpy_simd", "numba_cpu", "python", "numpy", "numba")
 
 
-def reference_rtol(versions: Mapping[str, Any], rtol: float = CROSS_CPU_RTOL) -> float:
-    """0 (bit for bit) where ``versions`` (a results ``config.json``'s) name this
-    machine's CPU, code paths and software, else ``rtol``."""
-    here = software_versions()
+def reference_rtol(versions: Mapping[str, Any], rtol: float = CROSS_CPU_RTOL,
+                   here: Mapping[str, Any] | None = None) -> float:
+    """0 (bit for bit) where ``versions`` (a results ``config.json``'s) name the CPU,
+    code paths and software of ``here`` (another table's versions; default: this
+    machine's, :func:`~wmr_gym.core.outputs.software_versions`), else ``rtol``."""
+    here = software_versions() if here is None else here
     return 0.0 if all(versions.get(k) == here.get(k) for k in SAME_STACK_KEYS) else rtol
 
 

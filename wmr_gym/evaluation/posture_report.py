@@ -182,7 +182,7 @@ def posture_section(folder: Path, rows: Rows, policies: Mapping[str, Any],
           f"pose). Goal distributions {', '.join(goals)} x ideal/realistic/harsh, "
           f"{scenarios[0].episodes} episodes each, the same seeds for every policy; "
           f"{len(rows) // max(1, len(names))} episodes per policy in all. The tracking laws "
-          f"({', '.join(n for n in names if n not in laws and n not in agents)}) run with "
+          f"({', '.join(n for n in names if n not in (*laws, *mpcs, *agents))}) run with "
           "v_d = omega_d = 0: the caveat that motivates the posture laws. "
           + (f"{', '.join(mpcs)}: nonlinear MPC (the exact unicycle over a 4 s horizon, "
              "the nominal model), the upper reference row: it is not one of the laws the "
