@@ -369,9 +369,11 @@ def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Seq
         parser.error(str(exc))
     _use_threads(args.threads)
     with tempfile.TemporaryDirectory() as tmp:
+        # the frontier is the standard suite's: without it, nothing to export
+        onnx = _onnx_exports(policies, Path(tmp)) if "standard" in suites else {}
         timings = generate_report(policies, suites, args.out, args.seed, not args.no_progress,
                                   title, _command_line(argv, prog), workers=args.workers,
-                                  frontier_policies=_onnx_exports(policies, Path(tmp)))
+                                  frontier_policies=onnx)
     print(f"report written to {args.out}/report.md ({sum(timings.values()):.1f} s of suites)")
     return 0
 

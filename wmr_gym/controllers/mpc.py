@@ -177,6 +177,28 @@ def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, c
             advance_actuators(out[i], queues[i], depth, loops[i], n_sub, alpha, dv, dw)
 
 
+def limit_values(config: Any, values: dict[str, Any]) -> None:
+    """Fill the MPC options ``values`` (in place, where not given) from a wmr_gym env's
+    ``config``: its period, the robot's wheel-speed diamond where the conditions limit
+    the wheels, and the rate limits ``(a_max T, alpha_max T)`` where they limit
+    accelerations."""
+    robot, cond = config.robot, config.conditions
+    values.setdefault("dt", config.dt)
+    if cond.wheel_limits:
+        values.setdefault("diamond", robot.wheel_diamond)
+    if cond.accel_limits:
+        values.setdefault("rate", (robot.accel_max * config.dt, robot.alpha_max * config.dt))
+
+
+def forget_rows(started: NDArray[np.bool_], episode_start: Any) -> None:
+    """Mark the rows whose ``episode_start`` is true (SB3's ``predict`` argument) as
+    not started: their next decision plans afresh."""
+    if episode_start is not None:
+        starts = np.asarray(episode_start, dtype=bool).reshape(-1)
+        if starts.shape == started.shape:
+            started[starts] = False
+
+
 def constraint_rows(n_stage: int, v_max: float, omega_max: float,
                     diamond: tuple[float, float] | None = None,
                     rate: tuple[float, float] | None = None, stage_periods: int = 1
@@ -354,20 +376,15 @@ class NMPCTracker(Controller):
         if config is None or not hasattr(config, "observation"):
             raise ValueError(f"NMPCTracker.for_env: {type(base).__name__} is no wmr_gym "
                              "tracking env")
-        robot, cond = config.robot, config.conditions
-        values.setdefault("dt", config.dt)
+        cond = config.conditions
+        limit_values(config, values)
         values.setdefault("preview_stride", config.observation.preview_stride)
-        if cond.wheel_limits:
-            values.setdefault("diamond", robot.wheel_diamond)
         if values.get("model", "nominal") == "aware":
             # the loop's acceleration clip is left out of the prediction: where it binds
             # (a large error), the commands' effect has no gradient and the plan stalls;
             # the rate limits below bound the commands instead (docs/baselines.md)
             values.setdefault("actuators", (cond.delay_steps, cond.lag_tau, cond.substeps,
                                             math.inf, math.inf))
-        if cond.accel_limits:
-            values.setdefault("rate", (robot.accel_max * config.dt,
-                                       robot.alpha_max * config.dt))
         return super().for_env(env, gains, conditions, **values)
 
     def reset(self, n: int = 0) -> None:
@@ -390,10 +407,7 @@ class NMPCTracker(Controller):
                 deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
         """SB3-style ``predict``; rows whose ``episode_start`` is true start afresh
         (their plan and last input are forgotten)."""
-        if episode_start is not None:
-            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
-            if starts.shape == self._started.shape:
-                self._started[starts] = False
+        forget_rows(self._started, episode_start)
         return super().predict(observation, state, episode_start, deterministic)
 
     def command(self, observation: ArrayLike) -> NDArray[np.float64]:

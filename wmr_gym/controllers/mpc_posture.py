@@ -39,7 +39,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from wmr_gym.controllers.base import Controller
-from wmr_gym.controllers.mpc import constraint_rows, gauss_newton, work_arrays
+from wmr_gym.controllers.mpc import (
+    constraint_rows,
+    forget_rows,
+    gauss_newton,
+    limit_values,
+    work_arrays,
+)
 from wmr_gym.controllers.posture import PolarRegulator
 from wmr_gym.core.jit import fresh_jit
 from wmr_gym.core.validation import check_nonnegative, check_positives, require
@@ -152,9 +158,9 @@ class NMPCRegulator(Controller):
         self._sq = np.sqrt([self.q_p, 2.0 * self.q_theta, self.r_v, self.r_omega,
                             self.terminal, self.s_v, self.s_omega])
         self._limits = np.array([action_map.v_max, action_map.omega_max])
-        half, rim = diamond if diamond is not None else (0.5, math.inf)
-        self._half, self._rim = half, rim
-        self._act = np.array([0.0, 1.0, 1.0, math.inf, math.inf, rim, 2.0 * half])
+        self._half, self._rim = diamond if diamond is not None else (0.5, math.inf)
+        # gauss_newton's actuator parameters (delay, substeps, alpha, dv, dw): none
+        self._act = np.array([0.0, 1.0, 1.0, math.inf, math.inf])
         self._warm = PolarRegulator(layout, action_map, both_directions=True)
         self.reset(0)
 
@@ -169,13 +175,7 @@ class NMPCRegulator(Controller):
         if config is None or not hasattr(config, "tolerance"):
             raise ValueError(f"NMPCRegulator.for_env: {type(base).__name__} is no wmr_gym "
                              "posture env")
-        robot, cond = config.robot, config.conditions
-        values.setdefault("dt", config.dt)
-        if cond.wheel_limits:
-            values.setdefault("diamond", robot.wheel_diamond)
-        if cond.accel_limits:
-            values.setdefault("rate", (robot.accel_max * config.dt,
-                                       robot.alpha_max * config.dt))
+        limit_values(config, values)
         return super().for_env(env, gains, conditions, **values)  # type: ignore[return-value]
 
     def reset(self, n: int = 0) -> None:
@@ -195,10 +195,7 @@ class NMPCRegulator(Controller):
     def predict(self, observation: ArrayLike, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
         """SB3-style ``predict``; rows whose ``episode_start`` is true start afresh."""
-        if episode_start is not None:
-            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
-            if starts.shape == self._started.shape:
-                self._started[starts] = False
+        forget_rows(self._started, episode_start)
         return super().predict(observation, state, episode_start, deterministic)
 
     def warm_plan(self, goal_error: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -212,10 +209,7 @@ class NMPCRegulator(Controller):
         for k in range(self.horizon):
             e = relative_pose(pose, goal)
             e[:, 2] = wrap_angle(e[:, 2])
-            rho, gamma, delta = polar_coordinates(e).T
-            v, w = law.law(e[:, 0], e[:, 1], e[:, 2], rho, gamma, delta)
-            near = rho < law.rho_min
-            v, w = np.where(near, 0.0, v), np.where(near, law.turn_in_place(e[:, 2]), w)
+            v, w = law.regulate(e[:, 0], e[:, 1], e[:, 2], *polar_coordinates(e).T)
             v = np.clip(v, -self._limits[0], self._limits[0])
             w = np.clip(w, -self._limits[1], self._limits[1])
             f = saturation_factor(v, w, self._limits[0], self._limits[1], self._rim,

@@ -65,12 +65,17 @@ class PostureController(Controller):
         return e[..., 0], e[..., 1], e[..., 2], p[..., 0], p[..., 1], p[..., 2]
 
     def command(self, observation: ArrayLike) -> NDArray[np.float64]:
-        e1, e2, e3, rho, gamma, delta = self.polar(observation)
+        return np.stack(self.regulate(*self.polar(observation)), axis=-1)
+
+    def regulate(self, e1: NDArray[np.float64], e2: NDArray[np.float64],
+                 e3: NDArray[np.float64], rho: NDArray[np.float64],
+                 gamma: NDArray[np.float64], delta: NDArray[np.float64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(v [m/s], omega [rad/s])`` of the goal error and its polar coordinates:
+        :meth:`law`, and below ``rho_min`` the turn in place."""
         v, w = self.law(e1, e2, e3, rho, gamma, delta)
         near = rho < self.rho_min
-        v = np.where(near, 0.0, v)
-        w = np.where(near, self.turn_in_place(e3), w)
-        return np.stack([v, w], axis=-1)
+        return np.where(near, 0.0, v), np.where(near, self.turn_in_place(e3), w)
 
     def turn_in_place(self, e3: NDArray[np.float64]) -> NDArray[np.float64]:
         """``omega`` [rad/s] below ``rho_min``: ``k_turn e3`` (heading-free laws: 0)."""

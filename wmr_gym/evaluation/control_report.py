@@ -37,11 +37,14 @@ ROBUSTNESS_THRESHOLD = 0.05
 def control_metrics(rows: Rows) -> dict[tuple[str, str], dict[str, float]]:
     """``(policy group, preset) -> {cvar_rmse [m], failure_rate, constraint_steps,
     solver_failures}`` of the standard suite's ``rows``."""
+    cells: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+    for r in rows:
+        if r["suite"] == "standard":
+            cells.setdefault((policy_group(r["policy"]), r["conditions"]), []).append(r)
     out: dict[tuple[str, str], dict[str, float]] = {}
-    std = [r for r in rows if r["suite"] == "standard"]
-    for p in dict.fromkeys(policy_group(r["policy"]) for r in std):
+    for p in dict.fromkeys(key[0] for key in cells):
         for c in CONDITIONS_ORDER:
-            mine = [r for r in std if policy_group(r["policy"]) == p and r["conditions"] == c]
+            mine = cells.get((p, c))
             if not mine:
                 continue
             out[(p, c)] = {
