@@ -27,10 +27,15 @@ REPORT = ROOT / "baselines" / "report"
 
 
 def block(report: Path = REPORT) -> str:
-    """The generated block, markers included."""
+    """The generated block, markers included: the standard suite's headline, then the
+    held-out suite's table when the report ran it."""
     entries = read_headline(report)
+    held = read_headline(report, suite="holdout")
+    tail = (["", "On the held-out references (`holdout` suite: families and initial errors "
+             "no agent trained or was selected on and no gain was tuned on; the best law "
+             "chosen on it):", "", *headline_table(held)] if held else [])
     return "\n".join([README_START, "", *headline_table(entries), "", *headline_lines(entries),
-                      "", README_END])
+                      *tail, "", README_END])
 
 
 def with_block(text: str, new_block: str) -> str:

@@ -289,7 +289,8 @@ def test_leaderboard_is_generated_from_committed_results(tmp_path):
     assert len(rows) >= 6 and "`nonlinear`" in text and "`python baselines/report.py" in text
     assert str(ROOT) not in text and "`baselines/report` (" in text  # no machine's path
     harsh = [float(r.split("|")[5].split()[0]) for r in rows]
-    assert harsh == sorted(harsh)  # ranked by the harsh median
+    assert harsh == sorted(harsh)  # ranked by the harsh IQM (the headline statistic)
+    assert "×" in rows[0] and "stratified bootstrap CI" in text
     mine = tmp_path / "notes.md"
     mine.write_text("my notes")
     res = _run("leaderboard", "--out", str(mine), timeout=120)

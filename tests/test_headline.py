@@ -56,3 +56,19 @@ def test_mpc_is_the_reference_row_not_the_best_law():
     assert table[0].endswith("best MPC (reference) | its IQM [m] |")
     assert "| nmpc_aware |" in table[2]
     assert "Nonlinear MPC (reference row): `nmpc_aware`" in headline_lines([entry])[0]
+
+
+def test_on_par_reads_on_par_with():
+    (par,) = headline(_rows({"kanayama": 0.20, "ppo_s0": 0.201}, episodes=4))
+    assert "**on par** with the best law" in headline_lines([par])[0]
+
+
+def test_the_holdout_headline_reads_its_own_suite_and_chooses_its_own_best_law():
+    standard = _rows({"kanayama": 0.20, "point_b": 0.30, "ppo_s0": 0.10})
+    held = [{**r, "suite": "holdout"} for r in _rows({"kanayama": 0.20, "point_b": 0.15,
+                                                      "ppo_s0": 0.18})]
+    (std,) = headline([*standard, *held])
+    (out,) = headline([*standard, *held], suite="holdout")
+    assert std["best_law"] == "kanayama" and std["verdict"] == "better"
+    assert out["best_law"] == "point_b" and out["verdict"] == "worse"
+    assert headline(standard, suite="holdout") == []

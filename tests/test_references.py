@@ -7,8 +7,10 @@ from wmr_gym import FAMILIES, check_feasibility, make_reference
 from wmr_gym.references.analytic import (
     CircleReference,
     LineReference,
+    LissajousReference,
     RandomSmoothFamily,
     SinusoidReference,
+    SpiralReference,
     SquareReference,
     StopAndGoReference,
 )
@@ -189,3 +191,24 @@ def test_feasibility_and_make_reference_take_the_names_the_env_takes():
         check_feasibility("random", "pioneer3dx")
     with pytest.raises(ValueError, match="robot"):
         check_feasibility("circle", "r2d2")
+
+
+def test_held_out_families_follow_their_closed_forms():
+    spiral = SpiralReference(speed=0.5, radius=0.6, growth=0.06, duration=20.0)
+    t = spiral.time_grid(0.05)
+    _, dp, _ = spiral.flat_outputs(t)
+    np.testing.assert_allclose(np.linalg.norm(dp, axis=-1), 0.5, rtol=1e-12)
+    # constant speed, curvature k / (speed r) with r = radius + growth t
+    tab = spiral.sample(t)
+    np.testing.assert_allclose(tab[:, 3], 0.5, rtol=1e-12)
+    curvature = tab[:, 4] / tab[:, 3]
+    np.testing.assert_allclose(curvature, np.sqrt(0.25 - 0.06 ** 2) / (0.5 * (0.6 + 0.06 * t)),
+                               rtol=1e-9)
+    liss = LissajousReference(size=2.0, speed=0.5, duration=200.0)
+    w = 0.5 / (2.0 * np.sqrt(6.5))
+    period = np.linspace(0.0, 2 * np.pi / w, 20001)
+    speed = liss.sample(period)[:, 3]
+    assert np.sqrt(np.mean(speed ** 2)) == pytest.approx(0.5, rel=1e-3)
+    assert 0.17 < speed.min() < 0.19 and speed.max() == pytest.approx(0.5 * np.sqrt(2), rel=1e-3)
+    with pytest.raises(ValueError, match="growth"):
+        SpiralReference(speed=0.05, growth=0.06)

@@ -17,6 +17,7 @@ with (observation layout, action mode) in :attr:`Agent.env_kwargs`.
 
 from __future__ import annotations
 
+import copy
 import json
 import pickle
 import zipfile
@@ -28,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym.controllers.base import POLICY_ENV_KEYS
+from wmr_gym.controllers.prior import LawPrior, combine_actions
 
 __all__ = ["Agent", "ALGORITHMS", "companion_path", "load_agent", "inspect_model_zip",
            "check_model_zip", "load_statistics"]
@@ -147,12 +149,18 @@ class Agent:
         Label in reports.
     source : str
         Where it was loaded from (for reports).
+    prior : LawPrior, optional
+        The law whose action the network's corrects (residual learning on a law,
+        :mod:`wmr_gym.controllers.prior`); ``None``: the network's action is applied.
     """
 
     def __init__(self, model: Any, vec_normalize: Any = None,
                  env_kwargs: Mapping[str, Any] | None = None, name: str = "agent",
-                 source: str = "") -> None:
+                 source: str = "", prior: LawPrior | None = None) -> None:
         self.model = model
+        self.prior = prior
+        #: The prior's law built for the env of the last :meth:`__call__`.
+        self.law: Any = None
         self.source = source or name
         self.vec_normalize = vec_normalize
         self.name = name
@@ -173,13 +181,20 @@ class Agent:
                 ) -> tuple[NDArray[np.float32], Any]:
         """SB3's ``predict`` on *raw* observations ``(2+?,)`` or ``(n, n_obs)``.
 
-        Returns normalized actions in ``[-1, 1]^2`` and ``None``.
+        Returns normalized actions in ``[-1, 1]^2`` and ``None``. With a prior, the
+        action is the law's corrected by the network's (:func:`combine_actions`).
         """
         obs = np.asarray(observation, dtype=np.float32)
         action, state = self.model.predict(self.normalize(obs), state=state,
                                            episode_start=episode_start,
                                            deterministic=deterministic)
-        return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), state
+        action = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
+        if self.prior is None:
+            return action, state
+        if self.law is None:
+            raise RuntimeError(f"agent {self.name!r}: its prior law is built for an env; "
+                               "call agent(env) first (the harness does)")
+        return combine_actions(self.law.predict(obs)[0], action, self.prior.scale), state
 
     def __call__(self, env: Any, scenario: Any = None) -> Agent:
         """Harness factory: check the env matches and return ``self``."""
@@ -189,7 +204,11 @@ class Agent:
             raise ValueError(f"observation: agent {self.name!r} was trained on observations of "
                              f"shape {expected}, the env gives {space.shape}; build the env with "
                              f"the agent's env_kwargs {self.env_kwargs}")
-        return self
+        if self.prior is None:
+            return self
+        bound = copy.copy(self)
+        bound.law = self.prior.controller(env)
+        return bound
 
 
 def load_agent(path: str | Path, model: str = "best_model", name: str | None = None) -> Agent:
@@ -245,7 +264,11 @@ def load_agent(path: str | Path, model: str = "best_model", name: str | None = N
     except Exception as exc:  # what the checks above cannot see fails deep inside SB3 and torch
         raise ValueError(f"{zip_file}: not a loadable {algo} model ({type(exc).__name__}: "
                          f"{exc})") from None
+    try:
+        prior = LawPrior.from_value(config.get("prior"))
+    except ValueError as exc:
+        raise ValueError(f"{cfg_file}: {exc}") from None
     agent = Agent(sb3_model, vec_normalize, config.get("env_kwargs", {}), name or path.name,
-                  source=str(zip_file))
+                  source=str(zip_file), prior=prior)
     agent.env_id = str(config.get("env_id", agent.env_id))
     return agent

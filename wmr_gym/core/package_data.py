@@ -1,7 +1,8 @@
 """The data files that ship with the package, found through it from any folder.
 
 In a clone, ``wmr_gym/data/`` links to the committed folders (``baselines/report``,
-``agents/report``, ``agents/pretrained``, ``agents/hyperparams``); an installed
+``agents/report``, ``agents/pretrained``, ``agents/hyperparams``, ``baselines/tuning``);
+an installed
 wheel carries copies of the files the commands read.
 """
 
@@ -11,7 +12,7 @@ from importlib.resources import files
 from pathlib import Path
 
 __all__ = ["DATA", "REFERENCE_REPORT", "AGENTS_REPORT", "PRETRAINED", "HYPERPARAMS",
-           "TUNED_GAINS", "REFERENCE_RESULTS", "require_file", "shown"]
+           "TUNED_GAINS", "TUNING", "REFERENCE_RESULTS", "require_file", "shown"]
 
 #: The package's data folder.
 DATA = Path(str(files("wmr_gym") / "data"))
@@ -27,6 +28,8 @@ PRETRAINED = DATA / "pretrained"
 HYPERPARAMS = DATA / "hyperparams"
 #: The committed tuned gains of the laws.
 TUNED_GAINS = DATA / "tuned_gains.json"
+#: The committed trials tables of the gain sweeps (``baselines/tuning``).
+TUNING = DATA / "tuning"
 
 
 def require_file(path: str | Path, what: str) -> Path:

@@ -38,12 +38,13 @@ README_START, README_END = "<!-- headline:start -->", "<!-- headline:end -->"
 CONDITIONS = ("ideal", "realistic", "harsh")
 
 
-def headline(rows: Sequence[Mapping[str, Any]], metric: str = "position_rmse"
-             ) -> list[dict[str, Any]]:
+def headline(rows: Sequence[Mapping[str, Any]], metric: str = "position_rmse",
+             suite: str = "standard") -> list[dict[str, Any]]:
     """Per conditions preset: the best law and the best agent (lowest IQM) of the
-    standard suite's ``rows`` (training runs pooled by :func:`policy_group`), their IQMs
-    with CIs, the ratio and the CI of the difference, and the verdict."""
-    std = [{**r, "policy": policy_group(r["policy"])} for r in rows if r["suite"] == "standard"]
+    ``suite``'s ``rows`` (training runs pooled by :func:`policy_group`), their IQMs
+    with CIs, the ratio and the CI of the difference, and the verdict. The best law is
+    chosen on the same suite (``"holdout"``: the held-out references)."""
+    std = [{**r, "policy": policy_group(r["policy"])} for r in rows if r["suite"] == suite]
     out = []
     for cond in CONDITIONS:
         where = {"conditions": cond}
@@ -103,8 +104,9 @@ def headline_lines(entries: Sequence[Mapping[str, Any]]) -> list[str]:
         mpc = (f" Nonlinear MPC (reference row): `{e['mpc']}`, IQM {e['mpc_iqm'][0]:.3f} m."
                if "mpc" in e else "")
         if "agent" in e:
+            relation = "with" if e["verdict"] == "on par" else "than"
             lines.append(f"- **{e['conditions']}**: the best agent `{e['agent']}` is "
-                         f"**{e['verdict']}** than the best law `{e['best_law']}` "
+                         f"**{e['verdict']}** {relation} the best law `{e['best_law']}` "
                          f"(IQM {e['agent_iqm'][0]:.3f} vs {e['law_iqm'][0]:.3f} m, ratio "
                          f"{e['ratio']:.2f}, Δ {_ci(e['difference'])} m).{mpc}")
         else:
@@ -113,8 +115,8 @@ def headline_lines(entries: Sequence[Mapping[str, Any]]) -> list[str]:
     return [*lines, f"- The statistic: {HEADLINE_STATISTIC}."]
 
 
-def read_headline(report: str | Path) -> list[dict[str, Any]]:
-    """:func:`headline` of a report folder's ``results.csv``."""
+def read_headline(report: str | Path, suite: str = "standard") -> list[dict[str, Any]]:
+    """:func:`headline` of a report folder's ``results.csv`` on ``suite``."""
     from wmr_gym.evaluation.compare import read_results
 
-    return headline(read_results(Path(report) / "results.csv"))
+    return headline(read_results(Path(report) / "results.csv"), suite=suite)

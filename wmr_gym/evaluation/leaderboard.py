@@ -2,9 +2,10 @@
 
 Reads the report folders given (each with ``results.csv`` and ``config.json``),
 takes every policy's standard-suite episodes, and writes a Markdown table of
-policies x conditions presets: the median position RMSE with its 95%
-bootstrap CI and the success rate, ranked by the harsh median, with the
-commit and the command that produced each row. A policy in several reports is
+policies x conditions presets in the headline's statistic: the IQM of the position
+RMSE with its 95 % stratified bootstrap CI, its ratio to the best law, and the
+success rate, ranked by the harsh IQM, with the commit and the command that
+produced each row. A policy in several reports is
 listed from the first report that holds it.
 """
 
@@ -20,7 +21,8 @@ import numpy as np
 from wmr_gym.core.outputs import portable_path
 from wmr_gym.core.package_data import AGENTS_REPORT, REFERENCE_REPORT, shown
 from wmr_gym.evaluation.compare import read_results, read_results_config
-from wmr_gym.evaluation.metrics import median_ci
+from wmr_gym.evaluation.headline import HEADLINE_STATISTIC, headline
+from wmr_gym.evaluation.statistics import strata, stratified_iqm_ci
 
 __all__ = ["leaderboard_markdown", "DEFAULT_REPORTS"]
 
@@ -52,49 +54,69 @@ def _label(folder: Path) -> str:
     return shown(folder)
 
 
+def _best_laws(rows: Sequence[dict[str, Any]]) -> dict[str, tuple[str, float]]:
+    """Per preset, the headline's best law and its IQM (:func:`headline`)."""
+    return {e["conditions"]: (e["best_law"], e["law_iqm"][0]) for e in headline(rows)}
+
+
+def _cell(rows: Sequence[dict[str, Any]], policy: str, preset: str,
+          best: tuple[str, float] | None) -> str:
+    """One policy's cell: IQM [CI], the ratio to the best law, the share kept."""
+    where = {"conditions": preset}
+    groups = strata(rows, policy, "position_rmse", where)
+    if not groups:
+        return "–"
+    point, low, high = stratified_iqm_ci(groups)
+    kept = np.mean([r["success"] for r in rows if r["policy"] == policy
+                    and r["conditions"] == preset])
+    ratio = f" (×{point / best[1]:.2f})" if best else ""
+    return f"{point:.3f} [{low:.3f}, {high:.3f}]{ratio}, {100 * kept:.0f}%"
+
+
 def leaderboard_markdown(reports: Sequence[str | Path], suite: str = "standard") -> str:
-    """The leaderboard page of ``reports`` (folders with results.csv and config.json)."""
+    """The leaderboard page of ``reports`` (folders with results.csv and config.json).
+
+    Each cell is the headline's statistic (:mod:`~wmr_gym.evaluation.headline`): the
+    IQM of the position RMSE with its 95 % stratified bootstrap CI, its ratio to the
+    best law of the first report that holds laws, and the share of episodes kept.
+    Training runs are listed one by one (``ppo_s0``, ...), as their rows are.
+    """
     entries: dict[str, dict[str, Any]] = {}
+    best: dict[str, tuple[str, float]] = {}
     for folder in map(Path, reports):
         results = folder / "results.csv"
         config = read_results_config(folder / "config.json")
         rows = [r for r in read_results(results) if r["suite"] == suite]
+        if not best and rows:
+            best = _best_laws(rows)
         command = config.get("command", "")
         commit = _commit(results)
         for policy in dict.fromkeys(r["policy"] for r in rows):
             if policy in entries:
                 continue
             mine = [r for r in rows if r["policy"] == policy]
-            cells = {}
-            for preset in PRESETS:
-                values = [r["position_rmse"] for r in mine if r["conditions"] == preset]
-                success = [r["success"] for r in mine if r["conditions"] == preset]
-                cells[preset] = (median_ci(values) if values else None,
-                                 float(np.mean(success)) if success else None)
-            entries[policy] = {"cells": cells, "command": command, "commit": commit,
-                               "report": _label(folder)}
+            entries[policy] = {
+                "cells": {p: _cell(mine, policy, p, best.get(p)) for p in PRESETS},
+                "harsh": (stratified_iqm_ci(strata(mine, policy, "position_rmse",
+                                                   {"conditions": "harsh"}))[0]
+                          if any(r["conditions"] == "harsh" for r in mine) else float("inf")),
+                "command": command, "commit": commit, "report": _label(folder)}
     if not entries:
         raise ValueError(f"no {suite}-suite results in {list(map(str, reports))}")
-
-    def rank(item: tuple[str, dict[str, Any]]) -> float:
-        harsh = item[1]["cells"]["harsh"][0]
-        return harsh[0] if harsh else float("inf")
-
+    laws = ", ".join(f"{p}: `{best[p][0]}` {best[p][1]:.3f} m" for p in PRESETS if p in best)
     lines = ["# Leaderboard", "",
              f"{suite.capitalize()} suite (every reference family x small and large initial "
-             "errors, 16 episodes each, the same seeds for every policy): median position RMSE "
-             "[m] with its 95% bootstrap CI, and the share of episodes that kept the track. "
-             "Ranked by the harsh median (lower is better). Generated by `wmr-gym "
-             "leaderboard` from the committed results; each row names the commit of its "
-             "results and the command that produced them.", "",
+             "errors, 16 episodes each, the same seeds for every policy). Each cell: "
+             f"{HEADLINE_STATISTIC}; in brackets the ratio to the best law (×, below 1 is "
+             f"better; {laws or 'no law in these results'}); then the share of episodes that "
+             "kept the track. Ranked by the harsh IQM (lower is better). Training runs are "
+             "listed one by one (the report pools an algorithm's seeds). Generated by "
+             "`wmr-gym leaderboard` from the committed results; each row names the commit of "
+             "its results and the command that produced them.", "",
              "| rank | policy | " + " | ".join(PRESETS) + " | results (commit) | command |",
              "|---" * (len(PRESETS) + 4) + "|"]
-    for k, (policy, e) in enumerate(sorted(entries.items(), key=rank), start=1):
-        cells = []
-        for preset in PRESETS:
-            ci, success = e["cells"][preset]
-            cells.append("–" if ci is None else
-                         f"{ci[0]:.3f} [{ci[1]:.3f}, {ci[2]:.3f}], {100 * success:.0f}%")
-        lines.append(f"| {k} | `{policy}` | " + " | ".join(cells) +
+    ranked = sorted(entries.items(), key=lambda item: item[1]["harsh"])
+    for k, (policy, e) in enumerate(ranked, start=1):
+        lines.append(f"| {k} | `{policy}` | " + " | ".join(e["cells"][p] for p in PRESETS) +
                      f" | `{e['report']}` ({e['commit']}) | `{e['command']}` |")
     return "\n".join(lines) + "\n"

@@ -104,6 +104,45 @@ def _describe(name: str, factory: Any) -> Any:
     return {"agent": source, "env_kwargs": getattr(factory, "env_kwargs", {})}
 
 
+def _holdout_md(run_rows: Rows, suites: Mapping[str, Sequence[Any]]) -> list[str]:
+    """The headline's comparison repeated on the held-out suite (when it was run)."""
+    held = headline(run_rows, suite="holdout")
+    if not held:
+        return []
+    scenarios = suites["holdout"]
+    families = ", ".join(dict.fromkeys(sc.trajectory for sc in scenarios))
+    errors = ", ".join(dict.fromkeys(str(sc.initial_error) for sc in scenarios))
+    return ["## Held-out references", "",
+            f"The headline's comparison on the held-out suite: reference families "
+            f"{families} and initial errors {errors} (`wmr_gym.evaluation.scenarios."
+            "holdout_suite`), which no agent trained or was selected on and no gain was "
+            f"tuned on; {scenarios[0].episodes} episodes a scenario; the best law is chosen "
+            "on this suite.", "", *headline_lines(held)[:-1], "", *headline_table(held), ""]
+
+
+def _tuning_md(folder: Path) -> list[str]:
+    """The gain sweeps' convergence, from the committed trials tables (none: no section)."""
+    from wmr_gym.core.package_data import TUNING
+    from wmr_gym.evaluation.tuning_report import (
+        CONVERGED_RTOL,
+        convergence_md,
+        fig_convergence,
+        read_trials,
+    )
+
+    sweeps = {p.stem: read_trials(p) for p in sorted(TUNING.glob("*.csv"))}
+    if not sweeps:
+        return []
+    fig_convergence(sweeps, folder / "tuning.png")
+    return ["## Gain tuning: convergence", "",
+            "The laws' gains (`wmr-gym sweep gains`, Optuna TPE on Ray, the selection "
+            "scenarios with the tuning seeds) from each committed sweep "
+            "(`baselines/tuning/<sweep>.csv`). Compute: the trials' own seconds, one core "
+            f"each. Converged: the last half of the trials improved the best by at most "
+            f"{100 * CONVERGED_RTOL:.0f} %.", "", *convergence_md(sweeps), "",
+            "![best objective so far against the trial](tuning.png)", ""]
+
+
 def _provenance_md(command: str, seed: int, timings: Mapping[str, float]) -> list[str]:
     """How the report was made: the command, the machine, the run times, what is
     reproducible where."""
@@ -244,6 +283,7 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
                *headline_table(top), "",
                "The median tables below are descriptive; the verdicts are the headline's "
                "(`wmr_gym.evaluation.headline`).", ""]
+    md += _holdout_md(run_rows, suites)
     md += _provenance_md(command, seed, timings)
     if agents:
         md += ["Agents (SB3, observation normalized with their saved VecNormalize "
@@ -257,6 +297,7 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
     md += control_md(run_rows)
     md += _caveats_md(folder, rows, traces, names, suites, seed)
     md += _robustness_md(folder, rows, names, suites)
+    md += _tuning_md(folder)
     if posture_rows:
         md += posture_section(folder, posture_rows, posture_policies, suites["posture"], seed)
     shown = first[agents[0]] if agents else ("nonlinear" if "nonlinear" in names else names[0])

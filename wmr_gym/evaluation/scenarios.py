@@ -208,6 +208,22 @@ def robustness_label(scenario: Scenario) -> str:
     return f"{sweep} {value:g} {ROBUSTNESS_UNITS[sweep]}"
 
 
+#: Reference families and initial errors of the held-out suite: no agent trains on them
+#: (training draws ``"random"`` references from ``"large"`` errors), none is selected on
+#: them and no gain is tuned on them (:data:`SELECTION_FAMILIES`, small and large errors).
+HOLDOUT_FAMILIES = ("lissajous", "spiral")
+HOLDOUT_INITIAL_ERRORS = ("medium",)
+
+
+def holdout_suite(episodes: int = 32) -> list[Scenario]:
+    """The held-out suite: :data:`HOLDOUT_FAMILIES` x ideal/realistic/harsh x
+    :data:`HOLDOUT_INITIAL_ERRORS`, ``episodes`` each (64 a preset), with the report's
+    seeds. The headline's comparison is repeated on it."""
+    return [Scenario(f"{fam}/{cond}/{init}", fam, cond, init, episodes=episodes)
+            for fam in HOLDOUT_FAMILIES for cond in ("ideal", "realistic", "harsh")
+            for init in HOLDOUT_INITIAL_ERRORS]
+
+
 #: Reference families of the agents' model selection and of the laws' gain tuning
 #: (training draws from the ``"random"`` family only).
 SELECTION_FAMILIES = ("figure_eight", "square", "spline", "stop_and_go")
@@ -222,3 +238,20 @@ def selection_scenarios(conditions: Any, episodes: int = 8, duration: float = 20
     return [Scenario(f"{fam}/{c}/{init}", fam, c, init, episodes=episodes, duration=duration,
                      point_b=fam == "square")
             for fam in SELECTION_FAMILIES for c in mix for init in ("small", "large")]
+
+
+#: The selection family the agents' model selection also drives in reverse.
+REVERSE_SELECTION_FAMILY = "spline"
+
+
+def reverse_selection_scenarios(conditions: Any, episodes: int = 8, duration: float = 20.0
+                                ) -> list[Scenario]:
+    """The agents' model selection's reverse scenarios: the
+    :data:`REVERSE_SELECTION_FAMILY` driven backwards (``v_d < 0``) x ``conditions`` x
+    small and large initial errors, so that a checkpoint that cannot reverse is not
+    selected. (The laws' gain tuning keeps the forward scenarios.)"""
+    mix = list(conditions) if isinstance(conditions, (list, tuple)) else [conditions]
+    fam = REVERSE_SELECTION_FAMILY
+    return [Scenario(f"{fam}/{c}/{init}/reverse", fam, c, init, episodes=episodes,
+                     duration=duration, trajectory_kwargs={"reverse": True})
+            for c in mix for init in ("small", "large")]

@@ -1,5 +1,6 @@
 """Analytic reference families: line, circle, figure-eight, sinusoid, square,
-stop-and-go, and the randomized smooth family of
+stop-and-go, the held-out families (3:2 Lissajous, spiral), and the randomized
+smooth family of
 :mod:`wmr_gym.references.random_smooth` (re-exported here).
 
 Each family is a :class:`~wmr_gym.references.base.Reference` whose flat outputs and
@@ -22,6 +23,8 @@ __all__ = [
     "SinusoidReference",
     "SquareReference",
     "StopAndGoReference",
+    "LissajousReference",
+    "SpiralReference",
     "RandomSmoothReference",
     "RandomSmoothFamily",
 ]
@@ -175,4 +178,56 @@ class StopAndGoReference(Reference):
         normal = np.stack([-sn, c], axis=-1) / r
         dp = tangent * ds[..., None]
         ddp = normal * (ds**2)[..., None] + tangent * dds[..., None]
+        return p, dp, ddp
+
+
+class LissajousReference(Reference):
+    """3:2 Lissajous ``x = A sin(3 w t)``, ``y = A sin(2 w t)`` with
+    ``w = speed / (A sqrt(6.5))``: the speed's root mean square over a period is
+    ``speed`` and it varies between about ``0.36 speed`` and ``sqrt(2) speed``; it
+    never stops. A family of the held-out set (no agent trains or is selected on
+    it, no gain is tuned on it)."""
+
+    def __init__(self, size: float = 2.0, speed: float = 0.5, duration: float = 20.0,
+                 start: ArrayLike = (0.0, 0.0, 0.0), reverse: bool = False) -> None:
+        super().__init__(duration, start, reverse)
+        check_positive_values("LissajousReference", size=size, speed=speed)
+        self.size, self.speed = float(size), float(speed)
+
+    def local_flat_outputs(self, t: Arr) -> tuple[Arr, Arr, Arr]:
+        a, w = self.size, self.speed / (self.size * np.sqrt(6.5))
+        p = np.stack([a * np.sin(3 * w * t), a * np.sin(2 * w * t)], axis=-1)
+        dp = np.stack([3 * a * w * np.cos(3 * w * t), 2 * a * w * np.cos(2 * w * t)], axis=-1)
+        ddp = np.stack([-9 * a * w * w * np.sin(3 * w * t), -4 * a * w * w * np.sin(2 * w * t)],
+                       axis=-1)
+        return p, dp, ddp
+
+
+class SpiralReference(Reference):
+    """Outward spiral at constant ``speed``: the radius grows as
+    ``r = radius + growth t`` [m] and the polar angle as
+    ``phi = (k / growth) ln(r / radius)`` with ``k = sqrt(speed^2 - growth^2)``, so
+    ``|dp/dt| = speed`` exactly while the curvature falls from about
+    ``1 / radius``. A family of the held-out set."""
+
+    def __init__(self, speed: float = 0.5, radius: float = 0.6, growth: float = 0.06,
+                 duration: float = 20.0, start: ArrayLike = (0.0, 0.0, 0.0),
+                 reverse: bool = False) -> None:
+        super().__init__(duration, start, reverse)
+        check_positive_values("SpiralReference", speed=speed, radius=radius, growth=growth)
+        if not growth < speed:
+            raise ValueError(f"SpiralReference.growth: must be below speed ({speed}), got "
+                             f"{growth!r}")
+        self.speed, self.radius, self.growth = float(speed), float(radius), float(growth)
+
+    def local_flat_outputs(self, t: Arr) -> tuple[Arr, Arr, Arr]:
+        c = self.growth
+        k = np.sqrt(self.speed ** 2 - c * c)
+        r = self.radius + c * t
+        phi = (k / c) * np.log(r / self.radius)
+        radial = np.stack([np.cos(phi), np.sin(phi)], axis=-1)
+        tangential = np.stack([-np.sin(phi), np.cos(phi)], axis=-1)
+        p = r[..., None] * radial
+        dp = c * radial + k * tangential
+        ddp = (k / r)[..., None] * (c * tangential - k * radial)
         return p, dp, ddp

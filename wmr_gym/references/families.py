@@ -11,8 +11,10 @@ from wmr_gym.references.analytic import (
     CircleReference,
     FigureEightReference,
     LineReference,
+    LissajousReference,
     RandomSmoothFamily,
     SinusoidReference,
+    SpiralReference,
     SquareReference,
     StopAndGoReference,
 )
@@ -31,6 +33,8 @@ FAMILIES: Mapping[str, type] = {
     "square": SquareReference,
     "stop_and_go": StopAndGoReference,
     "spline": SplineReference,
+    "lissajous": LissajousReference,
+    "spiral": SpiralReference,
     "random": RandomSmoothFamily,
 }
 

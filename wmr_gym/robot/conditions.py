@@ -172,6 +172,9 @@ INITIAL_ERRORS: Mapping[str, InitialError] = {
     "none": InitialError(0.0, 0.0, 0.0),
     "small": InitialError(0.0, 0.2, 0.2),
     "large": InitialError(0.5, 2.0, 3.0),
+    # between small and large, apart from both: the held-out set's (no agent trains or
+    # is selected on it, no gain is tuned on it)
+    "medium": InitialError(0.2, 0.5, 0.6),
 }
 
 

@@ -24,12 +24,14 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from wmr_gym.controllers.prior import LawPrior
+
 __all__ = ["TrainingSpec", "linear_schedule", "override_entry", "parse_hyperparams",
            "read_hyperparams"]
 
 #: Keys handled by the training script rather than the algorithm's constructor.
 _SCRIPT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
-                "noise_std")
+                "noise_std", "prior")
 #: Keys of rl-zoo3 that this script does not implement.
 _UNSUPPORTED = ("env_wrapper", "vec_env_wrapper", "frame_stack", "callback", "monitor_kwargs")
 
@@ -55,6 +57,9 @@ class TrainingSpec:
         ``policy_kwargs`` already converted).
     noise : tuple of (str, float) or None
         Action noise type (``"normal"`` or ``"ornstein-uhlenbeck"``) and std.
+    prior : LawPrior or None
+        The law the agent's action corrects (``prior: {law: kanayama, gains:
+        realistic, scale: 0.3}``, :mod:`wmr_gym.controllers.prior`); not rl-zoo3's.
     raw : dict
         The file's entry as written (saved next to the model).
     """
@@ -67,6 +72,7 @@ class TrainingSpec:
     algo_kwargs: dict[str, Any]
     noise: tuple[str, float] | None
     raw: dict[str, Any]
+    prior: LawPrior | None = None
 
 
 def linear_schedule(initial: float) -> Callable[[float], float]:
@@ -134,7 +140,7 @@ def parse_hyperparams(entry: Mapping[str, Any]) -> TrainingSpec:
                         policy=str(raw.get("policy", "MlpPolicy")),
                         normalize=None if normalize is False else dict(normalize),
                         env_kwargs=dict(raw.get("env_kwargs") or {}), algo_kwargs=kwargs,
-                        noise=noise, raw=raw)
+                        noise=noise, raw=raw, prior=LawPrior.from_value(raw.get("prior")))
 
 
 def override_entry(entry: Mapping[str, Any], hyperparams: Mapping[str, Any] | None = None, *,

@@ -33,11 +33,19 @@ from wmr_gym.controllers.agent import (
     companion_path,
     load_statistics,
 )
+from wmr_gym.controllers.prior import LawPrior
 from wmr_gym.core.outputs import atomic_path, atomic_write_text, portable_path, software_versions
 from wmr_gym.evaluation.posture import PostureScenario
 from wmr_gym.evaluation.runner import run_batch
-from wmr_gym.evaluation.scenarios import SELECTION_FAMILIES, Scenario, selection_scenarios
+from wmr_gym.evaluation.scenarios import (
+    SELECTION_FAMILIES,
+    Scenario,
+    reverse_selection_scenarios,
+    selection_scenarios,
+)
 from wmr_gym.sb3.hyperparams import TrainingSpec
+from wmr_gym.sb3.prior import PriorVecEnv
+from wmr_gym.sb3.time_to_beat import law_reference, preset_iqms, time_to_targets
 from wmr_gym.sb3.vec_env import make_sb3_vec_env
 
 try:
@@ -57,7 +65,9 @@ def held_out_scenarios(conditions: Any, episodes: int = 8, duration: float = 20.
     """Held-out evaluation scenarios.
 
     Tracking: the fixed families (training draws random references), small
-    and large initial errors. Posture: each goal distribution of the suite
+    and large initial errors, and the spline driven in reverse
+    (:func:`~wmr_gym.evaluation.scenarios.reverse_selection_scenarios`). Posture:
+    each goal distribution of the suite
     (:func:`~wmr_gym.evaluation.posture.posture_suite`), run with seeds
     disjoint from the report's. ``conditions`` may be a list (a training
     mixture): every entry is evaluated.
@@ -66,7 +76,8 @@ def held_out_scenarios(conditions: Any, episodes: int = 8, duration: float = 20.
     if env_id == POSTURE_ENV_ID:
         return [PostureScenario(f"{goals}/{c}", goals, c, episodes=episodes)
                 for goals in ("any", "behind", "lateral", "rotation") for c in mix]
-    return selection_scenarios(mix, episodes=episodes, duration=duration)
+    return [*selection_scenarios(mix, episodes=episodes, duration=duration),
+            *reverse_selection_scenarios(mix, episodes=episodes, duration=duration)]
 
 
 def held_out_score(scenarios: Sequence[Any], metrics: Sequence[Sequence[dict[str, float]]],
@@ -178,11 +189,22 @@ class HeldOutEvalCallback(BaseCallback):
         Seed of the evaluation episodes (the same at every evaluation).
     verbose : int
         Print one line per evaluation when > 0.
+    prior : LawPrior, optional
+        The law the agent's action corrects.
+    eval_first : int, optional
+        Env steps before the first evaluation (default ``eval_freq``); the gaps then
+        double up to ``eval_freq``, so that an early score is timed to seconds.
+
+    Each row of ``evaluations.csv`` records ``wall_seconds`` (since training
+    started) and ``train_seconds`` (the same, less the time of the earlier
+    evaluations), and for tracking the IQM per preset (``iqm_<preset>``).
     """
 
     def __init__(self, scenarios: Sequence[Scenario], eval_freq: int, out_dir: Path,
-                 env_kwargs: dict[str, Any], seed: int = 10_000, verbose: int = 0) -> None:
+                 env_kwargs: dict[str, Any], seed: int = 10_000, verbose: int = 0,
+                 prior: LawPrior | None = None, eval_first: int | None = None) -> None:
         super().__init__(verbose)
+        self.prior = prior
         self.scenarios = list(scenarios)
         self.eval_freq = max(1, int(eval_freq))
         self.out_dir = out_dir
@@ -195,8 +217,24 @@ class HeldOutEvalCallback(BaseCallback):
                 scores = [float(r.get("score") or r["position_rmse_median"])
                           for r in csv.DictReader(fh)]
             self.best = min(scores, default=self.best)
-        self.last_eval = 0
+        self.eval_first = max(1, min(int(eval_first or self.eval_freq), self.eval_freq))
+        #: The env steps at which the next evaluation is due, and the gap before it.
+        self.next_eval = self._gap = self.eval_first
         self.history: list[dict[str, float]] = []
+        self.start = time.perf_counter()
+        #: Wall time spent in the evaluations so far [s].
+        self.eval_seconds = 0.0
+
+    def _on_training_start(self) -> None:
+        self.start = time.perf_counter()
+        self.eval_seconds = 0.0
+        self._gap = self.eval_first
+        self.next_eval = self.num_timesteps + self._gap
+
+    def _advance(self) -> None:
+        """The next due step: the gaps double from ``eval_first`` up to ``eval_freq``."""
+        self._gap = min(2 * self._gap, self.eval_freq)
+        self.next_eval = self.num_timesteps + self._gap
 
     def evaluate(self) -> dict[str, float]:
         """Run the held-out scenarios now; save the model if it is the best so far."""
@@ -207,19 +245,20 @@ class HeldOutEvalCallback(BaseCallback):
             stats.obs_rms = copy.deepcopy(vn.obs_rms)
             stats.venv = None
             stats.training = False
-        agent = Agent(self.model, stats, self.env_kwargs, name="eval")
+        agent = Agent(self.model, stats, self.env_kwargs, name="eval", prior=self.prior)
+        began = time.perf_counter()
         metrics = [run_batch(agent, sc, seed=self.seed)[0] for sc in self.scenarios]
         row = held_out_score(self.scenarios, metrics, self.num_timesteps)
+        wall = began - self.start
+        row.update(wall_seconds=round(wall, 3), train_seconds=round(wall - self.eval_seconds, 3))
+        if not isinstance(self.scenarios[0], PostureScenario):
+            row.update({f"iqm_{c}": v for c, v in preset_iqms(self.scenarios, metrics).items()})
+        self.eval_seconds += time.perf_counter() - began
         self.history.append(row)
         for key, value in row.items():
             if key != "timesteps":
                 self.logger.record(f"eval/{key}", value)
-        new_file = not (self.out_dir / "evaluations.csv").exists()
-        with (self.out_dir / "evaluations.csv").open("a", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=list(row))
-            if new_file:
-                writer.writeheader()
-            writer.writerow(row)
+        _append_row(self.out_dir / "evaluations.csv", row)
         if row["score"] < self.best:
             self.best = row["score"]
             _save_model(self.model, self.out_dir / "best_model.zip")
@@ -231,10 +270,24 @@ class HeldOutEvalCallback(BaseCallback):
         return row
 
     def _on_step(self) -> bool:
-        if self.num_timesteps - self.last_eval >= self.eval_freq:
-            self.last_eval = self.num_timesteps
+        if self.num_timesteps >= self.next_eval:
             self.evaluate()
+            self._advance()
         return True
+
+
+def _append_row(path: Path, row: dict[str, float]) -> None:
+    """Append ``row`` to the CSV table ``path`` (a new file gets the row's columns as
+    its header; a resumed run's older table keeps its own columns)."""
+    fields = list(row)
+    if path.exists():
+        with path.open(newline="") as fh:
+            fields = next(csv.reader(fh), fields)
+    with path.open("a", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
+        if fh.tell() == 0:
+            writer.writeheader()
+        writer.writerow(row)
 
 
 def _save_model(model: Any, path: Path) -> None:
@@ -375,9 +428,27 @@ def _outcome(model: Any, evaluator: Any, budget: Any, final: Any, seconds: float
     }
 
 
+def _time_lines(times: dict[str, Any], reference: dict[str, dict[str, Any]]) -> str:
+    """The times to the targets, one line each, as training prints them."""
+    lines = []
+    for cond, law in reference.items():
+        hit = times[f"beat_{cond}"]
+        what = (f"{hit['train_seconds']:.1f} s of training ({hit['wall_seconds']:.1f} s wall, "
+                f"{hit['timesteps']:,} steps)" if hit else "not within this run")
+        lines.append(f"time to beat the best law ({cond}: {law['policy']}, IQM "
+                     f"{law['iqm']:.4f} m): {what}")
+    near = times["near_best"]
+    lines.append(f"time to within {100 * times['tolerance']:.0f} % of the best score "
+                 f"({times['best_score']:.4f}): " + (
+                     f"{near['train_seconds']:.1f} s of training ({near['wall_seconds']:.1f} s "
+                     f"wall, {near['timesteps']:,} steps)" if near else "none evaluated"))
+    return "\n".join(lines)
+
+
 def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
           resume: str | Path | None = None, eval_freq: int | None = None,
-          eval_episodes: int = 8, checkpoint_freq: int | None = None,
+          eval_first: int | None = None, eval_episodes: int = 8,
+          checkpoint_freq: int | None = None,
           max_seconds: float | None = None, progress_bar: bool = True,
           tensorboard: bool | None = None, verbose: int = 1,
           command: str = "", source: str = "", env_id: str = ENV_ID) -> dict[str, Any]:
@@ -402,6 +473,9 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     eval_freq, checkpoint_freq : int, optional
         Env steps between held-out evaluations / checkpoints (default: a
         twentieth / a fifth of the budget).
+    eval_first : int, optional
+        Env steps before the first evaluation (default ``eval_freq``); the gaps
+        double from there up to ``eval_freq``.
     max_seconds : float, optional
         Wall-clock budget; training stops when it is spent, and the schedules
         (learning rate, clip range, ...) follow whichever budget runs out first,
@@ -429,8 +503,11 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     stats = check_resume(resume, algo, spec, env_id) if resume is not None else None
     env_kwargs = dict(spec.env_kwargs)
     conditions = env_kwargs.pop("conditions", "realistic")
-    venv: Any = VecMonitor(make_sb3_vec_env(spec.n_envs, conditions, seed=seed, env_id=env_id,
-                                            **env_kwargs))
+    venv: Any = make_sb3_vec_env(spec.n_envs, conditions, seed=seed, env_id=env_id,
+                                 **env_kwargs)
+    if spec.prior is not None:
+        venv = PriorVecEnv(venv, spec.prior)
+    venv = VecMonitor(venv)
     if tensorboard is None:
         tensorboard = importlib.util.find_spec("tensorboard") is not None
     tb_log = str(out / "tb") if tensorboard else None
@@ -441,10 +518,13 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     eval_freq = eval_freq or max(1, spec.n_timesteps // 20)
     checkpoint_freq = checkpoint_freq or max(1, spec.n_timesteps // 5)
     scenarios = held_out_scenarios(conditions, episodes=eval_episodes, env_id=env_id)
+    # the laws' scores on the same scenarios and seeds, before the clock starts
+    reference = law_reference(scenarios) if env_id == ENV_ID else {}
     config: dict[str, Any] = {
-        "algo": algo, "env_id": env_id,
+        "algo": algo, "env_id": env_id, "law_reference": reference,
         "env_kwargs": {**env_kwargs, "conditions": conditions},
         "hyperparams": spec.raw, "hyperparams_file": portable_path(source) if source else "",
+        "prior": spec.prior.as_dict() if spec.prior else None,
         "n_timesteps": spec.n_timesteps, "seed": seed,
         "resumed_from": portable_path(resume) if resume else None, "command": command,
         "held_out_scenarios": [s.name for s in scenarios], "versions": software_versions(),
@@ -452,7 +532,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     }
     atomic_write_text(out / "config.json", json.dumps(config, indent=2, default=str))
     evaluator = HeldOutEvalCallback(scenarios, eval_freq, out, config["env_kwargs"],
-                                    verbose=verbose)
+                                    verbose=verbose, prior=spec.prior, eval_first=eval_first)
     # a time budget gets a bar of its own: SB3's counts towards n_timesteps
     budget = TimeBudgetCallback(max_seconds if max_seconds else float("inf"),
                                 progress=progress_bar and bool(max_seconds))
@@ -476,6 +556,10 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         _save_stats(vn, companion_path(out / "model.zip"))
     config.update(_outcome(model, evaluator, budget, final, seconds, done, max_seconds,
                            env_id))
+    if reference:
+        config["time_to_targets"] = time_to_targets(evaluator.history, reference)
+        if verbose:
+            print(_time_lines(config["time_to_targets"], reference))
     atomic_write_text(out / "config.json", json.dumps(config, indent=2, default=str))
     venv.close()
     return config
