@@ -98,3 +98,14 @@ def test_training_wrapper_applies_the_same_law_row_by_row():
         obs, *_ = wrapped.step(a)
         ref, *_ = plain.step(combine_actions(law_a, a, 0.5))
         np.testing.assert_array_equal(obs, ref)
+
+
+def test_an_agent_with_a_prior_is_not_exported_to_onnx(tmp_path):
+    pytest.importorskip("onnx")
+    from wmr_gym.controllers.agent import Agent
+    from wmr_gym.sb3.export import export_onnx
+
+    agent = Agent(_Zero(7), env_kwargs=OPTS, prior=LawPrior("kanayama"), name="residual")
+    with pytest.raises(ValueError, match="corrects the law kanayama"):
+        export_onnx(agent, tmp_path / "a.onnx")
+    assert not (tmp_path / "a.onnx").exists()

@@ -339,7 +339,7 @@ def _onnx_exports(policies: Mapping[str, Any], folder: Path) -> dict[str, Any]:
 
     first: dict[str, Agent] = {}
     for name, agent in policies.items():
-        if isinstance(agent, Agent) and agent.env_id == ENV_ID:
+        if isinstance(agent, Agent) and agent.env_id == ENV_ID and agent.prior is None:
             first.setdefault(policy_group(name), agent)
     return {f"{a.name} (ONNX)": OnnxPolicy(export_onnx(a, folder / f"{a.name}.onnx"))
             for a in first.values()}

@@ -106,6 +106,9 @@ def export_onnx(agent: Agent, path: str | Path,
     import onnx
     import torch
 
+    if agent.prior is not None:
+        raise ValueError(f"agent {agent.name!r}: corrects the law {agent.prior.label}; an ONNX "
+                         "graph holds the network alone, so it cannot be exported (yet)")
     path = check_export_target(path)
     module, n_obs = _graph(agent)
     validate = torch.distributions.Distribution._validate_args
