@@ -92,3 +92,37 @@ def test_a_robustness_score_is_the_share_of_passing_episodes_on_the_axis():
     assert robustness_scores(rows) == {("law", "delay"): 0.5, ("law", "slip"): 1.0}
     text = "\n".join(control_md(rows))
     assert "## Robustness scores" in text and "| law | 0.50 | 1.00 | 0.75 |" in text
+
+
+def _episode(suite, policy, scenario, conditions, rmse, smoothness=1.0, success=1.0):
+    return {"suite": suite, "policy": policy, "scenario": scenario, "conditions": conditions,
+            "position_rmse": rmse, "smoothness": smoothness, "success": success}
+
+
+def test_smoothness_ratio_is_the_best_agents_median_over_the_best_laws():
+    from wmr_gym.evaluation.control_report import smoothness_ratios
+
+    rows = []
+    for k in range(8):  # kanayama is the best law (IQM), ppo the best agent
+        rows += [_episode("standard", "kanayama", f"s{k % 2}", "harsh", 0.2 + 0.001 * k, 2.0 + k),
+                 _episode("standard", "nonlinear", f"s{k % 2}", "harsh", 0.3, 0.1),
+                 _episode("standard", "ppo_s0", f"s{k % 2}", "harsh", 0.1, 10.0),
+                 _episode("standard", "ppo_s1", f"s{k % 2}", "harsh", 0.1, 12.0)]
+    (s,) = smoothness_ratios(rows)
+    assert (s["agent"], s["law"]) == ("ppo", "kanayama")
+    assert s["law_smoothness"] == 5.5 and s["agent_smoothness"] == 11.0  # medians
+    assert s["ratio"] == 2.0
+
+
+def test_reverse_runs_are_each_runs_against_the_best_law_on_reverse():
+    from wmr_gym.evaluation.control_report import reverse_runs
+
+    rows = [_episode("caveats", "kanayama", "reverse", "ideal", v) for v in (0.5, 0.6, 0.7)]
+    rows += [_episode("caveats", "nmpc", "reverse", "ideal", 0.01)]  # MPC is no law to beat
+    rows += [_episode("caveats", "ppo_s0", "reverse", "ideal", v, success=ok)
+             for v, ok in ((0.6, 1.0), (0.9, 0.0), (1.2, 1.0), (3.0, 1.0))]
+    rows += [_episode("caveats", "ppo_s0", "far_start", "ideal", 9.0)]
+    (run,) = reverse_runs(rows)
+    assert run["run"] == "ppo_s0" and run["law"] == "kanayama" and run["law_median"] == 0.6
+    assert run["median"] == pytest.approx(1.05) and run["kept"] == 0.75
+    assert run["ratio"] == pytest.approx(1.75)

@@ -11,6 +11,9 @@ and robustness as scores.
   axis (localization noise, delay, velocity-loop lag, slip, initial error), the share
   of its episodes, over every level of the axis, that kept the track with a position
   RMSE of at most :data:`ROBUSTNESS_THRESHOLD`.
+* **The agents beyond the RMSE**: the best agent's command smoothness against the best
+  law's per preset (:func:`smoothness_ratios`), and reverse driving per training run
+  against the best law there (:func:`reverse_runs`).
 """
 
 from __future__ import annotations
@@ -25,7 +28,8 @@ from wmr_gym.evaluation.harness import policy_group
 from wmr_gym.evaluation.metrics import cvar
 from wmr_gym.evaluation.scenarios import ROBUSTNESS_UNITS
 
-__all__ = ["ROBUSTNESS_THRESHOLD", "control_metrics", "control_md", "robustness_scores"]
+__all__ = ["ROBUSTNESS_THRESHOLD", "control_metrics", "control_md", "robustness_scores",
+           "smoothness_ratios", "reverse_runs"]
 
 Rows = Sequence[Mapping[str, Any]]
 
@@ -72,6 +76,72 @@ def robustness_scores(rows: Rows, threshold: float = ROBUSTNESS_THRESHOLD
     return {key: float(np.mean(v)) for key, v in out.items()}
 
 
+def smoothness_ratios(rows: Rows) -> list[dict[str, Any]]:
+    """Per preset of the headline (:func:`~wmr_gym.evaluation.headline.headline`): the
+    median command smoothness [1/s^2] of the best agent and of the best law, and their
+    ratio (below 1: the agent's commands are smoother)."""
+    from wmr_gym.evaluation.headline import headline
+
+    std = [{**r, "policy": policy_group(r["policy"])} for r in rows if r["suite"] == "standard"]
+    out = []
+    for e in headline(rows):
+        if "agent" not in e:
+            continue
+        med = {p: float(np.median([r["smoothness"] for r in std if r["policy"] == p
+                                   and r["conditions"] == e["conditions"]]))
+               for p in (e["agent"], e["best_law"])}
+        out.append({"conditions": e["conditions"], "agent": e["agent"], "law": e["best_law"],
+                    "agent_smoothness": med[e["agent"]], "law_smoothness": med[e["best_law"]],
+                    "ratio": med[e["agent"]] / med[e["best_law"]]})
+    return out
+
+
+def reverse_runs(rows: Rows, scenario: str = "reverse") -> list[dict[str, Any]]:
+    """The caveats suite's reverse-driving scenario, each training run on its own: its
+    median position RMSE [m], the share of episodes kept and the ratio to the best law
+    there (the law, default or tuned gains, with the lowest median; MPC excluded)."""
+    from wmr_gym.evaluation.harness import is_law, is_predictive
+    from wmr_gym.evaluation.headline import OPEN_LOOP
+
+    mine = [r for r in rows if r["suite"] == "caveats" and r["scenario"] == scenario]
+    by_run: dict[str, list[Mapping[str, Any]]] = {}
+    for r in mine:
+        by_run.setdefault(r["policy"], []).append(r)
+    median = {p: float(np.median([r["position_rmse"] for r in rs])) for p, rs in by_run.items()}
+    laws = [p for p in by_run if is_law(p) and p != OPEN_LOOP and not is_predictive(p)]
+    if not laws:
+        return []
+    best = min(laws, key=median.__getitem__)
+    return [{"run": p, "median": median[p], "kept": float(np.mean([r["success"] for r in rs])),
+             "law": best, "law_median": median[best], "ratio": median[p] / median[best]}
+            for p, rs in by_run.items() if not is_law(p)]
+
+
+def _agents_md(rows: Rows) -> list[str]:
+    """Smoothness against the best law, and reverse driving per training run."""
+    md: list[str] = []
+    smooth = smoothness_ratios(rows)
+    if smooth:
+        md += ["## The agents beyond the RMSE", "",
+               "Command smoothness (standard suite, median over episodes [1/s²]) of the "
+               "headline's best agent against the best law, per preset:", "",
+               "| conditions | agent | its smoothness | best law | its smoothness | ratio |",
+               "|---|---|---|---|---|---|"]
+        md += [f"| {s['conditions']} | {s['agent']} | {s['agent_smoothness']:.3f} | "
+               f"{s['law']} | {s['law_smoothness']:.3f} | {s['ratio']:.2f} |" for s in smooth]
+        md.append("")
+    runs = reverse_runs(rows)
+    if runs:
+        md += ["Reverse driving (caveats suite, `reverse`), each training run on its own "
+               f"against the best law there (`{runs[0]['law']}`, median "
+               f"{runs[0]['law_median']:.3f} m):", "",
+               "| run | median RMSE [m] | ratio to the law | episodes kept |", "|---|---|---|---|"]
+        md += [f"| {r['run']} | {r['median']:.3f} | {r['ratio']:.2f} | {100 * r['kept']:.0f}% |"
+               for r in runs]
+        md.append("")
+    return md
+
+
 def control_md(rows: Rows) -> list[str]:
     """The report's section of both tables (empty without their suites' rows)."""
     md: list[str] = []
@@ -106,4 +176,4 @@ def control_md(rows: Rows) -> list[str]:
             md.append(f"| {p} | " + " | ".join(f"{v:.2f}" for v in values)
                       + f" | {np.nanmean(values):.2f} |")
         md.append("")
-    return md
+    return md + _agents_md(rows)
