@@ -94,11 +94,16 @@ def fig_convergence(sweeps: Mapping[str, Sequence[Mapping[str, Any]]], path: Pat
                 ax.plot(np.arange(1, len(best) + 1), best, styles[k % len(styles)],
                         color=policy_colour(law), label=f"{law} ({name})")
         ax.set_xscale("log")
+        ax.set_yscale("log")
         ax.set_title(cond)
         ax.set_xlabel("trial")
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("best objective so far [m]")
-    handles, labels = axes[0][0].get_legend_handles_labels()
+    legend: dict[str, Any] = {}
+    for ax in axes[0]:  # every sweep's lines, whichever panel holds them
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            legend.setdefault(label, handle)
+    handles, labels = list(legend.values()), list(legend)
     fig.legend(handles, labels, loc="lower center", ncol=min(4, max(1, len(labels))),
                fontsize=7, bbox_to_anchor=(0.5, -0.02))
     fig.tight_layout(rect=(0, 0.12, 1, 1))

@@ -195,6 +195,8 @@ class HeldOutEvalCallback(BaseCallback):
         Env steps before the first evaluation (default ``eval_freq``); the gaps then
         double up to ``eval_freq``, so that an early score is timed to seconds.
 
+    Notes
+    -----
     Each row of ``evaluations.csv`` records ``wall_seconds`` (since training
     started) and ``train_seconds`` (the same, less the time of the earlier
     evaluations), and for tracking the IQM per preset (``iqm_<preset>``).
