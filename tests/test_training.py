@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TRAIN = ROOT / "agents" / "train.py"
 ENV_ID = "wmr_gym/UnicycleTracking-v0"
 TINY = ["--n-timesteps", "400", "--n-envs", "4", "--eval-freq", "200", "--eval-episodes", "1",
-        "--no-progress"]
+        "--no-progress", "--no-time-to-beat"]  # tests/test_time_to_beat.py runs that part
 FAST = {"ppo": ["n_steps:32", "batch_size:64", "n_epochs:2"],
         "sac": ["learning_starts:100", "batch_size:32", "buffer_size:1000"],
         "td3": ["learning_starts:100", "batch_size:32", "buffer_size:1000"]}
@@ -50,6 +50,7 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     assert config["algo"] == algo and config["trained_timesteps"] >= 400
     assert config["env_kwargs"]["action_mode"] == mode
     assert config["hyperparams"]["n_envs"] == 4 and config["train_seconds"] > 0
+    assert config["law_reference"] == {} and "time_to_targets" not in config
     evals = (out / "evaluations.csv").read_text().splitlines()
     assert set(evals[0].split(",")) >= {"timesteps", "position_rmse_median", "score"}
     assert len(evals) >= 3
@@ -104,7 +105,8 @@ def test_time_budget_stops_training(tmp_path):
 def test_time_budget_shows_a_bar_of_seconds_not_of_unreached_steps(tmp_path):
     out = tmp_path / "ppo"
     args = [str(TRAIN), "--algo", "ppo", "--out", str(out), "--no-tensorboard", "--n-timesteps",
-            "10000000", "--max-minutes", "0.05", "--eval-episodes", "1", "--hyperparams",
+            "10000000", "--max-minutes", "0.05", "--eval-episodes", "1", "--no-time-to-beat",
+            "--hyperparams",
             *FAST["ppo"]]
     proc = subprocess.run([sys.executable, *args], cwd=tmp_path, capture_output=True,
                           text=True, timeout=300)

@@ -191,6 +191,9 @@ def _add_train(sub: Any) -> None:
     tr.add_argument("--eval-first", type=_COUNT, metavar="N",
                     help="env steps before the first evaluation; the gaps then double up "
                     "to --eval-freq, to time an early win (default: --eval-freq)")
+    tr.add_argument("--no-time-to-beat", action="store_true",
+                    help="skip the laws' run on the selection scenarios before training "
+                    "(about 10 s a preset) and the time-to-beat lines")
     tr.add_argument("--eval-episodes", type=_COUNT, default=8, metavar="N",
                     help="episodes per held-out scenario (default 8)")
     tr.add_argument("--checkpoint-freq", type=_COUNT, metavar="N",
@@ -503,6 +506,7 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
     _use_threads(args.threads)
     config = train(args.algo, spec, out, seed=args.seed, source=portable_path(conf),
                    resume=args.resume, eval_freq=args.eval_freq, eval_first=args.eval_first,
+                   time_to_beat=not args.no_time_to_beat,
                    eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
                    max_seconds=60 * args.max_minutes if args.max_minutes else None,
                    progress_bar=not args.no_progress,

@@ -452,6 +452,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
           eval_first: int | None = None, eval_episodes: int = 8,
           checkpoint_freq: int | None = None,
           max_seconds: float | None = None, progress_bar: bool = True,
+          time_to_beat: bool = True,
           tensorboard: bool | None = None, verbose: int = 1,
           command: str = "", source: str = "", env_id: str = ENV_ID) -> dict[str, Any]:
     """Train ``algo`` as ``spec`` says and save everything under ``out_dir``.
@@ -483,6 +484,10 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         (learning rate, clip range, ...) follow whichever budget runs out first,
         steps or time. A run with a time budget therefore depends on the
         machine's speed; give ``n_timesteps`` alone for a reproducible run.
+    time_to_beat : bool
+        Tracking: before training, run the laws on the selection scenarios
+        (:func:`~wmr_gym.sb3.time_to_beat.law_reference`, about 10 s a preset) and
+        record the times to beat them (``time_to_targets``); ``False`` skips both.
     tensorboard : bool, optional
         Log to ``out_dir/tb`` (default: when tensorboard is installed).
     command, source : str
@@ -521,7 +526,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     checkpoint_freq = checkpoint_freq or max(1, spec.n_timesteps // 5)
     scenarios = held_out_scenarios(conditions, episodes=eval_episodes, env_id=env_id)
     # the laws' scores on the same scenarios and seeds, before the clock starts
-    reference = law_reference(scenarios) if env_id == ENV_ID else {}
+    reference = law_reference(scenarios) if env_id == ENV_ID and time_to_beat else {}
     config: dict[str, Any] = {
         "algo": algo, "env_id": env_id, "law_reference": reference,
         "env_kwargs": {**env_kwargs, "conditions": conditions},
