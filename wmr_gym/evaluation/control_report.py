@@ -100,15 +100,14 @@ def reverse_runs(rows: Rows, scenario: str = "reverse") -> list[dict[str, Any]]:
     """The caveats suite's reverse-driving scenario, each training run on its own: its
     median position RMSE [m], the share of episodes kept and the ratio to the best law
     there (the law, default or tuned gains, with the lowest median; MPC excluded)."""
-    from wmr_gym.evaluation.harness import is_law, is_predictive
-    from wmr_gym.evaluation.headline import OPEN_LOOP
+    from wmr_gym.evaluation.harness import is_law, is_reference_law
 
     mine = [r for r in rows if r["suite"] == "caveats" and r["scenario"] == scenario]
     by_run: dict[str, list[Mapping[str, Any]]] = {}
     for r in mine:
         by_run.setdefault(r["policy"], []).append(r)
     median = {p: float(np.median([r["position_rmse"] for r in rs])) for p, rs in by_run.items()}
-    laws = [p for p in by_run if is_law(p) and p != OPEN_LOOP and not is_predictive(p)]
+    laws = [p for p in by_run if is_reference_law(p)]
     if not laws:
         return []
     best = min(laws, key=median.__getitem__)

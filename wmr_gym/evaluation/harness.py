@@ -33,7 +33,8 @@ from wmr_gym.evaluation.runner import (
 from wmr_gym.evaluation.scenarios import Scenario
 
 __all__ = ["POLICY_ENV_KEYS", "TRACKING_TASK", "TUNED_SUFFIX", "PolicyFactory", "Trace",
-           "TrackingRecorder", "baseline_factories", "is_law", "is_predictive", "policy_group",
+           "TrackingRecorder", "baseline_factories", "is_law", "is_predictive", "is_reference_law",
+           "OPEN_LOOP", "policy_group",
            "run_episodes",
            "run_episodes_loop", "run_suite", "saturated", "scenario_env_kwargs", "tuned_preset",
            "wheel_diamond"]
@@ -47,6 +48,8 @@ PolicyFactory = Callable[[Any, Scenario], Any]
 
 #: Suffix of the report rows whose laws use the committed tuned gains.
 TUNED_SUFFIX = "_tuned"
+#: The open-loop policy: a baseline, but no law to beat (it anchors the normalized score).
+OPEN_LOOP = "feedforward"
 
 
 def is_law(name: str) -> bool:
@@ -60,6 +63,13 @@ def is_predictive(name: str) -> bool:
     """Whether a report row is nonlinear MPC: the upper reference row, not one of the
     laws that the headline's best law is chosen from."""
     return is_law(name) and BASELINES[name.removesuffix(TUNED_SUFFIX)].predictive
+
+
+def is_reference_law(name: str) -> bool:
+    """Whether a report row is one of the laws the agents are measured against (the
+    headline's best law is chosen among them): a law with default or tuned gains, not
+    the open loop (:data:`OPEN_LOOP`) and not MPC (:func:`is_predictive`)."""
+    return is_law(name) and name != OPEN_LOOP and not is_predictive(name)
 
 
 def policy_group(name: str) -> str:

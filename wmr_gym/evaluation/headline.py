@@ -19,14 +19,18 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from wmr_gym.evaluation.harness import is_law, is_predictive, policy_group
+from wmr_gym.evaluation.harness import (
+    OPEN_LOOP,
+    is_law,
+    is_predictive,
+    is_reference_law,
+    policy_group,
+)
 from wmr_gym.evaluation.statistics import iqm_difference_ci, strata, stratified_iqm_ci
 
 __all__ = ["OPEN_LOOP", "HEADLINE_STATISTIC", "headline", "headline_lines", "headline_table",
            "read_headline", "README_START", "README_END"]
 
-#: The open-loop policy, no law to beat.
-OPEN_LOOP = "feedforward"
 #: One line that names the statistic (report, README, leaderboard).
 HEADLINE_STATISTIC = ("IQM of the position RMSE [m] on the standard suite (seeds pooled), "
                       "95 % stratified bootstrap CI; the best law is the lowest IQM of every "
@@ -49,7 +53,7 @@ def headline(rows: Sequence[Mapping[str, Any]], metric: str = "position_rmse",
     for cond in CONDITIONS:
         where = {"conditions": cond}
         names = list(dict.fromkeys(r["policy"] for r in std if r["conditions"] == cond))
-        laws = [p for p in names if is_law(p) and p != OPEN_LOOP and not is_predictive(p)]
+        laws = [p for p in names if is_reference_law(p)]
         mpcs = [p for p in names if is_predictive(p)]
         agents = [p for p in names if not is_law(p)]
         if not laws:

@@ -46,6 +46,7 @@ from wmr_gym.evaluation.harness import (
     baseline_factories,
     is_law,
     is_predictive,
+    is_reference_law,
     policy_group,
     run_suite,
     tuned_preset,
@@ -56,7 +57,7 @@ from wmr_gym.evaluation.posture import POSTURE_BASELINES, POSTURE_TASK
 from wmr_gym.evaluation.posture_report import posture_section
 from wmr_gym.evaluation.runner import task_of
 from wmr_gym.evaluation.scenarios import Scenario, robustness_label
-from wmr_gym.evaluation.stats_report import OPEN_LOOP, seeds_section, statistics_section
+from wmr_gym.evaluation.stats_report import seeds_section, statistics_section
 from wmr_gym.evaluation.suites import get_suite
 
 __all__ = ["REPORT_KIND", "generate_report", "mean_table", "resolve_inputs",
@@ -259,7 +260,7 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
     baselines = [n for n in names if is_law(n)]
     # the reference of every comparison: every law, default and tuned gains (the headline's
     # best law, wmr_gym.evaluation.headline), the open loop excluded
-    reference_laws = [b for b in baselines if b != OPEN_LOOP and not is_predictive(b)]
+    reference_laws = [b for b in baselines if is_reference_law(b)]
     if run_rows:
         with open(folder / "results.csv", "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=list(run_rows[0]))

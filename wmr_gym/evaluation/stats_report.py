@@ -17,6 +17,7 @@ from wmr_gym.evaluation.figures import (
     policy_styles,
     save_figure,
 )
+from wmr_gym.evaluation.harness import OPEN_LOOP
 from wmr_gym.evaluation.statistics import (
     iqm,
     iqm_difference_ci,
@@ -32,8 +33,6 @@ __all__ = ["OPEN_LOOP", "aggregate_table", "fig_profiles", "seed_table", "seeds_
 
 Rows = Sequence[Mapping[str, Any]]
 
-#: The policy that anchors the normalized score at 0.
-OPEN_LOOP = "feedforward"
 
 
 def aggregate_table(rows: Rows, policies: Sequence[str], laws: Sequence[str],

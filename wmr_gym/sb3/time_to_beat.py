@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from wmr_gym.evaluation.harness import baseline_factories, is_predictive
-from wmr_gym.evaluation.headline import OPEN_LOOP
+from wmr_gym.controllers import BASELINES
+from wmr_gym.evaluation.harness import baseline_factories, is_reference_law
 from wmr_gym.evaluation.runner import run_batch
 from wmr_gym.evaluation.statistics import iqm
 
@@ -46,7 +46,7 @@ def law_reference(scenarios: Sequence[Any], seed: int = 10_000) -> dict[str, dic
     """Per conditions preset of the tracking ``scenarios``: the law (default or tuned
     gains, open loop and MPC excluded) with the lowest IQM of the position RMSE on
     them, run with the evaluation's ``seed``; ``{preset: {"policy", "iqm"}}``."""
-    names = [n for n in baseline_factories() if n != OPEN_LOOP and not is_predictive(n)]
+    names = [n for n in BASELINES if is_reference_law(n)]
     factories = {**baseline_factories(names), **baseline_factories(names, tuned=True)}
     best: dict[str, dict[str, Any]] = {}
     for name, factory in factories.items():
