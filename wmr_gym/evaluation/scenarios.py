@@ -9,7 +9,7 @@ from typing import Any
 from wmr_gym.controllers import BASELINES
 from wmr_gym.core.validation import check_integer, check_positive, from_mapping, require
 from wmr_gym.references.families import FAMILIES
-from wmr_gym.robot.conditions import get_conditions, get_initial_error
+from wmr_gym.robot.conditions import get_conditions, get_initial_error, mixture
 from wmr_gym.robot.profiles import get_robot
 
 __all__ = ["Scenario", "ROBUSTNESS_AXES", "SELECTION_FAMILIES", "check_scenario",
@@ -234,7 +234,7 @@ def selection_scenarios(conditions: Any, episodes: int = 8, duration: float = 20
     """The scenarios agents are model-selected on and the laws' gains are tuned on:
     :data:`SELECTION_FAMILIES` x ``conditions`` (a preset or a list) x small and
     large initial errors. Their seeds must differ from the report's."""
-    mix = list(conditions) if isinstance(conditions, (list, tuple)) else [conditions]
+    mix = mixture(conditions)
     return [Scenario(f"{fam}/{c}/{init}", fam, c, init, episodes=episodes, duration=duration,
                      point_b=fam == "square")
             for fam in SELECTION_FAMILIES for c in mix for init in ("small", "large")]
@@ -250,7 +250,7 @@ def reverse_selection_scenarios(conditions: Any, episodes: int = 8, duration: fl
     :data:`REVERSE_SELECTION_FAMILY` driven backwards (``v_d < 0``) x ``conditions`` x
     small and large initial errors, so that a checkpoint that cannot reverse is not
     selected. (The laws' gain tuning keeps the forward scenarios.)"""
-    mix = list(conditions) if isinstance(conditions, (list, tuple)) else [conditions]
+    mix = mixture(conditions)
     fam = REVERSE_SELECTION_FAMILY
     return [Scenario(f"{fam}/{c}/{init}/reverse", fam, c, init, episodes=episodes,
                      duration=duration, trajectory_kwargs={"reverse": True})

@@ -26,6 +26,7 @@ __all__ = [
     "INITIAL_ERRORS",
     "get_conditions",
     "get_initial_error",
+    "mixture",
     "MAX_DELAY_STEPS",
     "MAX_SUBSTEPS",
 ]
@@ -176,6 +177,12 @@ INITIAL_ERRORS: Mapping[str, InitialError] = {
     # is selected on it, no gain is tuned on it)
     "medium": InitialError(0.2, 0.5, 0.6),
 }
+
+
+def mixture(conditions: Any) -> list[Any]:
+    """The entries of a training mixture: a list or tuple of presets or configs as a
+    list, any single one as a list of one."""
+    return list(conditions) if isinstance(conditions, (list, tuple)) else [conditions]
 
 
 def get_conditions(value: str | Mapping[str, Any] | Conditions) -> Conditions:

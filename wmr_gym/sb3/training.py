@@ -43,6 +43,7 @@ from wmr_gym.evaluation.scenarios import (
     reverse_selection_scenarios,
     selection_scenarios,
 )
+from wmr_gym.robot.conditions import mixture
 from wmr_gym.sb3.hyperparams import TrainingSpec
 from wmr_gym.sb3.prior import PriorVecEnv
 from wmr_gym.sb3.time_to_beat import law_reference, preset_iqms, time_to_targets
@@ -72,7 +73,7 @@ def held_out_scenarios(conditions: Any, episodes: int = 8, duration: float = 20.
     disjoint from the report's. ``conditions`` may be a list (a training
     mixture): every entry is evaluated.
     """
-    mix = list(conditions) if isinstance(conditions, (list, tuple)) else [conditions]
+    mix = mixture(conditions)
     if env_id == POSTURE_ENV_ID:
         return [PostureScenario(f"{goals}/{c}", goals, c, episodes=episodes)
                 for goals in ("any", "behind", "lateral", "rotation") for c in mix]

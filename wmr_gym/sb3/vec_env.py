@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from wmr_gym.envs.front import check_action
 from wmr_gym.envs.vector_env import UnicycleVectorEnv
+from wmr_gym.robot.conditions import mixture
 
 try:  # the rl extra
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
@@ -236,7 +237,7 @@ def make_sb3_vec_env(n_envs: int, conditions: Any = "realistic",
     **env_kwargs
         The env's other arguments (``trajectory``, ``action_mode``, ...).
     """
-    mix = list(conditions) if isinstance(conditions, (list, tuple)) else [conditions]
+    mix = mixture(conditions)
     if not (isinstance(n_envs, int) and n_envs >= len(mix)):
         raise ValueError(f"n_envs: must be an integer >= {len(mix)} (one robot per "
                          f"conditions group), got {n_envs!r}")
