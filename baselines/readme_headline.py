@@ -13,12 +13,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from wmr_gym.evaluation.compare import read_results
 from wmr_gym.evaluation.headline import (
     README_END,
     README_START,
+    headline,
     headline_lines,
     headline_table,
-    read_headline,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,8 +30,8 @@ REPORT = ROOT / "baselines" / "report"
 def block(report: Path = REPORT) -> str:
     """The generated block, markers included: the standard suite's headline, then the
     held-out suite's table when the report ran it."""
-    entries = read_headline(report)
-    held = read_headline(report, suite="holdout")
+    rows = read_results(report / "results.csv")
+    entries, held = headline(rows), headline(rows, suite="holdout")
     tail = (["", "On the held-out references (`holdout` suite: families and initial errors "
              "no agent trained or was selected on and no gain was tuned on; the best law "
              "chosen on it):", "", *headline_table(held)] if held else [])

@@ -76,15 +76,17 @@ def robustness_scores(rows: Rows, threshold: float = ROBUSTNESS_THRESHOLD
     return {key: float(np.mean(v)) for key, v in out.items()}
 
 
-def smoothness_ratios(rows: Rows) -> list[dict[str, Any]]:
-    """Per preset of the headline (:func:`~wmr_gym.evaluation.headline.headline`): the
-    median command smoothness [1/s^2] of the best agent and of the best law, and their
-    ratio (below 1: the agent's commands are smoother)."""
+def smoothness_ratios(rows: Rows, entries: Sequence[Mapping[str, Any]] | None = None
+                      ) -> list[dict[str, Any]]:
+    """Per preset of the headline (``entries``, default
+    :func:`~wmr_gym.evaluation.headline.headline` of ``rows``): the median command
+    smoothness [1/s^2] of the best agent and of the best law, and their ratio (below 1:
+    the agent's commands are smoother)."""
     from wmr_gym.evaluation.headline import headline
 
     std = [{**r, "policy": policy_group(r["policy"])} for r in rows if r["suite"] == "standard"]
     out = []
-    for e in headline(rows):
+    for e in headline(rows) if entries is None else entries:
         if "agent" not in e:
             continue
         med = {p: float(np.median([r["smoothness"] for r in std if r["policy"] == p
@@ -116,10 +118,10 @@ def reverse_runs(rows: Rows, scenario: str = "reverse") -> list[dict[str, Any]]:
             for p, rs in by_run.items() if not is_law(p)]
 
 
-def _agents_md(rows: Rows) -> list[str]:
+def _agents_md(rows: Rows, entries: Sequence[Mapping[str, Any]] | None) -> list[str]:
     """Smoothness against the best law, and reverse driving per training run."""
     md: list[str] = []
-    smooth = smoothness_ratios(rows)
+    smooth = smoothness_ratios(rows, entries)
     if smooth:
         md += ["## The agents beyond the RMSE", "",
                "Command smoothness (standard suite, median over episodes [1/s²]) of the "
@@ -141,8 +143,9 @@ def _agents_md(rows: Rows) -> list[str]:
     return md
 
 
-def control_md(rows: Rows) -> list[str]:
-    """The report's section of both tables (empty without their suites' rows)."""
+def control_md(rows: Rows, entries: Sequence[Mapping[str, Any]] | None = None) -> list[str]:
+    """The report's sections of the tables (empty without their suites' rows);
+    ``entries``: the headline of ``rows`` where the caller has it already."""
     md: list[str] = []
     metrics = control_metrics(rows)
     if metrics:
@@ -175,4 +178,4 @@ def control_md(rows: Rows) -> list[str]:
             md.append(f"| {p} | " + " | ".join(f"{v:.2f}" for v in values)
                       + f" | {np.nanmean(values):.2f} |")
         md.append("")
-    return md + _agents_md(rows)
+    return md + _agents_md(rows, entries)

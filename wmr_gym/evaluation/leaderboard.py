@@ -59,18 +59,27 @@ def _best_laws(rows: Sequence[dict[str, Any]]) -> dict[str, tuple[str, float]]:
     return {e["conditions"]: (e["best_law"], e["law_iqm"][0]) for e in headline(rows)}
 
 
-def _cell(rows: Sequence[dict[str, Any]], policy: str, preset: str,
+def _cell(stats: tuple[tuple[float, float, float], float] | None,
           best: tuple[str, float] | None) -> str:
-    """One policy's cell: IQM [CI], the ratio to the best law, the share kept."""
-    where = {"conditions": preset}
-    groups = strata(rows, policy, "position_rmse", where)
-    if not groups:
+    """One policy's cell from its ``(IQM CI, share kept)``: IQM [CI], the ratio to the
+    best law, the share kept."""
+    if stats is None:
         return "–"
-    point, low, high = stratified_iqm_ci(groups)
-    kept = np.mean([r["success"] for r in rows if r["policy"] == policy
-                    and r["conditions"] == preset])
+    (point, low, high), kept = stats
     ratio = f" (×{point / best[1]:.2f})" if best else ""
     return f"{point:.3f} [{low:.3f}, {high:.3f}]{ratio}, {100 * kept:.0f}%"
+
+
+def _preset_stats(rows: Sequence[dict[str, Any]], policy: str, preset: str
+                  ) -> tuple[tuple[float, float, float], float] | None:
+    """``policy``'s IQM with its CI and its share of episodes kept under ``preset``
+    (``None``: no episode there)."""
+    groups = strata(rows, policy, "position_rmse", {"conditions": preset})
+    if not groups:
+        return None
+    kept = np.mean([r["success"] for r in rows if r["policy"] == policy
+                    and r["conditions"] == preset])
+    return stratified_iqm_ci(groups), float(kept)
 
 
 def leaderboard_markdown(reports: Sequence[str | Path], suite: str = "standard") -> str:
@@ -95,11 +104,10 @@ def leaderboard_markdown(reports: Sequence[str | Path], suite: str = "standard")
             if policy in entries:
                 continue
             mine = [r for r in rows if r["policy"] == policy]
+            stats = {p: _preset_stats(mine, policy, p) for p in PRESETS}
             entries[policy] = {
-                "cells": {p: _cell(mine, policy, p, best.get(p)) for p in PRESETS},
-                "harsh": (stratified_iqm_ci(strata(mine, policy, "position_rmse",
-                                                   {"conditions": "harsh"}))[0]
-                          if any(r["conditions"] == "harsh" for r in mine) else float("inf")),
+                "cells": {p: _cell(stats[p], best.get(p)) for p in PRESETS},
+                "harsh": stats["harsh"][0][0] if stats["harsh"] else float("inf"),
                 "command": command, "commit": commit, "report": _label(folder)}
     if not entries:
         raise ValueError(f"no {suite}-suite results in {list(map(str, reports))}")

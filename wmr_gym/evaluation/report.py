@@ -295,7 +295,7 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
     md += _standard_md(folder, rows, run_rows, traces, names, members, reference_laws,
                        suites)
     md += frontier_md(folder, [*run_rows, *frontier_rows])
-    md += control_md(run_rows)
+    md += control_md(run_rows, top)
     md += _caveats_md(folder, rows, traces, names, suites, seed)
     md += _robustness_md(folder, rows, names, suites)
     md += _tuning_md(folder)
