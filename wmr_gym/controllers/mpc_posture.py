@@ -21,9 +21,26 @@ and from a plan at rest the Gauss-Newton step sees no lateral motion (at
 ``v = 0`` the rollout's ``y`` has no gradient). So an episode's first decision
 starts from the rollout, in the model, of the polar law driving in both
 directions (:class:`~wmr_gym.controllers.posture.PolarRegulator`), and iterates
-from there: the plan begins with the law's manoeuvre, reversals included, and
-the solver may drop any. Later decisions start from the previous plan (moved
-up a stage every ``stage_periods`` decisions) and take ``iterations`` steps.
+from there. Later decisions start from the previous plan (moved up a stage
+every ``stage_periods`` decisions) and take ``iterations`` steps.
+
+No reversals (``one_direction``): the polar law drives a goal in one direction,
+forwards or backwards, and the first plan's direction bounds the sign of ``v``
+in every plan of the episode (``v_k >= 0`` or ``v_k <= 0``). Without the bound
+the plan parks the last centimetres in small manoeuvres (1.7 reversals an
+episode under ideal conditions, where the laws need none).
+
+Dual mode (``terminal_radius``): within the radius of the goal the polar law,
+held to the episode's direction (``v`` of the other sign is cut to zero), takes
+over, and the MPC plans afresh once the robot is twice the radius away (the
+terminal set of dual-mode MPC, Michalska and Mayne 1993). A nominal model
+cannot brake for a lag or a delay it does not know, and a plan bound to one
+direction cannot back up from an overshoot; the law's speed falls with the
+distance. :meth:`NMPCRegulator.for_env` sets the radius to 0 (MPC all the way)
+where the conditions have no disturbance and to
+:data:`DISTURBED_TERMINAL_RADIUS` where they do. The terminal law's commands
+are inside the box and the diamond; the env's acceleration limits apply to
+them as to every law's.
 
 Only the real-time iteration and the nominal model: the posture task has no
 actuator-aware or IPOPT variant. A failed QP applies the previous plan's next
@@ -54,34 +71,67 @@ from wmr_gym.robot.kinematics import saturation_factor, unicycle_step, wrap_angl
 from wmr_gym.tasks.posture.goals import relative_pose
 from wmr_gym.tasks.posture.stage import polar_coordinates
 
-__all__ = ["NMPCRegulator"]
+__all__ = ["NMPCRegulator", "DISTURBED_TERMINAL_RADIUS"]
+
+#: The terminal set's radius [m] that :meth:`NMPCRegulator.for_env` chooses where the
+#: conditions disturb the robot (:attr:`~wmr_gym.robot.conditions.Conditions.disturbed`):
+#: measured on 16 episodes of each goal family, 0.3 m left 6 % of the realistic
+#: episodes short of the goal, 0.5 m none (docs/baselines.md).
+DISTURBED_TERMINAL_RADIUS = 0.5
 
 
 @fresh_jit
 def _regulate_batch(obs, err_col, n_stage, sq, dt, index, coef, bound_base, rate_rows, steps,
-                    plans, last, limits, out, failures, act):  # pragma: no cover - compiled
+                    plans, last, limits, out, failures, act, direction,
+                    v_rows):  # pragma: no cover - compiled
     """One decision per row of ``obs``: ``steps[i]`` Gauss-Newton steps from the row's
-    plan towards its goal ``obs[i, err_col:err_col + 3]``; the first input to ``out``."""
+    plan towards its goal ``obs[i, err_col:err_col + 3]``; the first input to ``out``.
+    A row's ``direction`` (+1 forward, -1 backward, 0 either) bounds the sign of its
+    planned ``v`` through the rows ``v_rows[k] = (upper, lower)`` of stage ``k``'s ``v``."""
     nu = 2 * n_stage
     # 7 rows a stage: the 5 of the pose and the input, and 2 of the input's change
     ref, uref, res, jac, hess, grad, bound, delta, u = work_arrays(n_stage, 7, index.shape[0])
     queue, loop = np.zeros((1, 2)), np.zeros(2)  # the nominal model has no actuators
+    base = np.empty_like(bound_base)
     for i in range(obs.shape[0]):
+        base[:] = bound_base
+        low, high = -limits[0], limits[0]
+        if direction[i] > 0:  # -v_k <= 0
+            low = 0.0
+            for k in range(n_stage):
+                base[v_rows[k, 1]] = 0.0
+        elif direction[i] < 0:  # v_k <= 0
+            high = 0.0
+            for k in range(n_stage):
+                base[v_rows[k, 0]] = 0.0
         for k in range(n_stage):
             for j in range(3):
                 ref[3 * k + j] = obs[i, err_col + j]
         for j in range(nu):
             u[j] = plans[i, j]
-        if gauss_newton(u, steps[i], ref, uref, sq, dt, index, coef, bound_base, rate_rows,
+        if gauss_newton(u, steps[i], ref, uref, sq, dt, index, coef, base, rate_rows,
                         last[i], 2, act, queue, loop, res, jac, hess, grad, bound, delta):
             for j in range(nu):
                 plans[i, j] = u[j]
         else:
             failures[i] += 1
-            for j in range(nu):
-                plans[i, j] = min(limits[j % 2], max(-limits[j % 2], plans[i, j]))
+            for j in range(0, nu, 2):
+                plans[i, j] = min(high, max(low, plans[i, j]))
+                plans[i, j + 1] = min(limits[1], max(-limits[1], plans[i, j + 1]))
         out[i, 0], out[i, 1] = plans[i, 0], plans[i, 1]
         last[i, 0], last[i, 1] = plans[i, 0], plans[i, 1]
+
+
+def _speed_rows(index: NDArray[np.int64], coef: NDArray[np.float64], rate_rows: int,
+                n_stage: int) -> NDArray[np.int64]:
+    """``(N, 2)``: the rows ``v_k <= v_max`` and ``-v_k <= v_max`` of
+    :func:`~wmr_gym.controllers.mpc.constraint_rows` for each stage ``k``."""
+    rows = np.full((n_stage, 2), -1, dtype=np.int64)
+    for r in range(rate_rows, index.shape[0]):
+        single = index[r, 0] == index[r, 1] and coef[r, 1] == 0.0
+        if single and index[r, 0] % 2 == 0:
+            rows[index[r, 0] // 2, 0 if coef[r, 0] > 0 else 1] = r
+    return rows
 
 
 class NMPCRegulator(Controller):
@@ -119,18 +169,27 @@ class NMPCRegulator(Controller):
         Gauss-Newton steps per decision.
     first_iterations : int
         Gauss-Newton steps at an episode's first decision, from the polar law's plan.
+    one_direction : bool
+        Keep the direction of travel of the polar law's first plan for the whole
+        episode (``v >= 0`` or ``v <= 0`` in every plan): no reversals. ``False``:
+        the plan may reverse.
+    terminal_radius : float
+        The terminal set's radius [m] (dual mode): within it of the goal the polar law
+        drives (the law of the first plan); leaving it plans afresh. ``0``: MPC
+        all the way.
     """
 
     name = "nmpc"
     predictive = True
 
     def __init__(self, layout: Any, action_map: ActionMap, dt: float = 0.05,
-                 horizon: int = 40, stage_periods: int = 2, q_p: float = 10.0,
+                 horizon: int = 40, stage_periods: int = 2, q_p: float = 100.0,
                  q_theta: float = 1.0, r_v: float = 0.1, r_omega: float = 0.01,
                  s_v: float = 0.1, s_omega: float = 0.01, terminal: float = 10.0,
                  diamond: tuple[float, float] | None = None,
                  rate: tuple[float, float] | None = None, iterations: int = 1,
-                 first_iterations: int = 20) -> None:
+                 first_iterations: int = 20, one_direction: bool = True,
+                 terminal_radius: float = 0.0) -> None:
         super().__init__(layout, action_map)
         require(hasattr(layout, "polar"), "NMPCRegulator", "layout",
                 f"needs the posture observation (wmr_gym/UnicyclePosture-v0), got a "
@@ -155,6 +214,12 @@ class NMPCRegulator(Controller):
             self.horizon, action_map.v_max, action_map.omega_max, diamond, rate,
             self.stage_periods)
         self.s_v, self.s_omega = float(s_v), float(s_omega)
+        require(isinstance(one_direction, bool | np.bool_), "NMPCRegulator", "one_direction",
+                f"must be True or False, got {one_direction!r}")
+        self.one_direction = bool(one_direction)
+        check_nonnegative("NMPCRegulator", "terminal_radius", terminal_radius)
+        self.terminal_radius = float(terminal_radius)
+        self._v_rows = _speed_rows(self._index, self._coef, self._rate_rows, self.horizon)
         self._sq = np.sqrt([self.q_p, 2.0 * self.q_theta, self.r_v, self.r_omega,
                             self.terminal, self.s_v, self.s_omega])
         self._limits = np.array([action_map.v_max, action_map.omega_max])
@@ -162,6 +227,7 @@ class NMPCRegulator(Controller):
         # gauss_newton's actuator parameters (delay, substeps, alpha, dv, dw): none
         self._act = np.array([0.0, 1.0, 1.0, math.inf, math.inf])
         self._warm = PolarRegulator(layout, action_map, both_directions=True)
+        self._forward = PolarRegulator(layout, action_map)
         self.reset(0)
 
     @classmethod
@@ -176,6 +242,8 @@ class NMPCRegulator(Controller):
             raise ValueError(f"NMPCRegulator.for_env: {type(base).__name__} is no wmr_gym "
                              "posture env")
         limit_values(config, values)
+        values.setdefault("terminal_radius", DISTURBED_TERMINAL_RADIUS
+                          if config.conditions.disturbed else 0.0)
         return super().for_env(env, gains, conditions, **values)  # type: ignore[return-value]
 
     def reset(self, n: int = 0) -> None:
@@ -184,19 +252,53 @@ class NMPCRegulator(Controller):
         self._last = np.zeros((n, 2))
         self._started = np.zeros(n, dtype=np.bool_)
         self._age = np.zeros(n, dtype=np.int64)
+        self._direction = np.zeros(n)
+        self._terminal = np.zeros(n, dtype=np.bool_)
         self.failures = np.zeros(n, dtype=np.int64)
 
     @property
     def gains(self) -> dict[str, Any]:
         return {"horizon": self.horizon, "stage_periods": self.stage_periods, "q_p": self.q_p,
                 "q_theta": self.q_theta, "r_v": self.r_v, "r_omega": self.r_omega,
-                "s_v": self.s_v, "s_omega": self.s_omega, "terminal": self.terminal}
+                "s_v": self.s_v, "s_omega": self.s_omega, "terminal": self.terminal,
+                "one_direction": self.one_direction, "terminal_radius": self.terminal_radius}
 
     def predict(self, observation: ArrayLike, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
         """SB3-style ``predict``; rows whose ``episode_start`` is true start afresh."""
+        if episode_start is not None:  # the robot starts at rest
+            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
+            if starts.shape == self._started.shape:
+                self._last[starts] = 0.0
         forget_rows(self._started, episode_start)
         return super().predict(observation, state, episode_start, deterministic)
+
+    def polar_inputs(self, goal_error: NDArray[np.float64],
+                     direction: NDArray[np.float64] | None = None
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The polar law's ``(v, omega)`` for goal errors ``(n, 3)``, inside the box
+        and the diamond (scaled down along the command). A row's ``direction`` ``+1``
+        or ``-1`` holds the law to that direction of travel (``v`` of the other sign
+        is cut to zero: it turns on the spot); ``0`` or ``None``: both directions."""
+        e = goal_error
+        v, w = self._warm.regulate(e[:, 0], e[:, 1], e[:, 2], *polar_coordinates(e).T)
+        if direction is not None and direction.any():
+            held = direction != 0.0  # the forward law, on the reversed robot for -1
+            m = e[held] * np.where(direction[held] < 0.0, -1.0, 1.0)[:, None]
+            m[:, 2] = e[held, 2]
+            hv, hw = self._forward.regulate(m[:, 0], m[:, 1], m[:, 2],
+                                            *polar_coordinates(m).T)
+            v[held], w[held] = np.maximum(hv, 0.0) * direction[held], hw
+        return self.inside_limits(v, w)
+
+    def inside_limits(self, v: NDArray[np.float64], w: NDArray[np.float64]
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(v, omega)`` clipped into the box, then scaled into the diamond."""
+        v = np.clip(v, -self._limits[0], self._limits[0])
+        w = np.clip(w, -self._limits[1], self._limits[1])
+        f = saturation_factor(v, w, self._limits[0], self._limits[1], self._rim,
+                              2.0 * self._half)
+        return f * v, f * w
 
     def warm_plan(self, goal_error: NDArray[np.float64]) -> NDArray[np.float64]:
         """The polar law's plan ``(n, 2N)`` from goal errors ``(n, 3)``: its closed
@@ -205,16 +307,10 @@ class NMPCRegulator(Controller):
         goal = np.asarray(goal_error, dtype=np.float64)  # the goal in the start frame
         pose = np.zeros((n, 3))
         plan = np.empty((n, 2 * self.horizon))
-        law = self._warm
         for k in range(self.horizon):
             e = relative_pose(pose, goal)
             e[:, 2] = wrap_angle(e[:, 2])
-            v, w = law.regulate(e[:, 0], e[:, 1], e[:, 2], *polar_coordinates(e).T)
-            v = np.clip(v, -self._limits[0], self._limits[0])
-            w = np.clip(w, -self._limits[1], self._limits[1])
-            f = saturation_factor(v, w, self._limits[0], self._limits[1], self._rim,
-                                  2.0 * self._half)
-            plan[:, 2 * k], plan[:, 2 * k + 1] = f * v, f * w
+            plan[:, 2 * k], plan[:, 2 * k + 1] = self.polar_inputs(e)
             pose = unicycle_step(pose, plan[:, 2 * k], plan[:, 2 * k + 1],
                                  self.dt * self.stage_periods)
         return plan
@@ -224,21 +320,43 @@ class NMPCRegulator(Controller):
         rows = np.ascontiguousarray(obs.reshape(-1, obs.shape[-1]))
         if rows.shape[0] != self._plans.shape[0]:
             self.reset(rows.shape[0])
-        err = rows[:, self.layout.error]
-        fresh = ~self._started
+        err = rows[:, self.layout.error].astype(np.float64)
+        out = np.empty((rows.shape[0], 2))
+        rho = np.hypot(err[:, 0], err[:, 1])
+        # the terminal set (dual mode): entered within terminal_radius, left beyond twice
+        near = np.where(self._terminal, rho <= 2.0 * self.terminal_radius,
+                        rho < self.terminal_radius) & self._started
+        self._started[self._terminal & ~near] = False  # left the set: plan afresh
+        self._terminal = near
+        if near.any():  # the polar law, in the episode's direction
+            out[near, 0], out[near, 1] = self.polar_inputs(err[near], self._direction[near])
+            self._last[near] = out[near]
+        far = ~near
+        fresh = far & ~self._started
         steps = np.full(rows.shape[0], self.iterations, dtype=np.int64)
         if fresh.any():
-            self._plans[fresh] = self.warm_plan(err[fresh])
-            self._last[fresh] = 0.0  # the robot starts at rest
+            plan = self.warm_plan(err[fresh])
+            direction = np.sign(plan[:, 0::2].sum(axis=1))
+            self._direction[fresh] = direction if self.one_direction else 0.0
+            if self.one_direction:  # the law's direction until the plan is made afresh
+                plan[:, 0::2] = np.where(direction[:, None] * plan[:, 0::2] < 0.0, 0.0,
+                                         plan[:, 0::2])
+            self._plans[fresh] = plan
             self._age[fresh] = 0
             steps[fresh] = self.first_iterations
             self._started[fresh] = True
-        move = ~fresh & (self._age % self.stage_periods == 0)
+        move = far & ~fresh & (self._age % self.stage_periods == 0)
         self._plans[move, :-2] = self._plans[move, 2:]  # a stage done: the plan moves up
-        self._age += 1
-        out = np.empty((rows.shape[0], 2))
-        _regulate_batch(rows, self.layout.error.start, self.horizon, self._sq,
-                        self.dt * self.stage_periods, self._index, self._coef, self._bound,
-                        self._rate_rows, steps, self._plans, self._last, self._limits, out,
-                        self.failures, self._act)
+        self._age[far] += 1
+        if far.any():
+            index = np.flatnonzero(far)
+            plans, last, fails = self._plans[index], self._last[index], self.failures[index]
+            part = np.empty((index.size, 2))
+            _regulate_batch(rows[index], self.layout.error.start, self.horizon, self._sq,
+                            self.dt * self.stage_periods, self._index, self._coef,
+                            self._bound, self._rate_rows, steps[index], plans, last,
+                            self._limits, part, fails, self._act, self._direction[index],
+                            self._v_rows)
+            self._plans[index], self._last[index], self.failures[index] = plans, last, fails
+            out[index] = part
         return out.reshape(*obs.shape[:-1], 2)

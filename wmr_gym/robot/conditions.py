@@ -23,6 +23,7 @@ __all__ = [
     "Conditions",
     "InitialError",
     "CONDITIONS",
+    "DISTURBANCES",
     "INITIAL_ERRORS",
     "get_conditions",
     "get_initial_error",
@@ -91,6 +92,13 @@ class Conditions:
     odometry_scale: float = 0.0
     odometry_drift: float = 0.0
 
+    @property
+    def disturbed(self) -> bool:
+        """Whether the robot departs from the nominal unicycle in a way no limit
+        predicts: a lag, a delay, slip, process or localization noise, odometry
+        drift (:data:`DISTURBANCES`)."""
+        return any(getattr(self, field) for field in DISTURBANCES)
+
     def __post_init__(self) -> None:
         for field in ("wheel_limits", "accel_limits"):
             require(isinstance(getattr(self, field), bool), "Conditions", field,
@@ -111,6 +119,12 @@ class Conditions:
                                  "odometry_scale", "odometry_drift"),
                           ("delay_steps", "substeps"))
 
+
+#: The fields of :class:`Conditions` that disturb the nominal unicycle (the limits and
+#: the substeps do not: a model predicts them).
+DISTURBANCES = ("lag_tau", "delay_steps", "slip_v", "slip_omega", "process_noise_v",
+                "process_noise_omega", "loc_noise_xy", "loc_noise_theta", "odometry_scale",
+                "odometry_drift")
 
 #: Named presets. ``"realistic"`` is the environment's default.
 CONDITIONS: Mapping[str, Conditions] = {
