@@ -67,3 +67,23 @@ def test_a_training_sweeps_table_never_overwrites_a_users_file(tmp_path, refusal
     mine.write_text(",".join(COLUMNS) + "\n")
     check_table(mine)  # an earlier sweep's table is replaced
     check_table(tmp_path / "new.csv")
+
+
+@pytest.mark.parametrize("evaluation, match", [
+    ({"eval_every": 10}, r"evaluation: unknown keys \['eval_every'\]"),
+    ({"eval_freq": 0}, "evaluation.eval_freq: must be a whole number"),
+    ({"eval_episodes": 2.5}, "evaluation.eval_episodes: must be a whole number"),
+    ({"time_to_beat": "no"}, "evaluation.time_to_beat: must be True or False"),
+])
+def test_a_bad_evaluation_mapping_is_named_before_any_run(tmp_path, evaluation, match):
+    pytest.importorskip("stable_baselines3")
+    from wmr_gym.sweeps.training import sweep_hyperparams, sweep_seeds
+
+    conf = ROOT / "agents" / "hyperparams" / "ppo.yml"
+    runs, out = tmp_path / "runs", tmp_path / "out"
+    with pytest.raises(ValueError, match=match):
+        sweep_seeds({"ppo": [0]}, {"ppo": None}, {"ppo": conf}, runs, out,
+                    evaluation=evaluation)
+    with pytest.raises(ValueError, match=match):
+        sweep_hyperparams("ppo", 1, None, conf, runs, out, evaluation=evaluation)
+    assert not runs.exists() and not out.exists()

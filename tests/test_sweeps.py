@@ -14,9 +14,10 @@ from wmr_gym.sweeps.training import HYPERPARAM_SPACES, _hyperparam_entry, train_
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = {a: ROOT / "agents" / "hyperparams" / f"{a}.yml" for a in ("ppo", "sac", "td3")}
-#: A run of seconds: 2 x 8 robots x 64 steps, one held-out evaluation of 1 episode each.
+#: A run of seconds: 2 x 8 robots x 64 steps, one held-out evaluation of 1 episode each
+#: (no laws' reference run for the time to beat).
 TINY = {"n_timesteps": 1024, "n_envs": 8, "n_steps": 64, "batch_size": 256, "n_epochs": 1}
-EVAL = {"eval_freq": 1024, "eval_episodes": 1}
+EVAL = {"eval_freq": 1024, "eval_episodes": 1, "time_to_beat": False}
 
 
 def test_sampled_hyperparameters_become_file_entries():

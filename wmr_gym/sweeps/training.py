@@ -73,7 +73,8 @@ class RunSpec(TypedDict, total=False):  # a plain dict: Ray stores it in its con
     working directory names it, for ``config.json``: Ray runs a trial in a folder of
     its own), ``minutes`` (wall-clock budget), ``overrides`` (file entries),
     ``conditions``, ``env_id``, ``command``; optionally
-    ``eval_freq`` and ``eval_episodes`` of the held-out evaluation."""
+    ``eval_freq`` and ``eval_episodes`` of the held-out evaluation and
+    ``time_to_beat`` (:data:`EVALUATION_OPTIONS`)."""
 
     algo: str
     seed: int
@@ -87,6 +88,30 @@ class RunSpec(TypedDict, total=False):  # a plain dict: Ray stores it in its con
     command: str
     eval_freq: int
     eval_episodes: int
+    time_to_beat: bool
+
+
+#: The keys of a sweep's ``evaluation`` mapping: :func:`~wmr_gym.sb3.training.train`'s
+#: ``eval_freq`` [env steps], ``eval_episodes`` and ``time_to_beat`` (the laws'
+#: reference run, about 10 s a preset, for the time-to-beat figures).
+EVALUATION_OPTIONS = ("eval_freq", "eval_episodes", "time_to_beat")
+
+
+def _evaluation(evaluation: Mapping[str, Any] | None) -> dict[str, Any]:
+    """A sweep's ``evaluation`` mapping, checked: known keys, whole positive numbers,
+    ``time_to_beat`` a bool."""
+    options = dict(evaluation or {})
+    unknown = sorted(set(options) - set(EVALUATION_OPTIONS))
+    if unknown:
+        raise ValueError(f"evaluation: unknown keys {unknown}; known: {list(EVALUATION_OPTIONS)}")
+    for key in ("eval_freq", "eval_episodes"):
+        value = options.get(key, 1)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"evaluation.{key}: must be a whole number >= 1, got {value!r}")
+    if not isinstance(options.get("time_to_beat", True), bool):
+        raise ValueError(f"evaluation.time_to_beat: must be True or False, got "
+                         f"{options['time_to_beat']!r}")
+    return options
 
 
 def _finished(run: Path) -> dict[str, Any] | None:
@@ -130,7 +155,7 @@ def train_run(spec: Mapping[str, Any], progress_bar: bool = False) -> dict[str, 
                    verbose=0, tensorboard=False, command=spec.get("command", ""),
                    eval_freq=spec.get("eval_freq"), eval_episodes=spec.get("eval_episodes", 8),
                    source=spec.get("source") or portable_path(spec["conf"]),
-                   env_id=spec["env_id"])
+                   env_id=spec["env_id"], time_to_beat=spec.get("time_to_beat", True))
     return {**config, "status": "resumed" if resume else "trained"}
 
 
@@ -210,7 +235,7 @@ def sweep_seeds(runs: Mapping[str, Sequence[int]], minutes: Mapping[str, float |
                 conditions: Any = None, env_id: str | None = None,
                 overrides: Mapping[str, Mapping[str, Any]] | None = None,
                 address: str | None = None, command: str = "", name: str = "seeds",
-                evaluation: Mapping[str, int] | None = None) -> list[dict[str, Any]]:
+                evaluation: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
     """Train every algorithm of ``runs`` over its seeds, one Ray trial per run.
 
     Parameters
@@ -236,8 +261,9 @@ def sweep_seeds(runs: Mapping[str, Sequence[int]], minutes: Mapping[str, float |
         The command line recorded in each run's ``config.json``; the sweep's name
         (its table ``<name>.csv``, its experiment ``ray/<name>``).
     evaluation : mapping, optional
-        ``eval_freq`` [env steps] and ``eval_episodes`` of the held-out evaluation
-        (default: :func:`~wmr_gym.sb3.training.train`'s).
+        ``eval_freq`` [env steps], ``eval_episodes`` and ``time_to_beat`` of the
+        held-out evaluation (:data:`EVALUATION_OPTIONS`; default:
+        :func:`~wmr_gym.sb3.training.train`'s).
 
     Returns
     -------
@@ -247,6 +273,7 @@ def sweep_seeds(runs: Mapping[str, Sequence[int]], minutes: Mapping[str, float |
     from wmr_gym import ENV_ID
 
     _check(list(runs), conf, runs_dir)
+    evaluation = _evaluation(evaluation)
     bad = {a: m for a, m in minutes.items() if m is not None and not m > 0}
     if bad:
         raise ValueError(f"minutes: must be > 0, got {bad}")
@@ -254,7 +281,7 @@ def sweep_seeds(runs: Mapping[str, Sequence[int]], minutes: Mapping[str, float |
                      conf=str(Path(conf[algo]).resolve()), source=portable_path(conf[algo]),
                      minutes=minutes.get(algo),
                      overrides=dict((overrides or {}).get(algo, {})), conditions=conditions,
-                     env_id=env_id or ENV_ID, command=command, **(evaluation or {}))
+                     env_id=env_id or ENV_ID, command=command, **evaluation)
              for algo, seeds in runs.items() for seed in seeds]
     if not specs:
         raise ValueError("runs: no seeds to train")
@@ -288,7 +315,7 @@ def sweep_hyperparams(algo: str, trials: int, minutes: float | None, conf: Path,
                       out: Path, *, seed: int = 0, conditions: Any = None,
                       address: str | None = None, search_seed: int = 0,
                       name: str | None = None, overrides: Mapping[str, Any] | None = None,
-                      evaluation: Mapping[str, int] | None = None) -> list[dict[str, Any]]:
+                      evaluation: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
     """Search ``algo``'s :data:`HYPERPARAM_SPACES` with Optuna (TPE) on Ray Tune.
 
     Each of the ``trials`` runs trains for ``minutes`` (``None``: the file's
@@ -305,6 +332,7 @@ def sweep_hyperparams(algo: str, trials: int, minutes: float | None, conf: Path,
     from wmr_gym import ENV_ID
 
     _check([algo], {algo: conf}, runs_dir)
+    evaluation = _evaluation(evaluation)
     if trials < 1:
         raise ValueError(f"trials: must be >= 1, got {trials}")
     if minutes is not None and not minutes > 0:
@@ -316,7 +344,7 @@ def sweep_hyperparams(algo: str, trials: int, minutes: float | None, conf: Path,
     base = RunSpec(algo=algo, seed=seed, run=str(runs_dir.resolve()),
                    conf=str(Path(conf).resolve()), source=portable_path(conf), minutes=minutes,
                    overrides=dict(overrides or {}), conditions=conditions, env_id=ENV_ID,
-                   command="", **(evaluation or {}))
+                   command="", **evaluation)
     space = {"hyperparams": {k: (tune.loguniform(lo, hi) if log else tune.uniform(lo, hi))
                              for k, (lo, hi, log) in HYPERPARAM_SPACES[algo].items()},
              "run_spec": dict(base)}
