@@ -98,7 +98,7 @@ def test_missing_agent_files_raise():
         load_agent(PRETRAINED / "ppo_s0", model="missing")
 
 
-@pytest.mark.slow(seconds=17)
+@pytest.mark.slow(seconds=26)
 def test_evaluate_script_writes_the_comparison(tmp_path):
     import subprocess
     import sys

@@ -67,7 +67,7 @@ def test_a_benchmark_writes_its_results_file_and_the_page_renders_it(tmp_path):
     assert "## Loading a CSV reference" in text and "| load a CSV log | 50 |" in text
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=18)
 def test_mpc_decision_time_prints_p50_and_p99_of_every_policy():
     res = _run("mpc_decision_time.py", "--episodes", "1", "--steps", "12")
     assert res.returncode == 0, res.stderr[-2000:]

@@ -120,7 +120,7 @@ def test_the_suites_run_on_the_threads_asked_for(tmp_path, monkeypatch, threads)
     assert seen == [(threads, min(threads, numba.config.NUMBA_NUM_THREADS))]
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=25)
 def test_report_runs_in_one_command(tmp_path):
     out = tmp_path / "r"
     res = _run("report", "--suites", "caveats", "--policies", "nonlinear", "point_b",
@@ -261,7 +261,7 @@ def _assert_reproduces_committed_nonlinear(out):
         assert not metrics_agree(row, theirs, metrics, rtol), (row["scenario"], rtol)
 
 
-@pytest.mark.slow(seconds=25)
+@pytest.mark.slow(seconds=28)
 def test_evaluate_on_a_second_code_path_reproduces_the_committed_results(tmp_path):
     """The CPU-dependent code paths switched to their generic ones (what another x86-64
     CPU may run) give the committed numbers within :data:`CROSS_CPU_RTOL`."""

@@ -147,7 +147,7 @@ def test_report_script_rejects_bad_input_before_work(tmp_path):
         assert "Traceback" not in res.stderr and not (tmp_path / "r").exists()
 
 
-@pytest.mark.slow(seconds=26)
+@pytest.mark.slow(seconds=30)
 def test_report_script_small_run(tmp_path):
     agents = [str(ROOT / "agents" / "pretrained" / "ppo_s0")]
     laws = [n for n, law in BASELINES.items() if not law.predictive]  # MPC: test_mpc_rows

@@ -20,7 +20,7 @@ MPC = [n for n, law in BASELINES.items() if law.predictive]
 SAMPLE = ("circle/realistic/small", "figure_eight/harsh/large")
 
 
-@pytest.mark.slow(seconds=20)
+@pytest.mark.slow(seconds=18)
 def test_the_committed_mpc_rows_are_reproduced():
     scenarios = [sc for sc in get_suite("standard") if sc.name in SAMPLE]
     rows, _ = run_suite(baseline_factories(MPC), scenarios, 0, suite="standard",

@@ -101,7 +101,7 @@ def test_factories_know_the_posture_laws_and_the_caveat():
     assert factories["polar_2dir"](UnicyclePostureEnv(), None).both_directions
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=22)
 def test_report_gains_a_posture_section(tmp_path):
     from wmr_gym.evaluation.harness import baseline_factories
     from wmr_gym.evaluation.report import generate_report

@@ -97,7 +97,7 @@ def _compare(fresh, reference, laws, metric, success, rtol):
         assert abs(rate - ref_rates[k]) <= AGENT_SUCCESS_TOL, (k, rate, ref_rates[k])
 
 
-@pytest.mark.slow(seconds=140)
+@pytest.mark.slow(seconds=118)
 def test_main_job_reproduces_the_committed_reference(tmp_path):
     pytest.importorskip("stable_baselines3")
     before = subprocess.run(["git", "status", "--porcelain"], cwd=ROOT, capture_output=True,

@@ -43,7 +43,7 @@ def test_an_unfinished_run_without_checkpoints_is_refused(tmp_path):
     assert sorted(p.name for p in run.iterdir()) == ["config.json"]  # nothing written
 
 
-@pytest.mark.slow(seconds=16)
+@pytest.mark.slow(seconds=42)
 def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
     pytest.importorskip("ray.tune")
     from wmr_gym.sweeps.training import sweep_seeds
@@ -72,7 +72,7 @@ def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
     assert [r["best_held_out_score"] for r in again] == [r["best_held_out_score"] for r in rows]
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=17)
 def test_a_hyperparameter_search_trains_what_it_sampled(tmp_path):
     pytest.importorskip("ray.tune")
     from wmr_gym.sweeps.training import sweep_hyperparams

@@ -33,6 +33,7 @@ def _run(args, cwd):
     return proc.stdout
 
 
+@pytest.mark.slow(seconds=14)
 @pytest.mark.parametrize("algo,mode", [("ppo", "residual"), ("sac", "absolute"),
                                        ("td3", "residual")])
 def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
@@ -63,6 +64,7 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     assert action.shape == (3, 2) and np.all(np.abs(action) <= 1)
 
 
+@pytest.mark.slow(seconds=34)
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_resume_continues_from_a_checkpoint(tmp_path, algo):
     out = tmp_path / algo

@@ -73,7 +73,7 @@ def test_tuned_factories_pick_the_scenarios_preset():
     assert tuned_preset(Scenario("x", conditions={"delay_steps": 2})) == "realistic"
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=31)
 def test_a_small_sweep_on_ray_writes_its_table_and_resumes(tmp_path):
     pytest.importorskip("ray.tune")
     from wmr_gym.sweeps.gains import sweep_gains
