@@ -1,4 +1,5 @@
-# Two entry points, each installing what it needs into .venv:
+# Two entry points, each installing what it needs into .venv (--no-compile: Python
+# compiles a module when it is first imported, not every file of torch and Ray at install):
 #   make report    - run the benchmark suites, write wmr-gym-report/ (untracked)
 #   make test      - lint and run the test suite (two pytest-xdist workers)
 #   make reference - refresh the committed reference report baselines/report/
@@ -11,13 +12,13 @@ RLLIB_VENV := .venv-rllib
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl,onnx,ray,mpc]"
+	$(PY) -m pip install -q --no-compile -c constraints.txt -e ".[dev,rl,onnx,ray,mpc]"
 	touch $@
 
 $(RLLIB_VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(RLLIB_VENV)
 	$(RLLIB_VENV)/bin/python -m pip install -q --upgrade pip
-	$(RLLIB_VENV)/bin/python -m pip install -q -c constraints.txt -e ".[rllib]" pytest
+	$(RLLIB_VENV)/bin/python -m pip install -q --no-compile -c constraints.txt -e ".[rllib]" pytest
 	touch $@
 
 .PHONY: install rllib test report reference bench

@@ -178,6 +178,21 @@ def fig_robustness(rows: Rows, policies: Sequence[str], path: Path,
     save_figure(fig, path)
 
 
+#: The episode GIF's width and height [px].
+GIF_SIZE = 288
+
+
+def write_gif(path: Path, frames: Sequence[np.ndarray], fps: float, size: int) -> None:
+    """Frames ``(H, W, 3)`` ``uint8`` to a looping GIF of ``size`` x ``size`` px at
+    ``fps`` frames per second (Pillow, which matplotlib depends on)."""
+    from PIL import Image
+
+    images = [Image.fromarray(f).resize((size, size), Image.Resampling.LANCZOS)
+              for f in frames]
+    images[0].save(path, save_all=True, append_images=images[1:],
+                   duration=round(1000 / fps), loop=0)
+
+
 def animation(path: Path, policy: Any, env_kwargs: Mapping[str, Any] | None = None,
               seed: int = 1) -> None:
     """GIF of one episode: figure-eight, realistic, large initial error.
@@ -185,8 +200,6 @@ def animation(path: Path, policy: Any, env_kwargs: Mapping[str, Any] | None = No
     ``policy`` is a harness factory (``policy(env, scenario)`` gives an
     object with ``predict``); ``env_kwargs`` adds the policy's env options.
     """
-    from matplotlib.animation import FuncAnimation, PillowWriter
-
     from wmr_gym.envs.env import UnicycleTrackingEnv
 
     env = UnicycleTrackingEnv(trajectory="figure_eight", conditions="realistic",
@@ -201,10 +214,4 @@ def animation(path: Path, policy: Any, env_kwargs: Mapping[str, Any] | None = No
             frames.append(env.render())
         if term or trunc:
             break
-    fig = plt.figure(figsize=(4.8, 4.8), dpi=60)
-    ax = fig.add_axes((0, 0, 1, 1))
-    ax.axis("off")
-    im = ax.imshow(frames[0])
-    anim = FuncAnimation(fig, lambda i: im.set_data(frames[i]), frames=len(frames))
-    anim.save(path, writer=PillowWriter(fps=10))
-    plt.close(fig)
+    write_gif(path, frames, fps=10, size=GIF_SIZE)
