@@ -1,5 +1,4 @@
-# Two entry points, each installing what it needs into .venv (--no-compile: Python
-# compiles a module when it is first imported, not every file of torch and Ray at install):
+# Two entry points, each installing what it needs into .venv:
 #   make report    - run the benchmark suites, write wmr-gym-report/ (untracked)
 #   make test      - lint and run the test suite (two pytest-xdist workers)
 #   make reference - refresh the committed reference report baselines/report/
@@ -8,17 +7,20 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 RLLIB_VENV := .venv-rllib
+# Extra pip install options; CI passes --no-compile (.ci/run): Python then compiles a
+# module when it is first imported, not every file of torch and Ray at install
+PIP_FLAGS ?=
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q --no-compile -c constraints.txt -e ".[dev,rl,onnx,ray,mpc]"
+	$(PY) -m pip install -q $(PIP_FLAGS) -c constraints.txt -e ".[dev,rl,onnx,ray,mpc]"
 	touch $@
 
 $(RLLIB_VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(RLLIB_VENV)
 	$(RLLIB_VENV)/bin/python -m pip install -q --upgrade pip
-	$(RLLIB_VENV)/bin/python -m pip install -q --no-compile -c constraints.txt -e ".[rllib]" pytest
+	$(RLLIB_VENV)/bin/python -m pip install -q $(PIP_FLAGS) -c constraints.txt -e ".[rllib]" pytest
 	touch $@
 
 .PHONY: install rllib test report reference bench
