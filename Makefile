@@ -7,20 +7,17 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 RLLIB_VENV := .venv-rllib
-# Extra pip install options; CI passes --no-compile (.ci/run): Python then compiles a
-# module when it is first imported, not every file of torch and Ray at install
-PIP_FLAGS ?=
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q $(PIP_FLAGS) -c constraints.txt -e ".[dev,rl,onnx,ray,mpc]"
+	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl,onnx,ray,mpc]"
 	touch $@
 
 $(RLLIB_VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(RLLIB_VENV)
 	$(RLLIB_VENV)/bin/python -m pip install -q --upgrade pip
-	$(RLLIB_VENV)/bin/python -m pip install -q $(PIP_FLAGS) -c constraints.txt -e ".[rllib]" pytest
+	$(RLLIB_VENV)/bin/python -m pip install -q -c constraints.txt -e ".[rllib]" pytest
 	touch $@
 
 .PHONY: install rllib test report reference bench
