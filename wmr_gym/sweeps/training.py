@@ -21,11 +21,13 @@ import io
 import json
 import os
 import re
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypedDict
 
 from wmr_gym.core.outputs import atomic_write_text, portable_path
+from wmr_gym.core.validation import check_integer, require
 from wmr_gym.sweeps.gains import fit_or_resume, init_ray
 
 __all__ = ["HYPERPARAM_SPACES", "RunSpec", "check_table", "sweep_hyperparams", "sweep_seeds",
@@ -105,12 +107,10 @@ def _evaluation(evaluation: Mapping[str, Any] | None) -> dict[str, Any]:
     if unknown:
         raise ValueError(f"evaluation: unknown keys {unknown}; known: {list(EVALUATION_OPTIONS)}")
     for key in ("eval_freq", "eval_episodes"):
-        value = options.get(key, 1)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"evaluation.{key}: must be a whole number >= 1, got {value!r}")
-    if not isinstance(options.get("time_to_beat", True), bool):
-        raise ValueError(f"evaluation.time_to_beat: must be True or False, got "
-                         f"{options['time_to_beat']!r}")
+        check_integer("evaluation", key, options.get(key, 1), 1, sys.maxsize)
+    beat = options.get("time_to_beat", True)
+    require(isinstance(beat, bool), "evaluation", "time_to_beat",
+            f"must be True or False, got {beat!r}")
     return options
 
 
