@@ -190,13 +190,17 @@ def limit_values(config: Any, values: dict[str, Any]) -> None:
         values.setdefault("rate", (robot.accel_max * config.dt, robot.alpha_max * config.dt))
 
 
-def forget_rows(started: NDArray[np.bool_], episode_start: Any) -> None:
+def forget_rows(started: NDArray[np.bool_], episode_start: Any) -> NDArray[np.bool_]:
     """Mark the rows whose ``episode_start`` is true (SB3's ``predict`` argument) as
-    not started: their next decision plans afresh."""
+    not started: their next decision plans afresh. Returns those rows' mask (none
+    where ``episode_start`` is ``None`` or of another batch size)."""
+    starts = np.zeros(started.shape, dtype=bool)
     if episode_start is not None:
-        starts = np.asarray(episode_start, dtype=bool).reshape(-1)
-        if starts.shape == started.shape:
+        given = np.asarray(episode_start, dtype=bool).reshape(-1)
+        if given.shape == started.shape:
+            starts = given
             started[starts] = False
+    return starts
 
 
 def constraint_rows(n_stage: int, v_max: float, omega_max: float,

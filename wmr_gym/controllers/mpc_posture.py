@@ -266,11 +266,8 @@ class NMPCRegulator(Controller):
     def predict(self, observation: ArrayLike, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
         """SB3-style ``predict``; rows whose ``episode_start`` is true start afresh."""
-        if episode_start is not None:  # the robot starts at rest
-            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
-            if starts.shape == self._started.shape:
-                self._last[starts] = 0.0
-        forget_rows(self._started, episode_start)
+        starts = forget_rows(self._started, episode_start)
+        self._last[starts] = 0.0  # the robot starts at rest
         return super().predict(observation, state, episode_start, deterministic)
 
     def polar_inputs(self, goal_error: NDArray[np.float64],
