@@ -22,3 +22,15 @@ def test_each_disturbance_alone_disturbs(field):
 def test_every_field_is_a_limit_a_setting_or_a_disturbance():
     fields = {f.name for f in dataclasses.fields(Conditions)}
     assert fields - set(DISTURBANCES) == {"wheel_limits", "accel_limits", "substeps"}
+
+
+def test_the_gains_preset_is_the_preset_named_or_equalled_else_realistic():
+    from wmr_gym.robot.conditions import gains_preset
+
+    for name, preset in CONDITIONS.items():
+        assert gains_preset(name) == name
+        assert gains_preset(dataclasses.replace(preset)) == name  # equal, not the same object
+    assert gains_preset(dataclasses.replace(CONDITIONS["harsh"], delay_steps=2)) == "realistic"
+    assert gains_preset({"delay_steps": 2}) == "realistic"
+    assert gains_preset("wet") == "realistic"
+    assert gains_preset(None) == "realistic"

@@ -112,6 +112,10 @@ def test_a_byte_flipped_anywhere_in_the_graph_is_refused(exported, tmp_path, ref
     ('{"name": 3}', "name a number", "wmr_gym.name must be str, got int"),
     ('{"env_kwargs": [1]}', "env_kwargs a list", "wmr_gym.env_kwargs must be dict, got list"),
     ('{"env_id": null}', "env_id null", "wmr_gym.env_id must be str, got NoneType"),
+    ('{"prior": "kanayama"}', "prior a string", "wmr_gym.prior must be dict, got str"),
+    ('{"prior": {"law": "pid"}}', "prior an unknown law", "wmr_gym.prior: LawPrior.law"),
+    ('{"prior": {"law": "kanayama", "scale": 5}}', "prior out of range",
+     "wmr_gym.prior: LawPrior.scale"),
 ])
 def test_metadata_of_the_wrong_kind_is_named(exported, tmp_path, refusal, value, given, match):
     model = onnx.load(str(exported))

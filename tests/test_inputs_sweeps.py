@@ -72,6 +72,7 @@ def test_a_training_sweeps_table_never_overwrites_a_users_file(tmp_path, refusal
 @pytest.mark.parametrize("evaluation, match", [
     ({"eval_every": 10}, r"evaluation: unknown keys \['eval_every'\]"),
     ({"eval_freq": 0}, "evaluation.eval_freq: must be an integer >= 1"),
+    ({"eval_first": -5}, "evaluation.eval_first: must be an integer >= 1"),
     ({"eval_episodes": 2.5}, "evaluation.eval_episodes: must be an integer >= 1"),
     ({"time_to_beat": "no"}, "evaluation.time_to_beat: must be True or False"),
 ])

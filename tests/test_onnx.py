@@ -20,20 +20,24 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _observations(agent, n=128):
+    """Observations of the agent's env under harsh conditions, and its robots (for the
+    law of an agent with a prior: harsh gains where they are per preset)."""
     env = make_sb3_vec_env(n, conditions="harsh", seed=5, **agent.env_kwargs)
     rng = np.random.default_rng(0)
     obs = [env.reset()]
     for _ in range(4):
         obs.append(env.step(rng.uniform(-1, 1, (n, 2)).astype(np.float32))[0])
-    return np.concatenate(obs)
+    return np.concatenate(obs), env.groups[0]
 
 
 @pytest.mark.parametrize("name", ["ppo_s0", "sac_s0"])
 def test_onnx_actions_equal_the_sb3_model(tmp_path, name):
     agent = load_agent(ROOT / "agents" / "pretrained" / name)
-    policy = OnnxPolicy(export_onnx(agent, tmp_path / f"{name}.onnx"))
-    obs = _observations(agent)
-    np.testing.assert_allclose(policy.predict(obs)[0], agent.predict(obs)[0], atol=1e-5)
+    obs, robots = _observations(agent)
+    policy = OnnxPolicy(export_onnx(agent, tmp_path / f"{name}.onnx"))(robots)
+    np.testing.assert_allclose(policy.predict(obs)[0], agent(robots).predict(obs)[0],
+                               atol=1e-5)
+    assert (policy.prior is not None) == (agent.prior is not None)
     single, _ = policy.predict(obs[0])
     assert single.shape == (2,) and np.all(np.abs(single) <= 1)
     assert policy.name == name and policy.env_kwargs == agent.env_kwargs
@@ -53,15 +57,17 @@ def test_onnx_policy_runs_in_the_harness_like_the_agent(tmp_path):
 def test_runs_without_torch(tmp_path):
     agent = load_agent(ROOT / "agents" / "pretrained" / "ppo_s0")
     path = export_onnx(agent, tmp_path / "ppo.onnx")
-    obs = _observations(agent, 8)
+    obs, robots = _observations(agent, 8)
     np.save(tmp_path / "obs.npy", obs)
-    np.save(tmp_path / "ref.npy", agent.predict(obs)[0])
+    np.save(tmp_path / "ref.npy", agent(robots).predict(obs)[0])
     script = (
         "import sys, numpy as np\n"
         "sys.modules['torch'] = None  # any import of torch fails\n"
         "sys.modules['stable_baselines3'] = None\n"
+        "import gymnasium as gym, wmr_gym\n"
         "from wmr_gym.controllers.onnx_policy import OnnxPolicy\n"
-        f"p = OnnxPolicy({str(path)!r})\n"
+        f"env = gym.make(wmr_gym.ENV_ID, conditions='harsh', **{agent.env_kwargs!r})\n"
+        f"p = OnnxPolicy({str(path)!r})(env)  # its prior's law, if any, in numpy\n"
         f"a = p.predict(np.load({str(tmp_path / 'obs.npy')!r}))[0]\n"
         f"assert np.allclose(a, np.load({str(tmp_path / 'ref.npy')!r}), atol=1e-5)\n"
         "print('ok')\n")

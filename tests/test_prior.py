@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from wmr_gym import ENV_ID
-from wmr_gym.controllers import KanayamaController
+from wmr_gym.controllers import KanayamaController, PointBController
 from wmr_gym.controllers.prior import LawPrior, combine_actions
 
 OPTS = {"trajectory": "random", "conditions": "harsh", "initial_error": "large",
@@ -25,6 +25,7 @@ def test_combined_action_is_the_laws_plus_the_scaled_residual_clipped():
     ({"law": "pid"}, "LawPrior.law"),
     ({"law": "nmpc"}, "LawPrior.law"),  # a prior runs at every step of training: no MPC
     ({"law": "kanayama", "gains": "wet"}, "LawPrior.gains"),
+    ({"law": "kanayama", "gains": "tuned"}, "LawPrior.gains"),
     ({"law": "kanayama", "scale": 0.0}, "LawPrior.scale"),
     ({"law": "kanayama", "scale": 3.0}, "LawPrior.scale"),
     ({"law": "kanayama", "scale": True}, "LawPrior.scale"),
@@ -46,6 +47,22 @@ def test_prior_builds_the_law_with_its_tuned_gains():
         LawPrior.from_value("kanayama")
 
 
+@pytest.mark.parametrize("conditions", ["ideal", "realistic", "harsh",
+                                        {"delay_steps": 2, "lag_tau": 0.1}])
+def test_a_per_preset_prior_has_the_tuned_gains_of_the_robots_own_preset(conditions):
+    from wmr_gym.controllers.prior import PER_PRESET
+    from wmr_gym.evaluation.harness import tuned_preset
+    from wmr_gym.evaluation.scenarios import Scenario
+
+    env = gym.make(ENV_ID, **{**OPTS, "conditions": conditions})
+    law = LawPrior("point_b", gains=PER_PRESET).controller(env)
+    # the report's point_b_tuned row of a scenario under these conditions: the same gains
+    preset = tuned_preset(Scenario("x", conditions=conditions))
+    assert preset == (conditions if isinstance(conditions, str) else "realistic")
+    assert law.gains == PointBController.for_env(env, gains="tuned", conditions=preset).gains
+    assert LawPrior("point_b", gains=PER_PRESET).label == "point_b_tuned[per_preset] + 0.3 x agent"
+
+
 class _Zero:
     """A model whose every action is zero (a network before training, near enough)."""
 
@@ -65,7 +82,7 @@ def test_an_agent_that_outputs_zero_drives_like_its_law():
     prior = LawPrior("kanayama", gains="harsh")
     env = gym.make(ENV_ID, **OPTS)
     agent = Agent(_Zero(env.observation_space.shape[0]), env_kwargs=OPTS, prior=prior)
-    with pytest.raises(RuntimeError, match="call agent\\(env\\) first"):
+    with pytest.raises(RuntimeError, match="call it with the env first"):
         agent.predict(np.zeros(env.observation_space.shape, np.float32))
     sc = Scenario("figure_eight/harsh/large", "figure_eight", "harsh", "large", episodes=3)
 
@@ -79,16 +96,21 @@ def test_an_agent_that_outputs_zero_drives_like_its_law():
     np.testing.assert_allclose(ours, theirs, rtol=1e-6)
 
 
-def test_training_wrapper_applies_the_same_law_row_by_row():
+@pytest.mark.parametrize("gains", ["realistic", "per_preset"])
+def test_training_wrapper_applies_the_same_law_row_by_row(gains):
     pytest.importorskip("stable_baselines3")
     from wmr_gym.sb3 import make_sb3_vec_env
     from wmr_gym.sb3.prior import PriorVecEnv
 
-    prior = LawPrior("kanayama", gains="realistic", scale=0.5)
+    prior = LawPrior("kanayama", gains=gains, scale=0.5)
     kwargs = {k: v for k, v in OPTS.items() if k != "conditions"}
     wrapped = PriorVecEnv(make_sb3_vec_env(6, ["ideal", "harsh"], seed=2, **kwargs), prior)
     plain = make_sb3_vec_env(6, ["ideal", "harsh"], seed=2, **kwargs)
     laws = [prior.controller(g) for g in plain.groups]
+    if gains == "per_preset":  # each group's law has its own preset's gains
+        assert [law.gains for law in laws] == [
+            KanayamaController.for_env(g, gains="tuned", conditions=c).gains
+            for g, c in zip(plain.groups, ["ideal", "harsh"], strict=True)]
     obs, ref = wrapped.reset(), plain.reset()
     rng = np.random.default_rng(0)
     for _ in range(60):
@@ -100,12 +122,56 @@ def test_training_wrapper_applies_the_same_law_row_by_row():
         np.testing.assert_array_equal(obs, ref)
 
 
-def test_an_agent_with_a_prior_is_not_exported_to_onnx(tmp_path):
+def test_an_agent_with_a_prior_exports_its_network_and_onnx_applies_the_law(tmp_path):
+    pytest.importorskip("onnxruntime")
     pytest.importorskip("onnx")
+    from stable_baselines3 import PPO
+
     from wmr_gym.controllers.agent import Agent
+    from wmr_gym.controllers.onnx_policy import OnnxPolicy
+    from wmr_gym.sb3 import make_sb3_vec_env
     from wmr_gym.sb3.export import export_onnx
 
-    agent = Agent(_Zero(7), env_kwargs=OPTS, prior=LawPrior("kanayama"), name="residual")
-    with pytest.raises(ValueError, match="corrects the law kanayama"):
-        export_onnx(agent, tmp_path / "a.onnx")
-    assert not (tmp_path / "a.onnx").exists()
+    options = {k: OPTS[k] for k in ("action_mode", "observation")}
+    venv = make_sb3_vec_env(8, "harsh", seed=3, **options)
+    model = PPO("MlpPolicy", venv, n_steps=8, batch_size=8, seed=0)  # untrained: any net
+    prior = LawPrior("nonlinear", gains="per_preset", scale=0.7)
+    agent = Agent(model, env_kwargs=options, prior=prior, name="residual")
+    path = export_onnx(agent, tmp_path / "a.onnx")
+    robots = venv.groups[0]
+    obs = venv.reset()
+    for _ in range(3):
+        obs = np.concatenate([obs, venv.step(np.random.default_rng(1).uniform(
+            -1, 1, (8, 2)).astype(np.float32))[0]])
+    expected = agent(robots).predict(obs)[0]
+    policy = OnnxPolicy(path)
+    assert policy.prior == prior
+    with pytest.raises(RuntimeError, match="policy 'residual'.*with_law"):
+        policy.predict(obs)
+    np.testing.assert_allclose(policy(robots).predict(obs)[0], expected, atol=1e-5)
+    # a robot's loop: the law from the layout, the action map and the preset alone
+    bound = policy.with_law(robots.layout, robots.action_map, "harsh")
+    np.testing.assert_allclose(bound.predict(obs)[0], expected, atol=1e-5)
+
+
+def test_a_posture_agent_that_outputs_zero_drives_like_its_posture_law():
+    pytest.importorskip("stable_baselines3")
+    from wmr_gym import POSTURE_ENV_ID
+    from wmr_gym.controllers.agent import Agent
+    from wmr_gym.evaluation.posture import PostureScenario, posture_baseline_factories
+    from wmr_gym.evaluation.runner import run_batch
+
+    options = {"observation": {"previous_action": True}}
+    env = gym.make(POSTURE_ENV_ID, **options)
+    agent = Agent(_Zero(env.observation_space.shape[0]), env_kwargs=options,
+                  prior=LawPrior("polar_2dir", scale=1.0))
+    agent.env_id = POSTURE_ENV_ID
+    sc = PostureScenario("behind/realistic", "behind", "realistic", episodes=3)
+    law = posture_baseline_factories(["polar_2dir"])["polar_2dir"]
+    ours, theirs = run_batch(agent, sc, seed=4)[0], run_batch(law, sc, seed=4)[0]
+    assert [m["success"] for m in theirs] == [1.0, 1.0, 1.0]  # the law reaches these goals
+    for key in ("success", "time_to_success", "final_position_error", "path_length"):
+        np.testing.assert_allclose([m[key] for m in ours], [m[key] for m in theirs],
+                                   rtol=1e-6, err_msg=key)
+    with pytest.raises(ValueError, match="LawPrior.gains: must be None for the posture law"):
+        LawPrior("polar", gains="per_preset")

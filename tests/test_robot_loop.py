@@ -52,9 +52,11 @@ def test_agent_loop_gives_the_exported_agents_actions(tmp_path):
 
     page = _page_namespace()
     agent = load_agent(ROOT / "agents" / "pretrained" / "ppo_s0")
-    policy = OnnxPolicy(export_onnx(agent, tmp_path / "ppo.onnx"))
+    path = export_onnx(agent, tmp_path / "ppo.onnx")
+    policy = page["exported_agent"](path, "ideal")
     opts = {k: v for k, v in agent.env_kwargs.items()}
     env = gym.make(wmr_gym.ENV_ID, trajectory="figure_eight", conditions="ideal", **opts)
+    in_env = OnnxPolicy(path)(env)  # as the harness builds it: its law from the env
     layout = env.unwrapped.layout
     steps, stride = opts["observation"]["preview_steps"], opts["observation"].get(
         "preview_stride", 5)
@@ -66,6 +68,6 @@ def test_agent_loop_gives_the_exported_agents_actions(tmp_path):
         ours = page["observation"](info["pose"], reference, preview, previous)
         np.testing.assert_allclose(ours, obs, atol=1e-5)
         command, action = page["agent_step"](policy, info["pose"], reference, preview, previous)
-        np.testing.assert_allclose(action, policy.predict(obs)[0], atol=1e-5)
+        np.testing.assert_allclose(action, in_env.predict(obs)[0], atol=1e-5)
         np.testing.assert_allclose(command, env.unwrapped.action_to_command(action), atol=1e-6)
         obs, _, _, _, info = env.step(action)

@@ -50,7 +50,8 @@ def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
 
     runs_dir, out = tmp_path / "runs", tmp_path / "sweep"
     rows = sweep_seeds({"ppo": [0, 1]}, {"ppo": None}, CONF, runs_dir, out,
-                       overrides={"ppo": TINY}, evaluation=EVAL, command="test")
+                       overrides={"ppo": TINY}, evaluation={**EVAL, "eval_first": 512},
+                       command="test")
     assert [(r["algo"], r["seed"], r["status"]) for r in rows] == [("ppo", 0, "trained"),
                                                                    ("ppo", 1, "trained")]
     table = list(csv.DictReader(open(out / "seeds.csv")))
@@ -63,6 +64,9 @@ def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
         assert config["hyperparams_file"] == portable_path(CONF["ppo"])
         assert row["best_held_out_score"] == pytest.approx(config["best_held_out_score"])
         assert (runs_dir / f"ppo_s{seed}" / "best_model.zip").is_file()
+        # the first evaluation after eval_first steps (one rollout), then every eval_freq
+        history = list(csv.DictReader(open(runs_dir / f"ppo_s{seed}" / "evaluations.csv")))
+        assert [int(h["timesteps"]) for h in history] == [512, 1024]
     # different seeds train different agents
     assert rows[0]["best_held_out_score"] != rows[1]["best_held_out_score"]
     # a new sweep over the same run directories reads them back instead of training

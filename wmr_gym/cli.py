@@ -291,6 +291,12 @@ def _add_sweep(sub: Any) -> None:
     sw.add_argument("--minutes", nargs="+", default=["20"], metavar="[ALGO:]M",
                     help="seeds, hparams: wall-clock budget per run [min], one for all or per "
                     "algorithm, e.g. 20 or ppo:20 sac:12 (default 20)")
+    sw.add_argument("--eval-freq", type=_COUNT, metavar="N",
+                    help="seeds, hparams: env steps between held-out evaluations (default: "
+                    "1/20 of the budget)")
+    sw.add_argument("--eval-first", type=_COUNT, metavar="N",
+                    help="seeds, hparams: env steps before the first evaluation; the gaps "
+                    "then double up to --eval-freq (default: --eval-freq)")
     sw.add_argument("--conf-dir", type=Path, default=None,
                     metavar="DIR", help="seeds, hparams: the ALGO.yml hyperparameter files "
                     "(default: the committed ones that ship with wmr-gym)")
@@ -342,7 +348,7 @@ def _onnx_exports(policies: Mapping[str, Any], folder: Path) -> dict[str, Any]:
 
     first: dict[str, Agent] = {}
     for name, agent in policies.items():
-        if isinstance(agent, Agent) and agent.env_id == ENV_ID and agent.prior is None:
+        if isinstance(agent, Agent) and agent.env_id == ENV_ID:
             first.setdefault(policy_group(name), agent)
     return {f"{a.name} (ONNX)": OnnxPolicy(export_onnx(a, folder / f"{a.name}.onnx"))
             for a in first.values()}
@@ -544,10 +550,11 @@ def _export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     obs = np.concatenate([env.reset(), *(env.step(np.random.default_rng(k).uniform(
         -1, 1, (64, 2)).astype(np.float32))[0] for k in range(3))])
     diffs: list[float] = []
+    robots = env.groups[0]  # for the law of an agent with a prior
 
     def check(tmp: Path) -> None:
-        diffs.append(float(np.max(np.abs(OnnxPolicy(tmp).predict(obs)[0]
-                                         - agent.predict(obs)[0]))))
+        diffs.append(float(np.max(np.abs(OnnxPolicy(tmp)(robots).predict(obs)[0]
+                                         - agent(robots).predict(obs)[0]))))
         if diffs[-1] > args.tolerance:
             raise _ExportMismatch
 
@@ -690,14 +697,17 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
         conf_dir = args.conf_dir or HYPERPARAMS
         conf = {a: require_file(conf_dir / f"{a}.yml", "--conf-dir")
                 for a in (runs if args.what == "seeds" else [args.algo])}
+        evaluation = {key: getattr(args, key) for key in ("eval_freq", "eval_first")
+                      if getattr(args, key) is not None}
         if args.what == "seeds":
             rows = sweep_seeds(runs, minutes, conf, runs_dir, args.out,
                                conditions=args.conditions, address=args.address,
-                               command=_command_line(argv, prog))
+                               command=_command_line(argv, prog), evaluation=evaluation)
         else:
             rows = sweep_hyperparams(args.algo, args.trials, minutes[args.algo],
                                      conf[args.algo], runs_dir, args.out, seed=args.first_seed,
-                                     conditions=args.conditions, address=args.address)
+                                     conditions=args.conditions, address=args.address,
+                                     evaluation=evaluation)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
     table = args.out / ("seeds.csv" if args.what == "seeds" else f"hparams-{args.algo}.csv")

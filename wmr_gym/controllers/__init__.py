@@ -1,7 +1,10 @@
 """Analytical controllers usable as policies (SB3's ``predict``): the trajectory
 trackers (:data:`BASELINES`: the laws and nonlinear MPC), the posture-regulation
 laws (:mod:`wmr_gym.controllers.posture`) and posture MPC
-(:mod:`wmr_gym.controllers.mpc_posture`)."""
+(:mod:`wmr_gym.controllers.mpc_posture`; :data:`POSTURE_BASELINES`)."""
+
+from collections.abc import Mapping
+from typing import Any
 
 from wmr_gym.controllers.base import Controller
 from wmr_gym.controllers.laws import (
@@ -23,6 +26,7 @@ from wmr_gym.controllers.posture import (
 
 __all__ = [
     "BASELINES",
+    "POSTURE_BASELINES",
     "CartesianRegulator",
     "Controller",
     "FeedforwardController",
@@ -44,3 +48,14 @@ __all__ = [
 BASELINES = {law.name: law for law in (FeedforwardController, LinearizedController,
                                         NonlinearController, PointBController,
                                         KanayamaController, NMPCTracker, NMPCAwareTracker)}
+
+#: The posture baselines of the report, by name: ``(class, fixed gains)``: the laws,
+#: then nonlinear MPC (the upper reference row, ``predictive``).
+POSTURE_BASELINES: Mapping[str, tuple[type[Controller], dict[str, Any]]] = {
+    "cartesian": (CartesianRegulator, {}),
+    "cartesian_2dir": (CartesianRegulator, {"both_directions": True}),
+    "polar": (PolarRegulator, {}),
+    "polar_2dir": (PolarRegulator, {"both_directions": True}),
+    "move_to_pose": (MoveToPoseController, {}),
+    "nmpc": (NMPCRegulator, {}),
+}

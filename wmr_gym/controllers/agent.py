@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym.controllers.base import POLICY_ENV_KEYS
-from wmr_gym.controllers.prior import LawPrior, combine_actions
+from wmr_gym.controllers.prior import LawPrior
 
 __all__ = ["Agent", "ALGORITHMS", "companion_path", "load_agent", "inspect_model_zip",
            "check_model_zip", "load_statistics"]
@@ -191,10 +191,7 @@ class Agent:
         action = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
         if self.prior is None:
             return action, state
-        if self.law is None:
-            raise RuntimeError(f"agent {self.name!r}: its prior law is built for an env; "
-                               "call agent(env) first (the harness does)")
-        return combine_actions(self.law.predict(obs)[0], action, self.prior.scale), state
+        return self.prior.correct(self.law, obs, action, f"agent {self.name!r}"), state
 
     def __call__(self, env: Any, scenario: Any = None) -> Agent:
         """Harness factory: check the env matches and return ``self``."""

@@ -6,7 +6,10 @@ observation normalization of training (``VecNormalize``'s running mean and
 variance, and its clip) is inside it, then the policy's deterministic action,
 clipped to ``[-1, 1]``. The graph's metadata carries the env options the agent
 was trained with (observation layout, action mode), so it plugs into the
-benchmark harness like a trained :class:`~wmr_gym.sb3.Agent`.
+benchmark harness like a trained :class:`~wmr_gym.sb3.Agent`, and the law an agent
+trained on a prior corrects (:mod:`wmr_gym.controllers.prior`): the law runs here, in
+numpy, beside the graph, and the action is ``clip(a_law + scale * a_graph, -1, 1)``
+as in training.
 
 The metadata also holds a SHA-256 digest of the model without its metadata
 (:func:`graph_digest`): a file changed after export (one byte flipped in a
@@ -17,6 +20,7 @@ Needs the ``onnx`` extra (``onnxruntime``).
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import warnings
@@ -25,6 +29,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from wmr_gym.controllers.prior import LawPrior
 
 __all__ = ["OnnxPolicy", "METADATA_KEY", "graph_digest", "read_export_metadata"]
 
@@ -36,7 +42,7 @@ _METADATA_FIELD = 14
 
 #: The metadata's entries and their types.
 _METADATA_TYPES: dict[str, type] = {"name": str, "env_kwargs": dict, "env_id": str,
-                                    "source": str, "graph_sha256": str}
+                                    "source": str, "graph_sha256": str, "prior": dict}
 
 
 def _varint(data: bytes, i: int) -> tuple[int, int]:
@@ -168,6 +174,13 @@ class OnnxPolicy:
         self.env_id: str = info.get("env_id", "wmr_gym/UnicycleTracking-v0")
         self.source = str(path)
         self.tracked_point_offset = 0.0
+        try:
+            #: The law the graph's action corrects (``None``: the graph's action is applied).
+            self.prior = LawPrior.from_value(info.get("prior"))
+        except ValueError as exc:
+            raise ValueError(f"{path}: metadata {METADATA_KEY}.prior: {exc}") from None
+        #: The prior's law, built by :meth:`__call__` or :meth:`with_law`.
+        self.law: Any = None
         (inp,) = self.session.get_inputs()
         self._input = inp.name
         self.n_obs = int(inp.shape[1])
@@ -183,7 +196,22 @@ class OnnxPolicy:
             raise ValueError(f"observation: expected ({self.n_obs},) or (n, {self.n_obs}), "
                              f"got {obs.shape}")
         action = self.session.run(None, {self._input: obs[None] if single else obs})[0]
-        return (action[0] if single else action), None
+        action = action[0] if single else action
+        if self.prior is not None:
+            action = self.prior.correct(self.law, obs, action, f"policy {self.name!r}")
+        return action, None
+
+    def with_law(self, layout: Any, action_map: Any, conditions: Any = "realistic"
+                 ) -> OnnxPolicy:
+        """This policy with its prior's law built for a robot's observation ``layout``
+        and ``action_map``, with the gains for ``conditions`` (a preset, where the prior
+        has per-preset gains): a robot's loop has no env to call it with
+        (docs/robot_loop.md). Without a prior, ``self``."""
+        if self.prior is None:
+            return self
+        bound = copy.copy(self)
+        bound.law = self.prior.build(layout, action_map, conditions)
+        return bound
 
     def __call__(self, env: Any, scenario: Any = None) -> OnnxPolicy:
         """Harness factory: check the env's observation and return ``self``."""
@@ -192,4 +220,8 @@ class OnnxPolicy:
             raise ValueError(f"observation: {self.name!r} takes observations of shape "
                              f"({self.n_obs},), the env gives {space.shape}; build the env "
                              f"with its env_kwargs {self.env_kwargs}")
-        return self
+        if self.prior is None:
+            return self
+        bound = copy.copy(self)
+        bound.law = self.prior.controller(env)
+        return bound

@@ -83,10 +83,9 @@ def policy_group(name: str) -> str:
 def tuned_preset(scenario: Scenario | None) -> str:
     """The preset whose tuned gains a scenario's law uses: its conditions when they
     name a preset, ``"realistic"`` for the robustness sweeps' own conditions."""
-    from wmr_gym.robot.conditions import CONDITIONS
+    from wmr_gym.robot.conditions import gains_preset
 
-    cond = getattr(scenario, "conditions", None)
-    return cond if isinstance(cond, str) and cond in CONDITIONS else "realistic"
+    return gains_preset(getattr(scenario, "conditions", None))
 
 
 def baseline_factories(names: Sequence[str] | None = None, tuned: bool = False

@@ -14,13 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wmr_gym.controllers import (
-    BASELINES,
-    CartesianRegulator,
-    MoveToPoseController,
-    NMPCRegulator,
-    PolarRegulator,
-)
+from wmr_gym.controllers import BASELINES, POSTURE_BASELINES
 from wmr_gym.core.validation import require
 from wmr_gym.envs.posture import UnicyclePostureVectorEnv
 from wmr_gym.evaluation.harness import saturated, wheel_diamond
@@ -35,17 +29,6 @@ __all__ = ["POSTURE_BASELINES", "POSTURE_LAWS", "POSTURE_METRICS", "POSTURE_POLI
            "PostureScenario", "PostureTrace", "TRACKING_CAVEAT_LAWS", "posture_baseline_factories",
            "posture_episode_metrics", "posture_suite", "run_posture_episodes", "POSTURE_TASK",
            "PostureRecorder"]
-
-#: The posture baselines of the report, by name: ``(class, fixed gains)``: the laws,
-#: then nonlinear MPC (the upper reference row, ``predictive``).
-POSTURE_BASELINES: Mapping[str, tuple[type, dict[str, Any]]] = {
-    "cartesian": (CartesianRegulator, {}),
-    "cartesian_2dir": (CartesianRegulator, {"both_directions": True}),
-    "polar": (PolarRegulator, {}),
-    "polar_2dir": (PolarRegulator, {"both_directions": True}),
-    "move_to_pose": (MoveToPoseController, {}),
-    "nmpc": (NMPCRegulator, {}),
-}
 
 #: The posture laws that agents are measured against (MPC left out).
 POSTURE_LAWS = tuple(n for n, (cls, _) in POSTURE_BASELINES.items() if not cls.predictive)

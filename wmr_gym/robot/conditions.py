@@ -27,6 +27,7 @@ __all__ = [
     "INITIAL_ERRORS",
     "get_conditions",
     "get_initial_error",
+    "gains_preset",
     "mixture",
     "MAX_DELAY_STEPS",
     "MAX_SUBSTEPS",
@@ -197,6 +198,19 @@ def mixture(conditions: Any) -> list[Any]:
     """The entries of a training mixture: a list or tuple of presets or configs as a
     list, any single one as a list of one."""
     return list(conditions) if isinstance(conditions, (list, tuple)) else [conditions]
+
+
+def gains_preset(value: Any) -> str:
+    """The preset whose tuned gains a law uses under ``value`` (a preset name, a
+    :class:`Conditions` or anything else a scenario may hold): the preset it names or
+    equals, ``"realistic"`` for conditions of their own (the robustness sweeps')."""
+    if isinstance(value, str) and value in CONDITIONS:
+        return value
+    if isinstance(value, Conditions):
+        for name, preset in CONDITIONS.items():
+            if value == preset:
+                return name
+    return "realistic"
 
 
 def get_conditions(value: str | Mapping[str, Any] | Conditions) -> Conditions:

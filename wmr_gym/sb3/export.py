@@ -5,8 +5,12 @@ The graph maps the *raw* observation ``(batch, n_obs)`` to the action
 with the agent's ``VecNormalize`` statistics, then the policy's deterministic
 action (PPO: the Gaussian's mean; SAC: ``tanh`` of the actor's mean; TD3: the
 actor), clipped to ``[-1, 1]``: what :meth:`~wmr_gym.sb3.Agent.predict`
-returns. Run it with :class:`wmr_gym.controllers.onnx_policy.OnnxPolicy` (onnxruntime, no
-torch). Needs the ``rl`` and ``onnx`` extras.
+returns. An agent trained on a prior (:mod:`wmr_gym.controllers.prior`) is exported as its
+network, with the prior in the metadata: the law is a few array operations that
+:class:`~wmr_gym.controllers.onnx_policy.OnnxPolicy` runs beside the graph, so the two
+together return what the agent does. Run it with
+:class:`wmr_gym.controllers.onnx_policy.OnnxPolicy` (onnxruntime, no torch). Needs the
+``rl`` and ``onnx`` extras.
 """
 
 from __future__ import annotations
@@ -106,9 +110,6 @@ def export_onnx(agent: Agent, path: str | Path,
     import onnx
     import torch
 
-    if agent.prior is not None:
-        raise ValueError(f"agent {agent.name!r}: corrects the law {agent.prior.label}; an ONNX "
-                         "graph holds the network alone, so it cannot be exported (yet)")
     path = check_export_target(path)
     module, n_obs = _graph(agent)
     validate = torch.distributions.Distribution._validate_args
@@ -132,7 +133,8 @@ def export_onnx(agent: Agent, path: str | Path,
         entry.value = json.dumps({"name": agent.name, "env_kwargs": agent.env_kwargs,
                                   "env_id": agent.env_id,
                                   "source": portable_path(agent.source),
-                                  "graph_sha256": digest})
+                                  "graph_sha256": digest,
+                                  **({"prior": agent.prior.as_dict()} if agent.prior else {})})
         onnx.save(model, str(tmp))
         if check is not None:
             check(tmp)

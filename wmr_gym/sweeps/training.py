@@ -75,8 +75,8 @@ class RunSpec(TypedDict, total=False):  # a plain dict: Ray stores it in its con
     working directory names it, for ``config.json``: Ray runs a trial in a folder of
     its own), ``minutes`` (wall-clock budget), ``overrides`` (file entries),
     ``conditions``, ``env_id``, ``command``; optionally
-    ``eval_freq`` and ``eval_episodes`` of the held-out evaluation and
-    ``time_to_beat`` (:data:`EVALUATION_OPTIONS`)."""
+    ``eval_freq``, ``eval_first`` and ``eval_episodes`` of the held-out evaluation
+    and ``time_to_beat`` (:data:`EVALUATION_OPTIONS`)."""
 
     algo: str
     seed: int
@@ -89,14 +89,16 @@ class RunSpec(TypedDict, total=False):  # a plain dict: Ray stores it in its con
     env_id: str
     command: str
     eval_freq: int
+    eval_first: int
     eval_episodes: int
     time_to_beat: bool
 
 
 #: The keys of a sweep's ``evaluation`` mapping: :func:`~wmr_gym.sb3.training.train`'s
-#: ``eval_freq`` [env steps], ``eval_episodes`` and ``time_to_beat`` (the laws'
-#: reference run, about 10 s a preset, for the time-to-beat figures).
-EVALUATION_OPTIONS = ("eval_freq", "eval_episodes", "time_to_beat")
+#: ``eval_freq`` and ``eval_first`` [env steps: the gaps double from the first up to the
+#: frequency], ``eval_episodes`` and ``time_to_beat`` (the laws' reference run, about
+#: 10 s a preset, for the time-to-beat figures).
+EVALUATION_OPTIONS = ("eval_freq", "eval_first", "eval_episodes", "time_to_beat")
 
 
 def _evaluation(evaluation: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -106,7 +108,7 @@ def _evaluation(evaluation: Mapping[str, Any] | None) -> dict[str, Any]:
     unknown = sorted(set(options) - set(EVALUATION_OPTIONS))
     if unknown:
         raise ValueError(f"evaluation: unknown keys {unknown}; known: {list(EVALUATION_OPTIONS)}")
-    for key in ("eval_freq", "eval_episodes"):
+    for key in ("eval_freq", "eval_first", "eval_episodes"):
         check_integer("evaluation", key, options.get(key, 1), 1, sys.maxsize)
     beat = options.get("time_to_beat", True)
     require(isinstance(beat, bool), "evaluation", "time_to_beat",
@@ -153,7 +155,8 @@ def train_run(spec: Mapping[str, Any], progress_bar: bool = False) -> dict[str, 
     config = train(spec["algo"], training, run, seed=int(spec["seed"]), resume=resume,
                    max_seconds=60.0 * minutes if minutes else None, progress_bar=progress_bar,
                    verbose=0, tensorboard=False, command=spec.get("command", ""),
-                   eval_freq=spec.get("eval_freq"), eval_episodes=spec.get("eval_episodes", 8),
+                   eval_freq=spec.get("eval_freq"), eval_first=spec.get("eval_first"),
+                   eval_episodes=spec.get("eval_episodes", 8),
                    source=spec.get("source") or portable_path(spec["conf"]),
                    env_id=spec["env_id"], time_to_beat=spec.get("time_to_beat", True))
     return {**config, "status": "resumed" if resume else "trained"}
@@ -261,8 +264,8 @@ def sweep_seeds(runs: Mapping[str, Sequence[int]], minutes: Mapping[str, float |
         The command line recorded in each run's ``config.json``; the sweep's name
         (its table ``<name>.csv``, its experiment ``ray/<name>``).
     evaluation : mapping, optional
-        ``eval_freq`` [env steps], ``eval_episodes`` and ``time_to_beat`` of the
-        held-out evaluation (:data:`EVALUATION_OPTIONS`; default:
+        ``eval_freq``, ``eval_first`` [env steps], ``eval_episodes`` and
+        ``time_to_beat`` of the held-out evaluation (:data:`EVALUATION_OPTIONS`; default:
         :func:`~wmr_gym.sb3.training.train`'s).
 
     Returns
