@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from wmr_gym import ENV_ID
-from wmr_gym.controllers import KanayamaController, PointBController
+from wmr_gym.controllers import KanayamaController, NonlinearController, PointBController
 from wmr_gym.controllers.prior import LawPrior, combine_actions
 
 OPTS = {"trajectory": "random", "conditions": "harsh", "initial_error": "large",
@@ -122,7 +122,9 @@ def test_training_wrapper_applies_the_same_law_row_by_row(gains):
         np.testing.assert_array_equal(obs, ref)
 
 
-def test_an_agent_with_a_prior_exports_its_network_and_onnx_applies_the_law(tmp_path):
+@pytest.mark.parametrize("observe_preset", [False, True])
+def test_an_agent_with_a_prior_exports_its_network_and_onnx_applies_the_law(tmp_path,
+                                                                           observe_preset):
     pytest.importorskip("onnxruntime")
     pytest.importorskip("onnx")
     from stable_baselines3 import PPO
@@ -131,11 +133,12 @@ def test_an_agent_with_a_prior_exports_its_network_and_onnx_applies_the_law(tmp_
     from wmr_gym.controllers.onnx_policy import OnnxPolicy
     from wmr_gym.sb3 import make_sb3_vec_env
     from wmr_gym.sb3.export import export_onnx
+    from wmr_gym.sb3.prior import PriorVecEnv
 
     options = {k: OPTS[k] for k in ("action_mode", "observation")}
     venv = make_sb3_vec_env(8, "harsh", seed=3, **options)
-    model = PPO("MlpPolicy", venv, n_steps=8, batch_size=8, seed=0)  # untrained: any net
-    prior = LawPrior("nonlinear", gains="per_preset", scale=0.7)
+    prior = LawPrior("nonlinear", gains="per_preset", scale=0.7, observe_preset=observe_preset)
+    model = PPO("MlpPolicy", PriorVecEnv(venv, prior), n_steps=8, batch_size=8, seed=0)
     agent = Agent(model, env_kwargs=options, prior=prior, name="residual")
     path = export_onnx(agent, tmp_path / "a.onnx")
     robots = venv.groups[0]
@@ -175,3 +178,54 @@ def test_a_posture_agent_that_outputs_zero_drives_like_its_posture_law():
                                    rtol=1e-6, err_msg=key)
     with pytest.raises(ValueError, match="LawPrior.gains: must be None for the posture law"):
         LawPrior("polar", gains="per_preset")
+
+
+
+class _Recorder(_Zero):
+    """A zero model that keeps the observations it was given."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        self.seen = np.array(obs)
+        return super().predict(obs, state, episode_start, deterministic)
+
+
+def test_a_prior_that_observes_the_preset_gives_the_network_its_one_hot():
+    pytest.importorskip("stable_baselines3")
+    from wmr_gym.controllers.agent import Agent
+    from wmr_gym.sb3 import make_sb3_vec_env
+    from wmr_gym.sb3.prior import PriorVecEnv
+
+    prior = LawPrior("nonlinear", gains="per_preset", scale=1.0, observe_preset=True)
+    assert prior.extra_features == 3
+    kwargs = {**{k: v for k, v in OPTS.items() if k != "conditions"},
+              "trajectory_kwargs": {"duration": 1.0}}  # 20-period episodes
+    # training: each group's rows end with its preset's one-hot; the law sees the env's
+    plain = make_sb3_vec_env(6, ["ideal", "realistic", "harsh"], seed=2, **kwargs)
+    wrapped = PriorVecEnv(make_sb3_vec_env(6, ["ideal", "realistic", "harsh"], seed=2,
+                                           **kwargs), prior)
+    obs, ref = wrapped.reset(), plain.reset()
+    assert wrapped.observation_space.shape == (ref.shape[1] + 3,)
+    np.testing.assert_array_equal(obs[:, :-3], ref)
+    np.testing.assert_array_equal(obs[:, -3:], np.repeat(np.eye(3, dtype=np.float32), 2, 0))
+    ends = 0
+    for _ in range(25):  # past the episodes' end: the cut episodes' last states too
+        obs, _, dones, infos = wrapped.step(np.zeros((6, 2), np.float32))
+        for row, info in enumerate(infos):
+            if "terminal_observation" in info:
+                ends += 1
+                np.testing.assert_array_equal(info["terminal_observation"][-3:],
+                                              np.eye(3)[row // 2])
+    assert ends >= 6
+    # evaluation: the same features from the env's conditions, the law on the env's obs
+    env = gym.make(ENV_ID, **{**OPTS, "conditions": "realistic"})
+    model = _Recorder(env.observation_space.shape[0] + 3)
+    agent = Agent(model, env_kwargs=kwargs, prior=prior)(env)
+    obs_1, _ = env.reset(seed=0)
+    action, _ = agent.predict(obs_1)
+    np.testing.assert_array_equal(model.seen, [*obs_1, 0.0, 1.0, 0.0])
+    law = NonlinearController.for_env(env, gains="tuned", conditions="realistic")
+    np.testing.assert_allclose(action, law.predict(obs_1)[0], atol=1e-7)
+    with pytest.raises(ValueError, match="3 of them its prior's"):
+        Agent(_Zero(env.observation_space.shape[0]), env_kwargs=kwargs, prior=prior)(env)
+    with pytest.raises(ValueError, match="LawPrior.observe_preset"):
+        LawPrior("nonlinear", observe_preset="yes")

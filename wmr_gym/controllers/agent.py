@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym.controllers.base import POLICY_ENV_KEYS
-from wmr_gym.controllers.prior import LawPrior
+from wmr_gym.controllers.prior import BoundPrior, LawPrior, require_bound
 
 __all__ = ["Agent", "ALGORITHMS", "companion_path", "load_agent", "inspect_model_zip",
            "check_model_zip", "load_statistics"]
@@ -159,8 +159,8 @@ class Agent:
                  source: str = "", prior: LawPrior | None = None) -> None:
         self.model = model
         self.prior = prior
-        #: The prior's law built for the env of the last :meth:`__call__`.
-        self.law: Any = None
+        #: The prior built for the env of the last :meth:`__call__`.
+        self.bound: BoundPrior | None = None
         self.source = source or name
         self.vec_normalize = vec_normalize
         self.name = name
@@ -185,26 +185,31 @@ class Agent:
         action is the law's corrected by the network's (:func:`combine_actions`).
         """
         obs = np.asarray(observation, dtype=np.float32)
-        action, state = self.model.predict(self.normalize(obs), state=state,
+        bound = None if self.prior is None else require_bound(self.bound, f"agent {self.name!r}")
+        net_obs = obs if bound is None else bound.network_input(obs)
+        action, state = self.model.predict(self.normalize(net_obs), state=state,
                                            episode_start=episode_start,
                                            deterministic=deterministic)
         action = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
-        if self.prior is None:
+        if bound is None:
             return action, state
-        return self.prior.correct(self.law, obs, action, f"agent {self.name!r}"), state
+        return bound.correct(obs, action), state
 
     def __call__(self, env: Any, scenario: Any = None) -> Agent:
         """Harness factory: check the env matches and return ``self``."""
         space = getattr(env, "single_observation_space", env.observation_space)
-        expected = self.model.observation_space.shape
-        if tuple(space.shape) != tuple(expected):
+        expected = tuple(self.model.observation_space.shape)
+        extra = self.prior.extra_features if self.prior is not None else 0
+        if (*space.shape[:-1], space.shape[-1] + extra) != expected:
             raise ValueError(f"observation: agent {self.name!r} was trained on observations of "
-                             f"shape {expected}, the env gives {space.shape}; build the env with "
-                             f"the agent's env_kwargs {self.env_kwargs}")
+                             f"shape {expected}" + (f" ({extra} of them its prior's)" if extra
+                                                    else "") + f", the env gives "
+                             f"{space.shape}; build the env with the agent's env_kwargs "
+                             f"{self.env_kwargs}")
         if self.prior is None:
             return self
         bound = copy.copy(self)
-        bound.law = self.prior.controller(env)
+        bound.bound = self.prior.bind_env(env)
         return bound
 
 

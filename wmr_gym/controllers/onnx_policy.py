@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wmr_gym.controllers.prior import LawPrior
+from wmr_gym.controllers.prior import BoundPrior, LawPrior, require_bound
 
 __all__ = ["OnnxPolicy", "METADATA_KEY", "graph_digest", "read_export_metadata"]
 
@@ -179,11 +179,12 @@ class OnnxPolicy:
             self.prior = LawPrior.from_value(info.get("prior"))
         except ValueError as exc:
             raise ValueError(f"{path}: metadata {METADATA_KEY}.prior: {exc}") from None
-        #: The prior's law, built by :meth:`__call__` or :meth:`with_law`.
-        self.law: Any = None
+        #: The prior built by :meth:`__call__` or :meth:`with_law`.
+        self.bound: BoundPrior | None = None
         (inp,) = self.session.get_inputs()
         self._input = inp.name
-        self.n_obs = int(inp.shape[1])
+        #: The env's observation size (the graph's input less the prior's features).
+        self.n_obs = int(inp.shape[1]) - (self.prior.extra_features if self.prior else 0)
 
     def predict(self, observation: NDArray[np.float32], state: Any = None,
                 episode_start: Any = None, deterministic: bool = True
@@ -195,10 +196,14 @@ class OnnxPolicy:
         if obs.shape[-1] != self.n_obs or obs.ndim not in (1, 2):
             raise ValueError(f"observation: expected ({self.n_obs},) or (n, {self.n_obs}), "
                              f"got {obs.shape}")
-        action = self.session.run(None, {self._input: obs[None] if single else obs})[0]
+        bound = None if self.prior is None else require_bound(self.bound,
+                                                             f"policy {self.name!r}")
+        batch = obs[None] if single else obs
+        net_obs = batch if bound is None else bound.network_input(batch)
+        action = self.session.run(None, {self._input: net_obs})[0]
         action = action[0] if single else action
-        if self.prior is not None:
-            action = self.prior.correct(self.law, obs, action, f"policy {self.name!r}")
+        if bound is not None:
+            action = bound.correct(obs, action)
         return action, None
 
     def with_law(self, layout: Any, action_map: Any, conditions: Any = "realistic"
@@ -210,7 +215,7 @@ class OnnxPolicy:
         if self.prior is None:
             return self
         bound = copy.copy(self)
-        bound.law = self.prior.build(layout, action_map, conditions)
+        bound.bound = self.prior.bind(layout, action_map, conditions)
         return bound
 
     def __call__(self, env: Any, scenario: Any = None) -> OnnxPolicy:
@@ -223,5 +228,5 @@ class OnnxPolicy:
         if self.prior is None:
             return self
         bound = copy.copy(self)
-        bound.law = self.prior.controller(env)
+        bound.bound = self.prior.bind_env(env)
         return bound

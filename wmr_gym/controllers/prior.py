@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from wmr_gym.controllers.base import Controller
 from wmr_gym.core.validation import check_positive, from_mapping, require
 
-__all__ = ["LawPrior", "PER_PRESET", "combine_actions"]
+__all__ = ["BoundPrior", "LawPrior", "PER_PRESET", "combine_actions", "require_bound"]
 
 #: ``LawPrior.gains`` for the tuned gains of whichever preset the robot runs under, as
 #: the report's tuned laws are given them (:func:`~wmr_gym.robot.conditions.gains_preset`).
@@ -80,11 +80,18 @@ class LawPrior:
     scale : float
         The share of the normalized action range that an agent action of 1
         adds (``0 < scale <= 2``).
+    observe_preset : bool
+        The network also sees which preset's gains its law has: the observation it is
+        given ends with the one-hot of that preset over
+        :data:`~wmr_gym.robot.conditions.CONDITIONS` (``"realistic"`` under conditions
+        that are no preset), as a tuned law is tuned for its preset. The env's
+        observation is unchanged; the law sees that.
     """
 
     law: str
     gains: str | None = None
     scale: float = 0.3
+    observe_preset: bool = False
 
     def __post_init__(self) -> None:
         from wmr_gym.robot.conditions import CONDITIONS
@@ -100,6 +107,8 @@ class LawPrior:
                 f"got {self.gains!r}")
         check_positive("LawPrior", "scale", self.scale, high=2.0)
         object.__setattr__(self, "scale", float(self.scale))
+        require(isinstance(self.observe_preset, bool), "LawPrior", "observe_preset",
+                f"must be True or False, got {self.observe_preset!r}")
 
     @classmethod
     def from_value(cls, value: Any) -> LawPrior | None:
@@ -116,38 +125,41 @@ class LawPrior:
         """The fields, for ``config.json``."""
         return dataclasses.asdict(self)
 
+    @property
+    def extra_features(self) -> int:
+        """How many values the network's observation has beyond the env's."""
+        from wmr_gym.robot.conditions import CONDITIONS
+
+        return len(CONDITIONS) if self.observe_preset else 0
+
     def controller(self, env: Any) -> Controller:
-        """The law built for ``env`` (a wmr_gym tracking env, single or vector)."""
+        """The law built for ``env`` (a wmr_gym env, single or vector)."""
+        return self.bind_env(env).law
+
+    def bind_env(self, env: Any) -> BoundPrior:
+        """The prior built for the robots of ``env`` (a wmr_gym env, single or vector)."""
         base = getattr(env, "unwrapped", env)
         for attr in ("layout", "action_map", "config"):
             if not hasattr(base, attr):
-                raise ValueError(f"LawPrior.controller: {type(base).__name__} has no "
-                                 f"'{attr}'; pass a wmr_gym tracking env")
-        return self.build(base.layout, base.action_map, base.config.conditions)
+                raise ValueError(f"LawPrior.bind_env: {type(base).__name__} has no "
+                                 f"'{attr}'; pass a wmr_gym env")
+        return self.bind(base.layout, base.action_map, base.config.conditions)
 
-    def build(self, layout: Any, action_map: Any, conditions: Any = "realistic") -> Controller:
-        """The law for an observation ``layout`` and an ``action_map``, with the gains for
-        ``conditions`` (a preset name or a :class:`~wmr_gym.robot.conditions.Conditions`;
-        used by :data:`PER_PRESET` only): what a robot's loop builds, without an env."""
+    def bind(self, layout: Any, action_map: Any, conditions: Any = "realistic") -> BoundPrior:
+        """The prior for an observation ``layout``, an ``action_map`` and ``conditions``
+        (a preset name or a :class:`~wmr_gym.robot.conditions.Conditions`: the gains of
+        :data:`PER_PRESET` and the features of ``observe_preset``): what a robot's loop
+        builds, without an env."""
         from wmr_gym.controllers.gains import tuned_gains
-        from wmr_gym.robot.conditions import gains_preset
+        from wmr_gym.robot.conditions import CONDITIONS, gains_preset
 
         law, fixed = _prior_laws()[self.law]
-        if self.gains is None:
-            return law(layout, action_map, **fixed)
-        preset = gains_preset(conditions) if self.gains == PER_PRESET else self.gains
-        return law(layout, action_map, **fixed, **tuned_gains(self.law, preset))
-
-    def correct(self, law: Controller | None, observation: ArrayLike, action: ArrayLike,
-                who: str) -> NDArray[np.float32]:
-        """The action applied: ``law``'s for ``observation`` corrected by the network's
-        ``action`` (:func:`combine_actions`); ``who`` names the policy when ``law`` is
-        not built yet."""
-        if law is None:
-            raise RuntimeError(f"{who}: its prior law is built for an env; call it with the "
-                               "env first (the harness does), or give it the law with "
-                               "with_law(layout, action_map, conditions)")
-        return combine_actions(law.predict(observation)[0], action, self.scale)
+        preset = gains_preset(conditions)
+        gains = {} if self.gains is None else tuned_gains(
+            self.law, preset if self.gains == PER_PRESET else self.gains)
+        features = np.array([name == preset for name in CONDITIONS] if self.observe_preset
+                            else [], dtype=np.float32)
+        return BoundPrior(self, law(layout, action_map, **fixed, **gains), features)
 
     @property
     def label(self) -> str:
@@ -155,3 +167,43 @@ class LawPrior:
         (``kanayama_tuned[per_preset] + ...`` with :data:`PER_PRESET`)."""
         gains = f"_tuned[{self.gains}]" if self.gains else ""
         return f"{self.law}{gains} + {self.scale:g} x agent"
+
+
+@dataclasses.dataclass(frozen=True)
+class BoundPrior:
+    """A :class:`LawPrior` built for robots under one set of conditions.
+
+    Attributes
+    ----------
+    prior : LawPrior
+    law : Controller
+        The law, with the gains for those conditions.
+    features : ndarray
+        ``(prior.extra_features,)``: what the network's observation adds to the env's.
+    """
+
+    prior: LawPrior
+    law: Controller
+    features: NDArray[np.float32]
+
+    def network_input(self, observation: ArrayLike) -> NDArray[np.float32]:
+        """The env's observations ``(..., n_obs)`` as the network sees them."""
+        obs = np.asarray(observation, dtype=np.float32)
+        if not self.features.size:
+            return obs
+        extra = np.broadcast_to(self.features, (*obs.shape[:-1], self.features.size))
+        return np.concatenate([obs, extra], axis=-1)
+
+    def correct(self, observation: ArrayLike, action: ArrayLike) -> NDArray[np.float32]:
+        """The action applied: the law's for the env's ``observation`` corrected by the
+        network's ``action`` (:func:`combine_actions`)."""
+        return combine_actions(self.law.predict(observation)[0], action, self.prior.scale)
+
+
+def require_bound(bound: BoundPrior | None, who: str) -> BoundPrior:
+    """``bound``, or the error that says how to build it (``who`` names the policy)."""
+    if bound is None:
+        raise RuntimeError(f"{who}: its prior law is built for an env; call it with the "
+                           "env first (the harness does), or give it the law with "
+                           "with_law(layout, action_map, conditions)")
+    return bound

@@ -360,7 +360,8 @@ def check_resume(resume: str | Path, algo: str, spec: TrainingSpec, env_id: str 
     """
     shape = check_model_zip(resume, algo, f"this run trains {algo}")
     env = gym.make(env_id, **spec.env_kwargs)
-    expected = tuple(env.observation_space.shape)
+    extra = spec.prior.extra_features if spec.prior is not None else 0
+    expected = (env.observation_space.shape[0] + extra,)
     env.close()
     if expected != shape:
         raise ValueError(f"{resume}: takes observations of shape {shape}, this run's env "
