@@ -78,13 +78,13 @@ def _policies(episodes: int, agent_dir: Path | None, tmp: Path):
 
         torch.set_num_threads(1)
         agent = load_agent(agent_dir)
-        yield f"{agent.name} (torch)", (lambda e: agent), agent.env_kwargs, episodes
+        yield f"{agent.name} (torch)", agent, agent.env_kwargs, episodes  # binds its law
         if importlib.util.find_spec("onnxruntime") is not None:
             from wmr_gym.controllers.onnx_policy import OnnxPolicy
             from wmr_gym.sb3.export import export_onnx
 
             onnx = OnnxPolicy(export_onnx(agent, tmp / "agent.onnx"))
-            yield f"{agent.name} (ONNX)", (lambda e: onnx), agent.env_kwargs, episodes
+            yield f"{agent.name} (ONNX)", onnx, agent.env_kwargs, episodes
 
 
 def main() -> None:

@@ -19,6 +19,7 @@ import statistics
 import time
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import torch
 
@@ -51,7 +52,9 @@ def main() -> None:
     check_results_option(parser, args)
     records = []
     agent = load_agent(args.agent)
-    size = agent.model.observation_space.shape[0]
+    env = gym.make(agent.env_id, **agent.env_kwargs)
+    agent = agent(env)  # an agent with a prior gets its law
+    size = env.observation_space.shape[0]
     obs = np.random.default_rng(0).normal(size=(args.batch, size)).astype(np.float32)
     before = torch.get_num_threads()
     try:

@@ -16,8 +16,9 @@ from wmr_gym.sb3 import load_agent  # noqa: E402
 PRETRAINED = Path(__file__).resolve().parents[1] / "agents" / "pretrained"
 #: One run of each tracking algorithm (the seed sweep's runs, ``<algo>_s<seed>``).
 AGENTS = ("ppo_s0", "sac_s0", "td3_s0")
-#: Every committed tracking run of the seed sweep.
-SEED_RUNS = sorted(p.name for p in PRETRAINED.glob("*_s[0-9]*"))
+#: Every committed tracking run of a seed sweep (the posture runs are trained apart).
+SEED_RUNS = sorted(p.name for p in PRETRAINED.glob("*_s[0-9]*")
+                   if "posture" not in p.name)
 
 
 @pytest.mark.parametrize("name", AGENTS)
@@ -41,20 +42,29 @@ def test_the_seed_sweep_is_committed_whole_with_one_protocol():
 
     counts = Counter(policy_group(n) for n in SEED_RUNS)
     assert counts["ppo"] >= 5 and counts["sac"] >= 3 and counts["td3"] >= 3, counts
+    protocols = {}
     for name in SEED_RUNS:
         config = json.loads((PRETRAINED / name / "config.json").read_text())
         algo, seed = name.rsplit("_s", 1)
         assert config["algo"] == algo and config["seed"] == int(seed)
         assert "wmr-gym sweep seeds" in config["command"]
-        # one budget and one training distribution for every run: 20 minutes or the
-        # file's steps, the realistic + harsh mixture, reverse references included
+        # within a budget of 20 minutes or the file's steps, reverse references included
         assert config["train_seconds"] <= 20 * 60 + 30
         assert config["trained_timesteps"] >= config["n_timesteps"] or \
             config["stopped_by_time_budget"]
         env = config["env_kwargs"]
-        assert env["conditions"] == ["realistic", "harsh"]
         assert env["trajectory"] == "random" and env["trajectory_kwargs"]["reverse_prob"] > 0
         assert "torch" in config["versions"] and "stable_baselines3" in config["versions"]
+        # one protocol for every seed of an algorithm: its file, its sweep's command
+        protocol = (json.dumps(config["hyperparams"], sort_keys=True), config["command"],
+                    json.dumps(config.get("prior"), sort_keys=True))
+        assert protocols.setdefault(algo, protocol) == protocol, name
+    # PPO corrects the nonlinear law on every preset; SAC and TD3 the feedforward on two
+    ppo = json.loads((PRETRAINED / "ppo_s0" / "config.json").read_text())
+    assert ppo["env_kwargs"]["conditions"] == ["ideal", "realistic", "harsh"]
+    assert ppo["prior"] == {"law": "nonlinear", "gains": "per_preset", "scale": 1.0}
+    sac = json.loads((PRETRAINED / "sac_s0" / "config.json").read_text())
+    assert sac["env_kwargs"]["conditions"] == ["realistic", "harsh"] and not sac.get("prior")
 
 
 @pytest.mark.parametrize("name", AGENTS)
@@ -112,7 +122,8 @@ def test_evaluate_script_writes_the_comparison(tmp_path):
     text = (tmp_path / "r" / "report.md").read_text()
     assert "| ppo |" in text and "| nonlinear |" in text and "`ppo`" in text
     config = json.loads((tmp_path / "r" / "config.json").read_text())
-    assert config["policies"]["ppo_s0"]["env_kwargs"]["action_mode"] == "residual"
+    # the agent's own options: absolute actions, corrected from its law's
+    assert config["policies"]["ppo_s0"]["env_kwargs"]["action_mode"] == "absolute"
     bad = subprocess.run([sys.executable, str(root / "agents" / "evaluate.py"),
                           str(tmp_path / "missing"), "--out", str(tmp_path / "r2")],
                          capture_output=True, text=True, timeout=120)

@@ -215,7 +215,7 @@ def test_the_package_ships_the_data_the_commands_read():
         assert (folder / "results.csv").is_file() and (folder / "config.json").is_file()
     assert (REFERENCE_REPORT / "posture_results.csv").is_file() and TUNED_GAINS.is_file()
     assert {f"{a}.yml" for a in ("ppo", "sac", "td3")} <= {p.name for p in HYPERPARAMS.iterdir()}
-    assert len(list(PRETRAINED.glob("*/best_model.zip"))) == 12
+    assert len(list(PRETRAINED.glob("*/best_model.zip"))) == 14
 
 
 @pytest.mark.slow

@@ -170,7 +170,7 @@ def test_the_report_takes_every_committed_agent_by_default():
     from wmr_gym.cli import _pretrained
 
     names = [p.name for p in _pretrained(None)]
-    assert len(names) == 12 and {"ppo_s0", "sac_s0", "td3_s0", "ppo_posture"} <= set(names)
+    assert len(names) == 14 and {"ppo_s0", "sac_s0", "td3_s0", "ppo_posture_s0"} <= set(names)
 
 
 def test_robustness_sweeps_have_physical_axes():

@@ -118,3 +118,40 @@ def test_report_gains_a_posture_section(tmp_path):
     assert not (out / "results.csv").exists()  # no tracking suite ran
     lines = (out / "posture_results.csv").read_text().splitlines()
     assert len(lines) == 1 + 8 * 3 * 3 and lines[0].startswith("suite,policy,scenario,goals")
+
+
+def test_the_posture_section_pools_an_agents_training_runs(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+
+    from wmr_gym import POSTURE_ENV_ID
+    from wmr_gym.controllers.agent import Agent
+    from wmr_gym.controllers.prior import LawPrior
+    from wmr_gym.evaluation.harness import run_suite
+    from wmr_gym.evaluation.posture_report import posture_section
+
+    class Zero:  # a network that adds nothing: the agent drives as its law
+        def __init__(self, n):
+            self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n,))
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.zeros((*np.shape(obs)[:-1], 2), np.float32), state
+
+    options = {"observation": {"previous_action": True}}
+    n_obs = gym.make(POSTURE_ENV_ID, **options).observation_space.shape[0]
+    runs = {}
+    for seed in (0, 1):
+        runs[f"zero_s{seed}"] = Agent(Zero(n_obs), env_kwargs=options, name=f"zero_s{seed}",
+                                      prior=LawPrior("polar_2dir", scale=1.0))
+        runs[f"zero_s{seed}"].env_id = POSTURE_ENV_ID
+    policies = {**posture_baseline_factories(["polar_2dir"]), **runs}
+    scenarios = [PostureScenario(f"behind/{c}", "behind", c, episodes=2)
+                 for c in ("ideal", "realistic")]
+    rows, _ = run_suite(policies, scenarios, 0, suite="posture", progress=False)
+    text = "\n".join(posture_section(tmp_path, rows, policies, scenarios, 0))
+    # one pooled row in the tables, each run in the per-run table and in the CSV
+    assert "| zero | 100% | 100% |" in text and "| zero_s0 | 100% | 100% |" not in \
+        text.split("### Agents over training seeds")[0]
+    assert "| zero_s0 | 100% | 100% |" in text and "| zero_s1 | 100% | 100% |" in text
+    csv_rows = (tmp_path / "posture_results.csv").read_text()
+    assert ",zero_s0," in csv_rows and ",zero_s1," in csv_rows

@@ -30,7 +30,7 @@ AGENT_REL_TOL, AGENT_SUCCESS_TOL = 0.05, 0.05
 #: The agents of the fresh run: one PPO run and the posture agent. Every agent's rows come
 #: from the same harness through ``Agent.predict``; the SAC and TD3 runs are loaded and
 #: run through the harness by tests/test_agents.py (CI stays under 10 minutes).
-REPRODUCED_AGENTS = ("ppo_s0", "ppo_posture")
+REPRODUCED_AGENTS = ("ppo_s0", "ppo_posture_s0")
 #: The baselines of the fresh run: the laws. Nonlinear MPC takes minutes per suite; its
 #: rows are reproduced on a sample of scenarios by tests/test_mpc_rows.py.
 LAWS = tuple(n for n, law in BASELINES.items() if not law.predictive)

@@ -6,6 +6,7 @@ import sys
 import zipfile
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -59,8 +60,9 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
         assert json.loads(zf.read("data"))["tensorboard_log"] is None
     agent = load_agent(out)
     assert agent.env_kwargs["action_mode"] == mode
-    obs = np.zeros((3, agent.model.observation_space.shape[0]), np.float32)
-    action, _ = agent.predict(obs)
+    env = gym.make(ENV_ID, **agent.env_kwargs)  # a PPO agent's prior law is built for it
+    obs = np.stack([env.reset(seed=k)[0] for k in range(3)])
+    action, _ = agent(env).predict(obs)
     assert action.shape == (3, 2) and np.all(np.abs(action) <= 1)
 
 
@@ -124,18 +126,22 @@ def test_time_budget_shows_a_bar_of_seconds_not_of_unreached_steps(tmp_path):
 
 def test_rl_zoo3_command_runs_with_the_same_file(tmp_path):
     _run(["-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV_ID, "--gym-packages", "wmr_gym",
-          "-conf", str(ROOT / "agents" / "hyperparams" / "ppo.yml"), "-n", "2048",
+          "-conf", str(ROOT / "agents" / "hyperparams" / "ppo_feedforward.yml"), "-n", "2048",
           "--eval-freq", "-1", "-f", str(tmp_path / "logs"), "--hyperparams", "n_envs:4",
           "n_steps:256", "batch_size:256"], tmp_path)
     assert list((tmp_path / "logs" / "ppo").glob("*/wmr_gym-UnicycleTracking-v0.zip"))
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
-def test_committed_hyperparameter_files_parse(algo):
-    spec = read_hyperparams(ROOT / "agents" / "hyperparams" / f"{algo}.yml", ENV_ID)
+@pytest.mark.parametrize("name", ["ppo", "ppo_feedforward", "ppo_prior", "sac", "td3"])
+def test_committed_hyperparameter_files_parse(name):
+    spec = read_hyperparams(ROOT / "agents" / "hyperparams" / f"{name}.yml", ENV_ID)
     assert spec.normalize == {"norm_obs": True, "norm_reward": False}
     assert spec.env_kwargs["trajectory"] == "random" and spec.n_timesteps > 0
-    assert (spec.noise is not None) == (algo == "td3")
+    assert (spec.noise is not None) == (name == "td3")
+    # the committed PPO recipe corrects a law with each preset's gains, on every preset
+    if name == "ppo":
+        assert spec.prior is not None and spec.prior.gains == "per_preset"
+        assert spec.env_kwargs["conditions"] == ["ideal", "realistic", "harsh"]
 
 
 def test_hyperparameter_conventions_and_errors():

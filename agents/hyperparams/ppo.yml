@@ -1,6 +1,9 @@
-# PPO on the native vector env (rl-zoo3 format). Residual mode: the policy
-# corrects the feedforward (v_d, omega_d); the observation adds a preview of
-# 3 future reference poses and the previous action.
+# PPO on the native vector env: the committed agents' recipe (docs/agents.md). The
+# policy corrects the nonlinear (Lyapunov) law with the tuned gains of the preset each
+# robot runs under (prior, wmr_gym.controllers.prior): the action applied is
+# clip(a_law + 1.0 a, -1, 1). It trains on all three presets; the observation adds a
+# preview of 3 future reference poses and the previous action. rl-zoo3 does not know
+# `prior`: ppo_feedforward.yml is the plain rl-zoo3 file.
 wmr_gym/UnicycleTracking-v0:
   n_envs: 64
   n_timesteps: !!float 1.2e7
@@ -16,16 +19,19 @@ wmr_gym/UnicycleTracking-v0:
   learning_rate: lin_5e-4
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.5, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+  prior: {law: nonlinear, gains: per_preset, scale: 1.0}
   env_kwargs:
     trajectory: random
     trajectory_kwargs: {reverse_prob: 0.25}
-    conditions: realistic
+    conditions: [ideal, realistic, harsh]
     initial_error: large
-    action_mode: residual
+    action_mode: absolute
     observation: {preview_steps: 3, preview_stride: 5, previous_action: true}
 
-# PPO on the posture task (absolute actions): the observation adds the previous
-# action; goals anywhere within 0.5-2 m, any heading (the "any" distribution).
+# PPO on the posture task (absolute actions), correcting the two-direction polar law
+# (prior; the posture laws have no tuned gains): the observation adds the previous
+# action; goals anywhere within 0.5-2 m, any heading (the "any" distribution), under
+# all three presets.
 wmr_gym/UnicyclePosture-v0:
   n_envs: 64
   n_timesteps: !!float 1.2e7
@@ -40,8 +46,9 @@ wmr_gym/UnicyclePosture-v0:
   ent_coef: 0.0
   learning_rate: lin_3e-4
   max_grad_norm: 0.5
-  policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+  policy_kwargs: "dict(log_std_init=-1.5, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+  prior: {law: polar_2dir, scale: 0.3}
   env_kwargs:
     goals: any
-    conditions: realistic
+    conditions: [ideal, realistic, harsh]
     observation: {previous_action: true}

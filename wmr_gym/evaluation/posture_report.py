@@ -17,7 +17,7 @@ from wmr_gym.evaluation.figures import (
     policy_styles,
     save_figure,
 )
-from wmr_gym.evaluation.harness import run_suite
+from wmr_gym.evaluation.harness import policy_group, run_suite
 from wmr_gym.evaluation.metrics import grid
 from wmr_gym.evaluation.posture import (
     POSTURE_BASELINES,
@@ -166,22 +166,32 @@ def fig_goal_error(traces: Mapping[str, list[PostureTrace]], path: Path, title: 
 
 def posture_section(folder: Path, rows: Rows, policies: Mapping[str, Any],
                     scenarios: Sequence[PostureScenario], seed: int) -> list[str]:
-    """Write ``posture_results.csv`` and the figures into ``folder``; the Markdown lines."""
-    names = list(policies)
-    laws = [n for n in names if n in POSTURE_LAWS]
-    mpcs = [n for n in names if n in POSTURE_BASELINES and n not in POSTURE_LAWS]
-    # the factories of posture_baseline_factories say whether they are posture laws
-    agents = [n for n in names if getattr(policies[n], "posture_law", None) is None]
+    """Write ``posture_results.csv`` (a row per episode of every run) and the figures into
+    ``folder``; the Markdown lines. The tables show one row per policy group, an agent's
+    training runs ``<algo>_s<seed>`` pooled (:func:`~wmr_gym.evaluation.harness.policy_group`),
+    and a table of each run's success; a figure shows a group's first run."""
     with open(folder / "posture_results.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
+    run_rows = rows
+    first: dict[str, str] = {}
+    for n in policies:
+        first.setdefault(policy_group(n), n)
+    names = list(first)
+    rows = [{**r, "policy": policy_group(r["policy"])} for r in run_rows]
+    laws = [n for n in names if n in POSTURE_LAWS]
+    mpcs = [n for n in names if n in POSTURE_BASELINES and n not in POSTURE_LAWS]
+    # the factories of posture_baseline_factories say whether they are posture laws
+    agents = [g for g, n in first.items() if getattr(policies[n], "posture_law", None) is None]
+    pooled = [g for g in agents if sum(policy_group(n) == g for n in policies) > 1]
     goals = list(dict.fromkeys(str(sc.goals) for sc in scenarios))
     md = ["## Posture regulation (wmr_gym/UnicyclePosture-v0)", "",
           f"Drive to a goal pose; success = within 0.02 m and 0.05 rad of it for 0.5 s (true "
           f"pose). Goal distributions {', '.join(goals)} x ideal/realistic/harsh, "
           f"{scenarios[0].episodes} episodes each, the same seeds for every policy; "
-          f"{len(rows) // max(1, len(names))} episodes per policy in all. The tracking laws "
+          f"{sum(r['policy'] == names[0] for r in rows)} episodes per policy and run in "
+          "all. The tracking laws "
           f"({', '.join(n for n in names if n not in (*laws, *mpcs, *agents))}) run with "
           "v_d = omega_d = 0: the caveat that motivates the posture laws. "
           + (f"{', '.join(mpcs)}: nonlinear MPC (the exact unicycle over a 4 s horizon, "
@@ -227,8 +237,12 @@ def posture_section(folder: Path, rows: Rows, policies: Mapping[str, Any],
                       f"{c['best_law_time']:.2f} | {c['time_ratio']:.2f} |"
                       + (f" {c['mpc']} | {100 * c['mpc_success']:.0f}% | {c['mpc_time']:.2f} |"
                          if mpcs else ""))
+    if pooled:
+        md += ["", "### Agents over training seeds: success rate per run", "",
+               *_table([r for r in run_rows if policy_group(r["policy"]) in pooled],
+                       "success", _percent)]
     for cond in ("ideal", "realistic"):
-        traces = ring_traces(policies, cond, seed)
+        traces = ring_traces({g: policies[n] for g, n in first.items()}, cond, seed)
         fig_ring(traces, folder / f"posture_paths_{cond}.png",
                  f"Paths from 12 starts facing +x, 1.5 m around the goal (star, heading +x), "
                  f"{cond} conditions (blue: success, red: none within 20 s)")

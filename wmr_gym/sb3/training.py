@@ -359,7 +359,9 @@ def check_resume(resume: str | Path, algo: str, spec: TrainingSpec, env_id: str 
         If the statistics that ``spec`` needs are missing.
     """
     shape = check_model_zip(resume, algo, f"this run trains {algo}")
-    env = gym.make(env_id, **spec.env_kwargs)
+    kwargs = dict(spec.env_kwargs)  # a mixture's robots share one observation shape
+    first = mixture(kwargs.pop("conditions", "realistic"))[0]
+    env = gym.make(env_id, conditions=first, **kwargs)
     extra = spec.prior.extra_features if spec.prior is not None else 0
     expected = (env.observation_space.shape[0] + extra,)
     env.close()
