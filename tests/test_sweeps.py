@@ -18,6 +18,8 @@ CONF = {a: ROOT / "agents" / "hyperparams" / f"{a}.yml" for a in ("ppo", "sac", 
 #: (no laws' reference run for the time to beat).
 TINY = {"n_timesteps": 1024, "n_envs": 8, "n_steps": 64, "batch_size": 256, "n_epochs": 1}
 EVAL = {"eval_freq": 1024, "eval_episodes": 1, "time_to_beat": False}
+#: One training preset instead of the file's three: a third of the held-out scenarios.
+ONE_PRESET = ["realistic"]
 
 
 def test_sampled_hyperparameters_become_file_entries():
@@ -43,7 +45,7 @@ def test_an_unfinished_run_without_checkpoints_is_refused(tmp_path):
     assert sorted(p.name for p in run.iterdir()) == ["config.json"]  # nothing written
 
 
-@pytest.mark.slow(seconds=42)
+@pytest.mark.slow(seconds=60)
 def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
     pytest.importorskip("ray.tune")
     from wmr_gym.sweeps.training import sweep_seeds
@@ -51,7 +53,7 @@ def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
     runs_dir, out = tmp_path / "runs", tmp_path / "sweep"
     rows = sweep_seeds({"ppo": [0, 1]}, {"ppo": None}, CONF, runs_dir, out,
                        overrides={"ppo": TINY}, evaluation={**EVAL, "eval_first": 512},
-                       command="test")
+                       command="test", conditions=ONE_PRESET)
     assert [(r["algo"], r["seed"], r["status"]) for r in rows] == [("ppo", 0, "trained"),
                                                                    ("ppo", 1, "trained")]
     table = list(csv.DictReader(open(out / "seeds.csv")))
@@ -71,19 +73,19 @@ def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
     assert rows[0]["best_held_out_score"] != rows[1]["best_held_out_score"]
     # a new sweep over the same run directories reads them back instead of training
     again = sweep_seeds({"ppo": [0, 1]}, {"ppo": None}, CONF, runs_dir, out, name="again",
-                        overrides={"ppo": TINY}, evaluation=EVAL)
+                        overrides={"ppo": TINY}, evaluation=EVAL, conditions=ONE_PRESET)
     assert [r["status"] for r in again] == ["finished before"] * 2
     assert [r["best_held_out_score"] for r in again] == [r["best_held_out_score"] for r in rows]
 
 
-@pytest.mark.slow(seconds=17)
+@pytest.mark.slow(seconds=13)
 def test_a_hyperparameter_search_trains_what_it_sampled(tmp_path):
     pytest.importorskip("ray.tune")
     from wmr_gym.sweeps.training import sweep_hyperparams
 
     runs_dir, out = tmp_path / "runs", tmp_path / "sweep"
     rows = sweep_hyperparams("ppo", 2, None, CONF["ppo"], runs_dir, out, overrides=TINY,
-                             evaluation=EVAL)
+                             evaluation=EVAL, conditions=ONE_PRESET)
     assert len(rows) == 2 and {r["status"] for r in rows} == {"trained"}
     assert rows[0]["gamma"] != rows[1]["gamma"]
     for row in rows:

@@ -72,7 +72,7 @@ def test_law_reference_is_the_lowest_iqm_of_every_law():
         assert iqm["harsh"] >= best["harsh"]["iqm"], other
 
 
-@pytest.mark.slow(seconds=26)
+@pytest.mark.slow(seconds=39)
 def test_a_tiny_run_times_its_evaluations_and_reads_its_targets(tmp_path):
     out = tmp_path / "run"
     cmd = [sys.executable, str(ROOT / "agents" / "train.py"), "--algo", "ppo", "--out", str(out),

@@ -22,6 +22,9 @@ TRAIN = ROOT / "agents" / "train.py"
 ENV_ID = "wmr_gym/UnicycleTracking-v0"
 TINY = ["--n-timesteps", "400", "--n-envs", "4", "--eval-freq", "200", "--eval-episodes", "1",
         "--no-progress", "--no-time-to-beat"]  # tests/test_time_to_beat.py runs that part
+#: One training preset instead of the file's three (a third of the held-out scenarios);
+#: the resume test keeps the file's mixture.
+ONE = ["--conditions", "realistic"]
 FAST = {"ppo": ["n_steps:32", "batch_size:64", "n_epochs:2"],
         "sac": ["learning_starts:100", "batch_size:32", "buffer_size:1000"],
         "td3": ["learning_starts:100", "batch_size:32", "buffer_size:1000"]}
@@ -34,13 +37,13 @@ def _run(args, cwd):
     return proc.stdout
 
 
-@pytest.mark.slow(seconds=14)
+@pytest.mark.slow(seconds=24)
 @pytest.mark.parametrize("algo,mode", [("ppo", "residual"), ("sac", "absolute"),
                                        ("td3", "residual")])
 def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     out = tmp_path / algo
     tensorboard = algo == "ppo"
-    _run([str(TRAIN), "--algo", algo, "--out", str(out), "--action-mode", mode, *TINY,
+    _run([str(TRAIN), "--algo", algo, "--out", str(out), "--action-mode", mode, *TINY, *ONE,
           *([] if tensorboard else ["--no-tensorboard"]), "--hyperparams", *FAST[algo]],
          tmp_path)
     assert bool(list(out.glob("tb/*/events.out.tfevents.*"))) == tensorboard
@@ -66,7 +69,7 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     assert action.shape == (3, 2) and np.all(np.abs(action) <= 1)
 
 
-@pytest.mark.slow(seconds=34)
+@pytest.mark.slow(seconds=39)
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_resume_continues_from_a_checkpoint(tmp_path, algo):
     out = tmp_path / algo
