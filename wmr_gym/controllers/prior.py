@@ -117,8 +117,8 @@ class LawPrior:
         if value is None or isinstance(value, LawPrior):
             return value
         if not isinstance(value, Mapping):
-            raise ValueError(f"prior: expected a mapping with 'law', 'gains', 'scale', got "
-                             f"{value!r}")
+            fields = ", ".join(repr(f.name) for f in dataclasses.fields(cls))
+            raise ValueError(f"prior: expected a mapping with {fields}, got {value!r}")
         return from_mapping(cls, value)
 
     def as_dict(self) -> dict[str, Any]:
