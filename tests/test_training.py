@@ -23,7 +23,7 @@ ENV_ID = "wmr_gym/UnicycleTracking-v0"
 TINY = ["--n-timesteps", "400", "--n-envs", "4", "--eval-freq", "200", "--eval-episodes", "1",
         "--no-progress", "--no-time-to-beat"]  # tests/test_time_to_beat.py runs that part
 #: One training preset instead of the file's three (a third of the held-out scenarios);
-#: the resume test keeps the file's mixture.
+#: the resume test trains on a mixture of two.
 ONE = ["--conditions", "realistic"]
 FAST = {"ppo": ["n_steps:32", "batch_size:64", "n_epochs:2"],
         "sac": ["learning_starts:100", "batch_size:32", "buffer_size:1000"],
@@ -69,13 +69,14 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     assert action.shape == (3, 2) and np.all(np.abs(action) <= 1)
 
 
-@pytest.mark.slow(seconds=39)
+@pytest.mark.slow(seconds=33)
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_resume_continues_from_a_checkpoint(tmp_path, algo):
     out = tmp_path / algo
+    # a mixture of two presets (the resume of a mixture's run), evaluated at the end only
     args = [str(TRAIN), "--algo", algo, "--out", str(out), *TINY, "--no-tensorboard",
-            "--checkpoint-freq", "128",
-            "--hyperparams", *FAST[algo]]
+            "--checkpoint-freq", "128", "--eval-freq", "400", "--conditions", "realistic",
+            "harsh", "--hyperparams", *FAST[algo]]
     _run(args, tmp_path)
     checkpoint = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"),
                         key=lambda p: int(p.stem.split("_")[2]))[0]
