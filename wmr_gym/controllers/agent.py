@@ -17,7 +17,6 @@ with (observation layout, action mode) in :attr:`Agent.env_kwargs`.
 
 from __future__ import annotations
 
-import copy
 import json
 import pickle
 import zipfile
@@ -29,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym.controllers.base import POLICY_ENV_KEYS
-from wmr_gym.controllers.prior import BoundPrior, LawPrior, require_bound
+from wmr_gym.controllers.prior import BoundPrior, LawPrior, bind_policy, require_bound
 
 __all__ = ["Agent", "ALGORITHMS", "companion_path", "load_agent", "inspect_model_zip",
            "check_model_zip", "load_statistics"]
@@ -206,11 +205,7 @@ class Agent:
                                                     else "") + f", the env gives "
                              f"{space.shape}; build the env with the agent's env_kwargs "
                              f"{self.env_kwargs}")
-        if self.prior is None:
-            return self
-        bound = copy.copy(self)
-        bound.bound = self.prior.bind_env(env)
-        return bound
+        return bind_policy(self, lambda prior: prior.bind_env(env))
 
 
 def load_agent(path: str | Path, model: str = "best_model", name: str | None = None) -> Agent:

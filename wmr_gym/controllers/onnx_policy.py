@@ -20,7 +20,6 @@ Needs the ``onnx`` extra (``onnxruntime``).
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 import warnings
@@ -30,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wmr_gym.controllers.prior import BoundPrior, LawPrior, require_bound
+from wmr_gym.controllers.prior import BoundPrior, LawPrior, bind_policy, require_bound
 
 __all__ = ["OnnxPolicy", "METADATA_KEY", "graph_digest", "read_export_metadata"]
 
@@ -212,11 +211,7 @@ class OnnxPolicy:
         and ``action_map``, with the gains for ``conditions`` (a preset, where the prior
         has per-preset gains): a robot's loop has no env to call it with
         (docs/robot_loop.md). Without a prior, ``self``."""
-        if self.prior is None:
-            return self
-        bound = copy.copy(self)
-        bound.bound = self.prior.bind(layout, action_map, conditions)
-        return bound
+        return bind_policy(self, lambda prior: prior.bind(layout, action_map, conditions))
 
     def __call__(self, env: Any, scenario: Any = None) -> OnnxPolicy:
         """Harness factory: check the env's observation and return ``self``."""
@@ -225,8 +220,4 @@ class OnnxPolicy:
             raise ValueError(f"observation: {self.name!r} takes observations of shape "
                              f"({self.n_obs},), the env gives {space.shape}; build the env "
                              f"with its env_kwargs {self.env_kwargs}")
-        if self.prior is None:
-            return self
-        bound = copy.copy(self)
-        bound.bound = self.prior.bind_env(env)
-        return bound
+        return bind_policy(self, lambda prior: prior.bind_env(env))

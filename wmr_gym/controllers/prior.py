@@ -16,9 +16,10 @@ training (:class:`wmr_gym.sb3.prior.PriorVecEnv`) and in evaluation
 
 from __future__ import annotations
 
+import copy
 import dataclasses
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Callable, Mapping
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -26,7 +27,8 @@ from numpy.typing import ArrayLike, NDArray
 from wmr_gym.controllers.base import Controller
 from wmr_gym.core.validation import check_positive, from_mapping, require
 
-__all__ = ["BoundPrior", "LawPrior", "PER_PRESET", "combine_actions", "require_bound"]
+__all__ = ["BoundPrior", "LawPrior", "PER_PRESET", "bind_policy", "combine_actions",
+           "require_bound"]
 
 #: ``LawPrior.gains`` for the tuned gains of whichever preset the robot runs under, as
 #: the report's tuned laws are given them (:func:`~wmr_gym.robot.conditions.gains_preset`).
@@ -206,4 +208,19 @@ def require_bound(bound: BoundPrior | None, who: str) -> BoundPrior:
         raise RuntimeError(f"{who}: its prior law is built for an env; call it with the "
                            "env first (the harness does), or give it the law with "
                            "with_law(layout, action_map, conditions)")
+    return bound
+
+
+_Policy = TypeVar("_Policy")
+
+
+def bind_policy(policy: _Policy, build: Callable[[LawPrior], BoundPrior]) -> _Policy:
+    """``policy`` (an agent or an exported one, with ``prior`` and ``bound``) ready to
+    act: itself without a prior, else a shallow copy holding ``build(prior)`` (the
+    harness builds one per env)."""
+    prior = policy.prior  # type: ignore[attr-defined]
+    if prior is None:
+        return policy
+    bound = copy.copy(policy)
+    bound.bound = build(prior)  # type: ignore[attr-defined]
     return bound
