@@ -87,12 +87,14 @@ def test_aggregate_table_anchors_open_loop_and_best_law():
 
 
 def test_seed_table_has_each_runs_iqm_and_counts_runs_better_than_the_best_law():
-    from wmr_gym.evaluation.harness import policy_group
+    from wmr_gym.evaluation.harness import policy_group, policy_groups
     from wmr_gym.evaluation.stats_report import seed_table
 
     assert [policy_group(n) for n in ("ppo_s0", "ppo_s12", "ppo_posture", "ppo_posture_s1",
                                       "point_b_tuned", "sac")] == [
         "ppo", "ppo", "ppo_posture", "ppo_posture", "point_b_tuned", "sac"]
+    assert policy_groups(["law", "ppo_s1", "sac_s0", "ppo_s0"]) == {
+        "law": ["law"], "ppo": ["ppo_s1", "ppo_s0"], "sac": ["sac_s0"]}
     rows = []
     levels = {"law": 0.2, "ppo_s0": 0.1, "ppo_s1": 0.15, "ppo_s2": 0.3, "sac_s0": 0.5}
     for policy, level in levels.items():

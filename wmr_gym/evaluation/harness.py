@@ -34,7 +34,7 @@ from wmr_gym.evaluation.scenarios import Scenario
 
 __all__ = ["POLICY_ENV_KEYS", "TRACKING_TASK", "TUNED_SUFFIX", "PolicyFactory", "Trace",
            "TrackingRecorder", "baseline_factories", "is_law", "is_predictive", "is_reference_law",
-           "OPEN_LOOP", "policy_group",
+           "OPEN_LOOP", "policy_group", "policy_groups",
            "run_episodes",
            "run_episodes_loop", "run_suite", "saturated", "scenario_env_kwargs", "tuned_preset",
            "wheel_diamond"]
@@ -78,6 +78,14 @@ def policy_group(name: str) -> str:
     every other name is its own group."""
     match = re.fullmatch(r"(.+)_s\d+", name)
     return match.group(1) if match else name
+
+
+def policy_groups(names: Sequence[str]) -> dict[str, list[str]]:
+    """The report rows ``names`` by :func:`policy_group`, in order: ``{group: its runs}``."""
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        groups.setdefault(policy_group(name), []).append(name)
+    return groups
 
 
 def tuned_preset(scenario: Scenario | None) -> str:

@@ -17,7 +17,7 @@ from wmr_gym.evaluation.figures import (
     policy_styles,
     save_figure,
 )
-from wmr_gym.evaluation.harness import policy_group, run_suite
+from wmr_gym.evaluation.harness import policy_group, policy_groups, run_suite
 from wmr_gym.evaluation.metrics import grid
 from wmr_gym.evaluation.posture import (
     POSTURE_BASELINES,
@@ -175,22 +175,22 @@ def posture_section(folder: Path, rows: Rows, policies: Mapping[str, Any],
         writer.writeheader()
         writer.writerows(rows)
     run_rows = rows
-    first: dict[str, str] = {}
-    for n in policies:
-        first.setdefault(policy_group(n), n)
-    names = list(first)
+    members = policy_groups(list(policies))
+    first = {g: runs[0] for g, runs in members.items()}
+    names = list(members)
     rows = [{**r, "policy": policy_group(r["policy"])} for r in run_rows]
     laws = [n for n in names if n in POSTURE_LAWS]
     mpcs = [n for n in names if n in POSTURE_BASELINES and n not in POSTURE_LAWS]
     # the factories of posture_baseline_factories say whether they are posture laws
     agents = [g for g, n in first.items() if getattr(policies[n], "posture_law", None) is None]
-    pooled = [g for g in agents if sum(policy_group(n) == g for n in policies) > 1]
+    pooled = [g for g in agents if len(members[g]) > 1]
     goals = list(dict.fromkeys(str(sc.goals) for sc in scenarios))
     md = ["## Posture regulation (wmr_gym/UnicyclePosture-v0)", "",
           f"Drive to a goal pose; success = within 0.02 m and 0.05 rad of it for 0.5 s (true "
           f"pose). Goal distributions {', '.join(goals)} x ideal/realistic/harsh, "
           f"{scenarios[0].episodes} episodes each, the same seeds for every policy; "
-          f"{sum(r['policy'] == names[0] for r in rows)} episodes per policy and run in "
+          f"{sum(r['policy'] == first[names[0]] for r in run_rows)} episodes per policy "
+          "and run in "
           "all. The tracking laws "
           f"({', '.join(n for n in names if n not in (*laws, *mpcs, *agents))}) run with "
           "v_d = omega_d = 0: the caveat that motivates the posture laws. "

@@ -48,6 +48,7 @@ from wmr_gym.evaluation.harness import (
     is_predictive,
     is_reference_law,
     policy_group,
+    policy_groups,
     run_suite,
     tuned_preset,
 )
@@ -248,9 +249,7 @@ def write_report(folder: Path, rows: Rows, traces: Mapping[tuple[str, str], Trac
     over its seeds, pooled (a trace figure shows its first run)."""
     runs = list(policies)
     run_rows = rows
-    members: dict[str, list[str]] = {}
-    for n in runs:
-        members.setdefault(policy_group(n), []).append(n)
+    members = policy_groups(runs)
     names = list(members)
     first = {g: m[0] for g, m in members.items()}
     rows = [{**r, "policy": policy_group(r["policy"])} for r in run_rows]
