@@ -229,3 +229,11 @@ def test_a_prior_that_observes_the_preset_gives_the_network_its_one_hot():
         Agent(_Zero(env.observation_space.shape[0]), env_kwargs=kwargs, prior=prior)(env)
     with pytest.raises(ValueError, match="LawPrior.observe_preset"):
         LawPrior("nonlinear", observe_preset="yes")
+
+
+@pytest.mark.parametrize("build", [lambda env: NonlinearController.for_env(env),
+                                   lambda env: LawPrior(law="nonlinear").bind_env(env)])
+def test_a_law_or_prior_refuses_an_env_that_is_not_a_wmr_gym_env(build):
+    env = gym.make("CartPole-v1")
+    with pytest.raises(ValueError, match="CartPoleEnv has no 'layout'; pass a wmr_gym env"):
+        build(env)

@@ -12,13 +12,24 @@ from numpy.typing import ArrayLike, NDArray
 from wmr_gym.robot.actions import ActionMap
 from wmr_gym.tasks.tracking.observation import ObservationLayout
 
-__all__ = ["Controller"]
+__all__ = ["Controller", "wmr_env"]
 
 
 #: Env options a policy may set for its env (its observation, action mode, reward);
 #: the evaluation's scenario owns all others.
 POLICY_ENV_KEYS = ("observation", "action_mode", "residual_scale", "reward",
                    "max_position_error")
+
+
+def wmr_env(owner: str, env: Any, attrs: tuple[str, ...] = ("layout", "action_map")) -> Any:
+    """The wmr_gym env under ``env``'s wrappers (single or vector), checked to have
+    ``attrs``; ``owner`` names the caller in the error."""
+    base = getattr(env, "unwrapped", env)
+    for attr in attrs:
+        if not hasattr(base, attr):
+            raise ValueError(f"{owner}: {type(base).__name__} has no '{attr}'; "
+                             "pass a wmr_gym env")
+    return base
 
 
 class Controller(abc.ABC):
@@ -68,11 +79,7 @@ class Controller(abc.ABC):
         **values
             Gains by name; they override the tuned ones.
         """
-        base = getattr(env, "unwrapped", env)
-        for attr in ("layout", "action_map"):
-            if not hasattr(base, attr):
-                raise ValueError(f"{cls.__name__}.for_env: {type(base).__name__} has no "
-                                 f"'{attr}'; pass a wmr_gym env")
+        base = wmr_env(f"{cls.__name__}.for_env", env)
         if gains is not None:
             if gains != "tuned":
                 raise ValueError(f"{cls.__name__}.for_env: gains must be 'tuned' or None, "

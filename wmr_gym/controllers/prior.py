@@ -24,7 +24,7 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wmr_gym.controllers.base import Controller
+from wmr_gym.controllers.base import Controller, wmr_env
 from wmr_gym.core.validation import check_positive, from_mapping, require
 
 __all__ = ["BoundPrior", "LawPrior", "PER_PRESET", "bind_policy", "combine_actions",
@@ -140,11 +140,7 @@ class LawPrior:
 
     def bind_env(self, env: Any) -> BoundPrior:
         """The prior built for the robots of ``env`` (a wmr_gym env, single or vector)."""
-        base = getattr(env, "unwrapped", env)
-        for attr in ("layout", "action_map", "config"):
-            if not hasattr(base, attr):
-                raise ValueError(f"LawPrior.bind_env: {type(base).__name__} has no "
-                                 f"'{attr}'; pass a wmr_gym env")
+        base = wmr_env("LawPrior.bind_env", env, ("layout", "action_map", "config"))
         return self.bind(base.layout, base.action_map, base.config.conditions)
 
     def bind(self, layout: Any, action_map: Any, conditions: Any = "realistic") -> BoundPrior:
