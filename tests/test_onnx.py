@@ -99,3 +99,13 @@ def test_export_command_checks_the_actions(tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
     assert "actions equal the SB3 model's" in res.stdout and out.is_file()
+
+
+def test_the_report_exports_the_first_run_of_each_tracking_algorithm(tmp_path):
+    from wmr_gym.cli import _onnx_exports
+
+    names = ("ppo_s0", "ppo_s1", "sac_s0", "ppo_posture_s0")
+    agents = {n: load_agent(ROOT / "agents" / "pretrained" / n) for n in names}
+    exports = _onnx_exports({**agents, "point_b": object()}, tmp_path)
+    assert list(exports) == ["ppo_s0 (ONNX)", "sac_s0 (ONNX)"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ppo_s0.onnx", "sac_s0.onnx"]

@@ -343,15 +343,14 @@ def _onnx_exports(policies: Mapping[str, Any], folder: Path) -> dict[str, Any]:
     from wmr_gym import ENV_ID
     from wmr_gym.controllers.agent import Agent
     from wmr_gym.controllers.onnx_policy import OnnxPolicy
-    from wmr_gym.evaluation.harness import policy_group
+    from wmr_gym.evaluation.harness import policy_groups
     from wmr_gym.sb3.export import export_onnx
 
-    first: dict[str, Agent] = {}
-    for name, agent in policies.items():
-        if isinstance(agent, Agent) and agent.env_id == ENV_ID:
-            first.setdefault(policy_group(name), agent)
+    trackers = [name for name, agent in policies.items()
+                if isinstance(agent, Agent) and agent.env_id == ENV_ID]
+    first = [policies[runs[0]] for runs in policy_groups(trackers).values()]
     return {f"{a.name} (ONNX)": OnnxPolicy(export_onnx(a, folder / f"{a.name}.onnx"))
-            for a in first.values()}
+            for a in first}
 
 
 def _report(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequence[str],
