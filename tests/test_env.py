@@ -217,3 +217,29 @@ def test_carried_heading_vector_stays_the_cosine_and_sine_of_the_heading():
     theta = env.sim.pose[0, 2]
     assert abs(c * c + s * s - 1.0) < 1e-15
     np.testing.assert_allclose([c, s], [np.cos(theta), np.sin(theta)], atol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [2.0, 0.5])
+def test_reward_is_its_closed_form_with_the_smoothness_scale(scale):
+    """r = exp(-|e_p| / sigma_p) (1 - w_h + w_h (1 + cos e3) / 2)
+    (1 - w_e min(1, |du_ff|^2) - w_s min(1, |du|^2 / s_s^2)), limits-normalized."""
+    reward = {"smoothness_weight": 0.5, "smoothness_scale": scale}
+    env = UnicycleTrackingEnv(trajectory="line", conditions="ideal", reward=reward)
+    env.reset(seed=0, options={"initial_pose": (0.0, -0.3, 0.2)})
+    limits = np.array([env.action_map.v_max, env.action_map.omega_max])
+    _, _, _, _, info = env.step(env.command_to_action([0.5, 0.0]))
+    before = info["command"]
+    _, r, _, _, info = env.step(env.command_to_action([0.8, 0.6]))
+    du = (info["command"] - before) / limits
+    dff = (info["command"] - info["reference_velocity"]) / limits
+    smooth = min(1.0, float(du @ du) / scale**2)
+    e1, e2, e3 = info["error"]
+    expected = (np.exp(-np.hypot(e1, e2) / 0.5) * (0.7 + 0.3 * (1 + np.cos(e3)) / 2)
+                * (1 - 0.05 * min(1.0, float(dff @ dff)) - 0.5 * smooth))
+    assert info["reward_terms"]["smoothness"] == pytest.approx(smooth, rel=1e-9)
+    assert r == pytest.approx(expected, rel=1e-9)
+
+
+def test_a_bad_smoothness_scale_is_named():
+    with pytest.raises(ValueError, match="smoothness_scale"):
+        UnicycleTrackingEnv(reward={"smoothness_scale": 0.0})

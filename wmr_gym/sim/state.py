@@ -282,6 +282,7 @@ class KernelParams(NamedTuple):
     reward_heading: float  #: tracking: w_h
     reward_effort: float  #: tracking: w_e
     reward_smooth: float  #: tracking: w_s
+    reward_smooth_gain: float  #: tracking: 1 / s_s^2 of the smoothness penalty
     preview_steps: int  #: preview poses H
     preview_stride: int  #: periods between preview poses
     previous_action: bool  #: the observation ends with the previous action

@@ -10,7 +10,9 @@
 * ``effort`` is the squared deviation of the applied command from the
   feedforward, normalized by the limits and clipped to [0, 1];
   ``smoothness`` the squared change of the applied command between periods,
-  normalized likewise and clipped to [0, 1].
+  normalized likewise, over ``s_s^2`` and clipped to [0, 1]: ``s_s``
+  (``smoothness_scale``, default 2, the largest change a box action can ask for)
+  is the normalized change whose penalty is full.
 
 Every step earns ``r >= 0``, so ending an episode early (getting lost) can only
 lose reward.
@@ -42,15 +44,22 @@ class RewardConfig:
         ``w_h`` in [0, 1]: share of the reward that needs the heading right.
     effort_weight, smoothness_weight
         ``w_e``, ``w_s`` >= 0 with ``w_e + w_s <= 1``.
+    smoothness_scale
+        ``s_s`` > 0 [-]: the norm of the normalized command change
+        ``(dv / v_max, domega / omega_max)`` per period whose smoothness penalty
+        is full; below it the penalty is ``(change / s_s)^2``. A smaller one makes
+        small changes cost more.
     """
 
     position_scale: float = 0.5
     heading_weight: float = 0.3
     effort_weight: float = 0.05
     smoothness_weight: float = 0.05
+    smoothness_scale: float = 2.0
 
     def __post_init__(self) -> None:
         check_positive("RewardConfig", "position_scale", self.position_scale)
+        check_positive("RewardConfig", "smoothness_scale", self.smoothness_scale)
         for field in ("heading_weight", "effort_weight", "smoothness_weight"):
             value = getattr(self, field)
             require(is_real(value) and 0 <= value <= 1, "RewardConfig", field,
@@ -58,13 +67,13 @@ class RewardConfig:
         require(self.effort_weight + self.smoothness_weight <= 1, "RewardConfig",
                 "effort_weight", "effort_weight + smoothness_weight must be <= 1")
         normalize_numbers(self, ("position_scale", "heading_weight", "effort_weight",
-                                 "smoothness_weight"))
+                                 "smoothness_weight", "smoothness_scale"))
 
 
 @jit
 def reward_scalar(e1: float, e2: float, cos_e3: float, dv: float, dw: float, sv: float,
                   sw: float, position_scale: float, heading_weight: float,
-                  effort_weight: float, smoothness_weight: float
+                  effort_weight: float, smoothness_weight: float, smoothness_gain: float
                   ) -> tuple[float, float, float, float, float]:
     """Reward and its terms for one step.
 
@@ -79,6 +88,8 @@ def reward_scalar(e1: float, e2: float, cos_e3: float, dv: float, dw: float, sv:
         Applied command minus feedforward, divided by ``v_max``, ``omega_max``.
     sv, sw
         Change of the applied command since the last period, divided likewise.
+    smoothness_gain
+        ``1 / s_s^2`` (:attr:`RewardConfig.smoothness_scale`).
 
     Returns
     -------
@@ -88,7 +99,7 @@ def reward_scalar(e1: float, e2: float, cos_e3: float, dv: float, dw: float, sv:
     tracking = math.exp(-math.sqrt(e1 * e1 + e2 * e2) * (1.0 / position_scale))
     heading = 0.5 * (1.0 + cos_e3)
     effort = min(1.0, dv * dv + dw * dw)
-    smooth = min(1.0, 0.25 * (sv * sv + sw * sw))
+    smooth = min(1.0, smoothness_gain * (sv * sv + sw * sw))
     r = tracking * (1.0 - heading_weight + heading_weight * heading)
     r *= 1.0 - effort_weight * effort - smoothness_weight * smooth
     return r, tracking, heading, effort, smooth

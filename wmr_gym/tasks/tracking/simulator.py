@@ -41,6 +41,7 @@ class TrackingSimulator(Simulator):
             "reward_heading": rw.heading_weight,
             "reward_effort": rw.effort_weight,
             "reward_smooth": rw.smoothness_weight,
+            "reward_smooth_gain": 1.0 / rw.smoothness_scale**2,
             "preview_steps": ob.preview_steps,
             "preview_stride": ob.preview_stride,
             "previous_action": ob.previous_action,

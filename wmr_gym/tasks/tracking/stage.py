@@ -23,9 +23,9 @@ __all__ = ["TRACKING", "TRACKING_STAGE", "TRACKING_PARAMS", "observe", "outcome"
 
 #: The kernel parameters that only this stage (and the reset's random start) reads.
 TRACKING_PARAMS = ("max_position_error", "reward_scale", "reward_heading", "reward_effort",
-                   "reward_smooth", "obs_feedforward", "obs_preview", "v_d_bound",
-                   "omega_d_bound", "preview_bound", "start_position_min", "start_position_max",
-                   "start_heading_max")
+                   "reward_smooth", "reward_smooth_gain", "obs_feedforward", "obs_preview",
+                   "v_d_bound", "omega_d_bound", "preview_bound", "start_position_min",
+                   "start_position_max", "start_heading_max")
 
 #: The trajectory-tracking task: its reward terms and parameters.
 TRACKING = TaskSpec("tracking", REWARD_TERMS, TRACKING_PARAMS)
@@ -66,7 +66,7 @@ def outcome(i, k, v, w, vd, wd, cos_e3, n_steps, st, par, out):
     rw, t1, t2, t3, t4 = reward_scalar(
         e1, e2, cos_e3, (v - vd) / vmax, (w - wd) / wmax, (v - prev_cmd[i, 0]) / vmax,
         (w - prev_cmd[i, 1]) / wmax, par[P.reward_scale], par[P.reward_heading],
-        par[P.reward_effort], par[P.reward_smooth])
+        par[P.reward_effort], par[P.reward_smooth], par[P.reward_smooth_gain])
     out[O.reward][i] = rw
     terms[0, i], terms[1, i], terms[2, i], terms[3, i] = t1, t2, t3, t4
     lost = math.sqrt(e1 * e1 + e2 * e2) > par[P.max_position_error]
