@@ -76,6 +76,10 @@ def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
                         overrides={"ppo": TINY}, evaluation=EVAL, conditions=ONE_PRESET)
     assert [r["status"] for r in again] == ["finished before"] * 2
     assert [r["best_held_out_score"] for r in again] == [r["best_held_out_score"] for r in rows]
+    # the finished sweep, asked again with other settings, is refused, not returned
+    with pytest.raises(ValueError, match=r"holds a sweep started with other settings \(runs\)"):
+        sweep_seeds({"ppo": [0]}, {"ppo": None}, CONF, runs_dir, out, overrides={"ppo": TINY},
+                    evaluation=EVAL, conditions=ONE_PRESET)
 
 
 @pytest.mark.slow(seconds=13)
@@ -98,3 +102,18 @@ def test_a_hyperparameter_search_trains_what_it_sampled(tmp_path):
         assert f"log_std_init={row['log_std_init']:.4g}" in config["hyperparams"][
             "policy_kwargs"]
     assert len(list(csv.DictReader(open(out / "hparams-ppo.csv")))) == 2
+
+
+def test_an_experiment_resumes_only_with_the_settings_it_was_started_with(tmp_path):
+    from wmr_gym.sweeps.gains import check_sweep_settings
+
+    settings = {"runs": [{"seed": 0}], "files": {"ppo.yml": "ab"}}
+    record = check_sweep_settings(tmp_path, "seeds", settings, restorable=False)
+    assert record == tmp_path.resolve() / "seeds.settings.json" and not record.exists()
+    with pytest.raises(ValueError, match=r"other settings \(its record is missing\)"):
+        check_sweep_settings(tmp_path, "seeds", settings, restorable=True)
+    record.write_text(json.dumps(settings))
+    assert check_sweep_settings(tmp_path, "seeds", settings, restorable=True) == record
+    changed = {**settings, "files": {"ppo.yml": "cd"}}
+    with pytest.raises(ValueError, match=r"other settings \(files\); resuming it would"):
+        check_sweep_settings(tmp_path, "seeds", changed, restorable=True)

@@ -33,11 +33,10 @@ from typing import Any
 import numpy as np
 
 from wmr_gym.controllers.gains import GAIN_SPACES
-from wmr_gym.core.outputs import atomic_write_text, software_versions
+from wmr_gym.core.outputs import atomic_write_text, portable_path, software_versions
 
-__all__ = ["TUNING_SEED", "default_gains", "fit_or_resume", "gain_objective", "init_ray",
-           "sweep_gains",
-           "tune_gains", "check_sweep_outputs"]
+__all__ = ["TUNING_SEED", "check_sweep_settings", "default_gains", "fit_or_resume",
+           "gain_objective", "init_ray", "sweep_gains", "tune_gains", "check_sweep_outputs"]
 
 #: The header's first columns of the trials table a gains sweep writes.
 _TRIALS_HEADER = "conditions,law,trial"
@@ -122,18 +121,48 @@ def init_ray(address: str | None = None) -> int:
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
+def check_sweep_settings(storage: Path, name: str, settings: Mapping[str, Any],
+                         restorable: bool) -> Path:
+    """The record ``storage/<name>.settings.json`` of what the experiment ``name`` was
+    started with. A ``restorable`` experiment must have been started with the same
+    ``settings`` (JSON: the runs, their files' contents, the search), else resuming it
+    would return its old trials for other settings.
+
+    Raises
+    ------
+    ValueError
+        If the experiment is restorable and its record is missing or differs.
+    """
+    record = storage.resolve() / f"{name}.settings.json"
+    held = json.loads(record.read_text()) if restorable and record.is_file() else None
+    wanted = json.loads(json.dumps(settings, sort_keys=True, default=str))
+    if restorable and held != wanted:
+        keys = (["its record is missing"] if held is None else
+                [k for k in sorted(set(held) | set(wanted)) if held.get(k) != wanted.get(k)])
+        raise ValueError(f"out: {portable_path(storage / name)} holds a sweep started with "
+                         f"other settings ({', '.join(keys)}); resuming it would return its "
+                         "old trials. Give another --out, or remove that folder to start "
+                         "again")
+    return record
+
+
 def fit_or_resume(trainable: Any, storage: Path, name: str, param_space: Mapping[str, Any],
-                  tune_config: Any, verbose: int = 0) -> Any:
+                  tune_config: Any, settings: Mapping[str, Any], verbose: int = 0) -> Any:
     """Run the Ray Tune experiment ``storage/name`` of ``trainable`` (one CPU a trial),
-    or resume it (its errored trials restarted) if it exists; returns its results."""
+    or resume it (its errored trials restarted) if it exists and was started with the
+    same ``settings`` (:func:`check_sweep_settings`); returns its results."""
     from ray import tune
 
     trainable = tune.with_resources(trainable, {"cpu": 1})
     path = storage.resolve() / name
-    if tune.Tuner.can_restore(str(path)):
+    restorable = tune.Tuner.can_restore(str(path))
+    record = check_sweep_settings(storage, name, settings, restorable)
+    if restorable:
         tuner = tune.Tuner.restore(str(path), trainable, resume_errored=True,
                                    restart_errored=True)
     else:
+        storage.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(record, json.dumps(settings, sort_keys=True, indent=1, default=str))
         tuner = tune.Tuner(trainable, param_space=dict(param_space), tune_config=tune_config,
                            run_config=tune.RunConfig(storage_path=str(storage.resolve()),
                                                      name=name, verbose=verbose))
@@ -183,11 +212,14 @@ def tune_gains(law: str, conditions: str, trials: int, storage: Path, *, episode
     space.update({"_law": law, "_conditions": conditions, "_episodes": episodes,
                   "_seed": seed})
     first = default_gains(law)  # the first trial: the tuned gains never lose to them
+    settings = {"law": law, "conditions": conditions, "trials": trials, "episodes": episodes,
+                "seed": seed, "search_seed": search_seed, "space": GAIN_SPACES[law]}
     grid = fit_or_resume(_trial, storage, f"{law}-{conditions}", space, tune.TuneConfig(
         search_alg=OptunaSearch(metric="objective", mode="min", seed=search_seed,
                                 points_to_evaluate=[first] if first else None),
         num_samples=trials, max_concurrent_trials=concurrent,
-        reuse_actors=True))  # a worker keeps its imports and compiled kernels
+        reuse_actors=True),  # a worker keeps its imports and compiled kernels
+        settings=settings)
     out = []
     for result in grid:
         if result.metrics is None or "objective" not in result.metrics:

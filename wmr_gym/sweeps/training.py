@@ -17,6 +17,7 @@ its latest checkpoint (with its wall-clock budget counted afresh).
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import os
@@ -292,6 +293,14 @@ def sweep_seeds(runs: Mapping[str, Sequence[int]], minutes: Mapping[str, float |
     return _run_grid(specs, out, name, address)
 
 
+def _settings(specs: Sequence[RunSpec]) -> dict[str, Any]:
+    """What a sweep of ``specs`` trains: the specs (less the recorded command line)
+    and the SHA-256 of each hyperparameter file's contents."""
+    confs = sorted({spec["conf"] for spec in specs})
+    return {"runs": [{k: v for k, v in spec.items() if k != "command"} for spec in specs],
+            "files": {c: hashlib.sha256(Path(c).read_bytes()).hexdigest() for c in confs}}
+
+
 def _run_grid(specs: Sequence[RunSpec], out: Path, name: str, address: str | None
               ) -> list[dict[str, Any]]:
     from ray import tune
@@ -300,7 +309,8 @@ def _run_grid(specs: Sequence[RunSpec], out: Path, name: str, address: str | Non
     out.mkdir(parents=True, exist_ok=True)
     grid = fit_or_resume(_trial, out / "ray", name,
                          {"run_spec": tune.grid_search(list(specs))},
-                         tune.TuneConfig(max_concurrent_trials=cpus), verbose=1)
+                         tune.TuneConfig(max_concurrent_trials=cpus),
+                         settings=_settings(specs), verbose=1)
     rows = []
     for result in grid:
         spec = result.config["run_spec"]
@@ -351,9 +361,11 @@ def sweep_hyperparams(algo: str, trials: int, minutes: float | None, conf: Path,
     space = {"hyperparams": {k: (tune.loguniform(lo, hi) if log else tune.uniform(lo, hi))
                              for k, (lo, hi, log) in HYPERPARAM_SPACES[algo].items()},
              "run_spec": dict(base)}
+    settings = {**_settings([base]), "trials": trials, "search_seed": search_seed,
+                "space": HYPERPARAM_SPACES[algo]}
     grid = fit_or_resume(_trial, out / "ray", name, space, tune.TuneConfig(
         search_alg=OptunaSearch(metric="best_held_out_score", mode="min", seed=search_seed),
-        num_samples=trials, max_concurrent_trials=cpus), verbose=1)
+        num_samples=trials, max_concurrent_trials=cpus), settings=settings, verbose=1)
     rows = []
     for result in grid:
         metrics = result.metrics or {}
