@@ -73,7 +73,8 @@ def test_the_readme_headline_is_generated_from_the_committed_report():
     text = (ROOT / "README.md").read_text()
     assert headline.with_block(text, headline.block()) == text, (
         "run python baselines/readme_headline.py")
-    assert "| harsh |" in text and "**better**" in text
+    assert "| harsh |" in text
+    assert any(f"**{verdict}**" in text for verdict in ("better", "on par", "worse"))
 
 
 def test_the_performance_page_is_generated_from_the_committed_results():

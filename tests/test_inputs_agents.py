@@ -107,8 +107,15 @@ def test_load_agent_names_the_bad_config(tmp_path, refusal, config, given, match
 
 
 def test_the_models_algorithm_and_shape_are_read_without_loading_it():
+    import gymnasium as gym
+
+    from wmr_gym import ENV_ID
+
     for algo in ("ppo", "sac", "td3"):
-        assert inspect_model_zip(PRETRAINED / f"{algo}_s0" / "best_model.zip") == (algo, (16,))
+        config = json.loads((PRETRAINED / f"{algo}_s0" / "config.json").read_text())
+        env = gym.make(ENV_ID, observation=config["env_kwargs"]["observation"])
+        assert inspect_model_zip(PRETRAINED / f"{algo}_s0" / "best_model.zip") == (
+            algo, env.observation_space.shape)
 
 
 def _run_with_checkpoint(tmp_path):

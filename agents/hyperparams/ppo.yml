@@ -2,8 +2,10 @@
 # policy corrects the nonlinear (Lyapunov) law with the tuned gains of the preset each
 # robot runs under (prior, wmr_gym.controllers.prior): the action applied is
 # clip(a_law + 1.0 a, -1, 1). It trains on all three presets; the observation adds a
-# preview of 3 future reference poses and the previous action. rl-zoo3 does not know
-# `prior`: ppo_feedforward.yml is the plain rl-zoo3 file.
+# preview of 3 future reference poses (not the previous action). The reward's
+# smoothness term is strong (w_s 0.95, full at a normalized change of 0.5 per period),
+# so the correction adds little roughness to the law. rl-zoo3 does not know `prior`:
+# ppo_feedforward.yml is the plain rl-zoo3 file.
 wmr_gym/UnicycleTracking-v0:
   n_envs: 64
   n_timesteps: !!float 1.2e7
@@ -26,7 +28,8 @@ wmr_gym/UnicycleTracking-v0:
     conditions: [ideal, realistic, harsh]
     initial_error: large
     action_mode: absolute
-    observation: {preview_steps: 3, preview_stride: 5, previous_action: true}
+    observation: {preview_steps: 3, preview_stride: 5}
+    reward: {smoothness_weight: 0.95, smoothness_scale: 0.5}
 
 # PPO on the posture task (absolute actions), correcting the two-direction polar law
 # (prior; the posture laws have no tuned gains): the observation adds the previous
