@@ -28,7 +28,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym.controllers.base import POLICY_ENV_KEYS
-from wmr_gym.controllers.prior import BoundPrior, LawPrior, bind_policy, require_bound
+from wmr_gym.controllers.prior import (
+    BoundPrior,
+    LawPrior,
+    bind_policy,
+    extra_features,
+    require_bound,
+)
 
 __all__ = ["Agent", "ALGORITHMS", "companion_path", "load_agent", "inspect_model_zip",
            "check_model_zip", "load_statistics"]
@@ -198,7 +204,7 @@ class Agent:
         """Harness factory: check the env matches and return ``self``."""
         space = getattr(env, "single_observation_space", env.observation_space)
         expected = tuple(self.model.observation_space.shape)
-        extra = self.prior.extra_features if self.prior is not None else 0
+        extra = extra_features(self.prior)
         if (*space.shape[:-1], space.shape[-1] + extra) != expected:
             raise ValueError(f"observation: agent {self.name!r} was trained on observations of "
                              f"shape {expected}" + (f" ({extra} of them its prior's)" if extra

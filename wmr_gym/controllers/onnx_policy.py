@@ -29,7 +29,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wmr_gym.controllers.prior import BoundPrior, LawPrior, bind_policy, require_bound
+from wmr_gym.controllers.prior import (
+    BoundPrior,
+    LawPrior,
+    bind_policy,
+    extra_features,
+    require_bound,
+)
 
 __all__ = ["OnnxPolicy", "METADATA_KEY", "graph_digest", "read_export_metadata"]
 
@@ -183,7 +189,7 @@ class OnnxPolicy:
         (inp,) = self.session.get_inputs()
         self._input = inp.name
         #: The env's observation size (the graph's input less the prior's features).
-        self.n_obs = int(inp.shape[1]) - (self.prior.extra_features if self.prior else 0)
+        self.n_obs = int(inp.shape[1]) - extra_features(self.prior)
 
     def predict(self, observation: NDArray[np.float32], state: Any = None,
                 episode_start: Any = None, deterministic: bool = True

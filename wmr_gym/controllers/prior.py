@@ -28,7 +28,7 @@ from wmr_gym.controllers.base import Controller, wmr_env
 from wmr_gym.core.validation import check_positive, from_mapping, require
 
 __all__ = ["BoundPrior", "LawPrior", "PER_PRESET", "bind_policy", "combine_actions",
-           "require_bound"]
+           "extra_features", "require_bound"]
 
 #: ``LawPrior.gains`` for the tuned gains of whichever preset the robot runs under, as
 #: the report's tuned laws are given them (:func:`~wmr_gym.robot.conditions.gains_preset`).
@@ -196,6 +196,12 @@ class BoundPrior:
         """The action applied: the law's for the env's ``observation`` corrected by the
         network's ``action`` (:func:`combine_actions`)."""
         return combine_actions(self.law.predict(observation)[0], action, self.prior.scale)
+
+
+def extra_features(prior: LawPrior | None) -> int:
+    """How many values the network's observation has beyond the env's, for a policy
+    with ``prior`` (``None``: no prior, none)."""
+    return 0 if prior is None else prior.extra_features
 
 
 def require_bound(bound: BoundPrior | None, who: str) -> BoundPrior:

@@ -33,7 +33,7 @@ from wmr_gym.controllers.agent import (
     companion_path,
     load_statistics,
 )
-from wmr_gym.controllers.prior import LawPrior
+from wmr_gym.controllers.prior import LawPrior, extra_features
 from wmr_gym.core.outputs import atomic_path, atomic_write_text, portable_path, software_versions
 from wmr_gym.evaluation.posture import PostureScenario
 from wmr_gym.evaluation.runner import run_batch
@@ -362,8 +362,7 @@ def check_resume(resume: str | Path, algo: str, spec: TrainingSpec, env_id: str 
     kwargs = dict(spec.env_kwargs)  # a mixture's robots share one observation shape
     first = mixture(kwargs.pop("conditions", "realistic"))[0]
     env = gym.make(env_id, conditions=first, **kwargs)
-    extra = spec.prior.extra_features if spec.prior is not None else 0
-    expected = (env.observation_space.shape[0] + extra,)
+    expected = (env.observation_space.shape[0] + extra_features(spec.prior),)
     env.close()
     if expected != shape:
         raise ValueError(f"{resume}: takes observations of shape {shape}, this run's env "
