@@ -63,6 +63,43 @@ def test_a_per_preset_prior_has_the_tuned_gains_of_the_robots_own_preset(conditi
     assert LawPrior("point_b", gains=PER_PRESET).label == "point_b_tuned[per_preset] + 0.3 x agent"
 
 
+def test_a_prior_holding_its_gain_values_keeps_them_when_the_committed_ones_change():
+    from wmr_gym.controllers.gains import tuned_gains
+
+    held = LawPrior("point_b", gains="per_preset").with_gain_values()
+    assert held.gain_values == {p: tuned_gains("point_b", p)
+                                for p in ("harsh", "ideal", "realistic")}
+    assert held.with_gain_values() is held
+    assert LawPrior("point_b").with_gain_values().gain_values is None  # default gains
+    assert LawPrior.from_value(held.as_dict()) == held  # through config.json
+    one = LawPrior("point_b", gains="harsh").with_gain_values()
+    assert list(one.gain_values) == ["harsh"]
+    # a law trained on other gains than the committed ones keeps its own
+    other = {"b": 0.2, "k1": 1.5, "k2": 2.5}
+    retuned = LawPrior("point_b", gains="per_preset",
+                       gain_values={**held.gain_values, "harsh": other})
+    env = gym.make(ENV_ID, **OPTS)  # harsh
+    assert retuned.controller(env).gains == PointBController.for_env(env, **other).gains
+    assert held.controller(env).gains == PointBController.for_env(
+        env, gains="tuned", conditions="harsh").gains
+
+
+@pytest.mark.parametrize("values,match", [
+    ({"harsh": {"b": 0.2, "k1": 1.0, "k2": 1.0}}, "must map each of"),  # per_preset: all three
+    ({p: {"b": 0.2, "k1": 1.0} for p in ("harsh", "ideal", "realistic")}, "every gain"),
+    ({p: {"b": 0.2, "k1": 1.0, "k2": -1.0} for p in ("harsh", "ideal", "realistic")},
+     "k2: must be a positive number"),
+    ({p: {"b": 0.2, "k1": 1.0, "k2": 1.0, "kx": 1.0} for p in ("harsh", "ideal", "realistic")},
+     "kx: unknown gain"),
+    ([1, 2], "must map each of"),
+])
+def test_bad_gain_values_are_named(values, match):
+    with pytest.raises(ValueError, match=match):
+        LawPrior("point_b", gains="per_preset", gain_values=values)
+    with pytest.raises(ValueError, match="LawPrior.gain_values: must be None when gains"):
+        LawPrior("point_b", gain_values={"harsh": {"b": 0.2, "k1": 1.0, "k2": 1.0}})
+
+
 class _Zero:
     """A model whose every action is zero (a network before training, near enough)."""
 

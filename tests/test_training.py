@@ -56,6 +56,12 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     assert config["env_kwargs"]["action_mode"] == mode
     assert config["hyperparams"]["n_envs"] == 4 and config["train_seconds"] > 0
     assert config["law_reference"] == {} and "time_to_targets" not in config
+    if algo == "ppo":  # the run records its law's gains: a later retune leaves it as trained
+        from wmr_gym.controllers.gains import tuned_gains
+
+        prior = config["prior"]
+        assert prior["gains"] == "per_preset" and prior["gain_values"] == {
+            p: tuned_gains(prior["law"], p) for p in ("harsh", "ideal", "realistic")}
     evals = (out / "evaluations.csv").read_text().splitlines()
     assert set(evals[0].split(",")) >= {"timesteps", "position_rmse_median", "score"}
     assert len(evals) >= 3

@@ -19,7 +19,7 @@ from wmr_gym.core.package_data import TUNED_GAINS
 from wmr_gym.core.validation import is_real
 from wmr_gym.robot.conditions import CONDITIONS
 
-__all__ = ["GAIN_SPACES", "TUNED_GAINS", "tuned_gains", "check_gains_file"]
+__all__ = ["GAIN_SPACES", "TUNED_GAINS", "tuned_gains", "check_gains_file", "check_preset_gains"]
 
 #: Bounds of every tuned gain: ``(low, high, log scale)``, in the gain's units.
 GAIN_SPACES: Mapping[str, Mapping[str, tuple[float, float, bool]]] = {
@@ -54,12 +54,13 @@ def _read_gains(path: str, mtime_ns: int, size: int) -> dict[str, Any]:
         raise ValueError(f"{path}: expected a JSON object with a 'gains' object (preset -> "
                          f"law -> gain -> value), got {type(data).__name__}")
     for preset, laws in data["gains"].items():
-        _check_preset_gains(path, preset, laws)
+        check_preset_gains(path, preset, laws)
     return data
 
 
-def _check_preset_gains(path: str, preset: str, laws: Any) -> None:
-    """One preset's entry of a gains file: known laws, their gains, positive finite values."""
+def check_preset_gains(path: str, preset: str, laws: Any) -> None:
+    """One preset's entry of a gains file (``path`` names where it is): a conditions
+    preset, known laws, their gains, positive finite values; ``ValueError`` naming each."""
     where = f"{path}: gains.{preset}"
     if preset not in CONDITIONS:
         raise ValueError(f"{where}: unknown conditions preset; choose from {sorted(CONDITIONS)}")

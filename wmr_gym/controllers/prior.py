@@ -88,12 +88,21 @@ class LawPrior:
         :data:`~wmr_gym.robot.conditions.CONDITIONS` (``"realistic"`` under conditions
         that are no preset), as a tuned law is tuned for its preset. The env's
         observation is unchanged; the law sees that.
+    gain_values : mapping or None
+        The tuned gains themselves, ``{preset: {gain: value}}`` in the gains' units:
+        every preset for :data:`PER_PRESET`, the named one otherwise. Training writes
+        them into the run's ``config.json`` (:meth:`with_gain_values`), so a trained
+        agent keeps the law it was trained on when the committed gains are tuned
+        again. ``None``: the committed gains
+        (:func:`~wmr_gym.controllers.gains.tuned_gains`), read when it is bound.
     """
 
     law: str
     gains: str | None = None
     scale: float = 0.3
     observe_preset: bool = False
+    gain_values: Mapping[str, Mapping[str, float]] | None = dataclasses.field(
+        default=None, hash=False)
 
     def __post_init__(self) -> None:
         from wmr_gym.robot.conditions import CONDITIONS
@@ -111,6 +120,45 @@ class LawPrior:
         object.__setattr__(self, "scale", float(self.scale))
         require(isinstance(self.observe_preset, bool), "LawPrior", "observe_preset",
                 f"must be True or False, got {self.observe_preset!r}")
+        if self.gain_values is not None:
+            object.__setattr__(self, "gain_values", self._checked_gain_values())
+
+    def _presets(self) -> list[str]:
+        """The presets whose tuned gains the law may use (none with its default gains)."""
+        from wmr_gym.robot.conditions import CONDITIONS
+
+        if self.gains is None:
+            return []
+        return sorted(CONDITIONS) if self.gains == PER_PRESET else [self.gains]
+
+    def _checked_gain_values(self) -> dict[str, dict[str, float]]:
+        """``gain_values`` checked (the presets of ``gains``, every gain of the law, each
+        a positive number), as plain floats."""
+        from wmr_gym.controllers.gains import GAIN_SPACES, check_preset_gains
+
+        values = self.gain_values
+        require(self.gains is not None, "LawPrior", "gain_values",
+                "must be None when gains is None (the law's default gains)")
+        require(isinstance(values, Mapping) and sorted(values) == self._presets(),
+                "LawPrior", "gain_values",
+                f"must map each of {self._presets()} to its gains, got {values!r}")
+        for preset, gains in values.items():  # type: ignore[union-attr]
+            check_preset_gains("LawPrior.gain_values", preset, {self.law: gains})
+            require(sorted(gains) == sorted(GAIN_SPACES[self.law]), "LawPrior",
+                    "gain_values", f"{preset}: must give every gain of {self.law} "
+                    f"{sorted(GAIN_SPACES[self.law])}, got {sorted(gains)}")
+        return {preset: {g: float(v) for g, v in gains.items()}
+                for preset, gains in values.items()}  # type: ignore[union-attr]
+
+    def with_gain_values(self) -> LawPrior:
+        """This prior holding the committed tuned gains it uses in ``gain_values`` (itself
+        with default gains or gains already held): what a training run records."""
+        from wmr_gym.controllers.gains import tuned_gains
+
+        if self.gains is None or self.gain_values is not None:
+            return self
+        return dataclasses.replace(self, gain_values={
+            preset: tuned_gains(self.law, preset) for preset in self._presets()})
 
     @classmethod
     def from_value(cls, value: Any) -> LawPrior | None:
@@ -148,16 +196,24 @@ class LawPrior:
         (a preset name or a :class:`~wmr_gym.robot.conditions.Conditions`: the gains of
         :data:`PER_PRESET` and the features of ``observe_preset``): what a robot's loop
         builds, without an env."""
-        from wmr_gym.controllers.gains import tuned_gains
         from wmr_gym.robot.conditions import CONDITIONS, gains_preset
 
         law, fixed = _prior_laws()[self.law]
         preset = gains_preset(conditions)
-        gains = {} if self.gains is None else tuned_gains(
-            self.law, preset if self.gains == PER_PRESET else self.gains)
+        gains = self._gains(preset if self.gains == PER_PRESET else self.gains)
         features = np.array([name == preset for name in CONDITIONS] if self.observe_preset
                             else [], dtype=np.float32)
         return BoundPrior(self, law(layout, action_map, **fixed, **gains), features)
+
+    def _gains(self, preset: str | None) -> dict[str, float]:
+        """The law's gains for ``preset`` (``None``: its defaults, ``{}``)."""
+        from wmr_gym.controllers.gains import tuned_gains
+
+        if preset is None:
+            return {}
+        if self.gain_values is not None:
+            return dict(self.gain_values[preset])
+        return tuned_gains(self.law, preset)
 
     @property
     def label(self) -> str:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import dataclasses
 import importlib.util
 import json
 import os
@@ -511,6 +512,8 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         raise ValueError("noise_type: action noise is for off-policy algorithms (sac, td3)")
     out = check_run_dir(out_dir, resume)  # before any work: never overwrite another run
     stats = check_resume(resume, algo, spec, env_id) if resume is not None else None
+    if spec.prior is not None:  # the run records the gains its law has (a retune keeps them)
+        spec = dataclasses.replace(spec, prior=spec.prior.with_gain_values())
     env_kwargs = dict(spec.env_kwargs)
     conditions = env_kwargs.pop("conditions", "realistic")
     venv: Any = make_sb3_vec_env(spec.n_envs, conditions, seed=seed, env_id=env_id,
