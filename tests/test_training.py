@@ -98,9 +98,15 @@ def test_resume_continues_from_a_checkpoint(tmp_path, algo):
         load_agent(out, f"checkpoints/{checkpoint.stem}")
     (tmp_path / "stats.pkl").rename(checkpoint.parent / checkpoint.name.replace(
         "rl_model_", "rl_model_vecnormalize_").replace(".zip", ".pkl"))
+    first = json.loads((out / "config.json").read_text())
+    if algo == "ppo":  # gains the committed file no longer has (as after a retune)
+        first["prior"]["gain_values"]["harsh"] = {"zeta": 0.5, "b": 5.0}
+        (out / "config.json").write_text(json.dumps(first))
     _run([*args[:-4], "--n-timesteps", "800", "--resume", str(checkpoint), "--hyperparams",
           *FAST[algo]], tmp_path)
     config = json.loads((out / "config.json").read_text())
+    # the resumed run keeps the law its checkpoint was trained with
+    assert config["prior"] == first["prior"]
     # recorded relative to the working directory of the run (tmp_path): no absolute paths
     assert not Path(config["resumed_from"]).is_absolute()
     assert (tmp_path / config["resumed_from"]).resolve() == checkpoint.resolve()
@@ -172,3 +178,26 @@ def test_hyperparameter_conventions_and_errors():
         parse_hyperparams({"n_timesteps": 10, "policy_kwargs": "__import__('os')"})
     with pytest.raises(ValueError, match="no entry"):
         read_hyperparams(ROOT / "agents" / "hyperparams" / "ppo.yml", "CartPole-v1")
+
+
+def test_a_resumed_run_takes_its_laws_gains_from_the_run_it_continues(tmp_path):
+    from wmr_gym.controllers.prior import LawPrior
+    from wmr_gym.sb3.training import trained_prior
+
+    checkpoint = tmp_path / "run" / "checkpoints" / "rl_model_64_steps.zip"
+    checkpoint.parent.mkdir(parents=True)
+    checkpoint.write_bytes(b"")
+    prior = LawPrior("nonlinear", gains="per_preset", scale=1.0)
+    committed = prior.with_gain_values()
+    assert trained_prior(prior, checkpoint) == committed  # no record: the committed gains
+    record = tmp_path / "run" / "config.json"
+    held = {**committed.gain_values, "harsh": {"zeta": 0.5, "b": 5.0}}
+    record.write_text(json.dumps({"prior": {**committed.as_dict(), "gain_values": held}}))
+    assert trained_prior(prior, checkpoint).gain_values == held
+    assert trained_prior(prior) == committed  # a new run
+    # a record of another law, or of its default gains, leaves the committed gains
+    assert trained_prior(LawPrior("point_b", gains="per_preset"), checkpoint) == \
+        LawPrior("point_b", gains="per_preset").with_gain_values()
+    record.write_text("{not json")
+    with pytest.raises(ValueError, match="config.json: not the config.json of a run"):
+        trained_prior(prior, checkpoint)

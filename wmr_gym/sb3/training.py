@@ -56,7 +56,7 @@ except ImportError as exc:  # pragma: no cover
     raise ImportError("wmr_gym.sb3 needs the 'rl' extra") from exc
 
 __all__ = ["HELD_OUT_FAMILIES", "HeldOutEvalCallback", "TimeBudgetCallback", "held_out_scenarios",
-           "held_out_score", "train"]
+           "held_out_score", "train", "trained_prior"]
 
 #: Reference families of the held-out evaluation (training draws from ``"random"``).
 HELD_OUT_FAMILIES = SELECTION_FAMILIES
@@ -378,6 +378,34 @@ def check_resume(resume: str | Path, algo: str, spec: TrainingSpec, env_id: str 
     return load_statistics(stats, shape)
 
 
+def trained_prior(prior: LawPrior, resume: str | Path | None = None) -> LawPrior:
+    """The prior a run trains with: ``prior`` holding the tuned gains its law uses
+    (:meth:`~wmr_gym.controllers.prior.LawPrior.with_gain_values`). A run that resumes
+    a checkpoint keeps the gains the checkpoint's run recorded for the same law (its
+    ``config.json``, in the checkpoint's folder or the one above), so tuning the laws
+    between the two does not change the law under a half-trained network.
+
+    Raises
+    ------
+    ValueError
+        If that ``config.json`` is not readable JSON or its ``prior`` is not valid.
+    """
+    if resume is not None and prior.gains is not None and prior.gain_values is None:
+        for folder in Path(resume).resolve().parents[:2]:
+            record = folder / "config.json"
+            if not record.is_file():
+                continue
+            try:
+                recorded = LawPrior.from_value(json.loads(record.read_text()).get("prior"))
+            except (OSError, UnicodeDecodeError, ValueError, AttributeError) as exc:
+                raise ValueError(f"{record}: not the config.json of a run ({exc})") from None
+            if (recorded is not None and recorded.gain_values is not None
+                    and (recorded.law, recorded.gains) == (prior.law, prior.gains)):
+                return dataclasses.replace(prior, gain_values=recorded.gain_values)
+            break
+    return prior.with_gain_values()
+
+
 def _build_model(algo: str, spec: TrainingSpec, venv: Any, seed: int,
                  resume: str | Path | None, stats: Any, tb_log: str | None
                  ) -> tuple[Any, Any]:
@@ -513,7 +541,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     out = check_run_dir(out_dir, resume)  # before any work: never overwrite another run
     stats = check_resume(resume, algo, spec, env_id) if resume is not None else None
     if spec.prior is not None:  # the run records the gains its law has (a retune keeps them)
-        spec = dataclasses.replace(spec, prior=spec.prior.with_gain_values())
+        spec = dataclasses.replace(spec, prior=trained_prior(spec.prior, resume))
     env_kwargs = dict(spec.env_kwargs)
     conditions = env_kwargs.pop("conditions", "realistic")
     venv: Any = make_sb3_vec_env(spec.n_envs, conditions, seed=seed, env_id=env_id,
