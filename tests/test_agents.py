@@ -66,8 +66,8 @@ def test_the_seed_sweep_is_committed_whole_with_one_protocol():
     assert ppo["prior"] == {"law": "nonlinear", "gains": "per_preset", "scale": 1.0,
                             "observe_preset": False}
     assert sorted(gain_values) == ["harsh", "ideal", "realistic"]
-    # with the committed file's strong smoothness term
-    assert ppo["env_kwargs"]["reward"] == {"smoothness_weight": 0.95, "smoothness_scale": 0.5}
+    # with the committed file's smoothness term
+    assert ppo["env_kwargs"]["reward"] == {"smoothness_weight": 0.3, "smoothness_scale": 0.5}
     sac = json.loads((PRETRAINED / "sac_s0" / "config.json").read_text())
     assert sac["env_kwargs"]["conditions"] == ["realistic", "harsh"] and not sac.get("prior")
 

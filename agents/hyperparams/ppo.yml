@@ -3,9 +3,9 @@
 # robot runs under (prior, wmr_gym.controllers.prior): the action applied is
 # clip(a_law + 1.0 a, -1, 1). It trains on all three presets; the observation adds a
 # preview of 3 future reference poses (not the previous action). The reward's
-# smoothness term is strong (w_s 0.95, full at a normalized change of 0.5 per period),
-# so the correction adds little roughness to the law. rl-zoo3 does not know `prior`:
-# ppo_feedforward.yml is the plain rl-zoo3 file.
+# smoothness term (w_s 0.3, full at a normalized change of 0.5 per period) keeps the
+# commands within twice the best law's roughness (docs/agents.md). rl-zoo3 does not
+# know `prior`: ppo_feedforward.yml is the plain rl-zoo3 file.
 wmr_gym/UnicycleTracking-v0:
   n_envs: 64
   n_timesteps: !!float 1.2e7
@@ -29,7 +29,7 @@ wmr_gym/UnicycleTracking-v0:
     initial_error: large
     action_mode: absolute
     observation: {preview_steps: 3, preview_stride: 5}
-    reward: {smoothness_weight: 0.95, smoothness_scale: 0.5}
+    reward: {smoothness_weight: 0.3, smoothness_scale: 0.5}
 
 # PPO on the posture task (absolute actions), correcting the two-direction polar law
 # (prior; the posture laws have no tuned gains): the observation adds the previous
