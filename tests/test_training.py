@@ -199,5 +199,5 @@ def test_a_resumed_run_takes_its_laws_gains_from_the_run_it_continues(tmp_path):
     assert trained_prior(LawPrior("point_b", gains="per_preset"), checkpoint) == \
         LawPrior("point_b", gains="per_preset").with_gain_values()
     record.write_text("{not json")
-    with pytest.raises(ValueError, match="config.json: not the config.json of a run"):
+    with pytest.raises(ValueError, match="config.json: not a readable agent config"):
         trained_prior(prior, checkpoint)

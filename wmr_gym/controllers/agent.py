@@ -37,7 +37,7 @@ from wmr_gym.controllers.prior import (
 )
 
 __all__ = ["Agent", "ALGORITHMS", "companion_path", "load_agent", "inspect_model_zip",
-           "check_model_zip", "load_statistics"]
+           "check_model_zip", "load_statistics", "read_run_config"]
 
 
 def _algorithms() -> dict[str, Any]:
@@ -119,6 +119,27 @@ def check_model_zip(path: str | Path, algo: str, origin: str) -> tuple[int, ...]
     if found != algo:
         raise ValueError(f"{path}: holds a {found or 'unknown'} model, not {algo} ({origin})")
     return shape
+
+
+def read_run_config(cfg_file: Path) -> tuple[dict[str, Any], LawPrior | None]:
+    """A training run's ``config.json`` and the prior it records (``None``: none).
+
+    Raises
+    ------
+    ValueError
+        Naming the file, if it is not readable JSON, not an object, or its ``prior``
+        is not a valid :class:`~wmr_gym.controllers.prior.LawPrior`.
+    """
+    try:
+        config = json.loads(cfg_file.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{cfg_file}: not a readable agent config ({exc})") from None
+    if not isinstance(config, dict):
+        raise ValueError(f"{cfg_file}: expected a JSON object, got {type(config).__name__}")
+    try:
+        return config, LawPrior.from_value(config.get("prior"))
+    except ValueError as exc:
+        raise ValueError(f"{cfg_file}: {exc}") from None
 
 
 def companion_path(model_zip: str | Path, kind: str = "vecnormalize") -> Path:
@@ -241,12 +262,7 @@ def load_agent(path: str | Path, model: str = "best_model", name: str | None = N
     cfg_file = path / "config.json"
     if not cfg_file.is_file():
         raise FileNotFoundError(f"{cfg_file}: no agent config (train with agents/train.py)")
-    try:
-        config = json.loads(cfg_file.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{cfg_file}: not a readable agent config ({exc})") from None
-    if not isinstance(config, dict):
-        raise ValueError(f"{cfg_file}: expected a JSON object, got {type(config).__name__}")
+    config, prior = read_run_config(cfg_file)
     algo = config.get("algo")
     if algo not in ALGORITHMS:
         raise ValueError(f"{cfg_file}: algo must be one of {ALGORITHMS}, got {algo!r}")
@@ -267,10 +283,6 @@ def load_agent(path: str | Path, model: str = "best_model", name: str | None = N
     except Exception as exc:  # what the checks above cannot see fails deep inside SB3 and torch
         raise ValueError(f"{zip_file}: not a loadable {algo} model ({type(exc).__name__}: "
                          f"{exc})") from None
-    try:
-        prior = LawPrior.from_value(config.get("prior"))
-    except ValueError as exc:
-        raise ValueError(f"{cfg_file}: {exc}") from None
     agent = Agent(sb3_model, vec_normalize, config.get("env_kwargs", {}), name or path.name,
                   source=str(zip_file), prior=prior)
     agent.env_id = str(config.get("env_id", agent.env_id))

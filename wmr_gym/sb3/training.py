@@ -33,6 +33,7 @@ from wmr_gym.controllers.agent import (
     check_model_zip,
     companion_path,
     load_statistics,
+    read_run_config,
 )
 from wmr_gym.controllers.prior import LawPrior, extra_features
 from wmr_gym.core.outputs import atomic_path, atomic_write_text, portable_path, software_versions
@@ -388,17 +389,15 @@ def trained_prior(prior: LawPrior, resume: str | Path | None = None) -> LawPrior
     Raises
     ------
     ValueError
-        If that ``config.json`` is not readable JSON or its ``prior`` is not valid.
+        If that ``config.json`` is not readable JSON or its ``prior`` is not valid
+        (:func:`~wmr_gym.controllers.agent.read_run_config`).
     """
     if resume is not None and prior.gains is not None and prior.gain_values is None:
         for folder in Path(resume).resolve().parents[:2]:
             record = folder / "config.json"
             if not record.is_file():
                 continue
-            try:
-                recorded = LawPrior.from_value(json.loads(record.read_text()).get("prior"))
-            except (OSError, UnicodeDecodeError, ValueError, AttributeError) as exc:
-                raise ValueError(f"{record}: not the config.json of a run ({exc})") from None
+            recorded = read_run_config(record)[1]
             if (recorded is not None and recorded.gain_values is not None
                     and (recorded.law, recorded.gains) == (prior.law, prior.gains)):
                 return dataclasses.replace(prior, gain_values=recorded.gain_values)
