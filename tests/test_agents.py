@@ -90,6 +90,35 @@ def test_pretrained_agent_tracks_through_the_harness(name):
     assert np.isfinite(traces[0].pose).all()
 
 
+@pytest.mark.parametrize("name", [*AGENTS, "ppo_posture_s0"])
+def test_deterministic_actions_are_those_of_sb3s_predict_bit_for_bit(name):
+    # Agent.predict skips model.predict's per-call checks (a speed trick): the same
+    # actions, bit for bit, in or out of the policy's training mode
+    import gymnasium as gym
+
+    agent = load_agent(PRETRAINED / name)
+    venv = gym.make_vec(agent.env_id, num_envs=32, vectorization_mode="vector_entry_point",
+                        conditions="harsh", **agent.env_kwargs)
+    policy = agent(venv)
+    obs, _ = venv.reset(seed=4)
+
+    def plain(observation):
+        net_obs = policy.bound.network_input(observation) if policy.bound else observation
+        action, _ = agent.model.predict(agent.normalize(net_obs), deterministic=True)
+        action = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
+        return policy.bound.correct(observation, action) if policy.bound else action
+
+    for step in range(5):
+        expected = plain(obs)
+        agent.model.policy.set_training_mode(step % 2 == 0)
+        action, _ = policy.predict(obs)
+        np.testing.assert_array_equal(action, expected)
+        assert not agent.model.policy.training
+        obs, *_ = venv.step(action)
+    # one observation (torch's kernels for one row round otherwise): SB3's predict itself
+    np.testing.assert_array_equal(policy.predict(obs[0])[0], plain(obs[0]))
+
+
 def test_agent_env_options_and_mismatch_errors():
     agent = load_agent(PRETRAINED / "ppo_s0")
     sc = Scenario("line", "line", "ideal")

@@ -212,14 +212,37 @@ class Agent:
         """
         obs = np.asarray(observation, dtype=np.float32)
         bound = None if self.prior is None else require_bound(self.bound, f"agent {self.name!r}")
-        net_obs = obs if bound is None else bound.network_input(obs)
-        action, state = self.model.predict(self.normalize(net_obs), state=state,
-                                           episode_start=episode_start,
-                                           deterministic=deterministic)
+        net_obs = self.normalize(obs if bound is None else bound.network_input(obs))
+        policy = getattr(self.model, "policy", None)  # an SB3 model's (a test's fake has none)
+        if deterministic and state is None and net_obs.ndim == 2 and hasattr(policy, "_predict"):
+            action = self._deterministic_actions(policy, net_obs)
+        else:
+            action, state = self.model.predict(net_obs, state=state, episode_start=episode_start,
+                                               deterministic=deterministic)
         action = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
         if bound is None:
             return action, state
         return bound.correct(obs, action), state
+
+    @staticmethod
+    def _deterministic_actions(policy: Any, net_obs: NDArray[np.float32]) -> NDArray[Any]:
+        """An SB3 ``policy``'s deterministic actions for a batch ``(n, n_obs)`` of network
+        inputs: the same as ``model.predict(net_obs, deterministic=True)``, bit for bit
+        (``tests/test_agents.py`` checks it for every algorithm), without its per-call
+        checks and its switch of every layer to evaluation mode (together about a fifth
+        of :meth:`predict`'s time for a batch of 32 on one thread): the switch happens
+        only when the policy is in training mode."""
+        import torch
+
+        if policy.training:
+            policy.set_training_mode(False)
+        with torch.no_grad():
+            actions = policy._predict(torch.as_tensor(net_obs, device=policy.device),
+                                      deterministic=True)
+        actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))
+        if policy.squash_output:
+            return policy.unscale_action(actions)
+        return np.clip(actions, policy.action_space.low, policy.action_space.high)
 
     def __call__(self, env: Any, scenario: Any = None) -> Agent:
         """Harness factory: check the env matches and return ``self``."""
