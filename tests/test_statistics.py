@@ -109,3 +109,6 @@ def test_seed_table_has_each_runs_iqm_and_counts_runs_better_than_the_best_law()
     assert row["mean"] == pytest.approx(0.55 / 3)
     assert row["sd"] == pytest.approx(np.std([0.1, 0.15, 0.3], ddof=1))
     assert row["runs_better"] == 2
+    # a report of the open loop and agents only (``--policies feedforward``) has no law to
+    # count runs against: no table, where it raised on an empty min() after every suite ran
+    assert seed_table(rows, members, []) == []

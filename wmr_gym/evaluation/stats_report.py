@@ -127,9 +127,11 @@ def seed_table(rows: Rows, members: Mapping[str, Sequence[str]], laws: Sequence[
     and how many runs have a lower IQM than the preset's best law.
 
     ``rows`` are per run (``policy`` is the run's name); ``members`` maps each
-    group to its runs' names.
+    group to its runs' names. Without ``laws`` there is nothing to compare with: no rows.
     """
-    out = []
+    out: list[dict[str, Any]] = []
+    if not laws:
+        return out
     for cond in CONDITIONS_ORDER:
         sub = [r for r in rows if r["conditions"] == cond]
         if not sub:
