@@ -115,8 +115,10 @@ def test_deterministic_actions_are_those_of_sb3s_predict_bit_for_bit(name):
         np.testing.assert_array_equal(action, expected)
         assert not agent.model.policy.training
         obs, *_ = venv.step(action)
-    # one observation (torch's kernels for one row round otherwise): SB3's predict itself
-    np.testing.assert_array_equal(policy.predict(obs[0])[0], plain(obs[0]))
+    # one observation (a batch of one: torch's kernels for one row round otherwise)
+    single, _ = policy.predict(obs[0])
+    assert single.shape == (2,)
+    np.testing.assert_array_equal(single, plain(obs[0]))
 
 
 def test_agent_env_options_and_mismatch_errors():

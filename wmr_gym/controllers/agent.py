@@ -214,8 +214,11 @@ class Agent:
         bound = None if self.prior is None else require_bound(self.bound, f"agent {self.name!r}")
         net_obs = self.normalize(obs if bound is None else bound.network_input(obs))
         policy = getattr(self.model, "policy", None)  # an SB3 model's (a test's fake has none)
-        if deterministic and state is None and net_obs.ndim == 2 and hasattr(policy, "_predict"):
-            action = self._deterministic_actions(policy, net_obs)
+        if deterministic and state is None and net_obs.ndim in (1, 2) and hasattr(policy,
+                                                                                 "_predict"):
+            # one observation is a batch of one row, as SB3's predict makes it
+            action = self._deterministic_actions(policy, net_obs.reshape(-1, net_obs.shape[-1]))
+            action = action.reshape(*net_obs.shape[:-1], action.shape[-1])
         else:
             action, state = self.model.predict(net_obs, state=state, episode_start=episode_start,
                                                deterministic=deterministic)
@@ -226,8 +229,8 @@ class Agent:
 
     @staticmethod
     def _deterministic_actions(policy: Any, net_obs: NDArray[np.float32]) -> NDArray[Any]:
-        """An SB3 ``policy``'s deterministic actions for a batch ``(n, n_obs)`` of network
-        inputs: the same as ``model.predict(net_obs, deterministic=True)``, bit for bit
+        """An SB3 ``policy``'s deterministic actions ``(n, n_act)`` for a batch ``(n, n_obs)``
+        of network inputs: those of ``model.predict(net_obs, deterministic=True)``, bit for bit
         (``tests/test_agents.py`` checks it for every algorithm), without its per-call
         checks and its switch of every layer to evaluation mode (together about a fifth
         of :meth:`predict`'s time for a batch of 32 on one thread): the switch happens
