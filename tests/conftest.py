@@ -1,36 +1,13 @@
 import os
 import re
-import subprocess
-import sys
-import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-import wmr_gym  # noqa: F401  (registers the env; compiles the eager gufuncs once, here)
+import wmr_gym  # noqa: F401  (registers the env)
 from wmr_gym.references.base import Reference, ReferenceDistribution
-
-
-def pytest_configure(config):
-    """In the controller of an xdist run, before the workers start: compile the kernels
-    into numba's disk cache once, in two processes side by side (``warm_numba_cache.py``),
-    instead of in every worker and test subprocess at the same time (a fresh clone's
-    cache is empty). The import above has compiled the gufuncs already: two processes
-    compiling the same gufunc at once can crash (numba issue 10128)."""
-    if getattr(config, "workerinput", None) is not None or not config.getoption(
-            "numprocesses", None) or config.getoption("collectonly"):
-        return
-    from warm_numba_cache import GROUPS
-
-    script = Path(__file__).with_name("warm_numba_cache.py")
-    start = time.perf_counter()
-    procs = [subprocess.Popen([sys.executable, str(script), *group], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL) for group in GROUPS]
-    codes = [p.wait(timeout=900) for p in procs]
-    print(f"numba cache: warmed in {time.perf_counter() - start:.0f} s (exit codes {codes}; the "
-          "tests report any error)")
 
 
 def _expected_seconds(item):
