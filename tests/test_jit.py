@@ -49,7 +49,9 @@ def test_kernel_builds_agree_and_run_without_reference_counting():
     venv = gym.make_vec(wmr_gym.ENV_ID, num_envs=n)
     venv.reset(seed=3)
     sims = [venv.unwrapped.sim, copy.deepcopy(venv.unwrapped.sim)]
-    acts = np.random.default_rng(0).uniform(-1, 1, (20, n, 2)).astype(np.float32)
+    # float64, as the envs hand actions to the kernel (check_action): float32 compiled
+    # builds of their own that only this test used (about 20 s of a fresh clone's tests)
+    acts = np.random.default_rng(0).uniform(-1, 1, (20, n, 2))
     kernel = _kernel.step_kernel(sims[0].emitter, TRACKING_STAGE)
     # one per family
     assert kernel is _kernel.step_kernel(RandomSmoothFamily().stream_emitter, TRACKING_STAGE)
