@@ -80,6 +80,21 @@ def test_old_output_survives_a_failing_run_and_a_failing_swap(tmp_path, monkeypa
 
 
 @pytest.mark.slow
+def test_outputs_get_the_permissions_of_a_file_created_in_place(tmp_path):
+    # tempfile makes its files 0600 and its folders 0700: a report or a model written
+    # through it would be unreadable by the group and others
+    before = os.umask(0o022)
+    try:
+        outputs.atomic_write_text(tmp_path / "a.json", "{}")
+        replace_output_dir(tmp_path / "out", "report",
+                           lambda folder: (folder / "r.md").write_text("x"))
+    finally:
+        os.umask(before)
+    assert (tmp_path / "a.json").stat().st_mode & 0o777 == 0o644
+    assert (tmp_path / "out").stat().st_mode & 0o777 == 0o755
+    assert (tmp_path / "out" / "r.md").stat().st_mode & 0o777 == 0o644
+
+
 def test_a_killed_run_is_cleaned_up_by_the_next(tmp_path):
     out = tmp_path / "report"
     script = (f"import os, pathlib, signal; from wmr_gym.core.outputs import replace_output_dir\n"

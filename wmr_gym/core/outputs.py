@@ -188,6 +188,7 @@ def replace_output_dir(path: str | Path, kind: str, write: Callable[[Path], Any]
                 old.rmdir()
                 raise
         try:
+            _as_created(tmp, 0o777)
             os.replace(tmp, out)
         except BaseException:
             if old is not None:
@@ -201,6 +202,14 @@ def replace_output_dir(path: str | Path, kind: str, write: Callable[[Path], Any]
     return result
 
 
+def _as_created(path: Path, mode: int) -> None:
+    """Give ``path`` the permissions that creating it in place would have (``mode`` less
+    the umask): ``tempfile`` makes its files and folders readable by their owner only."""
+    umask = os.umask(0)
+    os.umask(umask)
+    path.chmod(mode & ~umask)
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path, suffix: str = "") -> Iterator[Path]:
     """A temporary path beside ``path`` (ending in ``suffix``) that replaces
@@ -212,6 +221,7 @@ def atomic_path(path: str | Path, suffix: str = "") -> Iterator[Path]:
     tmp = Path(name)
     try:
         yield tmp
+        _as_created(tmp, 0o666)
         os.replace(tmp, target)
     finally:
         if tmp.exists():
