@@ -453,9 +453,9 @@ def _step_block(blk, rows, actions, st, ref, streams, n_steps, par, w, out):  # 
     delay, vel, heading, pose = st[S.delay], st[S.vel], st[S.heading], st[S.pose]
     depth = delay.shape[1]
     for j in range(m):  # stage 4, the state: the slab back into the rows, then the task's
-        i = np.uint64(rows[lo + j])  # observation and outcome (written here, not as a
-        r = np.uint64(0) if shared else i  # function: inlined into the team's parallel
-        v, om = w[W.command_v, j], w[W.command_omega, j]  # loop, its writes were lost)
+        i = np.uint64(rows[lo + j])  # observation and outcome
+        r = np.uint64(0) if shared else i
+        v, om = w[W.command_v, j], w[W.command_omega, j]
         out[O.command][i, 0], out[O.command][i, 1] = v, om
         if depth > 0:  # a shift register, oldest first (no modulo on the hot path)
             for q in range(depth - 1):
@@ -500,9 +500,10 @@ def _step_rows_team(rows, actions, st, ref, streams, n_steps, par, work, out):  
     """Every block of ``rows`` on numba's thread team: ``work.shape[0]`` runs of
     consecutive blocks (fewer for few blocks), each with its own slab.
 
-    Its numba-IR inlined block indexes the state and outputs only by constant
-    positions (``st[S.pose]``): numba loses writes made through a named tuple's
-    attributes inside a parallel loop."""
+    ``step_block`` is the serial build's compiled block, called (not inlined at
+    numba-IR level: the parallel passes over the whole inlined block took about
+    twice as long to compile, for no faster kernel), so both builds run the same
+    machine code per block."""
     blocks = -(-rows.size // _BLOCK)
     parts = min(blocks, work.shape[0])  # a run of blocks and a slab of its own for each
     for t in prange(parts):
@@ -533,14 +534,9 @@ class StepKernel:
                  "task_outcome": stage.outcome, "_layout": LAYOUT_DIGEST}
         # the block divides only by nonzero numbers where a quotient is used: numpy's
         # error model, no zero tests in the loops that should vectorize (see lane_jit)
-        block = rebind_globals(_step_block, **names)
-        self._serial = borrowing_jit(rebind_globals(_step_rows_serial, step_block=borrowing_jit(
-            block, error_model="numpy")))
-        # the team's block is inlined into its parallel loop at numba-IR level (a build of
-        # its own: the extra global gives it a cache name of its own)
-        inline = borrowing_jit(inline="always")(rebind_globals(_step_block, **names,
-                                                               _inlined=True))
-        self._team = parallel_jit(rebind_globals(_step_rows_team, step_block=inline),
+        block = borrowing_jit(rebind_globals(_step_block, **names), error_model="numpy")
+        self._serial = borrowing_jit(rebind_globals(_step_rows_serial, step_block=block))
+        self._team = parallel_jit(rebind_globals(_step_rows_team, step_block=block),
                                   _nrt=False, error_model="numpy")
         self.choice = FastestOf((self.team, self.serial))
         observe = borrowing_jit(rebind_globals(_observe_rows, task_observe=stage.observe,
