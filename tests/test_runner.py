@@ -29,6 +29,24 @@ def test_the_batch_runner_is_the_single_env_loop_episode_by_episode():
         np.testing.assert_array_equal(a.pose, b.pose)
 
 
+@pytest.mark.parametrize("scenario,law", [
+    (Scenario("s", "figure_eight", "realistic", "large", episodes=3, duration=4.0),
+     NonlinearController),
+    (PostureScenario("p", "any", "realistic", episodes=3, duration=4.0), PolarRegulator)])
+def test_the_runner_holds_no_outputs_across_a_step(monkeypatch, scenario, law):
+    """The simulator writes each step into the last step's output arrays when nobody
+    else holds them (Simulator.new_outputs): the runner keeps copies, not the arrays,
+    so an episode of 80 steps allocates outputs at the reset and at the first step."""
+    import wmr_gym.sim.simulator as simulator
+
+    made = []
+    allocate = simulator.allocate
+    monkeypatch.setattr(simulator, "allocate",
+                        lambda *args, **kw: made.append(1) or allocate(*args, **kw))
+    metrics, _ = run_batch(lambda env, sc: law.for_env(env), scenario, seed=3)
+    assert len(metrics) == 3 and len(made) <= 3
+
+
 def test_the_runner_runs_posture_scenarios_with_their_options():
     sc = PostureScenario("ring", "any", "ideal", episodes=2, duration=10.0)
     factory = lambda env, scenario: PolarRegulator.for_env(env)  # noqa: E731

@@ -216,12 +216,16 @@ def run_batch(factory: Any, scenario: Any, seed: int = 0,
         t0 = time.perf_counter()
         action = _checked_action(policy, policy.predict(obs, deterministic=True)[0], n)
         compute += (time.perf_counter() - t0) * alive.sum() / n
-        ff = rec.feedforward(info)
-        obs, _, term, trunc, info = venv.step(action.astype(np.float32))
+        ff = np.array(rec.feedforward(info))
+        # nothing here holds the last step's outputs any more: the env writes the next
+        # step into the same arrays instead of new ones (Simulator.new_outputs)
+        del obs, info
+        obs, reward, term, trunc, info = venv.step(action.astype(np.float32))
         rows = alive.copy()
         rec.record(k, action, ff, info, term, rows)
         length[rows] = k + 1
         alive &= ~(term | trunc)
+        del reward, term, trunc
         if not alive.any():
             break
     per_step = 1e6 * compute / max(1, int(length.sum()))
