@@ -61,3 +61,21 @@ def test_frame_shows_both_axis_labels_whole():
         box = label.get_window_extent(canvas_renderer)
         assert box.x0 >= 0 and box.y0 >= 0, label.get_text()
         assert box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height, label.get_text()
+
+
+def test_a_renderer_that_drew_other_frames_draws_what_a_fresh_one_draws():
+    """The renderer moves its artists from frame to frame instead of drawing them anew:
+    each frame is the fresh renderer's, pixel for pixel, whatever came before (a
+    trail or none, point B or none, another reference)."""
+    from wmr_gym.envs.rendering import TrackingRenderer
+
+    s = np.linspace(0.0, 2 * np.pi, 200)
+    trail = [np.array([1.0 + 0.01 * i, 0.02 * i, 0.1]) for i in range(120)]
+    reused = TrackingRenderer()
+    for i, (steps, point_b) in enumerate([(0, None), (5, None), (60, 0.3), (0, 0.3),
+                                          (119, None)]):
+        reference = (1.0 + 0.2 * i) * np.c_[np.cos(s), np.sin(s)]
+        pose = np.array([1.0 + 0.01 * steps, 0.02 * steps, 0.7 * i])
+        args = (reference, trail[:steps], pose, np.array([0.5, 0.2, 0.0]), point_b)
+        frame = reused.draw(*args)
+        np.testing.assert_array_equal(frame, TrackingRenderer().draw(*args), err_msg=str(i))
