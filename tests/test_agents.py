@@ -121,6 +121,60 @@ def test_deterministic_actions_are_those_of_sb3s_predict_bit_for_bit(name):
     np.testing.assert_array_equal(single, plain(obs[0]))
 
 
+@pytest.mark.parametrize("name", ["ppo_s0", "ppo_posture_s0"])
+def test_copies_bound_to_other_envs_decide_together_as_each_alone(name):
+    # one network call for the rows of several envs, each copy with its own prior's
+    # gains (one preset per env): each copy's actions, up to torch's last bits
+    import gymnasium as gym
+
+    agent = load_agent(PRETRAINED / name)
+    envs = [gym.make_vec(agent.env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                         conditions=c, **agent.env_kwargs)
+            for n, c in ((8, "ideal"), (3, "realistic"), (16, "harsh"))]
+    copies = [agent(env) for env in envs]
+    observations = [env.reset(seed=i)[0] for i, env in enumerate(envs)]
+    together = type(agent).predict_together(copies, observations)
+    for copy, obs, actions in zip(copies, observations, together, strict=True):
+        np.testing.assert_allclose(actions, copy.predict(obs)[0], rtol=0, atol=1e-6)
+    assert type(agent).predict_together([copies[0], load_agent(PRETRAINED / name)(envs[1])],
+                                        observations[:2]) is None  # two models
+
+
+def test_evaluating_scenarios_side_by_side_is_evaluating_each():
+    from wmr_gym.evaluation import run_batch, run_batches
+
+    agent = load_agent(PRETRAINED / "ppo_s0")
+    scenarios = [Scenario(f"s{i}", fam, c, init, episodes=n, duration=d)
+                 for i, (fam, c, init, n, d) in enumerate([
+                     ("figure_eight", "ideal", "small", 4, 3.0),
+                     ("square", "harsh", "large", 2, 5.0),
+                     ("spline", "realistic", "large", 3, 4.0)])]
+    calls = []
+    together = type(agent).predict_together
+
+    def counted(copies, observations):
+        calls.append(len(copies))
+        return together(copies, observations)
+
+    type(agent).predict_together = staticmethod(counted)
+    try:
+        side_by_side = run_batches(agent, scenarios, seed=5)
+    finally:
+        type(agent).predict_together = staticmethod(together)
+    # one call per step for the scenarios still running while two or more run (the
+    # last one alone decides as it would alone)
+    steps = [max(len(t.pose) - 1 for t in traces) for _, traces in side_by_side]
+    running = [sum(n > k for n in steps) for k in range(max(steps))]
+    assert calls == [c for c in running if c >= 2] and calls[0] == 3
+    for sc, (metrics, traces) in zip(scenarios, side_by_side, strict=True):
+        alone, alone_traces = run_batch(agent, sc, seed=5)
+        assert len(metrics) == sc.episodes == len(traces)
+        for m, a in zip(metrics, alone, strict=True):
+            for key in ("position_rmse", "heading_rmse", "effort", "smoothness"):
+                assert m[key] == pytest.approx(a[key], rel=1e-5, abs=1e-9), (sc.name, key)
+            assert m["success"] == a["success"]
+
+
 def test_agent_env_options_and_mismatch_errors():
     agent = load_agent(PRETRAINED / "ppo_s0")
     sc = Scenario("line", "line", "ideal")

@@ -47,6 +47,29 @@ def test_the_runner_holds_no_outputs_across_a_step(monkeypatch, scenario, law):
     assert len(metrics) == 3 and len(made) <= 3
 
 
+@pytest.mark.parametrize("scenarios,law", [
+    ([Scenario("a", "figure_eight", "realistic", "large", episodes=3, duration=4.0),
+      Scenario("b", "square", "harsh", "small", episodes=2, duration=2.5),
+      Scenario("c", "circle", "ideal", "large", episodes=1, duration=3.0)], NonlinearController),
+    ([PostureScenario("p", "any", "realistic", episodes=3, duration=4.0),
+      PostureScenario("q", "behind", "harsh", episodes=2, duration=6.0)], PolarRegulator)])
+def test_scenarios_side_by_side_are_each_scenario_alone(scenarios, law):
+    """run_batches steps several scenarios' batches together (a law decides for each
+    batch on its own): every episode's metrics and trace are run_batch's, exactly."""
+    from wmr_gym.evaluation import run_batches
+
+    factory = lambda env, sc: law.for_env(env)  # noqa: E731
+    side_by_side = run_batches(factory, scenarios, seed=11)
+    for sc, (metrics, traces) in zip(scenarios, side_by_side, strict=True):
+        alone, alone_traces = run_batch(factory, sc, seed=11)
+        assert len(metrics) == sc.episodes
+        for m, a in zip(metrics, alone, strict=True):
+            assert {k: v for k, v in m.items() if k != "compute_us"} == {
+                k: v for k, v in a.items() if k != "compute_us"}
+        for t, u in zip(traces, alone_traces, strict=True):
+            np.testing.assert_array_equal(t.pose, u.pose)
+
+
 def test_the_runner_runs_posture_scenarios_with_their_options():
     sc = PostureScenario("ring", "any", "ideal", episodes=2, duration=10.0)
     factory = lambda env, scenario: PolarRegulator.for_env(env)  # noqa: E731

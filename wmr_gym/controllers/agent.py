@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 import pickle
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -211,8 +211,7 @@ class Agent:
         action is the law's corrected by the network's (:func:`combine_actions`).
         """
         obs = np.asarray(observation, dtype=np.float32)
-        bound = None if self.prior is None else require_bound(self.bound, f"agent {self.name!r}")
-        net_obs = self.normalize(obs if bound is None else bound.network_input(obs))
+        net_obs = self._network_input(obs)
         policy = getattr(self.model, "policy", None)  # an SB3 model's (a test's fake has none)
         if deterministic and state is None and net_obs.ndim in (1, 2) and hasattr(policy,
                                                                                  "_predict"):
@@ -222,10 +221,49 @@ class Agent:
         else:
             action, state = self.model.predict(net_obs, state=state, episode_start=episode_start,
                                                deterministic=deterministic)
+        return self._applied(obs, action), state
+
+    @staticmethod
+    def predict_together(agents: Sequence[Agent], observations: Sequence[NDArray[np.float32]]
+                         ) -> list[NDArray[np.float32]] | None:
+        """The deterministic actions of several copies of one agent, each bound to its
+        own env (the harness binds the prior per env), for their batches of raw
+        observations ``(n_i, n_obs)``: one network call on all the rows instead of one
+        per copy. The actions are each copy's :meth:`predict`'s up to the last bits of
+        torch's matrix products, which may depend on the number of rows.
+
+        Returns ``None`` when the copies are not of one SB3 model and its statistics
+        (the caller then asks each copy).
+        """
+        first = agents[0]
+        policy = getattr(first.model, "policy", None)
+        if not hasattr(policy, "_predict") or any(
+                a.model is not first.model or a.vec_normalize is not first.vec_normalize
+                for a in agents):
+            return None
+        obs = [np.asarray(o, dtype=np.float32) for o in observations]
+        if any(o.ndim != 2 for o in obs):
+            return None
+        net_obs = np.concatenate([a._network_input(o) for a, o in zip(agents, obs, strict=True)])
+        actions = np.split(first._deterministic_actions(policy, net_obs),
+                           np.cumsum([len(o) for o in obs])[:-1])
+        return [a._applied(o, act) for a, o, act in zip(agents, obs, actions, strict=True)]
+
+    def _network_input(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """What the network decides on for raw observations ``obs``: with a prior, the
+        observation its law adds to (:meth:`BoundPrior.network_input`), normalized."""
+        if self.prior is None:
+            return self.normalize(obs)
+        bound = require_bound(self.bound, f"agent {self.name!r}")
+        return self.normalize(bound.network_input(obs))
+
+    def _applied(self, obs: NDArray[np.float32], action: Any) -> NDArray[np.float32]:
+        """The network's ``action`` for raw observations ``obs``, clipped to ``[-1, 1]``
+        and, with a prior, correcting its law's (:func:`combine_actions`)."""
         action = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
-        if bound is None:
-            return action, state
-        return bound.correct(obs, action), state
+        if self.prior is None:
+            return action
+        return require_bound(self.bound, f"agent {self.name!r}").correct(obs, action)
 
     @staticmethod
     def _deterministic_actions(policy: Any, net_obs: NDArray[np.float32]) -> NDArray[Any]:

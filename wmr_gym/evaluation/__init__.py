@@ -20,7 +20,7 @@ from wmr_gym.evaluation.posture import (
     posture_suite,
     run_posture_episodes,
 )
-from wmr_gym.evaluation.runner import TASKS, EvaluationTask, run_batch, task_of
+from wmr_gym.evaluation.runner import TASKS, EvaluationTask, run_batch, run_batches, task_of
 from wmr_gym.evaluation.scenarios import Scenario, scenario_from_dict
 from wmr_gym.evaluation.suites import SUITES, get_suite
 
@@ -28,6 +28,7 @@ __all__ = [
     "EvaluationTask",
     "TASKS",
     "run_batch",
+    "run_batches",
     "task_of",
     "METRICS",
     "POSTURE_METRICS",

@@ -3,8 +3,9 @@
 A task of the benchmark (:class:`EvaluationTask`) names its scenario type, its vector
 env, the env options a policy may set and a recorder: what is kept of each step and
 how an episode's metrics and trace are made. :func:`run_batch` runs a scenario's
-episodes as one vector-env batch for any task; :func:`task_of` finds a scenario's
-task, so suites, training's evaluations and the report need no branch per task.
+episodes as one vector-env batch for any task, :func:`run_batches` several scenarios'
+batches side by side; :func:`task_of` finds a scenario's task, so suites, training's
+evaluations and the report need no branch per task.
 """
 
 from __future__ import annotations
@@ -20,9 +21,8 @@ from numpy.typing import NDArray
 
 from wmr_gym.controllers.base import POLICY_ENV_KEYS
 
-__all__ = ["EvaluationTask", "Recorder", "TASKS", "register_task", "run_batch", "check_policy",
-           "solver_failures",
-           "scenario_env_kwargs", "task_of"]
+__all__ = ["EvaluationTask", "Recorder", "TASKS", "register_task", "run_batch", "run_batches",
+           "check_policy", "solver_failures", "scenario_env_kwargs", "task_of"]
 
 
 def scenario_env_kwargs(factory: Any, scenario: Any,
@@ -201,33 +201,94 @@ def run_batch(factory: Any, scenario: Any, seed: int = 0,
     traces : list
         One per episode.
     """
-    task = task or task_of(scenario)
-    n = scenario.episodes
-    venv = task.vector_env(n, **scenario_env_kwargs(factory, scenario, task.policy_env_keys))
-    policy = _checked_policy(factory(venv, scenario))
-    obs, info = venv.reset(seed=seed, options=options)
-    steps = venv.sim.n_steps
-    rec = task.recorder(venv, policy, steps)
-    rec.start(info)
-    length = np.zeros(n, dtype=np.int64)
-    alive = np.ones(n, dtype=bool)
-    compute = 0.0
-    for k in range(steps):
+    batch = _Batch(factory, scenario, seed, options, task)
+    while batch.running:
         t0 = time.perf_counter()
-        action = _checked_action(policy, policy.predict(obs, deterministic=True)[0], n)
-        compute += (time.perf_counter() - t0) * alive.sum() / n
-        ff = np.array(rec.feedforward(info))
+        action = batch.policy.predict(batch.obs, deterministic=True)[0]
+        batch.advance(action, time.perf_counter() - t0)
+    return batch.results()
+
+
+def run_batches(factory: Any, scenarios: Sequence[Any], seed: int = 0
+                ) -> list[tuple[list[dict[str, float]], list[Any]]]:
+    """:func:`run_batch` for each of ``scenarios``, their batches stepped side by side:
+    when the policies built for them can decide together (a ``predict_together``
+    static method, as :class:`~wmr_gym.controllers.agent.Agent` has: one network call
+    for every row of every scenario still running), each step takes one call instead
+    of one per scenario. The same episodes, seeds and metrics; with ``predict_together``
+    the actions are those of one call per scenario up to the last bits of its
+    arithmetic (see the policy's method), and the decision time of a call is shared
+    among the scenarios by their rows.
+    """
+    batches = [_Batch(factory, sc, seed) for sc in scenarios]
+    live = [b for b in batches if b.running]
+    while live:
+        for batch, (action, seconds) in zip(live, _decide(live), strict=True):
+            batch.advance(action, seconds)
+        live = [b for b in live if b.running]
+    return [b.results() for b in batches]
+
+
+def _decide(batches: Sequence[_Batch]) -> list[tuple[Any, float]]:
+    """Each batch's actions for its observations now, and the seconds they took."""
+    together = getattr(type(batches[0].policy), "predict_together", None)
+    if together is not None and len(batches) > 1:
+        t0 = time.perf_counter()
+        actions = together([b.policy for b in batches], [b.obs for b in batches])
+        seconds = time.perf_counter() - t0
+        if actions is not None:
+            rows = sum(b.n for b in batches)
+            return [(a, seconds * b.n / rows) for a, b in zip(actions, batches, strict=True)]
+    decided = []
+    for b in batches:
+        t0 = time.perf_counter()
+        action = b.policy.predict(b.obs, deterministic=True)[0]
+        decided.append((action, time.perf_counter() - t0))
+    return decided
+
+
+class _Batch:
+    """One scenario's episodes as the runner steps them: the vector env, the policy
+    built for it, the task's recorder, and which episodes still run."""
+
+    def __init__(self, factory: Any, scenario: Any, seed: int,
+                 options: Mapping[str, Any] | None = None,
+                 task: EvaluationTask | None = None) -> None:
+        task = task or task_of(scenario)
+        self.n = n = scenario.episodes
+        self.venv = task.vector_env(n, **scenario_env_kwargs(factory, scenario,
+                                                             task.policy_env_keys))
+        self.policy = _checked_policy(factory(self.venv, scenario))
+        self.obs, self.info = self.venv.reset(seed=seed, options=options)
+        self.steps = self.venv.sim.n_steps
+        self.rec = task.recorder(self.venv, self.policy, self.steps)
+        self.rec.start(self.info)
+        self.length = np.zeros(n, dtype=np.int64)
+        self.alive = np.ones(n, dtype=bool)
+        self.compute = 0.0
+        self.k = 0
+
+    @property
+    def running(self) -> bool:
+        return self.k < self.steps and bool(self.alive.any())
+
+    def advance(self, action: Any, seconds: float) -> None:
+        """Step ``k`` with the policy's ``action`` for :attr:`obs`, decided in ``seconds``."""
+        action = _checked_action(self.policy, action, self.n)
+        self.compute += seconds * self.alive.sum() / self.n
+        ff = np.array(self.rec.feedforward(self.info))
         # nothing here holds the last step's outputs any more: the env writes the next
         # step into the same arrays instead of new ones (Simulator.new_outputs)
-        del obs, info
-        obs, reward, term, trunc, info = venv.step(action.astype(np.float32))
-        rows = alive.copy()
-        rec.record(k, action, ff, info, term, rows)
-        length[rows] = k + 1
-        alive &= ~(term | trunc)
-        del reward, term, trunc
-        if not alive.any():
-            break
-    per_step = 1e6 * compute / max(1, int(length.sum()))
-    return ([rec.metrics(i, int(length[i]), per_step) for i in range(n)],
-            [rec.trace(i, int(length[i])) for i in range(n)])
+        self.obs = self.info = None
+        self.obs, _, term, trunc, self.info = self.venv.step(action.astype(np.float32))
+        rows = self.alive.copy()
+        self.rec.record(self.k, action, ff, self.info, term, rows)
+        self.k += 1
+        self.length[rows] = self.k
+        self.alive &= ~(term | trunc)
+
+    def results(self) -> tuple[list[dict[str, float]], list[Any]]:
+        """Each episode's metrics and trace."""
+        per_step = 1e6 * self.compute / max(1, int(self.length.sum()))
+        return ([self.rec.metrics(i, int(self.length[i]), per_step) for i in range(self.n)],
+                [self.rec.trace(i, int(self.length[i])) for i in range(self.n)])

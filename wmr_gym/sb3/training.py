@@ -38,7 +38,7 @@ from wmr_gym.controllers.agent import (
 from wmr_gym.controllers.prior import LawPrior, extra_features
 from wmr_gym.core.outputs import atomic_path, atomic_write_text, portable_path, software_versions
 from wmr_gym.evaluation.posture import PostureScenario
-from wmr_gym.evaluation.runner import run_batch
+from wmr_gym.evaluation.runner import run_batches
 from wmr_gym.evaluation.scenarios import (
     SELECTION_FAMILIES,
     Scenario,
@@ -252,7 +252,8 @@ class HeldOutEvalCallback(BaseCallback):
             stats.training = False
         agent = Agent(self.model, stats, self.env_kwargs, name="eval", prior=self.prior)
         began = time.perf_counter()
-        metrics = [run_batch(agent, sc, seed=self.seed)[0] for sc in self.scenarios]
+        # the scenarios side by side: one network call per step for all of them
+        metrics = [m for m, _ in run_batches(agent, self.scenarios, seed=self.seed)]
         row = held_out_score(self.scenarios, metrics, self.num_timesteps)
         wall = began - self.start
         row.update(wall_seconds=round(wall, 3), train_seconds=round(wall - self.eval_seconds, 3))
