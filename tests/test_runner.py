@@ -70,6 +70,23 @@ def test_scenarios_side_by_side_are_each_scenario_alone(scenarios, law):
             np.testing.assert_array_equal(t.pose, u.pose)
 
 
+def test_policies_of_different_kinds_side_by_side_decide_each_alone():
+    """Only policies of one class decide together: a factory that builds a law for one
+    scenario and another policy for the next gets one call per policy."""
+    from wmr_gym.evaluation import run_batches
+
+    class Together(NonlinearController):
+        @staticmethod
+        def predict_together(policies, observations):
+            raise AssertionError("asked to decide for policies of two kinds")
+
+    scenarios = [Scenario(f"s{i}", "circle", "ideal", "small", episodes=2, duration=1.0)
+                 for i in range(2)]
+    kinds = iter([Together, NonlinearController])
+    side_by_side = run_batches(lambda env, sc: next(kinds).for_env(env), scenarios, seed=2)
+    assert [len(metrics) for metrics, _ in side_by_side] == [2, 2]
+
+
 def test_the_runner_runs_posture_scenarios_with_their_options():
     sc = PostureScenario("ring", "any", "ideal", episodes=2, duration=10.0)
     factory = lambda env, scenario: PolarRegulator.for_env(env)  # noqa: E731

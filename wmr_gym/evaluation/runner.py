@@ -231,7 +231,8 @@ def run_batches(factory: Any, scenarios: Sequence[Any], seed: int = 0
 
 def _decide(batches: Sequence[_Batch]) -> list[tuple[Any, float]]:
     """Each batch's actions for its observations now, and the seconds they took."""
-    together = getattr(type(batches[0].policy), "predict_together", None)
+    kinds = {type(b.policy) for b in batches}
+    together = getattr(kinds.pop(), "predict_together", None) if len(kinds) == 1 else None
     if together is not None and len(batches) > 1:
         t0 = time.perf_counter()
         actions = together([b.policy for b in batches], [b.obs for b in batches])
