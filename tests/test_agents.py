@@ -140,7 +140,7 @@ def test_copies_bound_to_other_envs_decide_together_as_each_alone(name):
                                         observations[:2]) is None  # two models
 
 
-def test_evaluating_scenarios_side_by_side_is_evaluating_each():
+def test_evaluating_scenarios_side_by_side_is_evaluating_each(monkeypatch):
     from wmr_gym.evaluation import run_batch, run_batches
 
     agent = load_agent(PRETRAINED / "ppo_s0")
@@ -156,11 +156,8 @@ def test_evaluating_scenarios_side_by_side_is_evaluating_each():
         calls.append(len(copies))
         return together(copies, observations)
 
-    type(agent).predict_together = staticmethod(counted)
-    try:
-        side_by_side = run_batches(agent, scenarios, seed=5)
-    finally:
-        type(agent).predict_together = staticmethod(together)
+    monkeypatch.setattr(type(agent), "predict_together", staticmethod(counted))
+    side_by_side = run_batches(agent, scenarios, seed=5)
     # one call per step for the scenarios still running while two or more run (the
     # last one alone decides as it would alone)
     steps = [max(len(t.pose) - 1 for t in traces) for _, traces in side_by_side]

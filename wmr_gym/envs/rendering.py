@@ -74,7 +74,7 @@ class TrackingRenderer:
             a["point B"].set_data([], [])
         else:
             a["point B"].set_data([x + point_b * np.cos(th)], [y + point_b * np.sin(th)])
-        self._legend(len(tr) > 0, point_b is not None)
+        self._legend(a, len(tr) > 0, point_b is not None)
         pts = np.vstack([reference_xy[:, :2], pose[None, :2]] + ([tr[:, :2]] if len(tr) else []))
         lo, hi = pts.min(0) - 0.5, pts.max(0) + 0.5
         centre, half = (lo + hi) / 2, (hi - lo).max() / 2
@@ -84,13 +84,13 @@ class TrackingRenderer:
         canvas.draw()
         return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
-    def _legend(self, trail: bool, point_b: bool) -> None:
-        """The legend of the artists that show something (made anew when that changes)."""
-        if self._legend_key == (trail, point_b) or self._artists is None:
+    def _legend(self, artists: dict[str, Any], trail: bool, point_b: bool) -> None:
+        """The legend of the ``artists`` that show something (made anew when that changes)."""
+        if self._legend_key == (trail, point_b):
             return
         shown = ["reference", *(["trail"] if trail else []), "reference now",
                  *(["point B"] if point_b else [])]
-        self.ax.legend(handles=[self._artists[name] for name in shown], loc="upper right",
+        self.ax.legend(handles=[artists[name] for name in shown], loc="upper right",
                        fontsize=7)
         self._legend_key = (trail, point_b)
 
