@@ -1,4 +1,6 @@
-"""The ``wmr-gym`` command, run as a user would (subprocesses)."""
+"""The ``wmr-gym`` command, run as a user would (subprocesses); its refusals of bad input,
+which happen before any work, through :func:`wmr_gym.cli.main` in this process (the same
+parser and checks, without a second of start-up each)."""
 
 import shutil
 import subprocess
@@ -15,6 +17,26 @@ def _run(*args, cwd=ROOT, timeout=300):
     command = [EXE] if EXE else [sys.executable, "-m", "wmr_gym.cli"]
     return subprocess.run([*command, *args], cwd=cwd, capture_output=True, text=True,
                           timeout=timeout)
+
+
+@pytest.fixture
+def cli(capsys, monkeypatch):
+    """``cli(*ARGS)``: ``wmr-gym ARGS`` in this process, as its exit status, stdout and
+    stderr (``sys.path`` is restored: ``--policy`` adds the current folder, as
+    ``python -m`` would)."""
+    from wmr_gym.cli import main
+
+    monkeypatch.setattr(sys, "path", list(sys.path))
+
+    def run(*args):
+        try:
+            code = main(list(args))
+        except SystemExit as exc:
+            code = exc.code
+        out, err = capsys.readouterr()
+        return code, out, err
+
+    return run
 
 
 def test_the_console_script_is_installed():
@@ -42,10 +64,10 @@ def test_the_command_loads_torch_only_for_the_work_that_needs_it():
     ("sweep", ["gains", "seeds", "hparams", "--address", "--runs", "ppo:5 sac:3 td3:3",
                "[min]", "--runs-dir"]),
 ])
-def test_every_subcommand_explains_its_options(command, words):
-    res = _run(command, "--help")
-    assert res.returncode == 0
-    text = " ".join(res.stdout.split())
+def test_every_subcommand_explains_its_options(cli, command, words):
+    code, out, _ = cli(command, "--help")
+    assert code == 0
+    text = " ".join(out.split())
     for word in words:
         assert word in text, (word, text)
 
@@ -67,12 +89,13 @@ def test_every_subcommand_explains_its_options(command, words):
     (["bench", "--rounds", "0"], "--rounds"),
     (["frobnicate"], "invalid choice"),
 ])
-def test_errors_are_one_line_before_any_work(args, message):
-    res = _run(*args, timeout=120)
-    assert res.returncode == 2, res.stderr
-    assert message in res.stderr and "Traceback" not in res.stderr
-    assert res.stderr.strip().splitlines()[-1].startswith(("wmr-gym", "usage")) or \
-        "error:" in res.stderr.strip().splitlines()[-1]
+def test_errors_are_one_line_before_any_work(cli, monkeypatch, args, message):
+    monkeypatch.chdir(ROOT)  # the relative paths of the table
+    code, _, err = cli(*args)
+    assert code == 2, err
+    assert message in err and "Traceback" not in err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith(("wmr-gym", "usage")) or "error:" in last
 
 
 @pytest.mark.parametrize("args, message", [
@@ -84,12 +107,14 @@ def test_errors_are_one_line_before_any_work(args, message):
     (["--conditions", "stormy"], "--conditions: unknown preset"),
     (["--conf-dir", "nowhere"], "--conf-dir: not found at nowhere"),
 ])
-def test_a_bad_sweep_is_refused_before_ray_starts(tmp_path, args, message):
+def test_a_bad_sweep_is_refused_before_ray_starts(cli, tmp_path, args, message):
     pytest.importorskip("ray.tune")
+    import ray
+
     out = tmp_path / "sweep"
-    res = _run("sweep", "seeds", "--out", str(out), *args, timeout=120)
-    assert res.returncode == 2 and message in res.stderr, res.stderr
-    assert "Traceback" not in res.stderr and not out.exists()
+    code, _, err = cli("sweep", "seeds", "--out", str(out), *args)
+    assert code == 2 and message in err, err
+    assert "Traceback" not in err and not out.exists() and not ray.is_initialized()
 
 
 @pytest.mark.parametrize("threads", [1, 2])
@@ -154,22 +179,22 @@ def test_bench_with_a_core_busy_prints_the_no_collapse_line():
     assert "target >= 0.5" not in res.stdout and res.stdout.count("no target") == 2
 
 
-def test_a_bad_policy_is_named_before_any_work(tmp_path):
+def test_a_bad_policy_is_named_before_any_work(cli, tmp_path):
     for spec, message in (("no_such_module:X", "cannot import 'no_such_module'"),
                           ("wmr_gym.controllers:Nope", "has no attribute 'Nope'"),
                           ("justaname", "expected module:attr"),
                           ("wmr_gym:ENV_ID", "neither a class")):
-        res = _run("evaluate", "--policy", spec, "--out", str(tmp_path / "e"), timeout=120)
-        assert res.returncode == 2 and message in res.stderr, (spec, res.stderr)
+        code, _, err = cli("evaluate", "--policy", spec, "--out", str(tmp_path / "e"))
+        assert code == 2 and message in err, (spec, err)
         assert not (tmp_path / "e").exists()
-    res = _run("evaluate", "--policy", "wmr_gym.controllers:NonlinearController",
-               "--reference", str(tmp_path / "none.csv"), timeout=120)
-    assert res.returncode == 2 and f"not found at {tmp_path / 'none.csv'}" in res.stderr
+    code, _, err = cli("evaluate", "--policy", "wmr_gym.controllers:NonlinearController",
+                       "--reference", str(tmp_path / "none.csv"))
+    assert code == 2 and f"not found at {tmp_path / 'none.csv'}" in err
     for policies, message in ((["bogus"], "--policies: 'bogus' has no results"),
                               (["nonlinear", "pid"], "'pid'")):
-        res = _run("evaluate", "--policy", "wmr_gym.controllers:NonlinearController",
-                   "--policies", *policies, "--out", str(tmp_path / "e"), timeout=120)
-        assert res.returncode == 2 and message in res.stderr, (policies, res.stderr)
+        code, _, err = cli("evaluate", "--policy", "wmr_gym.controllers:NonlinearController",
+                           "--policies", *policies, "--out", str(tmp_path / "e"))
+        assert code == 2 and message in err, (policies, err)
         assert not (tmp_path / "e").exists()
 
 

@@ -20,7 +20,9 @@ from wmr_gym.sb3.hyperparams import linear_schedule, parse_hyperparams, read_hyp
 ROOT = Path(__file__).resolve().parents[1]
 TRAIN = ROOT / "agents" / "train.py"
 ENV_ID = "wmr_gym/UnicycleTracking-v0"
-TINY = ["--n-timesteps", "400", "--n-envs", "4", "--eval-freq", "200", "--eval-episodes", "1",
+#: Two PPO rollouts of 4 x 32 steps, evaluated after each (the last evaluation is the final
+#: one: a run ends with one unless its last periodic one fell on its last step).
+TINY = ["--n-timesteps", "256", "--n-envs", "4", "--eval-freq", "128", "--eval-episodes", "1",
         "--no-progress", "--no-time-to-beat"]  # tests/test_time_to_beat.py runs that part
 #: One training preset instead of the file's three (a third of the held-out scenarios);
 #: the resume test trains on a mixture of two.
@@ -52,7 +54,7 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
         assert (out / name).is_file(), name
     assert list((out / "checkpoints").glob("rl_model_*_steps.zip"))
     config = json.loads((out / "config.json").read_text())
-    assert config["algo"] == algo and config["trained_timesteps"] >= 400
+    assert config["algo"] == algo and config["trained_timesteps"] >= 256
     assert config["env_kwargs"]["action_mode"] == mode
     assert config["hyperparams"]["n_envs"] == 4 and config["train_seconds"] > 0
     assert config["law_reference"] == {} and "time_to_targets" not in config
@@ -80,9 +82,9 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
 def test_resume_continues_from_a_checkpoint(tmp_path, algo):
     out = tmp_path / algo
     # a mixture of two presets (the resume of a mixture's run), evaluated at the end only
-    args = [str(TRAIN), "--algo", algo, "--out", str(out), *TINY, "--no-tensorboard",
-            "--checkpoint-freq", "128", "--eval-freq", "400", "--conditions", "realistic",
-            "harsh", "--hyperparams", *FAST[algo]]
+    args = [str(TRAIN), "--algo", algo, "--out", str(out), *TINY, "--n-timesteps", "512",
+            "--no-tensorboard", "--checkpoint-freq", "128", "--eval-freq", "512",
+            "--conditions", "realistic", "harsh", "--hyperparams", *FAST[algo]]
     _run(args, tmp_path)
     checkpoint = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"),
                         key=lambda p: int(p.stem.split("_")[2]))[0]
@@ -102,22 +104,23 @@ def test_resume_continues_from_a_checkpoint(tmp_path, algo):
     if algo == "ppo":  # gains the committed file no longer has (as after a retune)
         first["prior"]["gain_values"]["harsh"] = {"zeta": 0.5, "b": 5.0}
         (out / "config.json").write_text(json.dumps(first))
-    _run([*args[:-4], "--n-timesteps", "800", "--resume", str(checkpoint), "--hyperparams",
-          *FAST[algo]], tmp_path)
+    # to the first evaluation after the checkpoint (512 steps on), which is the final one
+    _run([*args[:-4], "--n-timesteps", str(done + 512), "--resume", str(checkpoint),
+          "--hyperparams", *FAST[algo]], tmp_path)
     config = json.loads((out / "config.json").read_text())
     # the resumed run keeps the law its checkpoint was trained with
     assert config["prior"] == first["prior"]
     # recorded relative to the working directory of the run (tmp_path): no absolute paths
     assert not Path(config["resumed_from"]).is_absolute()
     assert (tmp_path / config["resumed_from"]).resolve() == checkpoint.resolve()
-    assert config["trained_timesteps"] >= 800 > done
+    assert config["trained_timesteps"] >= done + 512
 
 
 def test_time_budget_stops_training(tmp_path):
     out = tmp_path / "ppo"
-    _run([str(TRAIN), "--algo", "ppo", "--out", str(out), *TINY[2:], "--no-tensorboard",
-          "--n-timesteps",
-          "10000000", "--max-minutes", "0.05", "--hyperparams", *FAST["ppo"]], tmp_path)
+    _run([str(TRAIN), "--algo", "ppo", "--out", str(out), *TINY[2:], *ONE, "--no-tensorboard",
+          "--n-timesteps", "10000000", "--eval-freq", "1000000", "--max-minutes", "0.05",
+          "--hyperparams", *FAST["ppo"]], tmp_path)
     config = json.loads((out / "config.json").read_text())
     assert config["stopped_by_time_budget"] and config["trained_timesteps"] < 10_000_000
 
@@ -126,8 +129,7 @@ def test_time_budget_shows_a_bar_of_seconds_not_of_unreached_steps(tmp_path):
     out = tmp_path / "ppo"
     args = [str(TRAIN), "--algo", "ppo", "--out", str(out), "--no-tensorboard", "--n-timesteps",
             "10000000", "--max-minutes", "0.05", "--eval-episodes", "1", "--no-time-to-beat",
-            "--hyperparams",
-            *FAST["ppo"]]
+            *ONE, "--hyperparams", *FAST["ppo"]]
     proc = subprocess.run([sys.executable, *args], cwd=tmp_path, capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
