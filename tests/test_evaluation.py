@@ -36,6 +36,36 @@ def test_vectorized_harness_equals_plain_loop(policy):
                 assert a[m] == pytest.approx(b[m], rel=1e-9, abs=1e-12), m
 
 
+def test_the_recorders_derive_for_all_steps_what_each_step_gives():
+    """The command log's saturation and the tracking recorder's position error,
+    derived for every step at once, equal the per-step formulas bit for bit."""
+    from wmr_gym.evaluation.harness import CommandLog, TrackingRecorder, saturated
+    from wmr_gym.robot.actions import ActionMap
+
+    rng = np.random.default_rng(3)
+    steps, n = 7, 5
+    amap = ActionMap(0.5, 2.0, mode="residual")
+    log = CommandLog(steps, n, amap)
+    rec = TrackingRecorder(n, steps, 0.1, amap, 0.05)
+    actions = rng.uniform(-1.3, 1.3, (steps, n, 2))
+    ff = rng.uniform(-0.5, 0.5, (steps, n, 2))
+    applied = amap.to_command(actions, ff)
+    applied[::2, 1] += 1e-3  # another limit changed these
+    poses, refs = rng.normal(size=(steps + 1, n, 3)), rng.normal(size=(steps + 1, n, 3))
+    for k in range(steps):
+        log.record(k, actions[k], ff[k], applied[k])
+    for k in range(steps + 1):
+        rec.state(k, poses[k], refs[k], rng.normal(size=(n, 3)))
+    for k in range(steps):
+        np.testing.assert_array_equal(
+            log.saturated[k], saturated(actions[k], amap.request(actions[k], ff[k]), applied[k]))
+        tracked = poses[k, :, :2] + 0.1 * np.stack([np.cos(poses[k, :, 2]),
+                                                    np.sin(poses[k, :, 2])], -1)
+        np.testing.assert_array_equal(rec.err[k], np.linalg.norm(refs[k, :, :2] - tracked,
+                                                                 axis=1))
+    assert log.saturated[::2, 1].all() and not log.saturated.all()
+
+
 def test_same_initial_poses_for_every_policy():
     sc = Scenario("t", "circle", "realistic", "large", episodes=3, duration=1.0)
     starts = []

@@ -32,10 +32,9 @@ from wmr_gym.evaluation.runner import (
 )
 from wmr_gym.evaluation.scenarios import Scenario
 
-__all__ = ["POLICY_ENV_KEYS", "TRACKING_TASK", "TUNED_SUFFIX", "PolicyFactory", "Trace",
-           "TrackingRecorder", "baseline_factories", "is_law", "is_predictive", "is_reference_law",
-           "OPEN_LOOP", "policy_group", "policy_groups",
-           "run_episodes",
+__all__ = ["POLICY_ENV_KEYS", "TRACKING_TASK", "TUNED_SUFFIX", "CommandLog", "PolicyFactory",
+           "Trace", "TrackingRecorder", "baseline_factories", "is_law", "is_predictive",
+           "is_reference_law", "OPEN_LOOP", "policy_group", "policy_groups", "run_episodes",
            "run_episodes_loop", "run_suite", "saturated", "scenario_env_kwargs", "tuned_preset",
            "wheel_diamond"]
 
@@ -133,16 +132,46 @@ def baseline_factories(names: Sequence[str] | None = None, tuned: bool = False
 
 def saturated(action: NDArray[np.float64], requested: NDArray[np.float64],
               applied: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """Whether the limits changed each row's command ``(n,)``: the action left
+    """Whether the limits changed each row's command ``(...,)``: the action left
     ``[-1, 1]``, or the applied command differs from the one it asked for
     (:meth:`~wmr_gym.robot.actions.ActionMap.request`: the box and the wheel limits).
+    The arguments have shape ``(..., 2)``.
 
     ``requested`` must come from the feedforward the env used (float64, e.g.
     ``info["reference_velocity"]`` before the step), not from the float32
     observation: its rounding alone exceeds the tolerance of 1e-9 relative."""
-    return np.any(np.abs(action) > 1.0, axis=1) | (
-        np.linalg.norm(requested - applied, axis=1)
-        > 1e-9 * (1 + np.linalg.norm(requested, axis=1)))
+    return np.any(np.abs(action) > 1.0, axis=-1) | (
+        np.linalg.norm(requested - applied, axis=-1)
+        > 1e-9 * (1 + np.linalg.norm(requested, axis=-1)))
+
+
+class CommandLog:
+    """The commands of a batch of ``n`` episodes, step by step: the action, the
+    feedforward the env used ``(v_d, omega_d)`` and the applied command
+    ``(v, omega)`` [m/s, rad/s]. Every row is written each step (a row's steps after
+    its episode ended are never read); whether the limits changed each command is
+    derived for all steps at once (:attr:`saturated`)."""
+
+    def __init__(self, steps: int, n: int, action_map: Any) -> None:
+        self.map = action_map
+        self.action = np.zeros((steps, n, 2))
+        self.feedforward = np.zeros((steps, n, 2))
+        self.applied = np.zeros((steps, n, 2))
+        self._saturated: NDArray[np.bool_] | None = None
+
+    def record(self, k: int, action: NDArray[np.float64], feedforward: NDArray[np.float64],
+               applied: NDArray[np.float64]) -> None:
+        """Step ``k``'s actions ``(n, 2)``, feedforwards and applied commands."""
+        self.action[k], self.feedforward[k], self.applied[k] = action, feedforward, applied
+        self._saturated = None
+
+    @property
+    def saturated(self) -> NDArray[np.bool_]:
+        """``(steps, n)``: whether the limits changed each command (:func:`saturated`)."""
+        if self._saturated is None:
+            requested = self.map.request(self.action, self.feedforward)
+            self._saturated = saturated(self.action, requested, self.applied)
+        return self._saturated
 
 
 def wheel_diamond(env: Any) -> tuple[float, float] | None:
@@ -164,21 +193,21 @@ class Trace:
 
 class TrackingRecorder:
     """What the tracking task keeps of a batch of ``n`` episodes until each ends: the
-    position error of the policy's tracked point, the heading error, the pose, the
-    reference pose, the applied command and whether the limits changed it."""
+    pose, the reference pose and the heading error of every step, the commands
+    (:class:`CommandLog`), and from the poses the position error of the policy's
+    tracked point (:attr:`err`, derived for all steps at once)."""
 
     def __init__(self, n: int, steps: int, offset: float, action_map: Any, dt: float,
                  wheel: tuple[float, float] | None = None, policy: Any = None) -> None:
         self.n, self.offset, self.map, self.dt = n, offset, action_map, dt
         self.wheel, self.policy = wheel, policy
         self.failures = np.zeros(n, dtype=np.int64)
-        self.err = np.zeros((steps + 1, n))
         self.head = np.zeros((steps + 1, n))
         self.pose = np.zeros((steps + 1, n, 3))
         self.ref = np.zeros((steps + 1, n, 3))
-        self.cmd = np.zeros((steps, n, 2))
-        self.sat = np.zeros((steps, n), dtype=bool)
+        self.commands = CommandLog(steps, n, action_map)
         self.lost = np.zeros(n, dtype=bool)
+        self._err: NDArray[np.float64] | None = None
 
     @classmethod
     def for_batch(cls, venv: Any, policy: Any, steps: int) -> TrackingRecorder:
@@ -187,24 +216,31 @@ class TrackingRecorder:
                    venv.action_map, venv.dt, wheel_diamond(venv), policy)
 
     def state(self, k: int, pose: NDArray[np.float64], ref: NDArray[np.float64],
-              error: NDArray[np.float64], rows: NDArray[np.bool_]) -> None:
-        tracked = pose[:, :2] + self.offset * np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])],
-                                                       -1)
-        self.err[k, rows] = np.linalg.norm(ref[:, :2] - tracked, axis=1)[rows]
-        self.head[k, rows] = error[rows, 2]
-        self.pose[k, rows] = pose[rows]
-        self.ref[k, rows] = ref[rows]
+              error: NDArray[np.float64]) -> None:
+        """Step ``k``'s poses ``(n, 3)``, reference poses and errors ``e1 e2 e3``."""
+        self.pose[k], self.ref[k], self.head[k] = pose, ref, error[:, 2]
+        self._err = None
 
     def action(self, k: int, action: NDArray[np.float64], ff: NDArray[np.float64],
                command: NDArray[np.float64], rows: NDArray[np.bool_]) -> None:
-        sat = saturated(action, self.map.request(action, ff), command)
-        self.cmd[k, rows] = command[rows]
-        self.sat[k, rows] = sat[rows]
+        """Step ``k``'s commands, and the solver failures so far of the ``rows`` still
+        running."""
+        self.commands.record(k, action, ff, command)
         self.failures[rows] = solver_failures(self.policy, self.n)[rows]
 
+    @property
+    def err(self) -> NDArray[np.float64]:
+        """``(steps + 1, n)``: the distance of the tracked point (``offset`` [m] ahead
+        of the wheel axle) from the reference position [m]."""
+        if self._err is None:
+            theta = self.pose[..., 2]
+            tracked = self.pose[..., :2] + self.offset * np.stack([np.cos(theta),
+                                                                   np.sin(theta)], -1)
+            self._err = np.linalg.norm(self.ref[..., :2] - tracked, axis=-1)
+        return self._err
+
     def start(self, info: Mapping[str, Any]) -> None:
-        self.state(0, info["pose"], info["reference_pose"], info["error"],
-                   np.ones(self.n, dtype=bool))
+        self.state(0, info["pose"], info["reference_pose"], info["error"])
 
     def feedforward(self, info: Mapping[str, Any]) -> NDArray[np.float64]:
         return info["reference_velocity"]  # the feedforward of this step, in float64
@@ -213,13 +249,14 @@ class TrackingRecorder:
                info: Mapping[str, Any], terminated: NDArray[np.bool_],
                rows: NDArray[np.bool_]) -> None:
         self.action(k, action, ff, info["command"], rows)
-        self.state(k + 1, info["pose"], info["reference_pose"], info["error"], rows)
+        self.state(k + 1, info["pose"], info["reference_pose"], info["error"])
         self.lost |= rows & terminated
 
     def metrics(self, i: int, length: int, compute_us: float) -> dict[str, float]:
         limits = (self.map.v_max, self.map.omega_max)
         return episode_metrics(self.err[: length + 1, i], self.head[: length + 1, i],
-                               self.cmd[:length, i], self.sat[:length, i], limits, self.dt,
+                               self.commands.applied[:length, i],
+                               self.commands.saturated[:length, i], limits, self.dt,
                                bool(self.lost[i]), compute_us, wheel=self.wheel,
                                solver_failures=int(self.failures[i]))
 
@@ -267,7 +304,7 @@ def run_episodes_loop(factory: PolicyFactory, scenario: Scenario, seed: int = 0
                                env.action_map, env.dt, wheel_diamond(env), policy)
         compute, length = 0.0, 0
         one = np.ones(1, dtype=bool)
-        rec.state(0, info["pose"][None], info["reference_pose"][None], info["error"][None], one)
+        rec.state(0, info["pose"][None], info["reference_pose"][None], info["error"][None])
         for k in range(steps):
             t0 = time.perf_counter()
             action = _predict(policy, obs[None]).astype(np.float32).astype(np.float64)
@@ -276,7 +313,7 @@ def run_episodes_loop(factory: PolicyFactory, scenario: Scenario, seed: int = 0
             obs, _, term, trunc, info = env.step(action[0].astype(np.float32))
             rec.action(k, action, ff, info["command"][None], one)
             rec.state(k + 1, info["pose"][None], info["reference_pose"][None],
-                      info["error"][None], one)
+                      info["error"][None])
             length = k + 1
             rec.lost[0] = term
             if term or trunc:

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from wmr_gym.controllers import BASELINES, POSTURE_BASELINES
 from wmr_gym.core.validation import require
 from wmr_gym.envs.posture import UnicyclePostureVectorEnv
-from wmr_gym.evaluation.harness import saturated, wheel_diamond
+from wmr_gym.evaluation.harness import CommandLog, wheel_diamond
 from wmr_gym.evaluation.metrics import at_constraint
 from wmr_gym.evaluation.runner import EvaluationTask, register_task, run_batch, solver_failures
 from wmr_gym.evaluation.scenarios import check_scenario
@@ -210,16 +210,15 @@ class PostureTrace:
 
 class PostureRecorder:
     """What the posture task keeps of a batch of ``n`` episodes until each ends: the
-    pose, the goal error, the applied command, whether the limits changed it, and
-    success."""
+    pose and the goal error of every step, the commands (:class:`CommandLog`: whether
+    the limits changed them too), and success."""
 
     def __init__(self, venv: Any, policy: Any, steps: int) -> None:
         n = self.n = venv.num_envs
         self.map, self.dt, self.goals = venv.action_map, venv.dt, venv.goal_poses()
         self.pose = np.zeros((steps + 1, n, 3))
         self.err = np.zeros((steps + 1, n, 3))
-        self.cmd = np.zeros((steps, n, 2))
-        self.sat = np.zeros((steps, n), dtype=bool)
+        self.commands = CommandLog(steps, n, venv.action_map)
         self.success = np.zeros(n, dtype=bool)
         self.zero_ff = np.zeros((n, 2))
         self.wheel, self.policy = wheel_diamond(venv), policy
@@ -234,17 +233,16 @@ class PostureRecorder:
     def record(self, k: int, action: NDArray[np.float64], ff: NDArray[np.float64],
                info: Mapping[str, Any], terminated: NDArray[np.bool_],
                rows: NDArray[np.bool_]) -> None:
-        applied = info["command"]
-        self.cmd[k, rows] = applied[rows]
-        self.sat[k, rows] = saturated(action, self.map.request(action, ff), applied)[rows]
-        self.pose[k + 1, rows], self.err[k + 1, rows] = info["pose"][rows], info["error"][rows]
+        self.commands.record(k, action, ff, info["command"])
+        self.pose[k + 1], self.err[k + 1] = info["pose"], info["error"]
         self.success |= rows & info["is_success"]
         self.failures[rows] = solver_failures(self.policy, self.n)[rows]
 
     def metrics(self, i: int, length: int, compute_us: float) -> dict[str, float]:
         limits = (self.map.v_max, self.map.omega_max)
         return posture_episode_metrics(self.pose[: length + 1, i], self.err[: length + 1, i],
-                                       self.cmd[:length, i], self.sat[:length, i], limits,
+                                       self.commands.applied[:length, i],
+                                       self.commands.saturated[:length, i], limits,
                                        self.dt, bool(self.success[i]), compute_us, self.wheel,
                                        int(self.failures[i]))
 
