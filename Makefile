@@ -27,8 +27,17 @@ rllib: $(RLLIB_VENV)/.installed
 test: $(VENV)/.installed $(RLLIB_VENV)/.installed
 	$(VENV)/bin/ruff check wmr_gym tests baselines benchmarks agents
 	$(VENV)/bin/lint-imports
-	$(PY) -m pytest -q -n 2 --dist worksteal
-	$(RLLIB_VENV)/bin/python -m pytest -q -p no:cacheprovider tests/test_rllib.py
+	@# The RLlib test (its own venv) spends most of its time waiting for Ray to start: it
+	@# runs beside the main suite, and its output is printed when both are done. One
+	@# import first compiles the gufuncs that both would load (docs/development.md).
+	$(PY) -c "import wmr_gym"
+	@log=$$(mktemp); \
+	$(RLLIB_VENV)/bin/python -m pytest -q -p no:cacheprovider tests/test_rllib.py \
+	    > $$log 2>&1 & rllib=$$!; \
+	$(PY) -m pytest -q -n 2 --dist worksteal; main=$$?; \
+	wait $$rllib; status=$$?; \
+	echo "tests/test_rllib.py in $(RLLIB_VENV):"; cat $$log; rm -f $$log; \
+	test $$main -eq 0 -a $$status -eq 0
 
 report: $(VENV)/.installed
 	$(PY) baselines/report.py --out wmr-gym-report --workers 2

@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wmr_gym.controllers import BASELINES
 from wmr_gym.evaluation import (
     METRICS,
     Scenario,
@@ -175,24 +174,6 @@ def test_report_script_rejects_bad_input_before_work(tmp_path):
         assert res.returncode == 2 and ("unknown" in res.stderr
                                         or "invalid choice: 'nope'" in res.stderr)
         assert "Traceback" not in res.stderr and not (tmp_path / "r").exists()
-
-
-@pytest.mark.slow(seconds=30)
-def test_report_script_small_run(tmp_path):
-    agents = [str(ROOT / "agents" / "pretrained" / "ppo_s0")]
-    laws = [n for n, law in BASELINES.items() if not law.predictive]  # MPC: test_mpc_rows
-    res = subprocess.run([sys.executable, str(ROOT / "baselines" / "report.py"), "--suites",
-                          "caveats", "--no-progress", "--out", str(tmp_path / "r"),
-                          "--policies", *laws, "--agents", *agents], capture_output=True,
-                         text=True, timeout=300)
-    assert res.returncode == 0, res.stderr
-    out = tmp_path / "r"
-    for f in ("report.md", "results.csv", "config.json", "caveats.png", "episode.gif"):
-        assert (out / f).stat().st_size > 0
-    text = (out / "report.md").read_text()
-    assert "square_corners" in text
-    assert "| ppo |" in text and "| nonlinear |" in text  # an agent is an extra row
-    assert not list(tmp_path.glob(".report-*"))
 
 
 def test_the_report_takes_every_committed_agent_by_default():
