@@ -112,9 +112,10 @@ def test_a_bad_sweep_is_refused_before_ray_starts(cli, tmp_path, args, message):
     import ray
 
     out = tmp_path / "sweep"
+    running = ray.is_initialized()  # another test of this worker may have started it
     code, _, err = cli("sweep", "seeds", "--out", str(out), *args)
     assert code == 2 and message in err, err
-    assert "Traceback" not in err and not out.exists() and not ray.is_initialized()
+    assert "Traceback" not in err and not out.exists() and ray.is_initialized() == running
 
 
 @pytest.mark.parametrize("threads", [1, 2])
