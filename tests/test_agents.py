@@ -164,7 +164,7 @@ def test_evaluating_scenarios_side_by_side_is_evaluating_each(monkeypatch):
     running = [sum(n > k for n in steps) for k in range(max(steps))]
     assert calls == [c for c in running if c >= 2] and calls[0] == 3
     for sc, (metrics, traces) in zip(scenarios, side_by_side, strict=True):
-        alone, alone_traces = run_batch(agent, sc, seed=5)
+        alone, _ = run_batch(agent, sc, seed=5)
         assert len(metrics) == sc.episodes == len(traces)
         for m, a in zip(metrics, alone, strict=True):
             for key in ("position_rmse", "heading_rmse", "effort", "smoothness"):
