@@ -30,6 +30,13 @@ def test_combined_action_is_the_laws_plus_the_scaled_residual_clipped():
     ({"law": "kanayama", "scale": 3.0}, "LawPrior.scale"),
     ({"law": "kanayama", "scale": True}, "LawPrior.scale"),
     ({"law": "kanayama", "gain": "harsh"}, "unknown field"),
+    ({"law": "kanayama", "gains": {"ideal": "ideal", "harsh": None}}, "each of"),
+    ({"law": "kanayama", "gains": {"ideal": "ideal", "realistic": None, "harsh": None,
+                                   "wet": None}}, "each of"),
+    ({"law": "kanayama", "gains": {"ideal": "wet", "realistic": None, "harsh": None}},
+     "LawPrior.gains: ideal: must be None or one of"),
+    ({"law": "polar", "gains": {"ideal": "ideal", "realistic": None, "harsh": None}},
+     "must be None for the posture law"),
 ])
 def test_bad_prior_settings_are_named(fields, match):
     with pytest.raises(ValueError, match=match):
@@ -61,6 +68,29 @@ def test_a_per_preset_prior_has_the_tuned_gains_of_the_robots_own_preset(conditi
     assert preset == (conditions if isinstance(conditions, str) else "realistic")
     assert law.gains == PointBController.for_env(env, gains="tuned", conditions=preset).gains
     assert LawPrior("point_b", gains=PER_PRESET).label == "point_b_tuned[per_preset] + 0.3 x agent"
+
+
+@pytest.mark.parametrize("conditions,preset", [
+    ("ideal", "ideal"), ("realistic", "realistic"), ("harsh", None),
+    ({"delay_steps": 2, "lag_tau": 0.1}, "realistic")])  # no preset: realistic's entry
+def test_a_prior_with_gains_by_preset_gives_each_preset_its_entry(conditions, preset):
+    from wmr_gym.controllers.gains import tuned_gains
+
+    by_preset = {"harsh": None, "ideal": "ideal", "realistic": "realistic"}
+    prior = LawPrior("nonlinear", gains=by_preset, scale=1.0)
+    assert list(prior.gains) == ["ideal", "realistic", "harsh"]  # in the presets' order
+    assert prior.gains_for(conditions) == preset
+    env = gym.make(ENV_ID, **{**OPTS, "conditions": conditions})
+    gains = {} if preset is None else tuned_gains("nonlinear", preset)
+    assert prior.controller(env).gains == NonlinearController.for_env(env, **gains).gains
+    held = prior.with_gain_values()  # the gains it uses, not harsh's tuned ones
+    assert held.gain_values == {p: tuned_gains("nonlinear", p) for p in ("ideal", "realistic")}
+    assert LawPrior.from_value(held.as_dict()) == held  # through config.json
+    assert prior.label == ("nonlinear_tuned[ideal: ideal, realistic: realistic, "
+                           "harsh: default] + 1 x agent")
+    with pytest.raises(ValueError, match="must map each of"):  # realistic's gains missing
+        LawPrior("nonlinear", gains=by_preset,
+                 gain_values={"ideal": tuned_gains("nonlinear", "ideal")})
 
 
 def test_a_prior_holding_its_gain_values_keeps_them_when_the_committed_ones_change():
@@ -133,7 +163,8 @@ def test_an_agent_that_outputs_zero_drives_like_its_law():
     np.testing.assert_allclose(ours, theirs, rtol=1e-6)
 
 
-@pytest.mark.parametrize("gains", ["realistic", "per_preset"])
+@pytest.mark.parametrize("gains", ["realistic", "per_preset",
+                                   {"ideal": None, "realistic": "ideal", "harsh": "harsh"}])
 def test_training_wrapper_applies_the_same_law_row_by_row(gains):
     pytest.importorskip("stable_baselines3")
     from wmr_gym.sb3 import make_sb3_vec_env
@@ -148,6 +179,10 @@ def test_training_wrapper_applies_the_same_law_row_by_row(gains):
         assert [law.gains for law in laws] == [
             KanayamaController.for_env(g, gains="tuned", conditions=c).gains
             for g, c in zip(plain.groups, ["ideal", "harsh"], strict=True)]
+    if isinstance(gains, dict):  # the defaults under ideal, the tuned harsh gains
+        assert [law.gains for law in laws] == [
+            KanayamaController.for_env(plain.groups[0]).gains,
+            KanayamaController.for_env(plain.groups[1], gains="tuned", conditions="harsh").gains]
     obs, ref = wrapped.reset(), plain.reset()
     rng = np.random.default_rng(0)
     for _ in range(60):

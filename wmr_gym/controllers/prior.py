@@ -71,14 +71,18 @@ class LawPrior:
     law : str
         A tracking law of :data:`~wmr_gym.controllers.BASELINES`, or a posture law of
         :data:`~wmr_gym.controllers.POSTURE_BASELINES` for the posture task (not MPC).
-    gains : str or None
+    gains : str, mapping or None
         The conditions preset whose committed tuned gains the law uses
         (``"ideal"``, ``"realistic"``, ``"harsh"``): one set for every episode, the
         agent is not told the preset. :data:`PER_PRESET` (``"per_preset"``): the tuned
         gains of the preset each robot runs under, in training and in evaluation, as
         the report's ``<law>_tuned`` rows get them (``"realistic"``'s under
-        conditions that are no preset). ``None``: its default gains (the only choice
-        for a posture law, which has no tuned gains).
+        conditions that are no preset). A mapping of every preset to a preset or
+        ``None``: a robot under the key's preset uses the value's tuned gains, or the
+        default gains for ``None`` (``{"ideal": "ideal", "realistic": "realistic",
+        "harsh": None}``: the default gains under harsh conditions only; conditions
+        that are no preset take ``"realistic"``'s entry). ``None``: its default gains
+        (the only choice for a posture law, which has no tuned gains).
     scale : float
         The share of the normalized action range that an agent action of 1
         adds (``0 < scale <= 2``).
@@ -98,7 +102,8 @@ class LawPrior:
     """
 
     law: str
-    gains: str | None = None
+    gains: str | Mapping[str, str | None] | None = dataclasses.field(default=None,
+                                                                     hash=False)
     scale: float = 0.3
     observe_preset: bool = False
     gain_values: Mapping[str, Mapping[str, float]] | None = dataclasses.field(
@@ -110,10 +115,13 @@ class LawPrior:
         laws = _prior_laws()
         require(self.law in laws, "LawPrior", "law",
                 f"must be one of {sorted(laws)}, got {self.law!r}")
-        choices = [*sorted(CONDITIONS), PER_PRESET]
-        require(self.gains is None or self.gains in choices, "LawPrior", "gains",
-                f"must be None or one of {choices}, got {self.gains!r}")
-        require(self.gains is None or _tuned(self.law), "LawPrior", "gains",
+        if isinstance(self.gains, Mapping):
+            object.__setattr__(self, "gains", self._checked_gains_by_preset())
+        else:
+            choices = [*sorted(CONDITIONS), PER_PRESET]
+            require(self.gains is None or self.gains in choices, "LawPrior", "gains",
+                    f"must be None, a mapping or one of {choices}, got {self.gains!r}")
+        require(not self._presets() or _tuned(self.law), "LawPrior", "gains",
                 f"must be None for the posture law {self.law!r} (it has no tuned gains), "
                 f"got {self.gains!r}")
         check_positive("LawPrior", "scale", self.scale, high=2.0)
@@ -123,10 +131,35 @@ class LawPrior:
         if self.gain_values is not None:
             object.__setattr__(self, "gain_values", self._checked_gain_values())
 
+    def _checked_gains_by_preset(self) -> dict[str, str | None]:
+        """``gains`` given as a mapping, checked: every preset to a preset or ``None``."""
+        from wmr_gym.robot.conditions import CONDITIONS
+
+        gains = dict(self.gains)  # type: ignore[arg-type]
+        require(set(gains) == set(CONDITIONS), "LawPrior", "gains",
+                f"a mapping must give each of {sorted(CONDITIONS)} a preset or None, "
+                f"got the keys {sorted(map(str, gains))}")
+        for preset, value in gains.items():
+            require(value is None or value in CONDITIONS, "LawPrior", "gains",
+                    f"{preset}: must be None or one of {sorted(CONDITIONS)}, got {value!r}")
+        return {preset: gains[preset] for preset in CONDITIONS}
+
+    def gains_for(self, conditions: Any) -> str | None:
+        """The preset whose tuned gains the law has under ``conditions`` (a preset name or
+        a :class:`~wmr_gym.robot.conditions.Conditions`), ``None`` for its defaults."""
+        from wmr_gym.robot.conditions import gains_preset
+
+        preset = gains_preset(conditions)
+        if isinstance(self.gains, Mapping):
+            return self.gains[preset]
+        return preset if self.gains == PER_PRESET else self.gains
+
     def _presets(self) -> list[str]:
         """The presets whose tuned gains the law may use (none with its default gains)."""
         from wmr_gym.robot.conditions import CONDITIONS
 
+        if isinstance(self.gains, Mapping):
+            return sorted({g for g in self.gains.values() if g is not None})
         if self.gains is None:
             return []
         return sorted(CONDITIONS) if self.gains == PER_PRESET else [self.gains]
@@ -137,8 +170,8 @@ class LawPrior:
         from wmr_gym.controllers.gains import GAIN_SPACES, check_preset_gains
 
         values = self.gain_values
-        require(self.gains is not None, "LawPrior", "gain_values",
-                "must be None when gains is None (the law's default gains)")
+        require(bool(self._presets()), "LawPrior", "gain_values",
+                "must be None when gains is None or names no preset (the default gains)")
         require(isinstance(values, Mapping) and sorted(values) == self._presets(),
                 "LawPrior", "gain_values",
                 f"must map each of {self._presets()} to its gains, got {values!r}")
@@ -155,7 +188,7 @@ class LawPrior:
         with default gains or gains already held): what a training run records."""
         from wmr_gym.controllers.gains import tuned_gains
 
-        if self.gains is None or self.gain_values is not None:
+        if not self._presets() or self.gain_values is not None:
             return self
         return dataclasses.replace(self, gain_values={
             preset: tuned_gains(self.law, preset) for preset in self._presets()})
@@ -200,7 +233,7 @@ class LawPrior:
 
         law, fixed = _prior_laws()[self.law]
         preset = gains_preset(conditions)
-        gains = self._gains(preset if self.gains == PER_PRESET else self.gains)
+        gains = self._gains(self.gains_for(preset))
         features = np.array([name == preset for name in CONDITIONS] if self.observe_preset
                             else [], dtype=np.float32)
         return BoundPrior(self, law(layout, action_map, **fixed, **gains), features)
@@ -218,8 +251,13 @@ class LawPrior:
     @property
     def label(self) -> str:
         """How reports name it: ``kanayama_tuned[realistic] + 0.3 x agent``
-        (``kanayama_tuned[per_preset] + ...`` with :data:`PER_PRESET`)."""
-        gains = f"_tuned[{self.gains}]" if self.gains else ""
+        (``kanayama_tuned[per_preset] + ...`` with :data:`PER_PRESET`,
+        ``nonlinear_tuned[ideal: ideal, realistic: realistic, harsh: default] + ...``
+        with a mapping)."""
+        gains = self.gains
+        if isinstance(gains, Mapping):
+            gains = ", ".join(f"{p}: {g or 'default'}" for p, g in gains.items())
+        gains = f"_tuned[{gains}]" if gains else ""
         return f"{self.law}{gains} + {self.scale:g} x agent"
 
 
