@@ -63,9 +63,9 @@ def test_the_seed_sweep_is_committed_whole_with_one_protocol():
     ppo = json.loads((PRETRAINED / "ppo_s0" / "config.json").read_text())
     assert ppo["env_kwargs"]["conditions"] == ["ideal", "realistic", "harsh"]
     gain_values = ppo["prior"].pop("gain_values")  # the gains it was trained with, kept
-    assert ppo["prior"] == {"law": "nonlinear", "gains": "per_preset", "scale": 1.0,
-                            "observe_preset": False}
-    assert sorted(gain_values) == ["harsh", "ideal", "realistic"]
+    assert ppo["prior"] == {"law": "nonlinear", "scale": 1.0, "observe_preset": False,
+                            "gains": {"ideal": "ideal", "realistic": "realistic", "harsh": None}}
+    assert sorted(gain_values) == ["ideal", "realistic"]  # the default gains under harsh
     # with the committed file's smoothness term
     assert ppo["env_kwargs"]["reward"] == {"smoothness_weight": 0.3, "smoothness_scale": 0.5}
     sac = json.loads((PRETRAINED / "sac_s0" / "config.json").read_text())

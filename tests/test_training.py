@@ -27,6 +27,9 @@ TINY = ["--n-timesteps", "256", "--n-envs", "4", "--eval-freq", "128", "--eval-e
 #: One training preset instead of the file's three (a third of the held-out scenarios);
 #: the resume test trains on a mixture of two.
 ONE = ["--conditions", "realistic"]
+#: The committed PPO recipe's prior gains (agents/hyperparams/ppo.yml): each preset's tuned
+#: gains, the defaults under harsh conditions.
+RECIPE_GAINS = {"ideal": "ideal", "realistic": "realistic", "harsh": None}
 FAST = {"ppo": ["n_steps:32", "batch_size:64", "n_epochs:2"],
         "sac": ["learning_starts:100", "batch_size:32", "buffer_size:1000"],
         "td3": ["learning_starts:100", "batch_size:32", "buffer_size:1000"]}
@@ -61,9 +64,9 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     if algo == "ppo":  # the run records its law's gains: a later retune leaves it as trained
         from wmr_gym.controllers.gains import tuned_gains
 
-        prior = config["prior"]
-        assert prior["gains"] == "per_preset" and prior["gain_values"] == {
-            p: tuned_gains(prior["law"], p) for p in ("harsh", "ideal", "realistic")}
+        prior = config["prior"]  # the committed recipe: tuned gains but under harsh conditions
+        assert prior["gains"] == RECIPE_GAINS and prior["gain_values"] == {
+            p: tuned_gains(prior["law"], p) for p in ("ideal", "realistic")}
     evals = (out / "evaluations.csv").read_text().splitlines()
     assert set(evals[0].split(",")) >= {"timesteps", "position_rmse_median", "score"}
     assert len(evals) >= 3
@@ -102,7 +105,7 @@ def test_resume_continues_from_a_checkpoint(tmp_path, algo):
         "rl_model_", "rl_model_vecnormalize_").replace(".zip", ".pkl"))
     first = json.loads((out / "config.json").read_text())
     if algo == "ppo":  # gains the committed file no longer has (as after a retune)
-        first["prior"]["gain_values"]["harsh"] = {"zeta": 0.5, "b": 5.0}
+        first["prior"]["gain_values"]["realistic"] = {"zeta": 0.5, "b": 5.0}
         (out / "config.json").write_text(json.dumps(first))
     # to the first evaluation after the checkpoint (512 steps on), which is the final one
     _run([*args[:-4], "--n-timesteps", str(done + 512), "--resume", str(checkpoint),
@@ -156,9 +159,9 @@ def test_committed_hyperparameter_files_parse(name):
     assert spec.normalize == {"norm_obs": True, "norm_reward": False}
     assert spec.env_kwargs["trajectory"] == "random" and spec.n_timesteps > 0
     assert (spec.noise is not None) == (name == "td3")
-    # the committed PPO recipe corrects a law with each preset's gains, on every preset
+    # the committed PPO recipe corrects a law with its gains per preset, on every preset
     if name == "ppo":
-        assert spec.prior is not None and spec.prior.gains == "per_preset"
+        assert spec.prior is not None and spec.prior.gains == RECIPE_GAINS
         assert spec.env_kwargs["conditions"] == ["ideal", "realistic", "harsh"]
 
 

@@ -1,7 +1,8 @@
 # PPO on the native vector env: the committed agents' recipe (docs/agents.md). The
-# policy corrects the nonlinear (Lyapunov) law with the tuned gains of the preset each
-# robot runs under (prior, wmr_gym.controllers.prior): the action applied is
-# clip(a_law + 1.0 a, -1, 1). It trains on all three presets; the observation adds a
+# policy corrects the nonlinear (Lyapunov) law (prior, wmr_gym.controllers.prior): with
+# the tuned gains of the preset each robot runs under, but with its default gains under
+# harsh conditions (the gentler law leaves the network more to correct; docs/agents.md).
+# The action applied is clip(a_law + 1.0 a, -1, 1). It trains on all three presets; the observation adds a
 # preview of 3 future reference poses (not the previous action). The reward's
 # smoothness term (w_s 0.3, full at a normalized change of 0.5 per period) keeps the
 # commands within twice the best law's roughness (docs/agents.md). rl-zoo3 does not
@@ -21,7 +22,7 @@ wmr_gym/UnicycleTracking-v0:
   learning_rate: lin_5e-4
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.5, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
-  prior: {law: nonlinear, gains: per_preset, scale: 1.0}
+  prior: {law: nonlinear, gains: {ideal: ideal, realistic: realistic, harsh: null}, scale: 1.0}
   env_kwargs:
     trajectory: random
     trajectory_kwargs: {reverse_prob: 0.25}
