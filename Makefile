@@ -7,17 +7,23 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 RLLIB_VENV := .venv-rllib
+# pip installs without compiling bytecode (every module of torch, Ray and the rest: more
+# than half of the install's time); Python writes it at a module's first import instead,
+# for the modules used, under .venv/pycache (not into the clone), also where
+# PYTHONDONTWRITEBYTECODE is set (docs/development.md).
+export PYTHONPYCACHEPREFIX := $(abspath $(VENV))/pycache
+export PYTHONDONTWRITEBYTECODE :=
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -c constraints.txt -e ".[dev,rl,onnx,ray,mpc]"
+	$(PY) -m pip install -q --no-compile -c constraints.txt -e ".[dev,rl,onnx,ray,mpc]"
 	touch $@
 
 $(RLLIB_VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(RLLIB_VENV)
 	$(RLLIB_VENV)/bin/python -m pip install -q --upgrade pip
-	$(RLLIB_VENV)/bin/python -m pip install -q -c constraints.txt -e ".[rllib]" pytest
+	$(RLLIB_VENV)/bin/python -m pip install -q --no-compile -c constraints.txt -e ".[rllib]" pytest
 	touch $@
 
 .PHONY: install rllib test report reference bench
