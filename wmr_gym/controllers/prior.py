@@ -144,25 +144,26 @@ class LawPrior:
                     f"{preset}: must be None or one of {sorted(CONDITIONS)}, got {value!r}")
         return {preset: gains[preset] for preset in CONDITIONS}
 
+    def _gains_by_preset(self) -> dict[str, str | None]:
+        """``gains`` in its one general form: each preset to the preset whose tuned gains
+        the law has under it, ``None`` for its default gains."""
+        from wmr_gym.robot.conditions import CONDITIONS
+
+        if isinstance(self.gains, Mapping):
+            return dict(self.gains)
+        return {preset: preset if self.gains == PER_PRESET else self.gains
+                for preset in CONDITIONS}
+
     def gains_for(self, conditions: Any) -> str | None:
         """The preset whose tuned gains the law has under ``conditions`` (a preset name or
         a :class:`~wmr_gym.robot.conditions.Conditions`), ``None`` for its defaults."""
         from wmr_gym.robot.conditions import gains_preset
 
-        preset = gains_preset(conditions)
-        if isinstance(self.gains, Mapping):
-            return self.gains[preset]
-        return preset if self.gains == PER_PRESET else self.gains
+        return self._gains_by_preset()[gains_preset(conditions)]
 
     def _presets(self) -> list[str]:
         """The presets whose tuned gains the law may use (none with its default gains)."""
-        from wmr_gym.robot.conditions import CONDITIONS
-
-        if isinstance(self.gains, Mapping):
-            return sorted({g for g in self.gains.values() if g is not None})
-        if self.gains is None:
-            return []
-        return sorted(CONDITIONS) if self.gains == PER_PRESET else [self.gains]
+        return sorted({g for g in self._gains_by_preset().values() if g is not None})
 
     def _checked_gain_values(self) -> dict[str, dict[str, float]]:
         """``gain_values`` checked (the presets of ``gains``, every gain of the law, each
