@@ -64,7 +64,7 @@ def test_tiny_training_run_writes_a_loadable_agent(tmp_path, algo, mode):
     if algo == "ppo":  # the run records its law's gains: a later retune leaves it as trained
         from wmr_gym.controllers.gains import tuned_gains
 
-        prior = config["prior"]  # the committed recipe: tuned gains but under harsh conditions
+        prior = config["prior"]  # the committed recipe: tuned gains but for harsh conditions
         assert prior["gains"] == RECIPE_GAINS and prior["gain_values"] == {
             p: tuned_gains(prior["law"], p) for p in ("ideal", "realistic")}
     evals = (out / "evaluations.csv").read_text().splitlines()

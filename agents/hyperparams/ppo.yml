@@ -1,12 +1,13 @@
 # PPO on the native vector env: the committed agents' recipe (docs/agents.md). The
 # policy corrects the nonlinear (Lyapunov) law (prior, wmr_gym.controllers.prior): with
 # the tuned gains of the preset each robot runs under, but with its default gains under
-# harsh conditions (the gentler law leaves the network more to correct; docs/agents.md).
-# The action applied is clip(a_law + 1.0 a, -1, 1). It trains on all three presets; the observation adds a
-# preview of 3 future reference poses (not the previous action). The reward's
-# smoothness term (w_s 0.3, full at a normalized change of 0.5 per period) keeps the
-# commands within twice the best law's roughness (docs/agents.md). rl-zoo3 does not
-# know `prior`: ppo_feedforward.yml is the plain rl-zoo3 file.
+# harsh conditions (harsh beaten sooner and a lower harsh IQM; docs/agents.md, *The
+# prior's gains*). The action applied is clip(a_law + 1.0 a, -1, 1). It trains on all
+# three presets; the observation adds a preview of 3 future reference poses (not the
+# previous action). The reward's smoothness term (w_s 0.3, full at a normalized change
+# of 0.5 per period) keeps the commands within twice the best law's roughness
+# (docs/agents.md). rl-zoo3 does not know `prior`: ppo_feedforward.yml is the plain
+# rl-zoo3 file.
 wmr_gym/UnicycleTracking-v0:
   n_envs: 64
   n_timesteps: !!float 1.2e7
