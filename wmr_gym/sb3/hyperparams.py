@@ -31,7 +31,7 @@ __all__ = ["TrainingSpec", "linear_schedule", "override_entry", "parse_hyperpara
 
 #: Keys handled by the training script rather than the algorithm's constructor.
 _SCRIPT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
-                "noise_std", "prior")
+                "noise_std", "prior", "zero_action_init")
 #: Keys of rl-zoo3 that this script does not implement.
 _UNSUPPORTED = ("env_wrapper", "vec_env_wrapper", "frame_stack", "callback", "monitor_kwargs")
 
@@ -60,6 +60,10 @@ class TrainingSpec:
     prior : LawPrior or None
         The law the agent's action corrects (``prior: {law: kanayama, gains:
         realistic, scale: 0.3}``, :mod:`wmr_gym.controllers.prior`); not rl-zoo3's.
+    zero_action_init : bool
+        Start the new policy's mean action at 0 (``zero_action_init: true``,
+        :mod:`wmr_gym.sb3.action_head`): with a prior the untrained agent is its law;
+        not rl-zoo3's.
     raw : dict
         The file's entry as written (saved next to the model).
     """
@@ -73,6 +77,7 @@ class TrainingSpec:
     noise: tuple[str, float] | None
     raw: dict[str, Any]
     prior: LawPrior | None = None
+    zero_action_init: bool = False
 
 
 def linear_schedule(initial: float) -> Callable[[float], float]:
@@ -136,11 +141,15 @@ def parse_hyperparams(entry: Mapping[str, Any]) -> TrainingSpec:
     n_envs = raw.get("n_envs", 1)
     if not (isinstance(n_envs, int) and n_envs >= 1):
         raise ValueError(f"n_envs: must be an integer >= 1, got {n_envs!r}")
+    zero_action_init = raw.get("zero_action_init", False)
+    if not isinstance(zero_action_init, bool):
+        raise ValueError(f"zero_action_init: must be true or false, got {zero_action_init!r}")
     return TrainingSpec(n_envs=n_envs, n_timesteps=int(float(raw["n_timesteps"])),
                         policy=str(raw.get("policy", "MlpPolicy")),
                         normalize=None if normalize is False else dict(normalize),
                         env_kwargs=dict(raw.get("env_kwargs") or {}), algo_kwargs=kwargs,
-                        noise=noise, raw=raw, prior=LawPrior.from_value(raw.get("prior")))
+                        noise=noise, raw=raw, prior=LawPrior.from_value(raw.get("prior")),
+                        zero_action_init=zero_action_init)
 
 
 def override_entry(entry: Mapping[str, Any], hyperparams: Mapping[str, Any] | None = None, *,

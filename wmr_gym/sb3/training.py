@@ -46,6 +46,7 @@ from wmr_gym.evaluation.scenarios import (
     selection_scenarios,
 )
 from wmr_gym.robot.conditions import mixture
+from wmr_gym.sb3.action_head import zero_action_head
 from wmr_gym.sb3.hyperparams import TrainingSpec
 from wmr_gym.sb3.prior import PriorVecEnv
 from wmr_gym.sb3.time_to_beat import law_reference, preset_iqms, time_to_targets
@@ -411,7 +412,8 @@ def _build_model(algo: str, spec: TrainingSpec, venv: Any, seed: int,
                  ) -> tuple[Any, Any]:
     """The model to train and its (normalized) env: loaded from the checkpoint
     ``resume`` with its statistics ``stats`` (:func:`check_resume`) and replay
-    buffer, or new from ``spec``."""
+    buffer, or new from ``spec`` (its mean-action layer zeroed with
+    ``spec.zero_action_init``; a resumed model keeps its weights)."""
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -443,6 +445,8 @@ def _build_model(algo: str, spec: TrainingSpec, venv: Any, seed: int,
         kwargs["action_noise"] = noise_cls(np.zeros(n_act), std * np.ones(n_act))
     model = cls(spec.policy, venv, seed=seed, verbose=0, device="cpu", tensorboard_log=tb_log,
                 **kwargs)
+    if spec.zero_action_init:
+        zero_action_head(model)
     return model, venv
 
 
