@@ -159,7 +159,9 @@ def test_committed_hyperparameter_files_parse(name):
     assert spec.normalize == {"norm_obs": True, "norm_reward": False}
     assert spec.env_kwargs["trajectory"] == "random" and spec.n_timesteps > 0
     assert (spec.noise is not None) == (name == "td3")
-    # the committed PPO recipe corrects a law with its gains per preset, on every preset
+    # the committed PPO recipe corrects a law with its gains per preset, on every preset,
+    # starting as that law
+    assert spec.zero_action_init == (name == "ppo")
     if name == "ppo":
         assert spec.prior is not None and spec.prior.gains == RECIPE_GAINS
         assert spec.env_kwargs["conditions"] == ["ideal", "realistic", "harsh"]

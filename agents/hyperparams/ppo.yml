@@ -6,8 +6,9 @@
 # three presets; the observation adds a preview of 3 future reference poses (not the
 # previous action). The reward's smoothness term (w_s 0.3, full at a normalized change
 # of 0.5 per period) keeps the commands within twice the best law's roughness
-# (docs/agents.md). rl-zoo3 does not know `prior`: ppo_feedforward.yml is the plain
-# rl-zoo3 file.
+# (docs/agents.md). The network's mean-action layer starts at zero, so the untrained
+# agent is its law (zero_action_init). rl-zoo3 knows neither `prior` nor
+# `zero_action_init`: ppo_feedforward.yml is the plain rl-zoo3 file.
 wmr_gym/UnicycleTracking-v0:
   n_envs: 64
   n_timesteps: !!float 1.2e7
@@ -24,6 +25,7 @@ wmr_gym/UnicycleTracking-v0:
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.5, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
   prior: {law: nonlinear, gains: {ideal: ideal, realistic: realistic, harsh: null}, scale: 1.0}
+  zero_action_init: true
   env_kwargs:
     trajectory: random
     trajectory_kwargs: {reverse_prob: 0.25}
