@@ -18,11 +18,10 @@ __all__ = ["zero_action_head", "mean_action_layers"]
 
 
 def _last_linear(module: Any) -> Any:
-    """``module`` itself if it is a linear layer, else its last linear sub-layer."""
+    """The last linear layer of ``module`` (``module`` itself if it is one:
+    ``modules()`` yields the module first)."""
     import torch
 
-    if isinstance(module, torch.nn.Linear):
-        return module
     layers = [m for m in module.modules() if isinstance(m, torch.nn.Linear)]
     if not layers:
         raise ValueError(f"{type(module).__name__}: has no linear layer to zero")
