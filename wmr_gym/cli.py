@@ -519,8 +519,10 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser, argv: Sequ
                    command=_command_line(argv, prog), env_id=env_id)
     what = ("mean time to success (failures count twice the time limit)"
             if env_id == POSTURE_ENV_ID else "median position RMSE")
-    print(f"trained {config['trained_timesteps']} steps in {config['train_seconds']} s "
-          f"({config['steps_per_second']} steps/s); best held-out {what} "
+    cloned = config.get("pretrain")
+    pretrained = f", {cloned['seconds']} s of it pretraining" if cloned else ""
+    print(f"trained {config['trained_timesteps']} steps in {config['train_seconds']} s"
+          f"{pretrained} ({config['steps_per_second']} steps/s of RL); best held-out {what} "
           f"{config['best_held_out_score']:.4f}; saved to {out}")
     return 0
 

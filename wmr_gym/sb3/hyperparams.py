@@ -25,13 +25,14 @@ from pathlib import Path
 from typing import Any
 
 from wmr_gym.controllers.prior import LawPrior
+from wmr_gym.sb3.pretrain import Pretraining
 
 __all__ = ["TrainingSpec", "linear_schedule", "override_entry", "parse_hyperparams",
            "read_hyperparams"]
 
 #: Keys handled by the training script rather than the algorithm's constructor.
 _SCRIPT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
-                "noise_std", "prior", "zero_action_init")
+                "noise_std", "prior", "zero_action_init", "pretrain")
 #: Keys of rl-zoo3 that this script does not implement.
 _UNSUPPORTED = ("env_wrapper", "vec_env_wrapper", "frame_stack", "callback", "monitor_kwargs")
 
@@ -64,6 +65,9 @@ class TrainingSpec:
         Start the new policy's mean action at 0 (``zero_action_init: true``,
         :mod:`wmr_gym.sb3.action_head`): with a prior the untrained agent is its law;
         not rl-zoo3's.
+    pretrain : Pretraining or None
+        Behaviour cloning of an expert before RL (``pretrain: {expert: nmpc_aware}``,
+        :mod:`wmr_gym.sb3.pretrain`; PPO, tracking, new runs); not rl-zoo3's.
     raw : dict
         The file's entry as written (saved next to the model).
     """
@@ -78,6 +82,7 @@ class TrainingSpec:
     raw: dict[str, Any]
     prior: LawPrior | None = None
     zero_action_init: bool = False
+    pretrain: Pretraining | None = None
 
 
 def linear_schedule(initial: float) -> Callable[[float], float]:
@@ -149,7 +154,8 @@ def parse_hyperparams(entry: Mapping[str, Any]) -> TrainingSpec:
                         normalize=None if normalize is False else dict(normalize),
                         env_kwargs=dict(raw.get("env_kwargs") or {}), algo_kwargs=kwargs,
                         noise=noise, raw=raw, prior=LawPrior.from_value(raw.get("prior")),
-                        zero_action_init=zero_action_init)
+                        zero_action_init=zero_action_init,
+                        pretrain=Pretraining.from_value(raw.get("pretrain")))
 
 
 def override_entry(entry: Mapping[str, Any], hyperparams: Mapping[str, Any] | None = None, *,

@@ -48,6 +48,7 @@ from wmr_gym.evaluation.scenarios import (
 from wmr_gym.robot.conditions import mixture
 from wmr_gym.sb3.action_head import zero_action_head
 from wmr_gym.sb3.hyperparams import TrainingSpec
+from wmr_gym.sb3.pretrain import check_pretraining, pretrain
 from wmr_gym.sb3.prior import PriorVecEnv
 from wmr_gym.sb3.time_to_beat import law_reference, preset_iqms, time_to_targets
 from wmr_gym.sb3.vec_env import make_sb3_vec_env
@@ -198,6 +199,9 @@ class HeldOutEvalCallback(BaseCallback):
     eval_first : int, optional
         Env steps before the first evaluation (default ``eval_freq``); the gaps then
         double up to ``eval_freq``, so that an early score is timed to seconds.
+    head_start : float
+        Seconds of training before ``learn`` (the ``pretrain`` step), added to each
+        evaluation's ``wall_seconds`` and ``train_seconds``.
 
     Notes
     -----
@@ -208,8 +212,11 @@ class HeldOutEvalCallback(BaseCallback):
 
     def __init__(self, scenarios: Sequence[Scenario], eval_freq: int, out_dir: Path,
                  env_kwargs: dict[str, Any], seed: int = 10_000, verbose: int = 0,
-                 prior: LawPrior | None = None, eval_first: int | None = None) -> None:
+                 prior: LawPrior | None = None, eval_first: int | None = None,
+                 head_start: float = 0.0) -> None:
         super().__init__(verbose)
+        #: Training seconds before ``learn`` (pretraining), counted in both clocks.
+        self.head_start = float(head_start)
         self.prior = prior
         self.scenarios = list(scenarios)
         self.eval_freq = max(1, int(eval_freq))
@@ -256,7 +263,7 @@ class HeldOutEvalCallback(BaseCallback):
         # the scenarios side by side: one network call per step for all of them
         metrics = [m for m, _ in run_batches(agent, self.scenarios, seed=self.seed)]
         row = held_out_score(self.scenarios, metrics, self.num_timesteps)
-        wall = began - self.start
+        wall = began - self.start + self.head_start
         row.update(wall_seconds=round(wall, 3), train_seconds=round(wall - self.eval_seconds, 3))
         if not isinstance(self.scenarios[0], PostureScenario):
             row.update({f"iqm_{c}": v for c, v in preset_iqms(self.scenarios, metrics).items()})
@@ -451,11 +458,14 @@ def _build_model(algo: str, spec: TrainingSpec, venv: Any, seed: int,
 
 
 def _outcome(model: Any, evaluator: Any, budget: Any, final: Any, seconds: float, done: int,
-             max_seconds: float | None, env_id: str) -> dict[str, Any]:
-    """What a finished run adds to its ``config.json``: steps, time, the budgets and
-    the held-out scores."""
+             max_seconds: float | None, env_id: str, head_start: float = 0.0
+             ) -> dict[str, Any]:
+    """What a finished run adds to its ``config.json``: steps, time (``train_seconds``
+    includes the ``head_start`` of pretraining, ``steps_per_second`` is RL's alone),
+    the budgets and the held-out scores."""
     return {
-        "trained_timesteps": int(model.num_timesteps), "train_seconds": round(seconds, 1),
+        "trained_timesteps": int(model.num_timesteps),
+        "train_seconds": round(seconds + head_start, 1),
         "stopped_by_time_budget": budget.stopped,
         "schedules_follow": "the first budget to run out (steps or time)" if max_seconds
         else "steps",
@@ -542,6 +552,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         raise ValueError(f"algo: must be one of {ALGORITHMS}, got {algo!r}")
     if algo == "ppo" and spec.noise is not None:
         raise ValueError("noise_type: action noise is for off-policy algorithms (sac, td3)")
+    check_pretraining(spec.pretrain, algo, env_id, spec.env_kwargs)
     out = check_run_dir(out_dir, resume)  # before any work: never overwrite another run
     stats = check_resume(resume, algo, spec, env_id) if resume is not None else None
     if spec.prior is not None:  # the run records the gains its law has (a retune keeps them)
@@ -557,6 +568,17 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         tensorboard = importlib.util.find_spec("tensorboard") is not None
     tb_log = str(out / "tb") if tensorboard else None
     model, venv = _build_model(algo, spec, venv, seed, resume, stats, tb_log)
+    cloned = None
+    if spec.pretrain is not None and resume is None:
+        if verbose:
+            print(f"pretrain: {spec.pretrain.robots} robots a preset driven by "
+                  f"{spec.pretrain.expert} for {spec.pretrain.steps} periods, then "
+                  f"{spec.pretrain.epochs} epochs of cloning", flush=True)
+        cloned = pretrain(model, spec.pretrain, env_kwargs, conditions, spec.prior, seed)
+        if verbose:
+            print(f"pretrain: {cloned['samples']} samples, mse {cloned['mse']:.4g}, "
+                  f"{cloned['seconds']:.1f} s", flush=True)
+    head_start = cloned["seconds"] if cloned else 0.0  # training time before learn()
     out.mkdir(parents=True, exist_ok=True)
     done = int(model.num_timesteps)
     remaining = max(0, spec.n_timesteps - done)
@@ -569,7 +591,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         "algo": algo, "env_id": env_id, "law_reference": reference,
         "env_kwargs": {**env_kwargs, "conditions": conditions},
         "hyperparams": spec.raw, "hyperparams_file": portable_path(source) if source else "",
-        "prior": spec.prior.as_dict() if spec.prior else None,
+        "prior": spec.prior.as_dict() if spec.prior else None, "pretrain": cloned,
         "n_timesteps": spec.n_timesteps, "seed": seed,
         "resumed_from": portable_path(resume) if resume else None, "command": command,
         "held_out_scenarios": [s.name for s in scenarios], "versions": software_versions(),
@@ -577,9 +599,12 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     }
     atomic_write_text(out / "config.json", json.dumps(config, indent=2, default=str))
     evaluator = HeldOutEvalCallback(scenarios, eval_freq, out, config["env_kwargs"],
-                                    verbose=verbose, prior=spec.prior, eval_first=eval_first)
-    # a time budget gets a bar of its own: SB3's counts towards n_timesteps
-    budget = TimeBudgetCallback(max_seconds if max_seconds else float("inf"),
+                                    verbose=verbose, prior=spec.prior, eval_first=eval_first,
+                                    head_start=head_start)
+    # a time budget gets a bar of its own: SB3's counts towards n_timesteps; the
+    # pretraining spent part of it
+    budget = TimeBudgetCallback(max(0.0, max_seconds - head_start) if max_seconds
+                                else float("inf"),
                                 progress=progress_bar and bool(max_seconds))
     checkpoints = CheckpointCallback(max(1, checkpoint_freq // spec.n_envs),
                                      str(out / "checkpoints"), save_vecnormalize=True,
@@ -600,7 +625,7 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
     if vn is not None:
         _save_stats(vn, companion_path(out / "model.zip"))
     config.update(_outcome(model, evaluator, budget, final, seconds, done, max_seconds,
-                           env_id))
+                           env_id, head_start))
     if reference:
         config["time_to_targets"] = time_to_targets(evaluator.history, reference)
         if verbose:
