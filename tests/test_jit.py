@@ -88,3 +88,38 @@ def test_rebound_builds_are_named_by_their_helpers_source_and_layout(tmp_path, m
             != rebind_globals(kernel, helper=helper, _layout="b").__qualname__)
     assert (rebind_globals(kernel, helper=helper, _layout="a").__qualname__
             == rebind_globals(kernel, helper=helper, _layout="a").__qualname__)
+
+
+def test_a_tree_cached_build_is_named_by_every_file_of_its_call_tree(tmp_path, monkeypatch):
+    # the caller's file is unchanged; the helper's helper, two files away, changes
+    import importlib
+    import sys
+
+    from wmr_gym.controllers import mpc, mpc_posture
+    from wmr_gym.core.jit import call_tree_files, tree_cached_jit
+
+    monkeypatch.syspath_prepend(str(tmp_path))
+    (tmp_path / "caller_mod.py").write_text(
+        "from middle_mod import middle\n\ndef caller():\n    return middle()\n")
+    (tmp_path / "middle_mod.py").write_text(
+        "from numba import njit\nfrom leaf_mod import leaf\n\n"
+        "@njit\ndef middle():\n    return leaf()\n")
+    names = []
+    for body in ("return 1", "return 2"):
+        (tmp_path / "leaf_mod.py").write_text(f"from numba import njit\n\n@njit\n"
+                                              f"def leaf():\n    {body}\n")
+        for name in ("caller_mod", "middle_mod", "leaf_mod"):
+            sys.modules.pop(name, None)
+        caller = importlib.import_module("caller_mod").caller
+        assert [p.rsplit("/", 1)[-1] for p in call_tree_files(caller)] == [
+            "caller_mod.py", "leaf_mod.py", "middle_mod.py"]
+        build = tree_cached_jit(caller)
+        names.append(build.py_func.__qualname__)
+        assert build() == int(body[-1])
+    assert names[0] != names[1]
+    # MPC's builds read the model, the QP solver and the trigonometry of other files
+    tree = {p.replace("\\", "/").rsplit("wmr_gym/", 1)[-1]
+            for p in call_tree_files(mpc._rti_batch_plain)}
+    assert {"controllers/mpc_model.py", "core/qp.py", "core/trig.py"} <= tree
+    assert "controllers/mpc.py" in {p.replace("\\", "/").rsplit("wmr_gym/", 1)[-1]
+                                    for p in call_tree_files(mpc_posture._regulate_batch_plain)}

@@ -191,3 +191,17 @@ def test_the_aware_variant_tracks_where_the_nominal_one_breaks_down():
         errors = _rollout(env, policy, steps=300)[1]
         runs[model] = float(np.median(np.sqrt((errors ** 2).mean(axis=0))))
     assert runs["aware"] < 0.1 < runs["nominal"], runs
+
+
+def test_the_cached_build_decides_as_a_fresh_one(monkeypatch):
+    # the disk-cached real-time iteration (tree_cached_jit) against the same source
+    # compiled in this process without the cache
+    from wmr_gym.controllers import mpc
+    from wmr_gym.core.jit import fresh_jit
+
+    env = _env(trajectory="figure_eight", conditions="harsh", initial_error="large")
+    cached = _rollout(env, NMPCTracker.for_env(env, model="aware"), steps=40)
+    monkeypatch.setattr(mpc, "_rti_batch", fresh_jit(mpc._rti_batch_plain))
+    fresh = _rollout(env, NMPCTracker.for_env(env, model="aware"), steps=40)
+    for a, b in zip(cached, fresh, strict=True):
+        np.testing.assert_array_equal(a, b)

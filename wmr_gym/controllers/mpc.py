@@ -55,7 +55,7 @@ from wmr_gym.controllers.mpc_model import (
     reference_inputs,
     residuals,
 )
-from wmr_gym.core.jit import fresh_jit
+from wmr_gym.core.jit import fresh_jit, tree_cached_jit
 from wmr_gym.core.qp import _solve_qp
 from wmr_gym.core.validation import check_positives, require
 from wmr_gym.robot.actions import ActionMap
@@ -124,8 +124,7 @@ def gauss_newton(u, steps, ref, uref, sq, dt, index, coef, bound_base, rate_rows
     return True
 
 
-@fresh_jit
-def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, coef,
+def _rti_batch_plain(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, coef,
                bound_base, rate_rows, iterations, first_iterations, plans, last, started, out,
                failures, aware, act, queues, loops):  # pragma: no cover - compiled
     """One decision per row of ``obs``: shift the row's plan, take ``iterations``
@@ -175,6 +174,12 @@ def _rti_batch(obs, n_stage, err_col, ff_col, prev_col, sq, dt, limits, index, c
         last[i, 0], last[i, 1] = plans[i, 0], plans[i, 1]
         if aware:
             advance_actuators(out[i], queues[i], depth, loops[i], n_sub, alpha, dv, dw)
+
+
+#: :func:`_rti_batch_plain` compiled into numba's disk cache once, not in every process: its
+#: build is named after the text of every module its call tree reads
+#: (:func:`~wmr_gym.core.jit.tree_cached_jit`), so an edited helper is compiled anew.
+_rti_batch = tree_cached_jit(_rti_batch_plain)
 
 
 def limit_values(config: Any, values: dict[str, Any]) -> None:

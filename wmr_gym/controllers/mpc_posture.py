@@ -64,7 +64,7 @@ from wmr_gym.controllers.mpc import (
     work_arrays,
 )
 from wmr_gym.controllers.posture import PolarRegulator
-from wmr_gym.core.jit import fresh_jit
+from wmr_gym.core.jit import tree_cached_jit
 from wmr_gym.core.validation import check_nonnegative, check_positives, require
 from wmr_gym.robot.actions import ActionMap
 from wmr_gym.robot.kinematics import saturation_factor, unicycle_step, wrap_angle
@@ -80,8 +80,7 @@ __all__ = ["NMPCRegulator", "DISTURBED_TERMINAL_RADIUS"]
 DISTURBED_TERMINAL_RADIUS = 0.5
 
 
-@fresh_jit
-def _regulate_batch(obs, err_col, n_stage, sq, dt, index, coef, bound_base, rate_rows, steps,
+def _regulate_batch_plain(obs, err_col, n_stage, sq, dt, index, coef, bound_base, rate_rows, steps,
                     plans, last, limits, out, failures, act, direction,
                     v_rows):  # pragma: no cover - compiled
     """One decision per row of ``obs``: ``steps[i]`` Gauss-Newton steps from the row's
@@ -120,6 +119,12 @@ def _regulate_batch(obs, err_col, n_stage, sq, dt, index, coef, bound_base, rate
                 plans[i, j + 1] = min(limits[1], max(-limits[1], plans[i, j + 1]))
         out[i, 0], out[i, 1] = plans[i, 0], plans[i, 1]
         last[i, 0], last[i, 1] = plans[i, 0], plans[i, 1]
+
+
+#: :func:`_regulate_batch_plain` compiled into numba's disk cache once, not in every process: its
+#: build is named after the text of every module its call tree reads
+#: (:func:`~wmr_gym.core.jit.tree_cached_jit`), so an edited helper is compiled anew.
+_regulate_batch = tree_cached_jit(_regulate_batch_plain)
 
 
 def _speed_rows(index: NDArray[np.int64], coef: NDArray[np.float64], rate_rows: int,

@@ -17,7 +17,8 @@ import types
 from numba import guvectorize, njit
 
 __all__ = ["jit", "lane_jit", "parallel_jit", "gufunc", "batched", "borrowing_jit", "fresh_jit",
-           "rebind_globals", "PARALLEL_MIN_ROWS", "TABLE_PARALLEL_ROWS"]
+           "rebind_globals", "call_tree_files", "tree_cached_jit", "PARALLEL_MIN_ROWS",
+           "TABLE_PARALLEL_ROWS"]
 
 # The numba releases this module's private uses (``_nrt``, the disk cache's names)
 # were tested with are pinned in pyproject.toml; tests/test_jit.py fails loudly
@@ -106,6 +107,49 @@ def rebind_globals(fn, **names):
     # a short digest keeps the cache's file names short when rebound functions nest
     digest = hashlib.sha1(";".join(labels).encode()).hexdigest()[:12]
     return _twin(fn, f"__{digest}", {**fn.__globals__, **names})
+
+
+def _names(code: types.CodeType) -> set[str]:
+    """The global names ``code`` and the code nested in it use."""
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if isinstance(const, types.CodeType):
+            names |= _names(const)
+    return names
+
+
+def call_tree_files(fn) -> list[str]:
+    """The source files of ``fn`` (a plain function or a numba dispatcher) and of every
+    compiled function it calls, transitively: the dispatchers its code names as
+    globals (``from module import helper``; a call through a module attribute is not
+    followed)."""
+    seen: set[int] = set()
+    files: set[str] = set()
+    stack = [getattr(fn, "py_func", fn)]
+    while stack:
+        target = stack.pop()
+        if id(target) in seen:
+            continue
+        seen.add(id(target))
+        files.add(target.__code__.co_filename)
+        for name in _names(target.__code__):
+            callee = getattr(target.__globals__.get(name), "py_func", None)
+            if callee is not None:
+                stack.append(callee)
+    return sorted(files)
+
+
+def tree_cached_jit(fn, **options):
+    """``jit(fn)`` with the disk cache, for a function that calls compiled helpers of
+    other modules (which :data:`fresh_jit` would compile in every process): the build
+    is named after the text of every file of its call tree (:func:`call_tree_files`),
+    so an edit of any helper it calls compiles it anew instead of loading stale
+    machine code (numba's cache checks only the caller's file)."""
+    digest = hashlib.sha1()
+    for path in call_tree_files(fn):
+        with open(path, "rb") as fh:
+            digest.update(fh.read())
+    return jit(rebind_globals(fn, _call_tree=digest.hexdigest()), **options)
 
 
 def gufunc(signatures: list[str], layout: str):
