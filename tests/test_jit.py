@@ -105,9 +105,11 @@ def test_a_tree_cached_build_is_named_by_every_file_of_its_call_tree(tmp_path, m
         "from numba import njit\nfrom leaf_mod import leaf\n\n"
         "@njit\ndef middle():\n    return leaf()\n")
     names = []
-    for body in ("return 1", "return 2"):
+    # values of other lengths: Python's bytecode cache tells a rewritten file from the
+    # old one by its size and its mtime in seconds
+    for value in (1, 22):
         (tmp_path / "leaf_mod.py").write_text(f"from numba import njit\n\n@njit\n"
-                                              f"def leaf():\n    {body}\n")
+                                              f"def leaf():\n    return {value}\n")
         for name in ("caller_mod", "middle_mod", "leaf_mod"):
             sys.modules.pop(name, None)
         caller = importlib.import_module("caller_mod").caller
@@ -115,7 +117,7 @@ def test_a_tree_cached_build_is_named_by_every_file_of_its_call_tree(tmp_path, m
             "caller_mod.py", "leaf_mod.py", "middle_mod.py"]
         build = tree_cached_jit(caller)
         names.append(build.py_func.__qualname__)
-        assert build() == int(body[-1])
+        assert build() == value
     assert names[0] != names[1]
     # MPC's builds read the model, the QP solver and the trigonometry of other files
     tree = {p.replace("\\", "/").rsplit("wmr_gym/", 1)[-1]
