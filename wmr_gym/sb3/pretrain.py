@@ -142,8 +142,11 @@ def _group_data(pretraining: Pretraining, env_kwargs: Mapping[str, Any], conditi
     obs_a, _ = agent_env.reset(seed=seed)
     start = np.ones(pretraining.robots, dtype=np.bool_)
     inputs, targets = [], []
+    shared = slice(0, agent_env.layout.feedforward.stop)  # e and the feedforward
+    done_e = done_a = start
     for _ in range(pretraining.steps):
-        if not np.array_equal(obs_e[:, :5], obs_a[:, :5]):
+        if not (np.array_equal(obs_e[:, shared], obs_a[:, shared])
+                and np.array_equal(done_e, done_a)):
             raise RuntimeError("pretrain: the expert's env and the run's left lockstep")
         action, _ = expert.predict(obs_e, episode_start=start)
         if bound is None:
@@ -155,7 +158,8 @@ def _group_data(pretraining: Pretraining, env_kwargs: Mapping[str, Any], conditi
             targets.append(np.clip((action - law) / prior.scale, -1.0, 1.0))  # type: ignore[union-attr]
         obs_e, _, term_e, trunc_e, _ = expert_env.step(action)
         obs_a, _, term_a, trunc_a, _ = agent_env.step(action)
-        start = term_e | trunc_e
+        start = done_e = term_e | trunc_e
+        done_a = term_a | trunc_a
     expert_env.close()
     agent_env.close()
     return (np.concatenate(inputs).astype(np.float32),

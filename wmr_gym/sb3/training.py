@@ -476,6 +476,23 @@ def _outcome(model: Any, evaluator: Any, budget: Any, final: Any, seconds: float
     }
 
 
+def _pretrain(model: Any, spec: TrainingSpec, env_kwargs: dict[str, Any], conditions: Any,
+              seed: int, verbose: int) -> dict[str, Any]:
+    """:func:`~wmr_gym.sb3.pretrain.pretrain` for a new run, with a line before and
+    after it when ``verbose``; returns its record."""
+    settings = spec.pretrain
+    assert settings is not None
+    if verbose:
+        print(f"pretrain: {settings.robots} robots a preset driven by {settings.expert} "
+              f"for {settings.steps} periods, then {settings.epochs} epochs of cloning",
+              flush=True)
+    cloned = pretrain(model, settings, env_kwargs, conditions, spec.prior, seed)
+    if verbose:
+        print(f"pretrain: {cloned['samples']} samples, mse {cloned['mse']:.4g}, "
+              f"{cloned['seconds']:.1f} s", flush=True)
+    return cloned
+
+
 def _time_lines(times: dict[str, Any], reference: dict[str, dict[str, Any]]) -> str:
     """The times to the targets, one line each, as training prints them."""
     lines = []
@@ -568,16 +585,8 @@ def train(algo: str, spec: TrainingSpec, out_dir: str | Path, *, seed: int = 0,
         tensorboard = importlib.util.find_spec("tensorboard") is not None
     tb_log = str(out / "tb") if tensorboard else None
     model, venv = _build_model(algo, spec, venv, seed, resume, stats, tb_log)
-    cloned = None
-    if spec.pretrain is not None and resume is None:
-        if verbose:
-            print(f"pretrain: {spec.pretrain.robots} robots a preset driven by "
-                  f"{spec.pretrain.expert} for {spec.pretrain.steps} periods, then "
-                  f"{spec.pretrain.epochs} epochs of cloning", flush=True)
-        cloned = pretrain(model, spec.pretrain, env_kwargs, conditions, spec.prior, seed)
-        if verbose:
-            print(f"pretrain: {cloned['samples']} samples, mse {cloned['mse']:.4g}, "
-                  f"{cloned['seconds']:.1f} s", flush=True)
+    cloned = (_pretrain(model, spec, env_kwargs, conditions, seed, verbose)
+              if spec.pretrain is not None and resume is None else None)
     head_start = cloned["seconds"] if cloned else 0.0  # training time before learn()
     out.mkdir(parents=True, exist_ok=True)
     done = int(model.num_timesteps)
