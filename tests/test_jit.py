@@ -96,7 +96,10 @@ def test_a_tree_cached_build_is_named_by_every_file_of_its_call_tree(tmp_path, m
     import sys
 
     from wmr_gym.controllers import mpc, mpc_posture
-    from wmr_gym.core.jit import call_tree_files, tree_cached_jit
+    from wmr_gym.core.jit import call_tree_files, rebind_globals, tree_cached_jit
+
+    def kernel():  # pragma: no cover - never called
+        return middle()  # noqa: F821
 
     monkeypatch.syspath_prepend(str(tmp_path))
     (tmp_path / "caller_mod.py").write_text(
@@ -104,7 +107,7 @@ def test_a_tree_cached_build_is_named_by_every_file_of_its_call_tree(tmp_path, m
     (tmp_path / "middle_mod.py").write_text(
         "from numba import njit\nfrom leaf_mod import leaf\n\n"
         "@njit\ndef middle():\n    return leaf()\n")
-    names = []
+    names, rebound = [], []
     # values of other lengths: Python's bytecode cache tells a rewritten file from the
     # old one by its size and its mtime in seconds
     for value in (1, 22):
@@ -118,7 +121,10 @@ def test_a_tree_cached_build_is_named_by_every_file_of_its_call_tree(tmp_path, m
         build = tree_cached_jit(caller)
         names.append(build.py_func.__qualname__)
         assert build() == value
-    assert names[0] != names[1]
+        # a kernel that binds the middle helper is named after the leaf too
+        rebound.append(rebind_globals(
+            kernel, middle=importlib.import_module("middle_mod").middle).__qualname__)
+    assert names[0] != names[1] and rebound[0] != rebound[1]
     # MPC's builds read the model, the QP solver and the trigonometry of other files
     tree = {p.replace("\\", "/").rsplit("wmr_gym/", 1)[-1]
             for p in call_tree_files(mpc._rti_batch_plain)}

@@ -100,13 +100,18 @@ def rebind_globals(fn, **names):
     serves several compiled helpers (e.g. one reference family's stream
     emitter) and still caches each build under a name of its own. The name
     changes with the bound functions' source files and with any plain value
-    bound (e.g. a digest of the array layout the build indexes), so an edit
-    never loads a stale build from the disk cache.
+    bound (e.g. a digest of the array layout the build indexes), and with the
+    text of every file of its call tree (:func:`call_tree_files`, with the new
+    globals), so an edit never loads a stale build from the disk cache.
     """
+    globals_ = {**fn.__globals__, **names}
     labels = [_label(key, value) for key, value in sorted(names.items())]
+    # the helpers of the helpers, bound or imported, in whichever file they live
+    labels.append(_tree_digest(types.FunctionType(fn.__code__, globals_, fn.__name__,
+                                                   fn.__defaults__, fn.__closure__)))
     # a short digest keeps the cache's file names short when rebound functions nest
     digest = hashlib.sha1(";".join(labels).encode()).hexdigest()[:12]
-    return _twin(fn, f"__{digest}", {**fn.__globals__, **names})
+    return _twin(fn, f"__{digest}", globals_)
 
 
 def _names(code: types.CodeType) -> set[str]:
@@ -139,17 +144,25 @@ def call_tree_files(fn) -> list[str]:
     return sorted(files)
 
 
-def tree_cached_jit(fn, **options):
-    """``jit(fn)`` with the disk cache, for a function that calls compiled helpers of
-    other modules (which :data:`fresh_jit` would compile in every process): the build
-    is named after the text of every file of its call tree (:func:`call_tree_files`),
-    so an edit of any helper it calls compiles it anew instead of loading stale
-    machine code (numba's cache checks only the caller's file)."""
+def _tree_digest(fn) -> str:
+    """SHA-1 of the text of every file of ``fn``'s call tree (:func:`call_tree_files`;
+    a file that cannot be read counts by its name)."""
     digest = hashlib.sha1()
     for path in call_tree_files(fn):
-        with open(path, "rb") as fh:
-            digest.update(fh.read())
-    return jit(rebind_globals(fn, _call_tree=digest.hexdigest()), **options)
+        digest.update(path.encode())
+        if os.path.isfile(path):
+            with open(path, "rb") as fh:
+                digest.update(fh.read())
+    return digest.hexdigest()
+
+
+def tree_cached_jit(fn, **options):
+    """``jit(fn)`` with the disk cache, for a function that calls compiled helpers of
+    other modules (which :data:`fresh_jit` would compile in every process): built
+    through :func:`rebind_globals`, whose name covers the text of every file of the
+    call tree, so an edit of any helper it calls compiles it anew instead of loading
+    stale machine code (numba's cache checks only the caller's file)."""
+    return jit(rebind_globals(fn), **options)
 
 
 def gufunc(signatures: list[str], layout: str):
