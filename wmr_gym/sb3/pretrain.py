@@ -140,15 +140,14 @@ def _group_data(pretraining: Pretraining, env_kwargs: Mapping[str, Any], conditi
     bound = prior.bind_env(agent_env) if prior is not None else None
     obs_e, _ = expert_env.reset(seed=seed)
     obs_a, _ = agent_env.reset(seed=seed)
-    start = np.ones(pretraining.robots, dtype=np.bool_)
     inputs, targets = [], []
     shared = slice(0, agent_env.layout.feedforward.stop)  # e and the feedforward
-    done_e = done_a = start
+    done_e = done_a = np.ones(pretraining.robots, dtype=np.bool_)  # every episode starts
     for _ in range(pretraining.steps):
         if not (np.array_equal(obs_e[:, shared], obs_a[:, shared])
                 and np.array_equal(done_e, done_a)):
             raise RuntimeError("pretrain: the expert's env and the run's left lockstep")
-        action, _ = expert.predict(obs_e, episode_start=start)
+        action, _ = expert.predict(obs_e, episode_start=done_e)
         if bound is None:
             inputs.append(np.array(obs_a, dtype=np.float32))
             targets.append(np.asarray(action, dtype=np.float32))
@@ -158,8 +157,7 @@ def _group_data(pretraining: Pretraining, env_kwargs: Mapping[str, Any], conditi
             targets.append(np.clip((action - law) / prior.scale, -1.0, 1.0))  # type: ignore[union-attr]
         obs_e, _, term_e, trunc_e, _ = expert_env.step(action)
         obs_a, _, term_a, trunc_a, _ = agent_env.step(action)
-        start = done_e = term_e | trunc_e
-        done_a = term_a | trunc_a
+        done_e, done_a = term_e | trunc_e, term_a | trunc_a
     expert_env.close()
     agent_env.close()
     return (np.concatenate(inputs).astype(np.float32),
@@ -180,9 +178,9 @@ def expert_data(pretraining: Pretraining, env_kwargs: Mapping[str, Any], conditi
 
 
 def _mean_action(policy: Any, obs: Any) -> Any:
-    """PPO's mean action for (normalized) observations, as a differentiable tensor."""
-    latent = policy.mlp_extractor.forward_actor(policy.extract_features(obs))
-    return policy.action_net(latent)
+    """PPO's mean action for (normalized) observations, as a differentiable tensor
+    (SB3's own path from the observation to the Gaussian)."""
+    return policy.get_distribution(obs).distribution.mean
 
 
 def clone_expert(model: Any, inputs: NDArray[np.float32], targets: NDArray[np.float32],
