@@ -75,6 +75,7 @@ def test_seeds_run_as_ray_trials_and_a_finished_run_is_read_back(tmp_path):
     again = sweep_seeds({"ppo": [0, 1]}, {"ppo": None}, CONF, runs_dir, out, name="again",
                         overrides={"ppo": TINY}, evaluation=EVAL, conditions=ONE_PRESET)
     assert [r["status"] for r in again] == ["finished before"] * 2
+    assert not (out / "ray" / "again").exists()  # read back without a Ray experiment
     assert [r["best_held_out_score"] for r in again] == [r["best_held_out_score"] for r in rows]
     # the finished sweep, asked again with other settings, is refused, not returned
     with pytest.raises(ValueError, match=r"holds a sweep started with other settings \(runs\)"):

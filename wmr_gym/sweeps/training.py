@@ -10,8 +10,9 @@ Optuna (TPE). Both write one tidy table, ``out/<name>.csv``, one row per run.
 Ray starts a local instance by default (``address=None``) or joins a cluster
 (``"auto"``, ``"ray://head:10001"``). An interrupted sweep resumes: Ray Tune
 restores the experiment from ``out/ray``, a finished run directory is read
-back instead of trained again, and a run that stopped part way continues from
-its latest checkpoint (with its wall-clock budget counted afresh).
+back instead of trained again (a sweep whose runs are all finished is read back
+without starting Ray), and a run that stopped part way continues from its latest
+checkpoint (with its wall-clock budget counted afresh).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from typing import Any, TypedDict
 
 from wmr_gym.core.outputs import atomic_write_text, portable_path
 from wmr_gym.core.validation import check_integer, require
-from wmr_gym.sweeps.gains import fit_or_resume, init_ray
+from wmr_gym.sweeps.gains import check_sweep_settings, fit_or_resume, init_ray
 
 __all__ = ["HYPERPARAM_SPACES", "RunSpec", "check_table", "sweep_hyperparams", "sweep_seeds",
            "train_run"]
@@ -179,15 +180,20 @@ def _trial(config: dict[str, Any]) -> dict[str, Any]:  # runs in a Ray worker
         spec["run"] = str(Path(spec["run"]) / f"{spec['algo']}_hp_{trial}")
         spec["overrides"] = {**spec.get("overrides", {}), **_hyperparam_entry(
             spec["algo"], config["hyperparams"], _raw_entry(spec))}
-    result = train_run(spec)
+    return {**_run_metrics(train_run(spec), spec["run"]),
+            "package": os.path.dirname(wmr_gym.__file__)}
+
+
+def _run_metrics(result: Mapping[str, Any], run: str) -> dict[str, Any]:
+    """What a trial reports of its run: :func:`train_run`'s ``result`` in the table's
+    terms (:data:`COLUMNS`)."""
     final = result.get("final_held_out") or {}
     return {"best_held_out_score": float(result["best_held_out_score"]),
             "final_held_out_score": float(final.get("score", float("nan"))),
             "trained_timesteps": int(result["trained_timesteps"]),
             "train_seconds": float(result["train_seconds"]),
             "steps_per_second": float(result["steps_per_second"]),
-            "status": result["status"], "run": spec["run"],
-            "package": os.path.dirname(wmr_gym.__file__)}
+            "status": result["status"], "run": run}
 
 
 def _raw_entry(spec: Mapping[str, Any]) -> dict[str, Any]:
@@ -305,23 +311,33 @@ def _run_grid(specs: Sequence[RunSpec], out: Path, name: str, address: str | Non
               ) -> list[dict[str, Any]]:
     from ray import tune
 
-    cpus = init_ray(address)
-    out.mkdir(parents=True, exist_ok=True)
-    grid = fit_or_resume(_trial, out / "ray", name,
-                         {"run_spec": tune.grid_search(list(specs))},
-                         tune.TuneConfig(max_concurrent_trials=cpus),
-                         settings=_settings(specs), verbose=1)
-    rows = []
-    for result in grid:
-        spec = result.config["run_spec"]
-        metrics = result.metrics or {}
-        rows.append({"algo": spec["algo"], "seed": spec["seed"],
-                     "run": portable_path(metrics.get("run", spec["run"])),
-                     **{k: metrics.get(k) for k in COLUMNS[3:-1]},
-                     "status": metrics.get("status", f"error: {result.error!r}"[:200])})
+    done = [_finished(Path(spec["run"])) for spec in specs]
+    if all(d is not None for d in done):  # nothing to train: read back, without Ray
+        storage = out / "ray"
+        check_sweep_settings(storage, name, _settings(specs),
+                             tune.Tuner.can_restore(str(storage.resolve() / name)))
+        results = [(spec, _run_metrics({**d, "status": "finished before"}, spec["run"]), None)
+                   for spec, d in zip(specs, done, strict=True)]
+    else:
+        cpus = init_ray(address)
+        grid = fit_or_resume(_trial, out / "ray", name,
+                             {"run_spec": tune.grid_search(list(specs))},
+                             tune.TuneConfig(max_concurrent_trials=cpus),
+                             settings=_settings(specs), verbose=1)
+        results = [(r.config["run_spec"], r.metrics or {}, r.error) for r in grid]
+    rows = [_row(spec, metrics, error) for spec, metrics, error in results]
     rows.sort(key=lambda r: (r["algo"], r["seed"]))
+    out.mkdir(parents=True, exist_ok=True)
     _write_table(rows, out / f"{name}.csv")
     return rows
+
+
+def _row(spec: Mapping[str, Any], metrics: Mapping[str, Any], error: Any) -> dict[str, Any]:
+    """The table's row of one run: its trial's ``metrics``, or the trial's ``error``."""
+    return {"algo": spec["algo"], "seed": spec["seed"],
+            "run": portable_path(metrics.get("run", spec["run"])),
+            **{k: metrics.get(k) for k in COLUMNS[3:-1]},
+            "status": metrics.get("status", f"error: {error!r}"[:200])}
 
 
 def sweep_hyperparams(algo: str, trials: int, minutes: float | None, conf: Path, runs_dir: Path,
@@ -366,13 +382,8 @@ def sweep_hyperparams(algo: str, trials: int, minutes: float | None, conf: Path,
     grid = fit_or_resume(_trial, out / "ray", name, space, tune.TuneConfig(
         search_alg=OptunaSearch(metric="best_held_out_score", mode="min", seed=search_seed),
         num_samples=trials, max_concurrent_trials=cpus), settings=settings, verbose=1)
-    rows = []
-    for result in grid:
-        metrics = result.metrics or {}
-        rows.append({"algo": algo, "seed": seed, "run": portable_path(metrics.get("run", "")),
-                     **{k: metrics.get(k) for k in COLUMNS[3:-1]},
-                     "status": metrics.get("status", f"error: {result.error!r}"[:200]),
-                     **{k: float(v) for k, v in result.config["hyperparams"].items()}})
+    rows = [{**_row({"algo": algo, "seed": seed, "run": ""}, r.metrics or {}, r.error),
+             **{k: float(v) for k, v in r.config["hyperparams"].items()}} for r in grid]
     rows.sort(key=lambda r: str(r["run"]))
     _write_table(rows, out / f"{name}.csv")
     return rows
