@@ -119,11 +119,13 @@ def _evaluation(evaluation: Mapping[str, Any] | None) -> dict[str, Any]:
 
 
 def _finished(run: Path) -> dict[str, Any] | None:
+    """The ``config.json`` content of the finished run in ``run``, with ``status``
+    ``"finished before"`` (``None`` if the run is missing or unfinished)."""
     config = run / "config.json"
     if not config.is_file():
         return None
     data = json.loads(config.read_text())
-    return data if "train_seconds" in data else None
+    return {**data, "status": "finished before"} if "train_seconds" in data else None
 
 
 def _latest_checkpoint(run: Path) -> Path | None:
@@ -144,7 +146,7 @@ def train_run(spec: Mapping[str, Any], progress_bar: bool = False) -> dict[str, 
     run = Path(spec["run"])
     done = _finished(run)
     if done is not None:
-        return {**done, "status": "finished before"}
+        return done
     resume = _latest_checkpoint(run) if run.is_dir() and any(run.iterdir()) else None
     if run.is_dir() and any(run.iterdir()) and resume is None:
         # nothing to continue from: the run died before its first checkpoint
@@ -311,16 +313,16 @@ def _run_grid(specs: Sequence[RunSpec], out: Path, name: str, address: str | Non
               ) -> list[dict[str, Any]]:
     from ray import tune
 
+    storage = out / "ray"
     done = [_finished(Path(spec["run"])) for spec in specs]
     if all(d is not None for d in done):  # nothing to train: read back, without Ray
-        storage = out / "ray"
         check_sweep_settings(storage, name, _settings(specs),
                              tune.Tuner.can_restore(str(storage.resolve() / name)))
-        results = [(spec, _run_metrics({**d, "status": "finished before"}, spec["run"]), None)
+        results = [(spec, _run_metrics(d, spec["run"]), None)
                    for spec, d in zip(specs, done, strict=True)]
     else:
         cpus = init_ray(address)
-        grid = fit_or_resume(_trial, out / "ray", name,
+        grid = fit_or_resume(_trial, storage, name,
                              {"run_spec": tune.grid_search(list(specs))},
                              tune.TuneConfig(max_concurrent_trials=cpus),
                              settings=_settings(specs), verbose=1)
