@@ -6,9 +6,11 @@ import math
 import numpy as np
 import pytest
 
+from wmr_gym.controllers.gains import POSTURE_GAIN_LAWS
 from wmr_gym.evaluation.posture import (
     POSTURE_BASELINES,
     POSTURE_METRICS,
+    POSTURE_TUNED_LAWS,
     TRACKING_CAVEAT_LAWS,
     PostureScenario,
     posture_baseline_factories,
@@ -90,7 +92,7 @@ def test_suite_rows_and_the_agent_comparison():
 
 def test_factories_know_the_posture_laws_and_the_caveat():
     factories = posture_baseline_factories()
-    assert list(factories) == [*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS]
+    assert list(factories) == [*POSTURE_BASELINES, *POSTURE_TUNED_LAWS, *TRACKING_CAVEAT_LAWS]
     with pytest.raises(ValueError, match="unknown posture policy"):
         posture_baseline_factories(["polar", "pid"])
     sc = PostureScenario("x", gains={"polar": {"k1": 0.5}})
@@ -99,6 +101,21 @@ def test_factories_know_the_posture_laws_and_the_caveat():
     law = factories["polar"](UnicyclePostureEnv(), sc)
     assert law.k1 == 0.5
     assert factories["polar_2dir"](UnicyclePostureEnv(), None).both_directions
+
+
+def test_tuned_posture_rows_take_the_committed_gains_of_the_scenarios_preset():
+    from wmr_gym.controllers.gains import tuned_gains
+    from wmr_gym.envs.posture import UnicyclePostureEnv
+
+    assert POSTURE_TUNED_LAWS == tuple(f"{n}_tuned" for n in POSTURE_GAIN_LAWS)
+    factory = posture_baseline_factories(["polar_2dir_tuned"])["polar_2dir_tuned"]
+    assert factory.posture_law
+    for cond in ("ideal", "harsh"):
+        law = factory(UnicyclePostureEnv(), PostureScenario("x", conditions=cond))
+        assert law.both_directions  # the row's fixed option is kept
+        assert law.gains["rho_min"] == tuned_gains("polar_2dir", cond)["rho_min"]
+    sc = PostureScenario("x", conditions="harsh", gains={"polar_2dir_tuned": {"k1": 0.5}})
+    assert factory(UnicyclePostureEnv(), sc).k1 == 0.5  # a scenario's gain wins
 
 
 @pytest.mark.slow(seconds=22)
@@ -117,7 +134,10 @@ def test_report_gains_a_posture_section(tmp_path):
         assert (out / name).stat().st_size > 0, name
     assert not (out / "results.csv").exists()  # no tracking suite ran
     lines = (out / "posture_results.csv").read_text().splitlines()
-    assert len(lines) == 1 + 8 * 3 * 3 and lines[0].startswith("suite,policy,scenario,goals")
+    # the laws with default and with tuned gains, MPC and the tracking laws' caveat
+    rows = 8 + len(POSTURE_TUNED_LAWS)
+    assert len(lines) == 1 + rows * 3 * 3 and lines[0].startswith("suite,policy,scenario,goals")
+    assert "| polar_2dir_tuned |" in text
 
 
 def test_the_posture_section_pools_an_agents_training_runs(tmp_path):

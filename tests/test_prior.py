@@ -35,8 +35,8 @@ def test_combined_action_is_the_laws_plus_the_scaled_residual_clipped():
                                    "wet": None}}, "each of"),
     ({"law": "kanayama", "gains": {"ideal": "wet", "realistic": None, "harsh": None}},
      "LawPrior.gains: ideal: must be None or one of"),
-    ({"law": "polar", "gains": {"ideal": "ideal", "realistic": None, "harsh": None}},
-     "must be None for the posture law"),
+    ({"law": "feedforward", "gains": {"ideal": "ideal", "realistic": None, "harsh": None}},
+     "must be None for 'feedforward' \\(it has no tuned gains\\)"),
 ])
 def test_bad_prior_settings_are_named(fields, match):
     with pytest.raises(ValueError, match=match):
@@ -248,8 +248,15 @@ def test_a_posture_agent_that_outputs_zero_drives_like_its_posture_law():
     for key in ("success", "time_to_success", "final_position_error", "path_length"):
         np.testing.assert_allclose([m[key] for m in ours], [m[key] for m in theirs],
                                    rtol=1e-6, err_msg=key)
-    with pytest.raises(ValueError, match="LawPrior.gains: must be None for the posture law"):
-        LawPrior("polar", gains="per_preset")
+    # a posture law's prior may take its tuned gains per preset, as the report's rows do
+    from wmr_gym.controllers.gains import tuned_gains
+
+    tuned = LawPrior("polar_2dir", gains="per_preset")
+    base = env.unwrapped
+    for cond in ("ideal", "harsh"):
+        bound = tuned.bind(base.layout, base.action_map, cond)
+        assert bound.law.both_directions
+        assert bound.law.rho_min == tuned_gains("polar_2dir", cond)["rho_min"]
 
 
 

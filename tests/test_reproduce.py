@@ -15,7 +15,7 @@ import pytest
 
 from wmr_gym.controllers import BASELINES
 from wmr_gym.evaluation.compare import metrics_agree, reference_rtol
-from wmr_gym.evaluation.posture import POSTURE_LAWS, TRACKING_CAVEAT_LAWS
+from wmr_gym.evaluation.posture import POSTURE_LAWS, POSTURE_TUNED_LAWS, TRACKING_CAVEAT_LAWS
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "baselines" / "report"
@@ -44,7 +44,8 @@ def _only(rows):
     """The reference's rows of the laws and of :data:`REPRODUCED_AGENTS`."""
     from wmr_gym.evaluation.harness import is_law, is_predictive
 
-    policies = {*REPRODUCED_AGENTS, *POSTURE_LAWS, *TRACKING_CAVEAT_LAWS, "feedforward"}
+    policies = {*REPRODUCED_AGENTS, *POSTURE_LAWS, *POSTURE_TUNED_LAWS, *TRACKING_CAVEAT_LAWS,
+                "feedforward"}
     return [r for r in rows if r["suite"] in REPRODUCED_SUITES
             and ((is_law(r["policy"]) and not is_predictive(r["policy"]))
                  or r["policy"] in policies)]
@@ -117,7 +118,8 @@ def test_main_job_reproduces_the_committed_reference(tmp_path):
              set(LAWS), "position_rmse", "success", rtol)
     _compare(_read(out / "posture_results.csv"),
              _only(_read(REFERENCE / "posture_results.csv")),
-             {*POSTURE_LAWS, *TRACKING_CAVEAT_LAWS}, "final_position_error", "success",
+             {*POSTURE_LAWS, *POSTURE_TUNED_LAWS, *TRACKING_CAVEAT_LAWS}, "final_position_error",
+             "success",
              rtol)
     text = (out / "report.md").read_text()
     assert "## Aggregate statistics (standard suite)" in text and (out / "profiles.png").is_file()

@@ -8,8 +8,19 @@ import math
 import numpy as np
 import pytest
 
-from wmr_gym.controllers import BASELINES, NonlinearController, PointBController
-from wmr_gym.controllers.gains import GAIN_SPACES, TUNED_GAINS, tuned_gains
+from wmr_gym.controllers import (
+    BASELINES,
+    POSTURE_BASELINES,
+    NonlinearController,
+    PointBController,
+)
+from wmr_gym.controllers.gains import (
+    GAIN_SPACES,
+    POSTURE_GAIN_LAWS,
+    TUNED_GAINS,
+    objective_unit,
+    tuned_gains,
+)
 from wmr_gym.envs.env import UnicycleTrackingEnv
 from wmr_gym.evaluation.harness import baseline_factories, is_law, tuned_preset
 from wmr_gym.evaluation.scenarios import Scenario
@@ -18,7 +29,8 @@ from wmr_gym.sweeps.gains import TUNING_SEED, default_gains, gain_objective
 
 def test_gain_spaces_name_real_gains_within_sensible_bounds():
     for law, space in GAIN_SPACES.items():
-        params = BASELINES[law].gain_defaults()
+        cls = POSTURE_BASELINES[law][0] if law in POSTURE_GAIN_LAWS else BASELINES[law]
+        params = cls.gain_defaults()
         for gain, (low, high, _) in space.items():
             assert gain in params, (law, gain)
             assert 0 < low < high, (law, gain)
@@ -26,6 +38,20 @@ def test_gain_spaces_name_real_gains_within_sensible_bounds():
         assert set(default_gains(law)) == set(space), law
     assert GAIN_SPACES["linearized"]["zeta"][1] < 1  # an underdamped design: zeta < 1
     assert TUNING_SEED >= 10_000 + 1000  # disjoint from the report and the held-out seeds
+    assert set(POSTURE_GAIN_LAWS) <= set(POSTURE_BASELINES) and "nmpc" not in POSTURE_GAIN_LAWS
+    assert {objective_unit(law) for law in POSTURE_GAIN_LAWS} == {"s"}
+    assert objective_unit("kanayama") == "m"
+
+
+def test_posture_objective_is_the_mean_time_with_failures_at_twice_the_limit():
+    # under harsh noise (3 cm) a guard of 2 cm lets the noise turn the bearing at random
+    # and few episodes end well; a guard wider than the noise turns in place instead
+    narrow = gain_objective("polar_2dir", {}, "harsh", episodes=2)
+    wide = gain_objective("polar_2dir", {"rho_min": 0.06, "k_turn": 1.0}, "harsh", episodes=2)
+    assert 0 < wide < narrow <= 40.0  # 20 s episodes: a failure costs 40 s
+    # without noise the same wide guard stops 6 cm short of a 2 cm tolerance
+    assert gain_objective("polar_2dir", {"rho_min": 0.06}, "ideal", episodes=2) > \
+        2 * gain_objective("polar_2dir", {}, "ideal", episodes=2)
 
 
 def test_objective_is_the_median_with_lost_episodes_worst():
@@ -47,7 +73,9 @@ def test_committed_tuned_gains_load_by_name_and_lie_in_their_bounds():
             for gain, (low, high, _) in space.items():
                 assert low <= gains[gain] <= high, (cond, law, gain)
             # the search is only kept where it did not lose to the defaults on its own seeds
-            assert data["objective_m"][cond][law] <= data["default_objective_m"][cond][law]
+            unit = objective_unit(law)
+            assert data[f"objective_{unit}"][cond][law] <= \
+                data[f"default_objective_{unit}"][cond][law]
     env = UnicycleTrackingEnv()
     law = NonlinearController.for_env(env, gains="tuned", conditions="harsh")
     assert law.gains["b"] == pytest.approx(tuned_gains("nonlinear", "harsh")["b"])

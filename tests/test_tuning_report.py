@@ -7,6 +7,7 @@ from wmr_gym.evaluation.tuning_report import (
     convergence,
     convergence_md,
     fig_convergence,
+    of_unit,
     read_trials,
 )
 
@@ -28,6 +29,15 @@ def test_a_search_that_still_improves_in_its_last_half_has_not_converged():
     assert p["last_half_gain"] == pytest.approx(0.005) and p["converged"]
     table = convergence_md({"trials": rows})
     assert len(table) == 4 and "| **no** |" in table[2] and "| yes |" in table[3]
+
+
+def test_posture_laws_are_shown_in_seconds_and_plotted_apart(tmp_path):
+    rows = [*_rows("kanayama", "harsh", [0.5, 0.3]), *_rows("polar_2dir", "harsh", [30.0, 12.5])]
+    table = convergence_md({"mixed": rows})
+    assert "| 0.3 m |" in table[2] and "| 12.5 s |" in table[3]
+    assert of_unit({"mixed": rows, "tracking": rows[:2]}, "s") == {"mixed": rows[2:]}
+    fig_convergence(of_unit({"mixed": rows}, "s"), tmp_path / "p.png", "s")
+    assert (tmp_path / "p.png").stat().st_size > 5_000
 
 
 def test_the_committed_sweeps_read_and_plot(tmp_path):

@@ -36,7 +36,7 @@ wmr_gym/UnicycleTracking-v0:
     reward: {smoothness_weight: 0.3, smoothness_scale: 0.5}
 
 # PPO on the posture task (absolute actions), correcting the two-direction polar law
-# (prior; the posture laws have no tuned gains): the observation adds the previous
+# (prior, with its default gains): the observation adds the previous
 # action; goals anywhere within 0.5-2 m, any heading (the "any" distribution), under
 # all three presets.
 wmr_gym/UnicyclePosture-v0:

@@ -19,7 +19,26 @@ from wmr_gym.core.package_data import TUNED_GAINS
 from wmr_gym.core.validation import is_real
 from wmr_gym.robot.conditions import CONDITIONS
 
-__all__ = ["GAIN_SPACES", "TUNED_GAINS", "tuned_gains", "check_gains_file", "check_preset_gains"]
+__all__ = ["GAIN_SPACES", "OBJECTIVES", "POSTURE_GAIN_LAWS", "POSTURE_GAIN_SPACES", "TUNED_GAINS",
+           "check_gains_file", "check_preset_gains", "objective_unit", "tuned_gains"]
+
+#: The posture laws' singularity guard: ``rho_min`` [m], ``k_turn`` [1/s].
+_GUARD = {"rho_min": (0.005, 0.15, True), "k_turn": (0.3, 8.0, True)}
+#: Cartesian regulation's gains [1/s] and guard distance [m].
+_CARTESIAN = {"k1": (0.2, 5.0, True), "k2": (0.5, 10.0, True), "rho_min": (0.005, 0.15, True)}
+#: Polar regulation's k1, k2 [1/s], k3 [-] and guard.
+_POLAR = {"k1": (0.2, 5.0, True), "k2": (0.5, 10.0, True), "k3": (0.2, 10.0, True), **_GUARD}
+
+#: The posture laws' bounds: the law's gains and the singularity guard, ``rho_min`` [m]
+#: (turn in place below it) and ``k_turn`` [1/s]; a heading-free law does not turn, so
+#: has no ``k_turn``; move to pose keeps its ``k_alpha`` (15 [1/s]) above ``k_rho``.
+POSTURE_GAIN_SPACES: Mapping[str, Mapping[str, tuple[float, float, bool]]] = {
+    "cartesian": _CARTESIAN,
+    "cartesian_2dir": _CARTESIAN,
+    "polar": _POLAR,
+    "polar_2dir": _POLAR,
+    "move_to_pose": {"k_rho": (0.3, 9.0, True), "k_beta": (0.3, 10.0, True), **_GUARD},
+}
 
 #: Bounds of every tuned gain: ``(low, high, log scale)``, in the gain's units.
 GAIN_SPACES: Mapping[str, Mapping[str, tuple[float, float, bool]]] = {
@@ -37,7 +56,29 @@ GAIN_SPACES: Mapping[str, Mapping[str, tuple[float, float, bool]]] = {
              "r_omega": (0.005, 5.0, True), "terminal": (1.0, 100.0, True)},
     "nmpc_aware": {"q_p": (10.0, 1e4, True), "q_theta": (0.1, 100.0, True),
                    "r_omega": (0.005, 5.0, True), "terminal": (1.0, 100.0, True)},
+    **POSTURE_GAIN_SPACES,
 }
+
+#: The posture laws among them (tuned on the posture task, :mod:`wmr_gym.sweeps.gains`).
+POSTURE_GAIN_LAWS = tuple(POSTURE_GAIN_SPACES)
+
+
+#: What a search minimizes, by the unit of its law's objective
+#: (:func:`objective_unit`).
+OBJECTIVES = {
+    "m": "tracking laws: the median position RMSE [m] over the selection scenarios "
+         "(figure-eight, square, spline, stop-and-go x small and large initial errors), a "
+         "lost episode counted as infinite",
+    "s": "posture laws: the mean time to success [s] over the posture suite's goal "
+         "distributions (any, behind, lateral, rotation), an episode without success "
+         "counted as twice the time limit",
+}
+
+
+def objective_unit(law: str) -> str:
+    """The unit of ``law``'s tuning objective: ``"s"`` (a posture law: the mean time to
+    success) or ``"m"`` (a tracking law: the median position RMSE)."""
+    return "s" if law in POSTURE_GAIN_LAWS else "m"
 
 
 

@@ -47,10 +47,11 @@ def _prior_laws() -> dict[str, tuple[type[Controller], dict[str, Any]]]:
 
 
 def _tuned(law: str) -> bool:
-    """Whether ``law`` has committed tuned gains (the tracking laws; no posture law)."""
-    from wmr_gym.controllers import BASELINES
+    """Whether ``law`` has tuned gains: a gain space
+    (:data:`~wmr_gym.controllers.gains.GAIN_SPACES`), tracking or posture."""
+    from wmr_gym.controllers.gains import GAIN_SPACES
 
-    return law in BASELINES
+    return law in GAIN_SPACES
 
 
 def combine_actions(law_action: ArrayLike, agent_action: ArrayLike, scale: float
@@ -82,7 +83,7 @@ class LawPrior:
         default gains for ``None`` (``{"ideal": "ideal", "realistic": "realistic",
         "harsh": None}``: the default gains under harsh conditions only; conditions
         that are no preset take ``"realistic"``'s entry). ``None``: its default gains
-        (the only choice for a posture law, which has no tuned gains).
+        (the only choice for a law without tuned gains, such as ``feedforward``).
     scale : float
         The share of the normalized action range that an agent action of 1
         adds (``0 < scale <= 2``).
@@ -122,8 +123,7 @@ class LawPrior:
             require(self.gains is None or self.gains in choices, "LawPrior", "gains",
                     f"must be None, a mapping or one of {choices}, got {self.gains!r}")
         require(not self._presets() or _tuned(self.law), "LawPrior", "gains",
-                f"must be None for the posture law {self.law!r} (it has no tuned gains), "
-                f"got {self.gains!r}")
+                f"must be None for {self.law!r} (it has no tuned gains), got {self.gains!r}")
         check_positive("LawPrior", "scale", self.scale, high=2.0)
         object.__setattr__(self, "scale", float(self.scale))
         require(isinstance(self.observe_preset, bool), "LawPrior", "observe_preset",

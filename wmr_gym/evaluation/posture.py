@@ -15,9 +15,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wmr_gym.controllers import BASELINES, POSTURE_BASELINES
+from wmr_gym.controllers.gains import POSTURE_GAIN_LAWS, tuned_gains
 from wmr_gym.core.validation import require
 from wmr_gym.envs.posture import UnicyclePostureVectorEnv
-from wmr_gym.evaluation.harness import CommandLog, wheel_diamond
+from wmr_gym.evaluation.harness import TUNED_SUFFIX, CommandLog, tuned_preset, wheel_diamond
 from wmr_gym.evaluation.metrics import at_constraint
 from wmr_gym.evaluation.runner import EvaluationTask, register_task, run_batch, solver_failures
 from wmr_gym.evaluation.scenarios import check_scenario
@@ -26,12 +27,15 @@ from wmr_gym.robot.profiles import get_robot
 from wmr_gym.tasks.posture.goals import get_goals
 
 __all__ = ["POSTURE_BASELINES", "POSTURE_LAWS", "POSTURE_METRICS", "POSTURE_POLICY_ENV_KEYS",
-           "PostureScenario", "PostureTrace", "TRACKING_CAVEAT_LAWS", "posture_baseline_factories",
-           "posture_episode_metrics", "posture_suite", "run_posture_episodes", "POSTURE_TASK",
-           "PostureRecorder"]
+           "POSTURE_TUNED_LAWS", "POSTURE_TASK", "PostureRecorder", "PostureScenario",
+           "PostureTrace", "TRACKING_CAVEAT_LAWS", "posture_baseline_factories", "posture_cost",
+           "posture_episode_metrics", "posture_suite", "run_posture_episodes"]
 
 #: The posture laws that agents are measured against (MPC left out).
 POSTURE_LAWS = tuple(n for n, (cls, _) in POSTURE_BASELINES.items() if not cls.predictive)
+
+#: The posture laws with committed tuned gains, as the report's rows name them.
+POSTURE_TUNED_LAWS = tuple(f"{n}{TUNED_SUFFIX}" for n in POSTURE_LAWS if n in POSTURE_GAIN_LAWS)
 
 #: The tracking laws run on the posture task as the caveat (``v_d = omega_d = 0``).
 TRACKING_CAVEAT_LAWS = ("linearized", "nonlinear", "point_b")
@@ -88,7 +92,7 @@ class PostureScenario:
     def __post_init__(self) -> None:
         check_scenario(self, (("goals", get_goals), ("conditions", get_conditions),
                               ("robot", get_robot)))
-        known = {*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS}
+        known = {*POSTURE_BASELINES, *POSTURE_TUNED_LAWS, *TRACKING_CAVEAT_LAWS}
         for policy in self.gains:
             require(policy in known, "PostureScenario", "gains",
                     f"unknown policy {policy!r}; choose from {sorted(known)}")
@@ -115,25 +119,36 @@ def posture_suite(episodes: int = 16) -> list[PostureScenario]:
 
 
 def posture_baseline_factories(names: Sequence[str] | None = None) -> dict[str, Any]:
-    """Factories of the posture laws (:data:`POSTURE_BASELINES`) and of the
-    tracking laws on the posture task (:data:`TRACKING_CAVEAT_LAWS`)."""
-    names = [*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS] if names is None else list(names)
-    known = {*POSTURE_BASELINES, *TRACKING_CAVEAT_LAWS}
-    unknown = sorted(set(names) - known)
+    """Factories of the posture laws (:data:`POSTURE_BASELINES`), of the tuned posture
+    laws (:data:`POSTURE_TUNED_LAWS`: the committed gains of each scenario's preset,
+    rows named ``<law>_tuned``) and of the tracking laws on the posture task
+    (:data:`TRACKING_CAVEAT_LAWS`). ``scenario.gains`` overrides gains per row name."""
+    known = [*POSTURE_BASELINES, *POSTURE_TUNED_LAWS, *TRACKING_CAVEAT_LAWS]
+    names = known if names is None else list(names)
+    unknown = sorted(set(names) - set(known))
     if unknown:
         raise ValueError(f"unknown posture policy {unknown}; choose from {sorted(known)}")
 
     def make(name: str) -> Any:
-        cls, fixed = POSTURE_BASELINES.get(name, (BASELINES.get(name), {}))
+        tuned = name in POSTURE_TUNED_LAWS
+        law = name.removesuffix(TUNED_SUFFIX) if tuned else name
+        cls, fixed = POSTURE_BASELINES.get(law, (BASELINES.get(law), {}))
 
         def factory(env: Any, sc: PostureScenario | None) -> Any:
-            gains = {**fixed, **(dict(sc.gains.get(name, {})) if sc is not None else {})}
+            gains = {**fixed, **(tuned_gains(law, tuned_preset(sc)) if tuned else {}),
+                     **(dict(sc.gains.get(name, {})) if sc is not None else {})}
             return cls.for_env(env, **gains)
 
-        factory.posture_law = name in POSTURE_BASELINES  # type: ignore[attr-defined]
+        factory.posture_law = law in POSTURE_BASELINES  # type: ignore[attr-defined]
         return factory
 
     return {name: make(name) for name in names}
+
+
+def posture_cost(metrics: Sequence[Mapping[str, float]], duration: float) -> list[float]:
+    """Each episode's cost [s] for a search or a model selection: its time to success,
+    or twice the time limit ``duration`` [s] without success."""
+    return [m["time_to_success"] if m["success"] else 2.0 * duration for m in metrics]
 
 
 def posture_episode_metrics(pose: NDArray[np.float64], error: NDArray[np.float64],

@@ -23,6 +23,7 @@ from wmr_gym.evaluation.posture import (
     POSTURE_BASELINES,
     POSTURE_LAWS,
     POSTURE_METRICS,
+    POSTURE_TUNED_LAWS,
     PostureScenario,
     PostureTrace,
     run_posture_episodes,
@@ -179,7 +180,7 @@ def posture_section(folder: Path, rows: Rows, policies: Mapping[str, Any],
     first = {g: runs[0] for g, runs in members.items()}
     names = list(members)
     rows = [{**r, "policy": policy_group(r["policy"])} for r in run_rows]
-    laws = [n for n in names if n in POSTURE_LAWS]
+    laws = [n for n in names if n in (*POSTURE_LAWS, *POSTURE_TUNED_LAWS)]
     mpcs = [n for n in names if n in POSTURE_BASELINES and n not in POSTURE_LAWS]
     # the factories of posture_baseline_factories say whether they are posture laws
     agents = [g for g, n in first.items() if getattr(policies[n], "posture_law", None) is None]

@@ -21,7 +21,7 @@ import numpy as np
 
 from wmr_gym import ENV_ID
 from wmr_gym.controllers import BASELINES
-from wmr_gym.controllers.gains import TUNED_GAINS, tuned_gains
+from wmr_gym.controllers.gains import OBJECTIVES, TUNED_GAINS, tuned_gains
 from wmr_gym.core.outputs import (
     check_output_dir,
     portable_path,
@@ -54,7 +54,7 @@ from wmr_gym.evaluation.harness import (
 )
 from wmr_gym.evaluation.headline import headline, headline_lines, headline_table
 from wmr_gym.evaluation.metrics import METRICS, grid, median_ci
-from wmr_gym.evaluation.posture import POSTURE_BASELINES, POSTURE_TASK
+from wmr_gym.evaluation.posture import POSTURE_BASELINES, POSTURE_TASK, POSTURE_TUNED_LAWS
 from wmr_gym.evaluation.posture_report import posture_section
 from wmr_gym.evaluation.runner import task_of
 from wmr_gym.evaluation.scenarios import Scenario, robustness_label
@@ -95,7 +95,11 @@ def mean_table(rows: Rows, row_key: str, col_key: str, metric: str) -> str:
 
 def _describe(name: str, factory: Any) -> Any:
     if getattr(factory, "posture_law", False):  # a posture row ("nmpc" is one on both tasks)
-        cls, fixed = POSTURE_BASELINES[name]
+        law = name.removesuffix(TUNED_SUFFIX) if name in POSTURE_TUNED_LAWS else name
+        cls, fixed = POSTURE_BASELINES[law]
+        if law != name:
+            return {"law": cls.__name__, "gains": {**fixed, "tuned": "wmr_gym/data/"
+                                                   "tuned_gains.json, by preset"}}
         return {"law": cls.__name__, "gains": fixed}
     if name in BASELINES:
         return BASELINES[name].__name__
@@ -129,20 +133,26 @@ def _tuning_md(folder: Path) -> list[str]:
         CONVERGED_RTOL,
         convergence_md,
         fig_convergence,
+        of_unit,
         read_trials,
     )
 
     sweeps = {p.stem: read_trials(p) for p in sorted(TUNING.glob("*.csv"))}
     if not sweeps:
         return []
-    fig_convergence(sweeps, folder / "tuning.png")
+    figures = []
+    for unit, (png, what) in {"m": ("tuning.png", "tracking laws"),
+                              "s": ("tuning_posture.png", "posture laws")}.items():
+        if of_unit(sweeps, unit):
+            fig_convergence(of_unit(sweeps, unit), folder / png, unit)
+            figures += [f"![best objective so far against the trial, {what}]({png})", ""]
     return ["## Gain tuning: convergence", "",
-            "The laws' gains (`wmr-gym sweep gains`, Optuna TPE on Ray, the selection "
-            "scenarios with the tuning seeds) from each committed sweep "
-            "(`baselines/tuning/<sweep>.csv`). Compute: the trials' own seconds, one core "
-            f"each. Converged: the last half of the trials improved the best by at most "
-            f"{100 * CONVERGED_RTOL:.0f} %.", "", *convergence_md(sweeps), "",
-            "![best objective so far against the trial](tuning.png)", ""]
+            "The laws' gains (`wmr-gym sweep gains`, Optuna TPE on Ray, with the tuning "
+            "seeds) from each committed sweep (`baselines/tuning/<sweep>.csv`). The "
+            "objectives: " + "; ".join(OBJECTIVES.values()) + ". Compute: the trials' own "
+            f"seconds, one core each. Converged: the last half of the trials improved the "
+            f"best by at most {100 * CONVERGED_RTOL:.0f} %.", "", *convergence_md(sweeps),
+            "", *figures]
 
 
 def _provenance_md(command: str, seed: int, timings: Mapping[str, float]) -> list[str]:

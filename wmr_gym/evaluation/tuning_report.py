@@ -18,9 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from wmr_gym.controllers.gains import objective_unit
 from wmr_gym.evaluation.figures import CONDITIONS_ORDER, policy_colour, save_figure
 
-__all__ = ["CONVERGED_RTOL", "convergence", "convergence_md", "fig_convergence",
+__all__ = ["CONVERGED_RTOL", "convergence", "convergence_md", "fig_convergence", "of_unit",
            "read_trials"]
 
 #: The largest relative improvement of the best objective over the last half of the
@@ -50,8 +51,9 @@ def _best_so_far(rows: Sequence[Mapping[str, Any]], law: str, cond: str) -> np.n
 
 def convergence(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per law and preset of a sweep's ``rows``: ``trials``, ``compute_s`` (the trials'
-    own seconds, on one core each), ``best_half`` and ``best`` [m], ``last_half_gain``
-    (the relative improvement of the best over the last half) and ``converged``."""
+    own seconds, on one core each), ``best_half`` and ``best`` (in the objective's unit),
+    ``last_half_gain`` (the relative improvement of the best over the last half) and
+    ``converged``."""
     out = []
     for law, cond in dict.fromkeys((r["law"], r["conditions"]) for r in rows):
         best = _best_so_far(rows, law, cond)
@@ -65,21 +67,33 @@ def convergence(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 
 def convergence_md(sweeps: Mapping[str, Sequence[Mapping[str, Any]]]) -> list[str]:
-    """The table of every sweep (by its file's name) as Markdown lines."""
-    lines = ["| sweep | law | preset | trials | compute [s] | best at half [m] | best [m] | "
+    """The table of every sweep (by its file's name) as Markdown lines; the objectives
+    in their law's unit (:func:`~wmr_gym.controllers.gains.objective_unit`)."""
+    lines = ["| sweep | law | preset | trials | compute [s] | best at half | best | "
              "last half's gain | converged |", "|---|---|---|---|---|---|---|---|---|"]
     for name, rows in sweeps.items():
         for c in convergence(rows):
+            unit = objective_unit(c["law"])
             lines.append(f"| {name} | {c['law']} | {c['conditions']} | {c['trials']} | "
-                         f"{c['compute_s']:.0f} | {c['best_half']:.4f} | {c['best']:.4f} | "
-                         f"{100 * c['last_half_gain']:.1f} % | "
+                         f"{c['compute_s']:.0f} | {c['best_half']:.4g} {unit} | "
+                         f"{c['best']:.4g} {unit} | {100 * c['last_half_gain']:.1f} % | "
                          f"{'yes' if c['converged'] else '**no**'} |")
     return lines
 
 
-def fig_convergence(sweeps: Mapping[str, Sequence[Mapping[str, Any]]], path: Path) -> None:
-    """Best-so-far objective [m] against the trial (log axis), a panel per preset, a
-    line per law and sweep (the sweeps told apart by line style)."""
+def of_unit(sweeps: Mapping[str, Sequence[Mapping[str, Any]]], unit: str
+            ) -> dict[str, list[Mapping[str, Any]]]:
+    """The rows of each sweep whose law's objective is in ``unit`` (sweeps without any
+    left out)."""
+    kept = {name: [r for r in rows if objective_unit(r["law"]) == unit]
+            for name, rows in sweeps.items()}
+    return {name: rows for name, rows in kept.items() if rows}
+
+
+def fig_convergence(sweeps: Mapping[str, Sequence[Mapping[str, Any]]], path: Path,
+                    unit: str = "m") -> None:
+    """Best-so-far objective (in ``unit``) against the trial (log axis), a panel per
+    preset, a line per law and sweep (the sweeps told apart by line style)."""
     import matplotlib.pyplot as plt
 
     presets = [c for c in CONDITIONS_ORDER
@@ -98,7 +112,7 @@ def fig_convergence(sweeps: Mapping[str, Sequence[Mapping[str, Any]]], path: Pat
         ax.set_title(cond)
         ax.set_xlabel("trial")
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("best objective so far [m]")
+    axes[0][0].set_ylabel(f"best objective so far [{unit}]")
     legend: dict[str, Any] = {}
     for ax in axes[0]:  # every sweep's lines, whichever panel holds them
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):

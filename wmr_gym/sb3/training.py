@@ -37,7 +37,7 @@ from wmr_gym.controllers.agent import (
 )
 from wmr_gym.controllers.prior import LawPrior, extra_features
 from wmr_gym.core.outputs import atomic_path, atomic_write_text, portable_path, software_versions
-from wmr_gym.evaluation.posture import PostureScenario
+from wmr_gym.evaluation.posture import PostureScenario, posture_cost
 from wmr_gym.evaluation.runner import run_batches
 from wmr_gym.evaluation.scenarios import (
     SELECTION_FAMILIES,
@@ -96,8 +96,8 @@ def held_out_score(scenarios: Sequence[Any], metrics: Sequence[Sequence[dict[str
     flat = [m for ms in metrics for m in ms]
     row["success_fraction"] = float(np.mean([m["success"] for m in flat]))
     if scenarios and isinstance(scenarios[0], PostureScenario):
-        cost = [m["time_to_success"] if m["success"] else 2.0 * sc.duration
-                for sc, ms in zip(scenarios, metrics, strict=True) for m in ms]
+        cost = [c for sc, ms in zip(scenarios, metrics, strict=True)
+                for c in posture_cost(ms, sc.duration)]
         times = [m["time_to_success"] for m in flat]
         row["time_to_success_median"] = float(np.median(times))
         row["score"] = float(np.mean(cost))

@@ -1,15 +1,16 @@
 """Gain tuning of the analytical laws on Ray Tune with an Optuna search.
 
 For each law and conditions preset, :func:`tune_gains` searches the law's
-gains within :data:`GAIN_SPACES` on the scenarios the agents are
-model-selected on (:func:`~wmr_gym.evaluation.scenarios.selection_scenarios`),
-with seeds disjoint from the report's, and the same number of trials for every
-law. The objective is the median position RMSE over those episodes, a lost
-episode counted as infinitely bad (so the median moves only when more than
-half are lost). :func:`sweep_gains` runs every (law, preset) and writes one
-tidy table of trials and the tuned gains (``wmr_gym/data/tuned_gains.json``),
-which :func:`tuned_gains` and ``Controller.for_env(env, gains="tuned",
-conditions=...)`` load by name.
+gains within :data:`GAIN_SPACES`, with seeds disjoint from the report's, and the
+same number of trials for every law. A tracking law's objective is the median
+position RMSE over the scenarios the agents are model-selected on
+(:func:`~wmr_gym.evaluation.scenarios.selection_scenarios`), a lost episode counted
+as infinitely bad (so the median moves only when more than half are lost); a posture
+law's is the mean time to success over the posture suite's goal distributions, an
+episode without success counted as twice the time limit (:func:`gain_objective`).
+:func:`sweep_gains` runs every (law, preset) and writes one tidy table of trials
+and the tuned gains (``wmr_gym/data/tuned_gains.json``), which :func:`tuned_gains`
+and ``Controller.for_env(env, gains="tuned", conditions=...)`` load by name.
 
 Ray starts a local instance by default (``address=None``) or joins a cluster
 (``address="ray://host:10001"`` or ``"auto"``); an interrupted sweep resumes
@@ -32,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from wmr_gym.controllers.gains import GAIN_SPACES
+from wmr_gym.controllers.gains import GAIN_SPACES, OBJECTIVES, POSTURE_GAIN_LAWS, objective_unit
 from wmr_gym.core.outputs import atomic_write_text, portable_path, software_versions
 
 __all__ = ["TUNING_SEED", "check_sweep_settings", "default_gains", "fit_or_resume",
@@ -85,8 +86,13 @@ TUNING_SEED = 20_000
 
 def gain_objective(law: str, gains: Mapping[str, float], conditions: str, episodes: int = 8,
                    seed: int = TUNING_SEED) -> float:
-    """Median position RMSE [m] of ``law`` with ``gains`` on the selection scenarios
-    of ``conditions`` (a lost episode counts as ``inf``)."""
+    """``law``'s objective with ``gains`` under ``conditions``
+    (:data:`~wmr_gym.controllers.gains.OBJECTIVES`): a
+    tracking law's median position RMSE [m] on the selection scenarios (a lost episode
+    counts as ``inf``), a posture law's mean time to success [s] on the posture
+    suite's scenarios (:func:`~wmr_gym.evaluation.posture.posture_cost`)."""
+    if law in POSTURE_GAIN_LAWS:
+        return _posture_objective(law, gains, conditions, episodes, seed)
     from wmr_gym.evaluation.harness import baseline_factories, run_episodes
     from wmr_gym.evaluation.scenarios import selection_scenarios
 
@@ -97,6 +103,26 @@ def gain_objective(law: str, gains: Mapping[str, float], conditions: str, episod
         metrics, _ = run_episodes(factory, sc, seed)
         values += [m["position_rmse"] if m["success"] else math.inf for m in metrics]
     return float(np.median(values))
+
+
+def _posture_objective(law: str, gains: Mapping[str, float], conditions: str, episodes: int,
+                       seed: int) -> float:
+    """A posture law's mean time to success [s] (:func:`gain_objective`)."""
+    from wmr_gym.evaluation.posture import (
+        posture_baseline_factories,
+        posture_cost,
+        posture_suite,
+        run_posture_episodes,
+    )
+
+    factory = posture_baseline_factories([law])[law]
+    cost = []
+    for sc in posture_suite(episodes):
+        if sc.conditions == conditions:
+            metrics, _ = run_posture_episodes(
+                factory, dataclasses.replace(sc, gains={law: dict(gains)}), seed)
+            cost += posture_cost(metrics, sc.duration)
+    return float(np.mean(cost))
 
 
 def _trial(config: dict[str, Any]) -> dict[str, float]:  # runs in a Ray worker
@@ -172,9 +198,10 @@ def fit_or_resume(trainable: Any, storage: Path, name: str, param_space: Mapping
 def default_gains(law: str) -> dict[str, float]:
     """``law``'s default value of each gain in :data:`GAIN_SPACES`, where every one lies
     within its bounds (else empty: the search starts from its own samples)."""
-    from wmr_gym.controllers import BASELINES
+    from wmr_gym.controllers import BASELINES, POSTURE_BASELINES
 
-    params = BASELINES[law].gain_defaults()
+    cls = POSTURE_BASELINES[law][0] if law in POSTURE_GAIN_LAWS else BASELINES[law]
+    params = cls.gain_defaults()
     values = {k: params.get(k) for k in GAIN_SPACES[law]}
     inside = all(isinstance(v, int | float) and lo <= v <= hi
                  for v, (lo, hi, _) in zip(values.values(), GAIN_SPACES[law].values(),
@@ -233,7 +260,8 @@ def tune_gains(law: str, conditions: str, trials: int, storage: Path, *, episode
 
 
 #: The gains file's entries by preset and law, which a sweep merges into an earlier one.
-_BY_PRESET = ("gains", "objective_m", "default_objective_m", "wall_time_s", "trial_seconds")
+_BY_PRESET = ("gains", *(f"{kind}objective_{unit}" for unit in OBJECTIVES
+                         for kind in ("", "default_")), "wall_time_s", "trial_seconds")
 
 
 def _merged(previous: Mapping[str, Any], result: dict[str, Any], laws: Sequence[str],
@@ -277,15 +305,13 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
     result: dict[str, Any] = {
         "search": "Optuna TPE (ray.tune.search.optuna.OptunaSearch), seed 0",
         "budget": {"trials_per_law_and_preset": trials, "episodes_per_scenario": episodes},
-        "objective": "median position RMSE [m] over the selection scenarios (figure-eight, "
-                     "square, spline, stop-and-go x small and large initial errors), a lost "
-                     "episode counted as infinite",
+        "objective": "; ".join(OBJECTIVES.values()),
         "seeds": f"{TUNING_SEED} .. {TUNING_SEED + episodes - 1} (the report uses 0 .., the "
                  "agents' held-out evaluation 10000 ..)",
         "bounds": {law: {k: list(v[:2]) for k, v in GAIN_SPACES[law].items()} for law in laws},
         "date": datetime.date.today().isoformat(), "versions": software_versions(),
-        "ray_cpus": int(ray.cluster_resources().get("CPU", 0)), "gains": {}, "objective_m": {},
-        "default_objective_m": {}, "wall_time_s": {}, "trial_seconds": {}}
+        "ray_cpus": int(ray.cluster_resources().get("CPU", 0)),
+        **{key: {} for key in _BY_PRESET}}
     for cond in conditions:
         for law in laws:
             trials_out = tune_gains(law, cond, trials, out / "ray", episodes=episodes)
@@ -297,8 +323,9 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
             best = min(trials_out, key=lambda r: r["objective"])
             default = gain_objective(law, {}, cond, episodes)
             result["gains"].setdefault(cond, {})[law] = {k: best[k] for k in GAIN_SPACES[law]}
-            result["objective_m"].setdefault(cond, {})[law] = best["objective"]
-            result["default_objective_m"].setdefault(cond, {})[law] = default
+            unit = objective_unit(law)
+            result[f"objective_{unit}"].setdefault(cond, {})[law] = best["objective"]
+            result[f"default_objective_{unit}"].setdefault(cond, {})[law] = default
             result["wall_time_s"].setdefault(cond, {})[law] = round(wall, 1)
             result["trial_seconds"].setdefault(cond, {})[law] = round(
                 sum(r["seconds"] for r in trials_out), 1)
@@ -307,7 +334,8 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
                      for i, r in enumerate(trials_out)]
             if progress:
                 print(f"{law:10s} {cond:9s} {len(trials_out)} trials in {wall:6.1f} s: "
-                      f"{best['objective']:.4f} m (default gains {default:.4f} m)", flush=True)
+                      f"{best['objective']:.4f} {unit} (default gains {default:.4f} {unit})",
+                      flush=True)
     result = _merged(previous, result, laws, conditions)
     fields = sorted({k for r in rows for k in r}, key=lambda k: (k not in ("law", "conditions",
                                                                           "trial"), k))
