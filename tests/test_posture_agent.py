@@ -1,6 +1,7 @@
 """The pretrained posture agents: committed with their record, trained on the posture
-task as residuals on the two-direction polar law, reaching the goals the law reaches,
-exportable to ONNX."""
+task as residuals on the two-direction polar law with its tuned gains, reaching the goals
+the law reaches and holding the best law's success under harsh conditions, exportable to
+ONNX."""
 
 import json
 from pathlib import Path
@@ -13,6 +14,7 @@ pytest.importorskip("stable_baselines3")
 from wmr_gym import POSTURE_ENV_ID  # noqa: E402
 from wmr_gym.evaluation.posture import (  # noqa: E402
     POSTURE_LAWS,
+    POSTURE_TUNED_LAWS,
     PostureScenario,
     posture_baseline_factories,
     run_posture_episodes,
@@ -37,6 +39,7 @@ def test_posture_agent_is_committed_with_its_record():
 def test_posture_agent_reaches_every_family_of_goals_without_heavy_noise():
     agent = load_agent(AGENT)
     assert agent.prior is not None and agent.prior.law == "polar_2dir"
+    assert agent.prior.gains == "per_preset"  # the tuned law of each robot's preset
     for goals in ("any", "behind", "lateral", "rotation"):  # lateral: parallel parking
         for conditions in ("ideal", "realistic"):
             sc = PostureScenario(f"{goals}/{conditions}", goals, conditions, episodes=20)
@@ -44,17 +47,22 @@ def test_posture_agent_reaches_every_family_of_goals_without_heavy_noise():
             assert np.mean([m["success"] for m in metrics]) >= 0.95, sc.name
 
 
-def test_posture_agent_holds_its_laws_success_under_harsh_conditions():
-    agent = load_agent(AGENT)
-    sc = PostureScenario("any/harsh", "any", "harsh", episodes=32)
+def test_posture_agents_hold_the_best_laws_success_under_harsh_conditions():
+    seeds = sorted(AGENT.parent.glob("ppo_posture_s[0-9]*"))
+    policies = {"agents": [load_agent(run) for run in seeds],
+                **{name: [law] for name, law in posture_baseline_factories(
+                    [*POSTURE_LAWS, *POSTURE_TUNED_LAWS]).items()}}
     rate = {}
-    for name, policy in {"agent": agent, **posture_baseline_factories(
-            list(POSTURE_LAWS))}.items():
-        metrics, _ = run_posture_episodes(policy, sc, seed=500)
-        rate[name] = np.mean([m["success"] for m in metrics])
-    # measured here: 3 of 32 for the agent and for polar_2dir (no law reaches more);
-    # one episode of slack for another CPU's rounding in the closed loop
-    assert rate["agent"] >= rate["polar_2dir"] - 1 / 32, rate
+    for name, runs in policies.items():  # every family, 32 episodes each, runs pooled
+        success = [m["success"] for run in runs for goals in ("any", "behind", "lateral",
+                                                              "rotation")
+                   for m in run_posture_episodes(run, PostureScenario(
+                       f"{goals}/harsh", goals, "harsh", episodes=32), seed=500)[0]]
+        rate[name] = np.mean(success)
+    # measured here: 92.7 % for the three seeds pooled (93.0, 89.1, 96.1 %), 91.4 % for
+    # the best law (polar_tuned); two episodes of 128 of slack for another CPU's rounding
+    best = max(v for k, v in rate.items() if k != "agents")
+    assert rate["agents"] >= best - 2 / 128, rate
 
 
 def test_posture_agent_exports_to_onnx(tmp_path):

@@ -36,9 +36,10 @@ wmr_gym/UnicycleTracking-v0:
     reward: {smoothness_weight: 0.3, smoothness_scale: 0.5}
 
 # PPO on the posture task (absolute actions), correcting the two-direction polar law
-# (prior, with its default gains): the observation adds the previous
-# action; goals anywhere within 0.5-2 m, any heading (the "any" distribution), under
-# all three presets.
+# with the tuned gains of the preset each robot runs under (prior; the network is told
+# the preset and its action layer starts at zero, so a new run drives as the tuned law):
+# the observation adds the previous action; goals anywhere within 0.5-2 m, any heading
+# (the "any" distribution), under all three presets.
 wmr_gym/UnicyclePosture-v0:
   n_envs: 64
   n_timesteps: !!float 1.2e7
@@ -54,7 +55,8 @@ wmr_gym/UnicyclePosture-v0:
   learning_rate: lin_3e-4
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.5, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
-  prior: {law: polar_2dir, scale: 0.3}
+  prior: {law: polar_2dir, gains: per_preset, scale: 0.3, observe_preset: true}
+  zero_action_init: true
   env_kwargs:
     goals: any
     conditions: [ideal, realistic, harsh]
