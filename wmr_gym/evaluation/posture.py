@@ -26,10 +26,11 @@ from wmr_gym.robot.conditions import get_conditions
 from wmr_gym.robot.profiles import get_robot
 from wmr_gym.tasks.posture.goals import get_goals
 
-__all__ = ["POSTURE_BASELINES", "POSTURE_LAWS", "POSTURE_METRICS", "POSTURE_POLICY_ENV_KEYS",
-           "POSTURE_TUNED_LAWS", "POSTURE_TASK", "PostureRecorder", "PostureScenario",
-           "PostureTrace", "TRACKING_CAVEAT_LAWS", "posture_baseline_factories", "posture_cost",
-           "posture_episode_metrics", "posture_suite", "run_posture_episodes"]
+__all__ = ["POSTURE_BASELINES", "POSTURE_LAWS", "POSTURE_METRICS", "POSTURE_POLICIES",
+           "POSTURE_POLICY_ENV_KEYS", "POSTURE_TUNED_LAWS", "POSTURE_TASK", "PostureRecorder",
+           "PostureScenario", "PostureTrace", "TRACKING_CAVEAT_LAWS",
+           "posture_baseline_factories", "posture_cost", "posture_episode_metrics",
+           "posture_suite", "run_posture_episodes"]
 
 #: The posture laws that agents are measured against (MPC left out).
 POSTURE_LAWS = tuple(n for n, (cls, _) in POSTURE_BASELINES.items() if not cls.predictive)
@@ -39,6 +40,10 @@ POSTURE_TUNED_LAWS = tuple(f"{n}{TUNED_SUFFIX}" for n in POSTURE_LAWS if n in PO
 
 #: The tracking laws run on the posture task as the caveat (``v_d = omega_d = 0``).
 TRACKING_CAVEAT_LAWS = ("linearized", "nonlinear", "point_b")
+
+#: Every baseline row of the posture task: the posture laws (MPC too), the tuned ones
+#: and the tracking laws' caveat.
+POSTURE_POLICIES = (*POSTURE_BASELINES, *POSTURE_TUNED_LAWS, *TRACKING_CAVEAT_LAWS)
 
 #: Env options a posture policy may set; the scenario owns all others.
 POSTURE_POLICY_ENV_KEYS = ("observation", "reward")
@@ -92,10 +97,9 @@ class PostureScenario:
     def __post_init__(self) -> None:
         check_scenario(self, (("goals", get_goals), ("conditions", get_conditions),
                               ("robot", get_robot)))
-        known = {*POSTURE_BASELINES, *POSTURE_TUNED_LAWS, *TRACKING_CAVEAT_LAWS}
         for policy in self.gains:
-            require(policy in known, "PostureScenario", "gains",
-                    f"unknown policy {policy!r}; choose from {sorted(known)}")
+            require(policy in POSTURE_POLICIES, "PostureScenario", "gains",
+                    f"unknown policy {policy!r}; choose from {sorted(POSTURE_POLICIES)}")
 
     def env_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of the posture env for this scenario."""
@@ -123,11 +127,11 @@ def posture_baseline_factories(names: Sequence[str] | None = None) -> dict[str, 
     laws (:data:`POSTURE_TUNED_LAWS`: the committed gains of each scenario's preset,
     rows named ``<law>_tuned``) and of the tracking laws on the posture task
     (:data:`TRACKING_CAVEAT_LAWS`). ``scenario.gains`` overrides gains per row name."""
-    known = [*POSTURE_BASELINES, *POSTURE_TUNED_LAWS, *TRACKING_CAVEAT_LAWS]
-    names = known if names is None else list(names)
-    unknown = sorted(set(names) - set(known))
+    names = list(POSTURE_POLICIES if names is None else names)
+    unknown = sorted(set(names) - set(POSTURE_POLICIES))
     if unknown:
-        raise ValueError(f"unknown posture policy {unknown}; choose from {sorted(known)}")
+        raise ValueError(f"unknown posture policy {unknown}; choose from "
+                         f"{sorted(POSTURE_POLICIES)}")
 
     def make(name: str) -> Any:
         tuned = name in POSTURE_TUNED_LAWS
