@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from wmr_gym.controllers import (
-    BASELINES,
     POSTURE_BASELINES,
     NonlinearController,
     PointBController,
@@ -24,13 +23,12 @@ from wmr_gym.controllers.gains import (
 from wmr_gym.envs.env import UnicycleTrackingEnv
 from wmr_gym.evaluation.harness import baseline_factories, is_law, tuned_preset
 from wmr_gym.evaluation.scenarios import Scenario
-from wmr_gym.sweeps.gains import TUNING_SEED, default_gains, gain_objective
+from wmr_gym.sweeps.gains import TUNING_SEED, default_gains, gain_objective, tuned_law_class
 
 
 def test_gain_spaces_name_real_gains_within_sensible_bounds():
     for law, space in GAIN_SPACES.items():
-        cls = POSTURE_BASELINES[law][0] if law in POSTURE_GAIN_LAWS else BASELINES[law]
-        params = cls.gain_defaults()
+        params = tuned_law_class(law).gain_defaults()
         for gain, (low, high, _) in space.items():
             assert gain in params, (law, gain)
             assert 0 < low < high, (law, gain)

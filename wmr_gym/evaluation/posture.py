@@ -30,6 +30,7 @@ __all__ = ["POSTURE_BASELINES", "POSTURE_LAWS", "POSTURE_METRICS", "POSTURE_POLI
            "POSTURE_POLICY_ENV_KEYS", "POSTURE_TUNED_LAWS", "POSTURE_TASK", "PostureRecorder",
            "PostureScenario", "PostureTrace", "TRACKING_CAVEAT_LAWS",
            "posture_baseline_factories", "posture_cost", "posture_episode_metrics",
+           "posture_law_name",
            "posture_suite", "run_posture_episodes"]
 
 #: The posture laws that agents are measured against (MPC left out).
@@ -135,7 +136,7 @@ def posture_baseline_factories(names: Sequence[str] | None = None) -> dict[str, 
 
     def make(name: str) -> Any:
         tuned = name in POSTURE_TUNED_LAWS
-        law = name.removesuffix(TUNED_SUFFIX) if tuned else name
+        law = posture_law_name(name)
         cls, fixed = POSTURE_BASELINES.get(law, (BASELINES.get(law), {}))
 
         def factory(env: Any, sc: PostureScenario | None) -> Any:
@@ -147,6 +148,12 @@ def posture_baseline_factories(names: Sequence[str] | None = None) -> dict[str, 
         return factory
 
     return {name: make(name) for name in names}
+
+
+def posture_law_name(row: str) -> str:
+    """The law a posture row runs: ``polar_2dir`` for ``polar_2dir_tuned``, else the
+    row's own name."""
+    return row.removesuffix(TUNED_SUFFIX) if row in POSTURE_TUNED_LAWS else row
 
 
 def posture_cost(metrics: Sequence[Mapping[str, float]], duration: float) -> list[float]:

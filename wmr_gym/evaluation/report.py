@@ -54,7 +54,7 @@ from wmr_gym.evaluation.harness import (
 )
 from wmr_gym.evaluation.headline import headline, headline_lines, headline_table
 from wmr_gym.evaluation.metrics import METRICS, grid, median_ci
-from wmr_gym.evaluation.posture import POSTURE_BASELINES, POSTURE_TASK, POSTURE_TUNED_LAWS
+from wmr_gym.evaluation.posture import POSTURE_BASELINES, POSTURE_TASK, posture_law_name
 from wmr_gym.evaluation.posture_report import posture_section
 from wmr_gym.evaluation.runner import task_of
 from wmr_gym.evaluation.scenarios import Scenario, robustness_label
@@ -95,7 +95,7 @@ def mean_table(rows: Rows, row_key: str, col_key: str, metric: str) -> str:
 
 def _describe(name: str, factory: Any) -> Any:
     if getattr(factory, "posture_law", False):  # a posture row ("nmpc" is one on both tasks)
-        law = name.removesuffix(TUNED_SUFFIX) if name in POSTURE_TUNED_LAWS else name
+        law = posture_law_name(name)
         cls, fixed = POSTURE_BASELINES[law]
         if law != name:
             return {"law": cls.__name__, "gains": {**fixed, "tuned": "wmr_gym/data/"
@@ -143,8 +143,9 @@ def _tuning_md(folder: Path) -> list[str]:
     figures = []
     for unit, (png, what) in {"m": ("tuning.png", "tracking laws"),
                               "s": ("tuning_posture.png", "posture laws")}.items():
-        if of_unit(sweeps, unit):
-            fig_convergence(of_unit(sweeps, unit), folder / png, unit)
+        kept = of_unit(sweeps, unit)
+        if kept:
+            fig_convergence(kept, folder / png, unit)
             figures += [f"![best objective so far against the trial, {what}]({png})", ""]
     return ["## Gain tuning: convergence", "",
             "The laws' gains (`wmr-gym sweep gains`, Optuna TPE on Ray, with the tuning "

@@ -37,6 +37,7 @@ from wmr_gym.controllers.gains import GAIN_SPACES, OBJECTIVES, POSTURE_GAIN_LAWS
 from wmr_gym.core.outputs import atomic_write_text, portable_path, software_versions
 
 __all__ = ["TUNING_SEED", "check_sweep_settings", "default_gains", "fit_or_resume",
+           "tuned_law_class",
            "gain_objective", "init_ray", "sweep_gains", "tune_gains", "check_sweep_outputs"]
 
 #: The header's first columns of the trials table a gains sweep writes.
@@ -195,13 +196,18 @@ def fit_or_resume(trainable: Any, storage: Path, name: str, param_space: Mapping
     return tuner.fit()
 
 
+def tuned_law_class(law: str) -> type:
+    """The controller class of a law of :data:`GAIN_SPACES` (a posture law's by its posture
+    name: ``nmpc`` is the tracking MPC here)."""
+    from wmr_gym.controllers import BASELINES, POSTURE_BASELINES
+
+    return POSTURE_BASELINES[law][0] if law in POSTURE_GAIN_LAWS else BASELINES[law]
+
+
 def default_gains(law: str) -> dict[str, float]:
     """``law``'s default value of each gain in :data:`GAIN_SPACES`, where every one lies
     within its bounds (else empty: the search starts from its own samples)."""
-    from wmr_gym.controllers import BASELINES, POSTURE_BASELINES
-
-    cls = POSTURE_BASELINES[law][0] if law in POSTURE_GAIN_LAWS else BASELINES[law]
-    params = cls.gain_defaults()
+    params = tuned_law_class(law).gain_defaults()
     values = {k: params.get(k) for k in GAIN_SPACES[law]}
     inside = all(isinstance(v, int | float) and lo <= v <= hi
                  for v, (lo, hi, _) in zip(values.values(), GAIN_SPACES[law].values(),
