@@ -1,6 +1,7 @@
 """Bad outputs given to ``wmr-gym sweep gains``: a file of the user's at the gains
 file or the trials table is refused before Ray starts, and never overwritten."""
 
+import csv
 import json
 import shutil
 from pathlib import Path
@@ -88,3 +89,60 @@ def test_a_bad_evaluation_mapping_is_named_before_any_run(tmp_path, evaluation, 
     with pytest.raises(ValueError, match=match):
         sweep_hyperparams("ppo", 1, None, conf, runs, out, evaluation=evaluation)
     assert not runs.exists() and not out.exists()
+
+
+def _trials_table(path, rows):
+    """A trials table of ``wmr-gym sweep gains`` with ``rows`` of the nonlinear law."""
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, ["conditions", "law", "trial", "b", "objective",
+                                     "seconds", "zeta"])
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
+def test_a_search_is_continued_only_from_trials_measured_on_its_objective(tmp_path, refusal):
+    from wmr_gym.sweeps.gains import earlier_trials, gain_objective
+
+    good = {"b": 2.0, "zeta": 0.7}
+    objective = gain_objective("nonlinear", good, "ideal", episodes=1)
+    row = {"conditions": "ideal", "law": "nonlinear", "trial": 0, **good,
+           "objective": objective, "seconds": 0.5}
+    table = _trials_table(tmp_path / "t.csv", [row, {**row, "trial": 1, "b": 3.0,
+                                                     "objective": 2 * objective}])
+    found = earlier_trials(table, ["nonlinear"], ["ideal"], episodes=1)
+    assert [r["b"] for r in found[("nonlinear", "ideal")]] == [2.0, 3.0]
+    refusal("wmr_gym.sweeps.gains", "continue_from: a law the table does not hold",
+            lambda: earlier_trials(table, ["point_b"], ["ideal"], episodes=1),
+            "--continue-from: .*t.csv has no trials of point_b under ideal")
+    refusal("wmr_gym.sweeps.gains", "continue_from: trials measured with other episodes",
+            lambda: earlier_trials(table, ["nonlinear"], ["ideal"], episodes=2),
+            "the best trial of nonlinear under ideal measures .* recorded")
+    out_of_bounds = _trials_table(tmp_path / "o.csv", [{**row, "b": 100.0}])
+    refusal("wmr_gym.sweeps.gains", "continue_from: a gain outside its bounds",
+            lambda: earlier_trials(out_of_bounds, ["nonlinear"], ["ideal"], episodes=1),
+            r"trial 0: b = 100.0 outside its bounds \[0.5, 60.0\]")
+    gap = _trials_table(tmp_path / "g.csv", [row, {**row, "trial": 2}])
+    refusal("wmr_gym.sweeps.gains", "continue_from: trials with a gap in their numbers",
+            lambda: earlier_trials(gap, ["nonlinear"], ["ideal"], episodes=1),
+            r"not numbered 0 \.\. 1")
+    mine = tmp_path / "mine.csv"
+    mine.write_text("my,own,table\n")
+    refusal("wmr_gym.sweeps.gains", "continue_from: a table of the user's",
+            lambda: earlier_trials(mine, ["nonlinear"], ["ideal"]),
+            "--continue-from: .*mine.csv is not a trials table")
+
+
+def test_the_command_refuses_a_bad_table_to_continue_before_ray_starts(tmp_path, capsys,
+                                                                      refusal):
+    pytest.importorskip("ray")
+    from wmr_gym.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["sweep", "gains", "--laws", "point_b", "--conditions", "ideal",
+              "--out", str(tmp_path / "o"), "--continue-from",
+              str(ROOT / "baselines" / "tuning" / "trials_posture.csv")])
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert info.value.code == 2 and "has no trials of point_b under ideal" in err, err
+    refusal.record("wmr-gym sweep gains", "--continue-from a table without the law", err)
+    assert not (tmp_path / "o").exists()

@@ -99,8 +99,8 @@ def test_tuned_factories_pick_the_scenarios_preset():
     assert tuned_preset(Scenario("x", conditions={"delay_steps": 2})) == "realistic"
 
 
-@pytest.mark.slow(seconds=31)
-def test_a_small_sweep_on_ray_writes_its_table_and_resumes(tmp_path):
+@pytest.mark.slow(seconds=45)
+def test_a_small_sweep_on_ray_writes_its_table_and_resumes(tmp_path, capsys):
     pytest.importorskip("ray.tune")
     from wmr_gym.sweeps.gains import sweep_gains
 
@@ -108,6 +108,8 @@ def test_a_small_sweep_on_ray_writes_its_table_and_resumes(tmp_path):
     result = sweep_gains(["nonlinear"], ["ideal"], 3, out, episodes=1, progress=False)
     rows = list(csv.DictReader(open(out / "trials.csv")))
     assert len(rows) == 3 and {r["law"] for r in rows} == {"nonlinear"}
+    table = tmp_path / "first.csv"  # the later sweeps into out replace its table
+    table.write_text((out / "trials.csv").read_text())
     best = min(rows, key=lambda r: float(r["objective"]))
     gains = result["gains"]["ideal"]["nonlinear"]
     assert gains == {k: float(best[k]) for k in GAIN_SPACES["nonlinear"]}
@@ -129,3 +131,24 @@ def test_a_small_sweep_on_ray_writes_its_table_and_resumes(tmp_path):
     assert more["gains"]["ideal"]["nonlinear"] == gains
     assert set(more["gains"]["ideal"]) == {"nonlinear", "point_b"}
     assert [s["laws"] for s in more["sweeps"]] == [["nonlinear"], ["nonlinear"], ["point_b"]]
+    # the command, resuming that sweep, counts its own search's time, not the file's
+    from wmr_gym.cli import main
+
+    capsys.readouterr()
+    assert main(["sweep", "gains", "--laws", "point_b", "--conditions", "ideal", "--trials",
+                 "2", "--episodes", "1", "--out", str(out)]) == 0
+    wall = more["wall_time_s"]["ideal"]["point_b"]
+    assert f"({wall:.0f} s of tuning)" in capsys.readouterr().out
+    # a sweep that continues this one: its trials first, as they were, then new ones
+    cont = sweep_gains(["nonlinear"], ["ideal"], 2, tmp_path / "cont", episodes=1,
+                       continue_from=table, progress=False)
+    both = list(csv.DictReader(open(tmp_path / "cont" / "trials.csv")))
+    assert [r["trial"] for r in both] == ["0", "1", "2", "3", "4"]
+    assert both[:3] == rows
+    earlier = [{k: r[k] for k in GAIN_SPACES["nonlinear"]} for r in rows]
+    assert all({k: r[k] for k in GAIN_SPACES["nonlinear"]} not in earlier for r in both[3:])
+    assert cont["objective_m"]["ideal"]["nonlinear"] == min(float(r["objective"])
+                                                             for r in both)
+    assert cont["budget"]["continued_from"].endswith("first.csv")
+    assert cont["trial_seconds"]["ideal"]["nonlinear"] == pytest.approx(
+        sum(float(r["seconds"]) for r in both), abs=0.2)

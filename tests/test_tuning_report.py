@@ -2,11 +2,13 @@
 
 import pytest
 
+from wmr_gym.controllers.gains import check_gains_file
 from wmr_gym.core.package_data import TUNING
 from wmr_gym.evaluation.tuning_report import (
     convergence,
     convergence_md,
     fig_convergence,
+    in_use_summary,
     of_unit,
     read_trials,
 )
@@ -52,3 +54,33 @@ def test_a_table_that_is_not_a_sweeps_is_named(tmp_path):
     bad.write_text("law,conditions,trial\nkanayama,harsh,zero\n")
     with pytest.raises(ValueError, match="t.csv: not a trials table"):
         read_trials(bad)
+
+
+def test_the_searches_whose_gains_are_committed_are_told_apart():
+    def rows(law, cond, objectives, b0=1.0):
+        return [{**r, "gains": {"b": b0 + r["trial"]}} for r in _rows(law, cond, objectives)]
+
+    earlier = rows("point_b", "harsh", [0.5, 0.3, 0.2, 0.25])  # best: trial 2, b = 3
+    continued = [*earlier, *[{**r, "trial": r["trial"] + 4}
+                             for r in rows("point_b", "harsh", [0.4, 0.199, 0.3, 0.3], b0=5.0)]]
+    committed = {"harsh": {"point_b": {"b": 6.0}}}  # the continued search's trial 5
+    (old,) = convergence(earlier, committed)
+    (new,) = convergence(continued, committed)
+    assert not old["in_use"] and new["in_use"] and new["trials"] == 8
+    assert convergence(earlier)[0]["in_use"] is None  # no committed gains given
+    table = convergence_md({"trials": earlier, "cont": continued}, committed)
+    assert table[0].endswith("| gains in use |")
+    assert table[2].endswith("| – |") and table[3].endswith("| yes |")
+    # 0.2 at half, 0.199 at the end: half a percent, converged
+    assert in_use_summary({"trials": earlier, "cont": continued}, committed) == (
+        "Of the 1 searches whose gains are in use, 1 converged.")
+    assert "not: point_b harsh (33.3 %)" in in_use_summary(
+        {"trials": earlier}, {"harsh": {"point_b": {"b": 3.0}}})
+
+
+def test_every_committed_gain_comes_from_a_committed_search():
+    sweeps = {p.stem: read_trials(p) for p in sorted(TUNING.glob("*.csv"))}
+    committed = check_gains_file()["gains"]
+    used = {(c["law"], c["conditions"]) for rows in sweeps.values()
+            for c in convergence(rows, committed) if c["in_use"]}
+    assert used == {(law, cond) for cond, laws in committed.items() for law in laws}

@@ -308,6 +308,10 @@ def _add_sweep(sub: Any) -> None:
     sw.add_argument("--gains-file", type=Path, metavar="FILE",
                     help="gains: where the tuned gains go (default DIR/tuned_gains.json; the "
                     "committed ones are wmr_gym/data/tuned_gains.json)")
+    sw.add_argument("--continue-from", type=Path, metavar="CSV",
+                    help="gains: go on with the searches of this earlier trials table (e.g. "
+                    "baselines/tuning/trials_posture.csv): the sampler is told its trials, "
+                    "--trials more run, and DIR/trials.csv holds both")
     sw.add_argument("--address", metavar="ADDR", help="join this Ray cluster "
                     "(e.g. auto or ray://head:10001) instead of starting a local one")
 
@@ -742,20 +746,23 @@ def _per_algo(items: Sequence[str], algos: Sequence[str]) -> dict[str, float]:
 
 def _sweep_gains(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from wmr_gym.controllers.gains import GAIN_SPACES
-    from wmr_gym.sweeps.gains import check_sweep_outputs, sweep_gains
+    from wmr_gym.sweeps.gains import check_sweep_outputs, earlier_trials, sweep_gains
 
     unknown = sorted(set(args.laws) - set(GAIN_SPACES))
     if unknown:
         parser.error(f"--laws: no gain space for {unknown}; tunable: {sorted(GAIN_SPACES)}")
+    conditions = args.conditions or ["ideal", "realistic", "harsh"]
     try:
         check_sweep_outputs(args.out, args.gains_file)
+        if args.continue_from is not None:
+            earlier_trials(args.continue_from, args.laws, conditions, args.episodes)
     except ValueError as exc:
         parser.error(str(exc))
-    conditions = args.conditions or ["ideal", "realistic", "harsh"]
     result = sweep_gains(args.laws, conditions, args.trials, args.out,
                          episodes=args.episodes, address=args.address,
-                         gains_file=args.gains_file)
-    seconds = sum(sum(v.values()) for v in result["wall_time_s"].values())
+                         gains_file=args.gains_file, continue_from=args.continue_from)
+    # this sweep's searches only: the file also keeps earlier sweeps' times
+    seconds = sum(result["wall_time_s"][cond][law] for cond in conditions for law in args.laws)
     print(f"tuned gains written to {args.gains_file or args.out / 'tuned_gains.json'}; "
           f"trials in {args.out / 'trials.csv'} ({seconds:.0f} s of tuning)")
     return 0

@@ -21,7 +21,7 @@ import numpy as np
 
 from wmr_gym import ENV_ID
 from wmr_gym.controllers import BASELINES
-from wmr_gym.controllers.gains import OBJECTIVES, TUNED_GAINS, tuned_gains
+from wmr_gym.controllers.gains import OBJECTIVES, TUNED_GAINS, check_gains_file, tuned_gains
 from wmr_gym.core.outputs import (
     check_output_dir,
     portable_path,
@@ -133,6 +133,7 @@ def _tuning_md(folder: Path) -> list[str]:
         CONVERGED_RTOL,
         convergence_md,
         fig_convergence,
+        in_use_summary,
         of_unit,
         read_trials,
     )
@@ -140,6 +141,7 @@ def _tuning_md(folder: Path) -> list[str]:
     sweeps = {p.stem: read_trials(p) for p in sorted(TUNING.glob("*.csv"))}
     if not sweeps:
         return []
+    committed = check_gains_file()["gains"]
     figures = []
     for unit, (png, what) in {"m": ("tuning.png", "tracking laws"),
                               "s": ("tuning_posture.png", "posture laws")}.items():
@@ -152,8 +154,12 @@ def _tuning_md(folder: Path) -> list[str]:
             "seeds) from each committed sweep (`baselines/tuning/<sweep>.csv`). The "
             "objectives: " + "; ".join(OBJECTIVES.values()) + ". Compute: the trials' own "
             f"seconds, one core each. Converged: the last half of the trials improved the "
-            f"best by at most {100 * CONVERGED_RTOL:.0f} %.", "", *convergence_md(sweeps),
-            "", *figures]
+            f"best by at most {100 * CONVERGED_RTOL:.0f} %. Gains in use: the search's "
+            "best trial has the committed gains (`wmr_gym/data/tuned_gains.json`) of its "
+            "law and preset; a later sweep replaced the others, or continued them "
+            "(`--continue-from`: its table holds the earlier trials, then the new ones).",
+            "", *convergence_md(sweeps, committed), "", in_use_summary(sweeps, committed), "",
+            *figures]
 
 
 def _provenance_md(command: str, seed: int, timings: Mapping[str, float]) -> list[str]:

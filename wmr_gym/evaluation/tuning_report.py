@@ -5,8 +5,10 @@ gains``: one row per trial with ``conditions``, ``law``, ``trial``, the gains,
 ``objective`` [m] and ``seconds``) is one sweep. Per law and preset,
 :func:`convergence` gives the best-so-far objective at half of the trials and at
 the end; a search has **converged** when the last half improved the best by at most
-:data:`CONVERGED_RTOL` (1 %). :func:`fig_convergence` plots the best-so-far
-objective against the trial, one panel per preset.
+:data:`CONVERGED_RTOL` (1 %), and its gains are **in use** when its best trial's are
+the committed ones (a later sweep may have replaced them, or continued the search:
+``wmr-gym sweep gains --continue-from``). :func:`fig_convergence` plots the
+best-so-far objective against the trial, one panel per preset.
 """
 
 from __future__ import annotations
@@ -21,8 +23,11 @@ import numpy as np
 from wmr_gym.controllers.gains import objective_unit
 from wmr_gym.evaluation.figures import CONDITIONS_ORDER, policy_colour, save_figure
 
-__all__ = ["CONVERGED_RTOL", "convergence", "convergence_md", "fig_convergence", "of_unit",
-           "read_trials"]
+__all__ = ["CONVERGED_RTOL", "convergence", "convergence_md", "fig_convergence",
+           "in_use_summary", "of_unit", "read_trials"]
+
+#: The columns of a trials table that are not gains.
+_NOT_GAINS = ("law", "conditions", "trial", "objective", "seconds")
 
 #: The largest relative improvement of the best objective over the last half of the
 #: trials for which a search counts as converged.
@@ -31,13 +36,15 @@ CONVERGED_RTOL = 0.01
 
 def read_trials(path: str | Path) -> list[dict[str, Any]]:
     """A sweep's trials table: ``law``, ``conditions``, ``trial`` (int), ``objective``
-    and ``seconds`` (float) of each row, in trial order per law and preset."""
+    and ``seconds`` (float) and the ``gains`` (a dict of floats: the row's filled
+    columns but these) of each row, in trial order per law and preset."""
     path = Path(path)
     with path.open(newline="") as fh:
         rows = list(csv.DictReader(fh))
     try:
         out = [{"law": r["law"], "conditions": r["conditions"], "trial": int(r["trial"]),
-                "objective": float(r["objective"]), "seconds": float(r["seconds"])}
+                "objective": float(r["objective"]), "seconds": float(r["seconds"]),
+                "gains": {k: float(v) for k, v in r.items() if k not in _NOT_GAINS and v}}
                for r in rows]
     except (KeyError, ValueError) as exc:
         raise ValueError(f"{path}: not a trials table of wmr-gym sweep gains ({exc})") from None
@@ -49,36 +56,63 @@ def _best_so_far(rows: Sequence[Mapping[str, Any]], law: str, cond: str) -> np.n
     return np.minimum.accumulate(np.asarray(values, dtype=np.float64))
 
 
-def convergence(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+def convergence(rows: Sequence[Mapping[str, Any]],
+                committed: Mapping[str, Mapping[str, Mapping[str, float]]] | None = None
+                ) -> list[dict[str, Any]]:
     """Per law and preset of a sweep's ``rows``: ``trials``, ``compute_s`` (the trials'
     own seconds, on one core each), ``best_half`` and ``best`` (in the objective's unit),
-    ``last_half_gain`` (the relative improvement of the best over the last half) and
-    ``converged``."""
+    ``last_half_gain`` (the relative improvement of the best over the last half),
+    ``converged`` and, given the ``committed`` gains (a gains file's ``gains``: preset,
+    law, gains), ``in_use``: whether the first best trial's gains are the committed
+    ones (else None)."""
     out = []
     for law, cond in dict.fromkeys((r["law"], r["conditions"]) for r in rows):
-        best = _best_so_far(rows, law, cond)
+        mine = [r for r in rows if r["law"] == law and r["conditions"] == cond]
+        best = _best_so_far(mine, law, cond)
         half = float(best[max(0, len(best) // 2 - 1)])
         gain = (half - float(best[-1])) / half if half > 0 else 0.0
-        seconds = sum(r["seconds"] for r in rows if r["law"] == law and r["conditions"] == cond)
+        first_best = min(mine, key=lambda r: r["objective"])
+        in_use = (None if committed is None else
+                  first_best.get("gains") == committed.get(cond, {}).get(law))
         out.append({"law": law, "conditions": cond, "trials": len(best),
-                    "compute_s": float(seconds), "best_half": half, "best": float(best[-1]),
-                    "last_half_gain": gain, "converged": gain <= CONVERGED_RTOL})
+                    "compute_s": float(sum(r["seconds"] for r in mine)), "best_half": half,
+                    "best": float(best[-1]), "last_half_gain": gain,
+                    "converged": gain <= CONVERGED_RTOL, "in_use": in_use})
     return out
 
 
-def convergence_md(sweeps: Mapping[str, Sequence[Mapping[str, Any]]]) -> list[str]:
+def convergence_md(sweeps: Mapping[str, Sequence[Mapping[str, Any]]],
+                   committed: Mapping[str, Mapping[str, Mapping[str, float]]] | None = None
+                   ) -> list[str]:
     """The table of every sweep (by its file's name) as Markdown lines; the objectives
-    in their law's unit (:func:`~wmr_gym.controllers.gains.objective_unit`)."""
+    in their law's unit (:func:`~wmr_gym.controllers.gains.objective_unit`); given the
+    ``committed`` gains, a column says whether each search's are in use."""
+    use = committed is not None
     lines = ["| sweep | law | preset | trials | compute [s] | best at half | best | "
-             "last half's gain | converged |", "|---|---|---|---|---|---|---|---|---|"]
+             "last half's gain | converged |" + (" gains in use |" if use else ""),
+             "|---|---|---|---|---|---|---|---|---|" + ("---|" if use else "")]
     for name, rows in sweeps.items():
-        for c in convergence(rows):
+        for c in convergence(rows, committed):
             unit = objective_unit(c["law"])
             lines.append(f"| {name} | {c['law']} | {c['conditions']} | {c['trials']} | "
                          f"{c['compute_s']:.0f} | {c['best_half']:.4g} {unit} | "
                          f"{c['best']:.4g} {unit} | {100 * c['last_half_gain']:.1f} % | "
-                         f"{'yes' if c['converged'] else '**no**'} |")
+                         f"{'yes' if c['converged'] else '**no**'} |"
+                         + ((" yes |" if c["in_use"] else " – |") if use else ""))
     return lines
+
+
+def in_use_summary(sweeps: Mapping[str, Sequence[Mapping[str, Any]]],
+                   committed: Mapping[str, Mapping[str, Mapping[str, float]]]) -> str:
+    """One sentence: how many of the searches whose gains are in use converged, and
+    which did not (law, preset and the last half's gain)."""
+    used = {(c["law"], c["conditions"]): c for rows in sweeps.values()
+            for c in convergence(rows, committed) if c["in_use"]}
+    open_ = [f"{law} {cond} ({100 * c['last_half_gain']:.1f} %)"
+             for (law, cond), c in used.items() if not c["converged"]]
+    text = (f"Of the {len(used)} searches whose gains are in use, "
+            f"{len(used) - len(open_)} converged")
+    return text + (f"; not: {', '.join(open_)}." if open_ else ".")
 
 
 def of_unit(sweeps: Mapping[str, Sequence[Mapping[str, Any]]], unit: str

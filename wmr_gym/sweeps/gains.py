@@ -36,8 +36,8 @@ import numpy as np
 from wmr_gym.controllers.gains import GAIN_SPACES, OBJECTIVES, POSTURE_GAIN_LAWS, objective_unit
 from wmr_gym.core.outputs import atomic_write_text, portable_path, software_versions
 
-__all__ = ["TUNING_SEED", "check_sweep_settings", "default_gains", "fit_or_resume",
-           "tuned_law_class",
+__all__ = ["TUNING_SEED", "check_sweep_settings", "default_gains", "earlier_trials",
+           "fit_or_resume", "tuned_law_class",
            "gain_objective", "init_ray", "sweep_gains", "tune_gains", "check_sweep_outputs"]
 
 #: The header's first columns of the trials table a gains sweep writes.
@@ -124,6 +124,77 @@ def _posture_objective(law: str, gains: Mapping[str, float], conditions: str, ep
                 factory, dataclasses.replace(sc, gains={law: dict(gains)}), seed)
             cost += posture_cost(metrics, sc.duration)
     return float(np.mean(cost))
+
+
+#: How far the objective of an earlier sweep's best trial, measured again, may lie
+#: from its record (relative) for the sweep to be continued: other episodes, seeds or
+#: code move it by more; another CPU's arithmetic by less.
+CONTINUE_RTOL = 1e-3
+
+
+def _trial_rows(path: Path, law: str, cond: str) -> list[dict[str, float]]:
+    """The rows of ``law`` under ``cond`` in the trials table at ``path`` (checked
+    :func:`_ours`), in trial order: the gains of :data:`GAIN_SPACES`, ``objective`` and
+    ``seconds``; ``ValueError`` naming the file where one is missing or out of bounds."""
+    with path.open(newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["law"] == law and r["conditions"] == cond]
+    if not rows:
+        raise ValueError(f"--continue-from: {portable_path(path)} has no trials of {law} "
+                         f"under {cond}")
+    rows.sort(key=lambda r: int(r["trial"]))
+    if [int(r["trial"]) for r in rows] != list(range(len(rows))):
+        raise ValueError(f"--continue-from: {portable_path(path)}: the trials of {law} under "
+                         f"{cond} are not numbered 0 .. {len(rows) - 1}")
+    out = []
+    for r in rows:
+        try:
+            row = {k: float(r[k]) for k in (*GAIN_SPACES[law], "objective", "seconds")}
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"--continue-from: {portable_path(path)}, {law} {cond} trial "
+                             f"{r['trial']}: no number for {exc}") from None
+        for k, (lo, hi, _) in GAIN_SPACES[law].items():
+            if not lo <= row[k] <= hi:
+                raise ValueError(f"--continue-from: {portable_path(path)}, {law} {cond} trial "
+                                 f"{r['trial']}: {k} = {row[k]} outside its bounds "
+                                 f"[{lo}, {hi}]")
+        out.append(row)
+    return out
+
+
+def earlier_trials(path: str | Path, laws: Sequence[str], conditions: Sequence[str],
+                   episodes: int = 8, seed: int = TUNING_SEED
+                   ) -> dict[tuple[str, str], list[dict[str, float]]]:
+    """The trials of every (law, preset) in an earlier sweep's trials table at ``path``,
+    for a sweep that continues them (:func:`sweep_gains`). Before any work, each search
+    must be there with every gain inside :data:`GAIN_SPACES`, and its best trial,
+    measured again with ``episodes`` and ``seed``, must reproduce its recorded
+    objective within :data:`CONTINUE_RTOL`: the trials were measured on this objective.
+
+    Raises
+    ------
+    ValueError
+        Naming the file, the law, the preset and what is wrong.
+    """
+    path = Path(path)
+    if not path.is_file() or not _ours(path, "trials"):
+        raise ValueError(f"--continue-from: {portable_path(path)} is not a trials table of "
+                         "`wmr-gym sweep gains`")
+    out = {}
+    for cond in conditions:
+        for law in laws:
+            rows = _trial_rows(path, law, cond)
+            best = min(rows, key=lambda r: r["objective"])
+            again = gain_objective(law, {k: best[k] for k in GAIN_SPACES[law]}, cond,
+                                   episodes, seed)
+            again = again if math.isfinite(again) else 1e9  # as _trial records it
+            if not math.isclose(again, best["objective"], rel_tol=CONTINUE_RTOL):
+                raise ValueError(
+                    f"--continue-from: {portable_path(path)}: the best trial of {law} under "
+                    f"{cond} measures {again:.6g} {objective_unit(law)} now against "
+                    f"{best['objective']:.6g} recorded: it was measured with other episodes "
+                    f"or seeds (here {episodes} from {seed}) or other code")
+            out[(law, cond)] = rows
+    return out
 
 
 def _trial(config: dict[str, Any]) -> dict[str, float]:  # runs in a Ray worker
@@ -221,36 +292,35 @@ def _previous_sweep(path: Path) -> dict[str, Any]:
 
 
 def tune_gains(law: str, conditions: str, trials: int, storage: Path, *, episodes: int = 8,
-               seed: int = TUNING_SEED, search_seed: int = 0, concurrent: int | None = None
-               ) -> list[dict[str, Any]]:
+               seed: int = TUNING_SEED, search_seed: int = 0, concurrent: int | None = None,
+               earlier: Sequence[Mapping[str, float]] = ()) -> list[dict[str, Any]]:
     """Search ``law``'s gains for ``conditions`` with ``trials`` Optuna (TPE) trials on
     Ray Tune; the experiment lives in ``storage/<law>-<conditions>`` and resumes.
 
     ``concurrent`` trials run at once (default: one per CPU of the Ray cluster;
-    left to Ray, the searcher's trials ran one at a time here).
+    left to Ray, the searcher's trials ran one at a time here). ``earlier`` trials
+    (:func:`earlier_trials`) continue a search: the sampler is told their gains and
+    objectives before its first trial, and none of them runs again; without them
+    the first trial is the law's default gains.
 
-    Returns one dict per trial: the gains, ``objective`` [m], ``seconds`` (its
-    own compute) and ``start``, ``end`` (Unix times).
+    Returns one dict per new trial: the gains, ``objective`` (in the law's unit),
+    ``seconds`` (its own compute) and ``start``, ``end`` (Unix times).
     """
     import ray
     from ray import tune
-    from ray.tune.search.optuna import OptunaSearch
 
     if concurrent is None:
         concurrent = max(1, int(ray.cluster_resources().get("CPU", 1)))
-
-    space: dict[str, Any] = {
-        name: (tune.loguniform(lo, hi) if log else tune.uniform(lo, hi))
-        for name, (lo, hi, log) in GAIN_SPACES[law].items()}
-    space.update({"_law": law, "_conditions": conditions, "_episodes": episodes,
-                  "_seed": seed})
-    first = default_gains(law)  # the first trial: the tuned gains never lose to them
+    fixed = {"_law": law, "_conditions": conditions, "_episodes": episodes, "_seed": seed}
     settings = {"law": law, "conditions": conditions, "trials": trials, "episodes": episodes,
                 "seed": seed, "search_seed": search_seed, "space": GAIN_SPACES[law]}
-    grid = fit_or_resume(_trial, storage, f"{law}-{conditions}", space, tune.TuneConfig(
-        search_alg=OptunaSearch(metric="objective", mode="min", seed=search_seed,
-                                points_to_evaluate=[first] if first else None),
-        num_samples=trials, max_concurrent_trials=concurrent,
+    if earlier:
+        settings["earlier"] = [[r[k] for k in (*GAIN_SPACES[law], "objective")]
+                               for r in earlier]
+    grid = fit_or_resume(_trial, storage, f"{law}-{conditions}",
+                         fixed if earlier else {**_ray_space(law), **fixed}, tune.TuneConfig(
+        search_alg=_searcher(law, search_seed, earlier), num_samples=trials,
+        max_concurrent_trials=concurrent,
         reuse_actors=True),  # a worker keeps its imports and compiled kernels
         settings=settings)
     out = []
@@ -263,6 +333,33 @@ def tune_gains(law: str, conditions: str, trials: int, storage: Path, *, episode
                     "seconds": float(result.metrics["seconds"]),
                     "start": end - float(result.metrics["time_total_s"]), "end": end})
     return out
+
+
+def _ray_space(law: str) -> dict[str, Any]:
+    """``law``'s gain space as Ray Tune's search space."""
+    from ray import tune
+
+    return {name: (tune.loguniform(lo, hi) if log else tune.uniform(lo, hi))
+            for name, (lo, hi, log) in GAIN_SPACES[law].items()}
+
+
+def _searcher(law: str, search_seed: int, earlier: Sequence[Mapping[str, float]]) -> Any:
+    """The Optuna TPE searcher of :func:`tune_gains`: told the ``earlier`` trials (then it
+    holds the space itself, as Optuna's distributions), else starting at the default
+    gains."""
+    from ray.tune.search.optuna import OptunaSearch
+
+    if not earlier:
+        first = default_gains(law)  # the first trial: the tuned gains never lose to them
+        return OptunaSearch(metric="objective", mode="min", seed=search_seed,
+                            points_to_evaluate=[first] if first else None)
+    import optuna
+
+    space = {name: optuna.distributions.FloatDistribution(lo, hi, log=log)
+             for name, (lo, hi, log) in GAIN_SPACES[law].items()}
+    return OptunaSearch(space=space, metric="objective", mode="min", seed=search_seed,
+                        points_to_evaluate=[{k: r[k] for k in space} for r in earlier],
+                        evaluated_rewards=[r["objective"] for r in earlier])
 
 
 #: The gains file's entries by preset and law, which a sweep merges into an earlier one.
@@ -290,12 +387,15 @@ def _merged(previous: Mapping[str, Any], result: dict[str, Any], laws: Sequence[
 
 def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out: Path, *,
                 episodes: int = 8, address: str | None = None, gains_file: Path | None = None,
-                progress: bool = True) -> dict[str, Any]:
+                continue_from: Path | None = None, progress: bool = True) -> dict[str, Any]:
     """Tune every law for every preset with the same budget; write ``out/trials.csv``
     (one row per trial) and the tuned gains (``gains_file``, default
     ``out/tuned_gains.json``). An earlier sweep's gains file keeps the laws and presets
     this sweep does not tune. Each search's first trial is the law's default gains
-    (:func:`default_gains`). Returns the gains file's content."""
+    (:func:`default_gains`); with ``continue_from`` (an earlier sweep's trials table,
+    :func:`earlier_trials`) each search goes on from that table's trials instead, with
+    ``trials`` more, and ``out/trials.csv`` holds the earlier trials and then the new
+    ones, numbered on. Returns the gains file's content."""
     import ray
 
     unknown = sorted(set(laws) - set(GAIN_SPACES))
@@ -304,13 +404,18 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
     if trials < 1:
         raise ValueError(f"trials: must be >= 1, got {trials}")
     gains_path, trials_path = check_sweep_outputs(out, gains_file)
+    earlier = ({} if continue_from is None else
+               earlier_trials(continue_from, laws, conditions, episodes))
     previous = _previous_sweep(gains_path)
     out.mkdir(parents=True, exist_ok=True)
     init_ray(address)
     rows: list[dict[str, Any]] = []
     result: dict[str, Any] = {
-        "search": "Optuna TPE (ray.tune.search.optuna.OptunaSearch), seed 0",
-        "budget": {"trials_per_law_and_preset": trials, "episodes_per_scenario": episodes},
+        "search": "Optuna TPE (ray.tune.search.optuna.OptunaSearch), seed 0 (a continued "
+                  "search: the number of its earlier trials)",
+        "budget": {"trials_per_law_and_preset": trials, "episodes_per_scenario": episodes,
+                   **({"continued_from": portable_path(continue_from)} if continue_from
+                      else {})},
         "objective": "; ".join(OBJECTIVES.values()),
         "seeds": f"{TUNING_SEED} .. {TUNING_SEED + episodes - 1} (the report uses 0 .., the "
                  "agents' held-out evaluation 10000 ..)",
@@ -320,12 +425,16 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
         **{key: {} for key in _BY_PRESET}}
     for cond in conditions:
         for law in laws:
-            trials_out = tune_gains(law, cond, trials, out / "ray", episodes=episodes)
-            if not trials_out:
+            before = earlier.get((law, cond), [])
+            # seeded apart from the earlier search, whose random draws it would repeat
+            new = tune_gains(law, cond, trials, out / "ray", episodes=episodes, earlier=before,
+                             search_seed=len(before))
+            if not new:
                 raise RuntimeError(f"{law} {cond}: every trial failed; their errors are in "
                                    f"the Ray experiment {out / 'ray' / f'{law}-{cond}'}")
-            # from the trials' own times: right for a resumed experiment too
-            wall = max(r["end"] for r in trials_out) - min(r["start"] for r in trials_out)
+            # from the new trials' own times: right for a resumed experiment too
+            wall = max(r["end"] for r in new) - min(r["start"] for r in new)
+            trials_out = [*before, *new]
             best = min(trials_out, key=lambda r: r["objective"])
             default = gain_objective(law, {}, cond, episodes)
             result["gains"].setdefault(cond, {})[law] = {k: best[k] for k in GAIN_SPACES[law]}
@@ -339,7 +448,8 @@ def sweep_gains(laws: Sequence[str], conditions: Sequence[str], trials: int, out
                       **{k: v for k, v in r.items() if k not in ("start", "end")}}
                      for i, r in enumerate(trials_out)]
             if progress:
-                print(f"{law:10s} {cond:9s} {len(trials_out)} trials in {wall:6.1f} s: "
+                print(f"{law:10s} {cond:9s} {len(new)} trials in {wall:6.1f} s"
+                      f"{f' after {len(before)} earlier' if before else ''}: "
                       f"{best['objective']:.4f} {unit} (default gains {default:.4f} {unit})",
                       flush=True)
     result = _merged(previous, result, laws, conditions)
