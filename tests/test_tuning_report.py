@@ -76,6 +76,13 @@ def test_the_searches_whose_gains_are_committed_are_told_apart():
         "Of the 1 searches whose gains are in use, 1 converged.")
     assert "not: point_b harsh (33.3 %)" in in_use_summary(
         {"trials": earlier}, {"harsh": {"point_b": {"b": 3.0}}})
+    # a continuation that found nothing better: both searches have the gains, the longer
+    # one counts, whichever sweep's name comes first
+    flat = [*earlier, *[{**r, "trial": r["trial"] + 4, "objective": 0.3}
+                        for r in rows("point_b", "harsh", [0.4] * 4, b0=5.0)]]
+    for names in (("a", "b"), ("b", "a")):
+        assert in_use_summary(dict(zip(names, (flat, earlier), strict=True)),
+                              {"harsh": {"point_b": {"b": 3.0}}}).endswith("1 converged.")
 
 
 def test_every_committed_gain_comes_from_a_committed_search():

@@ -105,9 +105,15 @@ def convergence_md(sweeps: Mapping[str, Sequence[Mapping[str, Any]]],
 def in_use_summary(sweeps: Mapping[str, Sequence[Mapping[str, Any]]],
                    committed: Mapping[str, Mapping[str, Mapping[str, float]]]) -> str:
     """One sentence: how many of the searches whose gains are in use converged, and
-    which did not (law, preset and the last half's gain)."""
-    used = {(c["law"], c["conditions"]): c for rows in sweeps.values()
-            for c in convergence(rows, committed) if c["in_use"]}
+    which did not (law, preset and the last half's gain). Where several sweeps' searches
+    of a law and preset have them (a search and its continuation), the one with the
+    most trials counts."""
+    used: dict[tuple[str, str], dict[str, Any]] = {}
+    for rows in sweeps.values():
+        for c in convergence(rows, committed):
+            key = (c["law"], c["conditions"])
+            if c["in_use"] and c["trials"] > used.get(key, {"trials": 0})["trials"]:
+                used[key] = c
     open_ = [f"{law} {cond} ({100 * c['last_half_gain']:.1f} %)"
              for (law, cond), c in used.items() if not c["converged"]]
     text = (f"Of the {len(used)} searches whose gains are in use, "
