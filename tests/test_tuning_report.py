@@ -91,3 +91,21 @@ def test_every_committed_gain_comes_from_a_committed_search():
     used = {(c["law"], c["conditions"]) for rows in sweeps.values()
             for c in convergence(rows, committed) if c["in_use"]}
     assert used == {(law, cond) for cond, laws in committed.items() for law in laws}
+
+
+def test_the_figure_draws_the_search_in_use_of_each_law_once(tmp_path, monkeypatch):
+    import wmr_gym.evaluation.tuning_report as tuning_report
+
+    drawn = {}
+    monkeypatch.setattr(tuning_report, "save_figure", lambda fig, path: drawn.update(
+        {path: [(line.get_label(), len(line.get_xdata())) for ax in fig.axes
+                for line in ax.get_lines()]}))
+    earlier = [{**r, "gains": {"b": 1.0 + r["trial"]}}
+               for r in _rows("point_b", "harsh", [0.5, 0.3, 0.2, 0.25])]
+    continued = [*earlier, *[{**r, "trial": r["trial"] + 4, "gains": {"b": 9.0}}
+                             for r in _rows("point_b", "harsh", [0.4, 0.3, 0.3, 0.3])]]
+    sweeps = {"trials": earlier, "cont": continued}
+    fig_convergence(sweeps, tmp_path / "in_use.png", committed={"harsh": {"point_b": {"b": 3.0}}})
+    assert drawn[tmp_path / "in_use.png"] == [("point_b", 8)]  # the longer search, once
+    fig_convergence(sweeps, tmp_path / "all.png")
+    assert sorted(drawn[tmp_path / "all.png"]) == [("point_b (cont)", 8), ("point_b (trials)", 4)]

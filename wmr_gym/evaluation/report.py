@@ -147,8 +147,9 @@ def _tuning_md(folder: Path) -> list[str]:
                               "s": ("tuning_posture.png", "posture laws")}.items():
         kept = of_unit(sweeps, unit)
         if kept:
-            fig_convergence(kept, folder / png, unit)
-            figures += [f"![best objective so far against the trial, {what}]({png})", ""]
+            fig_convergence(kept, folder / png, unit, committed)
+            figures += [f"![best objective so far against the trial, {what}: the searches "
+                        f"whose gains are in use]({png})", ""]
     return ["## Gain tuning: convergence", "",
             "The laws' gains (`wmr-gym sweep gains`, Optuna TPE on Ray, with the tuning "
             "seeds) from each committed sweep (`baselines/tuning/<sweep>.csv`). The "

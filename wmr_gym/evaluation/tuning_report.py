@@ -8,7 +8,7 @@ the end; a search has **converged** when the last half improved the best by at m
 :data:`CONVERGED_RTOL` (1 %), and its gains are **in use** when its best trial's are
 the committed ones (a later sweep may have replaced them, or continued the search:
 ``wmr-gym sweep gains --continue-from``). :func:`fig_convergence` plots the
-best-so-far objective against the trial, one panel per preset.
+best-so-far objective of the searches in use against the trial, one panel per preset.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from wmr_gym.controllers.gains import objective_unit
 from wmr_gym.evaluation.figures import CONDITIONS_ORDER, policy_colour, save_figure
 
 __all__ = ["CONVERGED_RTOL", "convergence", "convergence_md", "fig_convergence",
-           "in_use_summary", "of_unit", "read_trials"]
+           "in_use_summary", "of_unit", "read_trials", "searches_in_use"]
 
 #: The columns of a trials table that are not gains.
 _NOT_GAINS = ("law", "conditions", "trial", "objective", "seconds")
@@ -102,20 +102,29 @@ def convergence_md(sweeps: Mapping[str, Sequence[Mapping[str, Any]]],
     return lines
 
 
-def in_use_summary(sweeps: Mapping[str, Sequence[Mapping[str, Any]]],
-                   committed: Mapping[str, Mapping[str, Mapping[str, float]]]) -> str:
-    """One sentence: how many of the searches whose gains are in use converged, and
-    which did not (law, preset and the last half's gain). Where several sweeps' searches
-    of a law and preset have them (a search and its continuation), the one with the
-    most trials counts."""
-    used: dict[tuple[str, str], dict[str, Any]] = {}
-    for rows in sweeps.values():
+def searches_in_use(sweeps: Mapping[str, Sequence[Mapping[str, Any]]],
+                    committed: Mapping[str, Mapping[str, Mapping[str, float]]]
+                    ) -> dict[tuple[str, str], tuple[str, dict[str, Any]]]:
+    """Per (law, preset): the sweep's name and :func:`convergence` row of the search whose
+    gains are in use. Where several sweeps' searches have them (a search and its
+    continuation), the one with the most trials."""
+    used: dict[tuple[str, str], tuple[str, dict[str, Any]]] = {}
+    for name, rows in sweeps.items():
         for c in convergence(rows, committed):
             key = (c["law"], c["conditions"])
-            if c["in_use"] and c["trials"] > used.get(key, {"trials": 0})["trials"]:
-                used[key] = c
+            if c["in_use"] and (key not in used or c["trials"] > used[key][1]["trials"]):
+                used[key] = (name, c)
+    return used
+
+
+def in_use_summary(sweeps: Mapping[str, Sequence[Mapping[str, Any]]],
+                   committed: Mapping[str, Mapping[str, Mapping[str, float]]]) -> str:
+    """One sentence: how many of the searches whose gains are in use
+    (:func:`searches_in_use`) converged, and which did not (law, preset and the last
+    half's gain)."""
+    used = searches_in_use(sweeps, committed)
     open_ = [f"{law} {cond} ({100 * c['last_half_gain']:.1f} %)"
-             for (law, cond), c in used.items() if not c["converged"]]
+             for (law, cond), (_, c) in used.items() if not c["converged"]]
     text = (f"Of the {len(used)} searches whose gains are in use, "
             f"{len(used) - len(open_)} converged")
     return text + (f"; not: {', '.join(open_)}." if open_ else ".")
@@ -131,22 +140,35 @@ def of_unit(sweeps: Mapping[str, Sequence[Mapping[str, Any]]], unit: str
 
 
 def fig_convergence(sweeps: Mapping[str, Sequence[Mapping[str, Any]]], path: Path,
-                    unit: str = "m") -> None:
-    """Best-so-far objective (in ``unit``) against the trial (log axis), a panel per
-    preset, a line per law and sweep (the sweeps told apart by line style)."""
+                    unit: str = "m",
+                    committed: Mapping[str, Mapping[str, Mapping[str, float]]] | None = None
+                    ) -> None:
+    """Best-so-far objective (in ``unit``) against the trial (log axes), a panel per
+    preset and a line per law: given the ``committed`` gains, the search whose gains are
+    in use (:func:`searches_in_use`; a continued search holds the earlier one's trials),
+    else every sweep's, told apart by line style."""
     import matplotlib.pyplot as plt
 
-    presets = [c for c in CONDITIONS_ORDER
-               if any(r["conditions"] == c for rows in sweeps.values() for r in rows)]
-    fig, axes = plt.subplots(1, max(1, len(presets)), figsize=(4.2 * max(1, len(presets)), 3.4),
+    if committed is not None:
+        lines = {(name, law, cond) for (law, cond), (name, _) in
+                 searches_in_use(sweeps, committed).items()}
+    else:
+        lines = {(name, r["law"], r["conditions"]) for name, rows in sweeps.items()
+                 for r in rows}
+    presets = [c for c in CONDITIONS_ORDER if any(cond == c for _, _, cond in lines)]
+    fig, axes = plt.subplots(1, max(1, len(presets)), figsize=(4.2 * max(1, len(presets)), 3.6),
                              squeeze=False)
     styles = ("-", "--", ":", "-.")
     for ax, cond in zip(axes[0], presets, strict=False):
         for k, (name, rows) in enumerate(sweeps.items()):
             for law in dict.fromkeys(r["law"] for r in rows if r["conditions"] == cond):
+                if (name, law, cond) not in lines:
+                    continue
                 best = _best_so_far(rows, law, cond)
-                ax.plot(np.arange(1, len(best) + 1), best, styles[k % len(styles)],
-                        color=policy_colour(law), label=f"{law} ({name})")
+                ax.plot(np.arange(1, len(best) + 1), best,
+                        "-" if committed is not None else styles[k % len(styles)],
+                        color=policy_colour(law),
+                        label=law if committed is not None else f"{law} ({name})")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_title(cond)
@@ -154,11 +176,12 @@ def fig_convergence(sweeps: Mapping[str, Sequence[Mapping[str, Any]]], path: Pat
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel(f"best objective so far [{unit}]")
     legend: dict[str, Any] = {}
-    for ax in axes[0]:  # every sweep's lines, whichever panel holds them
+    for ax in axes[0]:  # every law's line, whichever panel holds it
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
             legend.setdefault(label, handle)
     handles, labels = list(legend.values()), list(legend)
+    rows_of_legend = -(-len(labels) // 4)
     fig.legend(handles, labels, loc="lower center", ncol=min(4, max(1, len(labels))),
-               fontsize=7, bbox_to_anchor=(0.5, -0.02))
-    fig.tight_layout(rect=(0, 0.12, 1, 1))
+               fontsize=7, bbox_to_anchor=(0.5, 0.0))
+    fig.tight_layout(rect=(0, 0.04 + 0.045 * rows_of_legend, 1, 1))
     save_figure(fig, path)
