@@ -132,26 +132,27 @@ def _posture_objective(law: str, gains: Mapping[str, float], conditions: str, ep
 CONTINUE_RTOL = 1e-3
 
 
-def _trial_rows(path: Path, law: str, cond: str) -> list[dict[str, float]]:
-    """The rows of ``law`` under ``cond`` in the trials table at ``path`` (checked
-    :func:`_ours`), in trial order: the gains of :data:`GAIN_SPACES`, ``objective`` and
-    ``seconds``; ``ValueError`` naming the file where one is missing or out of bounds."""
-    with path.open(newline="") as fh:
-        rows = [r for r in csv.DictReader(fh) if r["law"] == law and r["conditions"] == cond]
+def _trial_rows(table: Sequence[Mapping[str, Any]], path: Path, law: str, cond: str
+                ) -> list[dict[str, float]]:
+    """The trials of ``law`` under ``cond`` among the rows of the trials table at ``path``
+    (:func:`~wmr_gym.evaluation.tuning_report.read_trials`, in trial order): the gains of
+    :data:`GAIN_SPACES`, ``objective`` and ``seconds``; ``ValueError`` naming the file
+    where one is missing or out of bounds."""
+    rows = [r for r in table if r["law"] == law and r["conditions"] == cond]
     if not rows:
         raise ValueError(f"--continue-from: {portable_path(path)} has no trials of {law} "
                          f"under {cond}")
-    rows.sort(key=lambda r: int(r["trial"]))
-    if [int(r["trial"]) for r in rows] != list(range(len(rows))):
+    if [r["trial"] for r in rows] != list(range(len(rows))):
         raise ValueError(f"--continue-from: {portable_path(path)}: the trials of {law} under "
                          f"{cond} are not numbered 0 .. {len(rows) - 1}")
     out = []
     for r in rows:
-        try:
-            row = {k: float(r[k]) for k in (*GAIN_SPACES[law], "objective", "seconds")}
-        except (KeyError, TypeError, ValueError) as exc:
+        missing = sorted(set(GAIN_SPACES[law]) - set(r["gains"]))
+        if missing:
             raise ValueError(f"--continue-from: {portable_path(path)}, {law} {cond} trial "
-                             f"{r['trial']}: no number for {exc}") from None
+                             f"{r['trial']}: no number for {missing}")
+        row = {**{k: r["gains"][k] for k in GAIN_SPACES[law]},
+               "objective": r["objective"], "seconds": r["seconds"]}
         for k, (lo, hi, _) in GAIN_SPACES[law].items():
             if not lo <= row[k] <= hi:
                 raise ValueError(f"--continue-from: {portable_path(path)}, {law} {cond} trial "
@@ -175,18 +176,23 @@ def earlier_trials(path: str | Path, laws: Sequence[str], conditions: Sequence[s
     ValueError
         Naming the file, the law, the preset and what is wrong.
     """
+    from wmr_gym.evaluation.tuning_report import read_trials
+
     path = Path(path)
     if not path.is_file() or not _ours(path, "trials"):
         raise ValueError(f"--continue-from: {portable_path(path)} is not a trials table of "
                          "`wmr-gym sweep gains`")
+    try:
+        table = read_trials(path)
+    except ValueError as exc:
+        raise ValueError(f"--continue-from: {exc}") from None
     out = {}
     for cond in conditions:
         for law in laws:
-            rows = _trial_rows(path, law, cond)
+            rows = _trial_rows(table, path, law, cond)
             best = min(rows, key=lambda r: r["objective"])
-            again = gain_objective(law, {k: best[k] for k in GAIN_SPACES[law]}, cond,
-                                   episodes, seed)
-            again = again if math.isfinite(again) else 1e9  # as _trial records it
+            again = _recorded(gain_objective(law, {k: best[k] for k in GAIN_SPACES[law]},
+                                             cond, episodes, seed))
             if not math.isclose(again, best["objective"], rel_tol=CONTINUE_RTOL):
                 raise ValueError(
                     f"--continue-from: {portable_path(path)}: the best trial of {law} under "
@@ -197,6 +203,16 @@ def earlier_trials(path: str | Path, laws: Sequence[str], conditions: Sequence[s
     return out
 
 
+#: The objective a trial records for ``inf`` (a tracking law that lost over half its
+#: episodes): Optuna takes finite numbers only.
+LOST_OBJECTIVE = 1e9
+
+
+def _recorded(objective: float) -> float:
+    """``objective`` as a trial records it: :data:`LOST_OBJECTIVE` for ``inf``."""
+    return objective if math.isfinite(objective) else LOST_OBJECTIVE
+
+
 def _trial(config: dict[str, Any]) -> dict[str, float]:  # runs in a Ray worker
     from wmr_gym import set_threads
 
@@ -205,7 +221,7 @@ def _trial(config: dict[str, Any]) -> dict[str, float]:  # runs in a Ray worker
     t0 = time.perf_counter()
     objective = gain_objective(config["_law"], gains, config["_conditions"],
                                config["_episodes"], config["_seed"])
-    return {"objective": objective if math.isfinite(objective) else 1e9,
+    return {"objective": _recorded(objective),
             "seconds": time.perf_counter() - t0}
 
 
